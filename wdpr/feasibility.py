@@ -1,0 +1,86 @@
+"""Tension feasibility of a trajectory: can wires within [T_min, T_max] hold the platform on it?
+
+At each sample t_k the wires must supply the wrench of the platform's own motion
+(wdpr.platform.wrench_demand: inertia, gyroscopic moment and weight; motor inertia acts on the
+motor side and does not load the wires). Sample k is feasible when the tension margin LP of
+wdpr.tension is >= 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ParameterError
+from .jit import kernel
+from .kinematics import structure_matrix
+from .model import PlantModel
+from .platform import wrench_demand
+from .tension import REDUNDANCY, tension_margin
+from .trajectories import SineTrajectory
+
+DEFAULT_SAMPLES_PER_PERIOD = 361
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    trajectory: str
+    times_s: np.ndarray
+    margins_N: np.ndarray  # best achievable tension margin per sample (negative: infeasible)
+    condition_numbers: np.ndarray  # cond(S) per sample
+    t_min_N: float
+    t_max_N: float
+
+    @property
+    def feasible_share(self) -> float:
+        return float(np.mean(self.margins_N >= 0.0))
+
+    @property
+    def min_margin_N(self) -> float:
+        return float(np.min(self.margins_N))
+
+    @property
+    def condition_range(self) -> tuple[float, float]:
+        return float(np.min(self.condition_numbers)), float(np.max(self.condition_numbers))
+
+
+@kernel
+def _margins(model, poses, rates, accels, t_min, t_max):
+    n = poses.shape[0]
+    margins = np.empty(n)
+    conds = np.empty(n)
+    w_ext = np.zeros(6)
+    for k in range(n):
+        S = structure_matrix(model.frame_points_m, model.platform_points_m, poses[k])
+        demand = wrench_demand(poses[k], rates[k], accels[k], w_ext, model)
+        margins[k] = tension_margin(S, demand, t_min, t_max)[0]
+        s = np.linalg.svd(S)[1]
+        conds[k] = s[0] / s[-1]
+    return margins, conds
+
+
+def check_redundancy(model: PlantModel) -> None:
+    m = model.frame_points_m.shape[0]
+    if m - 6 != REDUNDANCY:
+        raise ParameterError([f"tension distribution needs {6 + REDUNDANCY} wires (redundancy 2), geometry has {m}"])
+
+
+def trajectory_feasibility(
+    model: PlantModel,
+    trajectory: SineTrajectory,
+    t_min_N: float,
+    t_max_N: float,
+    samples: int = DEFAULT_SAMPLES_PER_PERIOD,
+) -> FeasibilityReport:
+    """Margins over one period of ``trajectory`` at ``samples`` evenly spaced times (end included)."""
+    check_redundancy(model)
+    if not (0.0 <= t_min_N < t_max_N):
+        raise ParameterError([f"tension bounds [{t_min_N}, {t_max_N}] N must satisfy 0 <= T_min < T_max"])
+    if samples < 2:
+        raise ParameterError([f"samples = {samples} must be at least 2"])
+    t = np.linspace(0.0, trajectory.period_s, samples)
+    X, dX, ddX = trajectory.evaluate(t)
+    margins, conds = _margins(model, np.ascontiguousarray(X), np.ascontiguousarray(dX),
+                              np.ascontiguousarray(ddX), float(t_min_N), float(t_max_N))
+    return FeasibilityReport(trajectory.name, t, margins, conds, float(t_min_N), float(t_max_N))

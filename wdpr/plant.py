@@ -1,0 +1,86 @@
+"""The plant as an object: state, one communication step, outputs, and the whole state as data.
+
+This is what the plant FMU and the simulated PMAC servo core both wrap. All physics is in the
+kernels it calls; this class only keeps the arrays and the clock.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .attitude import omega_to_rate
+from .integrate import integrate_window
+from .kinematics import twist_jacobian, wire_vectors
+from .model import PlantModel
+
+STATE_HEADER = 2  # [time_s, rigid flag] in front of the flat state vector
+
+
+class Plant:
+    """A WDPR plant with rigid or elastic wires, advanced in communication steps."""
+
+    def __init__(self, model: PlantModel, y0: np.ndarray, rest0_m: np.ndarray, rigid: bool, max_substep_s: float):
+        self.model = model
+        self.rigid = bool(rigid)
+        self.max_substep_s = float(max_substep_s)
+        self.n_wires = model.frame_points_m.shape[0]
+        self.y = np.array(y0, dtype=np.float64)
+        self.rest0_m = np.array(rest0_m, dtype=np.float64)
+        self.time_s = 0.0
+        self.tension_N = np.zeros(self.n_wires)
+        self._tau = np.zeros(self.n_wires)
+        self._w_ext = np.zeros(6)
+        self._dy = np.zeros_like(self.y)
+
+    def step(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray) -> None:
+        """Advance by dt_s with torques and external wrench held constant."""
+        self._tau[:] = tau_N_m
+        self._w_ext[:] = w_ext
+        integrate_window(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
+                         dt_s, self.max_substep_s, self.tension_N)
+        self.time_s += dt_s
+
+    # outputs -------------------------------------------------------------------------------
+    @property
+    def pose(self) -> np.ndarray:
+        return self.y[:6].copy()
+
+    def pose_rate(self) -> np.ndarray:
+        dX = np.empty(6)
+        dX[:3] = self.y[6:9]
+        omega_to_rate(self.y[4], self.y[5], self.y[9:12], dX[3:])
+        return dX
+
+    def wire_lengths_m(self) -> np.ndarray:
+        return wire_vectors(self.model.frame_points_m, self.model.platform_points_m, self.y[:6])[2]
+
+    def motor_angles_rad(self) -> np.ndarray:
+        if self.rigid:
+            return (self.rest0_m - self.wire_lengths_m()) / self.model.mu_m_per_rad
+        return self.y[12:12 + self.n_wires].copy()
+
+    def motor_speeds_rad_per_s(self) -> np.ndarray:
+        if self.rigid:
+            r, u, _ = wire_vectors(self.model.frame_points_m, self.model.platform_points_m, self.y[:6])
+            return -(twist_jacobian(r, u) @ self.y[6:12]) / self.model.mu_m_per_rad
+        return self.y[12 + self.n_wires:].copy()
+
+    def n_slack_or_negative(self) -> int:
+        """Elastic: wires at zero tension (slack). Rigid: wires whose tension is negative."""
+        return int(np.sum(self.tension_N < 0.0)) if self.rigid else int(np.sum(self.tension_N <= 0.0))
+
+    # the whole state ----------------------------------------------------------------------
+    def get_state(self) -> np.ndarray:
+        """Everything that determines the future: clock, model kind, state, rest lengths, inputs."""
+        return np.concatenate(([self.time_s, float(self.rigid)], self.y, self.rest0_m, self.tension_N,
+                               self._tau, self._w_ext))
+
+    def set_state(self, state: np.ndarray) -> None:
+        state = np.asarray(state, dtype=np.float64)
+        expected = STATE_HEADER + self.y.size + 3 * self.n_wires + 6
+        if state.shape != (expected,) or bool(state[1]) != self.rigid:
+            raise ValueError(f"state of shape {state.shape} (rigid={bool(state[1]) if state.size > 1 else '?'}) "
+                             f"does not fit this plant: expected ({expected},), rigid={self.rigid}")
+        self.time_s = float(state[0])
+        parts = np.split(state[STATE_HEADER:], np.cumsum([self.y.size, self.n_wires, self.n_wires, self.n_wires]))
+        self.y[:], self.rest0_m[:], self.tension_N[:], self._tau[:], self._w_ext[:] = parts

@@ -1,0 +1,164 @@
+"""Tension distribution: which wire tensions T produce the wrench w = S T.
+
+An 8-wire, 6-DOF robot has redundancy r = 2: every solution is T = T_p + N lam, with T_p the
+minimum-norm solution S^+ w and N (m x 2) an orthonormal basis of the null space of S.
+
+* ``min_norm_tensions``: the paper's pseudo-inverse distribution (eq. 15), no bounds.
+* ``bounded_tensions``: the T closest to T_ref with T_min <= T <= T_max. With r = 2 the bounds
+  are 2m half-planes in the lam plane, the feasible set is a convex polygon, and the QP
+  min |T - T_ref|^2 = |lam - lam*|^2 + const is solved exactly: the optimum is lam* itself, its
+  projection on one edge line, or a vertex (two lines), whichever is feasible and closest.
+* ``tension_margin``: the LP  max t  s.t.  T_min + t <= T_p + N lam <= T_max - t.  t > 0 means
+  strictly feasible; t < 0 is how many newtons the bounds lack. Its optimum is a vertex of three
+  active constraints in (lam, t), found by enumeration.
+
+All three are exact (no iteration, no tolerance beyond round-off) and compile with numba.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import kernel
+
+REDUNDANCY = 2
+RANK_TOLERANCE = 1e-10  # smallest singular value / largest below which S is rank deficient
+FEASIBILITY_TOLERANCE_N = 1e-9
+
+
+@kernel
+def null_space_split(S: np.ndarray, w: np.ndarray):
+    """(T_p, N, sigma_ratio): minimum-norm solution, null-space basis (m, m-6), s_min / s_max."""
+    U, s, Vt = np.linalg.svd(S)
+    k = S.shape[0]
+    Tp = np.ascontiguousarray(Vt[:k].T) @ ((U.T @ w) / s)
+    N = np.ascontiguousarray(Vt[k:].T)
+    return Tp, N, s[k - 1] / s[0]
+
+
+@kernel
+def min_norm_tensions(S: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """T = S^+ w (may be negative)."""
+    return null_space_split(S, w)[0]
+
+
+@kernel
+def _constraint_rows(Tp, N, t_min, t_max):
+    """Rows g . [lam1, lam2, t] <= h of the margin LP (2m rows)."""
+    m = Tp.shape[0]
+    g = np.empty((2 * m, 3))
+    h = np.empty(2 * m)
+    for i in range(m):
+        g[2 * i, 0] = -N[i, 0]
+        g[2 * i, 1] = -N[i, 1]
+        g[2 * i, 2] = 1.0
+        h[2 * i] = Tp[i] - t_min
+        g[2 * i + 1, 0] = N[i, 0]
+        g[2 * i + 1, 1] = N[i, 1]
+        g[2 * i + 1, 2] = 1.0
+        h[2 * i + 1] = t_max - Tp[i]
+    return g, h
+
+
+@kernel
+def _margin_from_split(Tp, N, t_min, t_max):
+    g, h = _constraint_rows(Tp, N, t_min, t_max)
+    n = g.shape[0]
+    best_t = -np.inf
+    best = np.zeros(2)
+    tol = FEASIBILITY_TOLERANCE_N * max(1.0, abs(t_max))
+    for a in range(n):
+        for b in range(a + 1, n):
+            for c in range(b + 1, n):
+                A = np.empty((3, 3))
+                A[0] = g[a]
+                A[1] = g[b]
+                A[2] = g[c]
+                det = np.linalg.det(A)
+                if abs(det) < 1e-12:
+                    continue
+                z = np.linalg.solve(A, np.array([h[a], h[b], h[c]]))
+                if z[2] <= best_t:
+                    continue
+                ok = True
+                for k in range(n):
+                    if g[k, 0] * z[0] + g[k, 1] * z[1] + g[k, 2] * z[2] > h[k] + tol:
+                        ok = False
+                        break
+                if ok:
+                    best_t = z[2]
+                    best[0] = z[0]
+                    best[1] = z[1]
+    return best_t, Tp + N @ best
+
+
+@kernel
+def tension_margin(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float):
+    """(margin_N, T): the best achievable margin to the bounds and the tensions that reach it."""
+    Tp, N, _ = null_space_split(S, w)
+    return _margin_from_split(Tp, N, t_min, t_max)
+
+
+@kernel
+def _is_feasible(Tp, N, lam0, lam1, t_min, t_max, tol) -> bool:
+    for i in range(Tp.shape[0]):
+        Ti = Tp[i] + N[i, 0] * lam0 + N[i, 1] * lam1
+        if Ti < t_min - tol or Ti > t_max + tol:
+            return False
+    return True
+
+
+@kernel
+def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t_ref: float):
+    """(T, feasible, margin_N): T closest to t_ref within [t_min, t_max] with S T = w.
+
+    When no such T exists, T is the max-margin solution (it violates the bounds by -margin_N
+    at most) and feasible is False.
+    """
+    Tp, N, _ = null_space_split(S, w)
+    m = Tp.shape[0]
+    lam_star = N.T @ (np.full(m, t_ref) - Tp)
+    tol = FEASIBILITY_TOLERANCE_N * max(1.0, abs(t_max))
+    margin, T_margin = _margin_from_split(Tp, N, t_min, t_max)
+    if margin < -tol:
+        return T_margin, False, margin
+    if _is_feasible(Tp, N, lam_star[0], lam_star[1], t_min, t_max, tol):
+        return Tp + N @ lam_star, True, margin
+    # Edge lines: N_i . lam = bound - Tp_i for each wire and each bound.
+    n_lines = 2 * m
+    nrm = np.empty((n_lines, 2))
+    off = np.empty(n_lines)
+    for i in range(m):
+        for j in range(2):
+            nrm[2 * i + j, 0] = N[i, 0]
+            nrm[2 * i + j, 1] = N[i, 1]
+            off[2 * i + j] = (t_min if j == 0 else t_max) - Tp[i]
+    best_d = np.inf
+    best = np.zeros(2)
+    for a in range(n_lines):
+        nn = nrm[a, 0] ** 2 + nrm[a, 1] ** 2
+        if nn < 1e-24:
+            continue
+        step = (off[a] - nrm[a, 0] * lam_star[0] - nrm[a, 1] * lam_star[1]) / nn
+        l0 = lam_star[0] + step * nrm[a, 0]
+        l1 = lam_star[1] + step * nrm[a, 1]
+        d = (l0 - lam_star[0]) ** 2 + (l1 - lam_star[1]) ** 2
+        if d < best_d and _is_feasible(Tp, N, l0, l1, t_min, t_max, tol):
+            best_d = d
+            best[0] = l0
+            best[1] = l1
+    for a in range(n_lines):
+        for b in range(a + 1, n_lines):
+            det = nrm[a, 0] * nrm[b, 1] - nrm[a, 1] * nrm[b, 0]
+            if abs(det) < 1e-14:
+                continue
+            l0 = (off[a] * nrm[b, 1] - nrm[a, 1] * off[b]) / det
+            l1 = (nrm[a, 0] * off[b] - off[a] * nrm[b, 0]) / det
+            d = (l0 - lam_star[0]) ** 2 + (l1 - lam_star[1]) ** 2
+            if d < best_d and _is_feasible(Tp, N, l0, l1, t_min, t_max, tol):
+                best_d = d
+                best[0] = l0
+                best[1] = l1
+    if best_d == np.inf:  # round-off at a degenerate polygon: fall back to the margin solution
+        return T_margin, margin >= -tol, margin
+    return Tp + N @ best, True, margin

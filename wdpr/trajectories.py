@@ -1,0 +1,65 @@
+"""Desired trajectories with analytic first and second derivatives.
+
+* ``paper-6dof``, eq. (36) as ERRATA.md reads it (metres, radians, roll-pitch-yaw):
+  Xd = [a sin t, a sin t, a sin t - 0.582, b sin t, b sin t, b sin t], a = 0.2 m, b = pi/6 rad.
+* ``prototype-1dof``, section 6: Xd = [a sin t, 0, -0.582, 0, 0, 0].
+
+The amplitudes are parameters so that a feasibility study can shrink them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+NOMINAL_POSE = np.array([0.0, 0.0, -0.582, 0.0, 0.0, 0.0])  # paper, eq. (36) and section 6
+PAPER_TRANSLATION_AMPLITUDE_M = 0.2
+PAPER_ATTITUDE_AMPLITUDE_RAD = math.pi / 6
+ANGULAR_FREQUENCY_RAD_PER_S = 1.0
+
+
+@dataclass(frozen=True)
+class SineTrajectory:
+    """Xd(t) = centre + amplitude * sin(omega t), per axis."""
+
+    name: str
+    centre: np.ndarray  # (6,)
+    amplitude: np.ndarray  # (6,) m and rad
+    omega_rad_per_s: float = ANGULAR_FREQUENCY_RAD_PER_S
+
+    @property
+    def period_s(self) -> float:
+        return 2.0 * math.pi / self.omega_rad_per_s
+
+    def evaluate(self, t_s: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Xd, Xd', Xd''), each of shape (6,) for scalar t or (n, 6) for an array of n times."""
+        t = np.asarray(t_s, dtype=np.float64)
+        w = self.omega_rad_per_s
+        s = np.sin(w * t)[..., None]
+        c = np.cos(w * t)[..., None]
+        return self.centre + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
+
+
+def paper_6dof(
+    translation_amplitude_m: float = PAPER_TRANSLATION_AMPLITUDE_M,
+    attitude_amplitude_rad: float = PAPER_ATTITUDE_AMPLITUDE_RAD,
+) -> SineTrajectory:
+    a, b = translation_amplitude_m, attitude_amplitude_rad
+    return SineTrajectory("paper-6dof", NOMINAL_POSE.copy(), np.array([a, a, a, b, b, b]))
+
+
+def prototype_1dof(translation_amplitude_m: float = PAPER_TRANSLATION_AMPLITUDE_M) -> SineTrajectory:
+    return SineTrajectory("prototype-1dof", NOMINAL_POSE.copy(), np.array([translation_amplitude_m, 0, 0, 0, 0, 0]))
+
+
+TRAJECTORIES = {"paper-6dof": paper_6dof, "prototype-1dof": prototype_1dof}
+
+
+def trajectory_by_name(name: str, **amplitudes: float) -> SineTrajectory:
+    from .errors import ParameterError
+
+    if name not in TRAJECTORIES:
+        raise ParameterError([f"trajectory {name!r} is unknown; available: {sorted(TRAJECTORIES)}"])
+    return TRAJECTORIES[name](**amplitudes)
