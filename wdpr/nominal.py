@@ -36,11 +36,13 @@ def nominal_model(pose: np.ndarray, dpose: np.ndarray, model):
     M6 = spatial_inertia(R, model)
     m0 = (model.motor_inertia_kg_m2 / mu**2)[:, None]
     d0 = (model.motor_damping_N_m_s_per_rad / mu**2)[:, None]
-    M_X = G.T @ M6 @ G + J.T @ (m0 * J)
-    B_X = G.T @ M6 @ Gd + J.T @ (m0 * Jd) + J.T @ (d0 * J)
+    GT = np.ascontiguousarray(G.T)
+    JT = np.ascontiguousarray(J.T)
+    M_X = GT @ M6 @ G + JT @ (m0 * J)
+    B_X = GT @ M6 @ Gd + JT @ (m0 * Jd) + JT @ (d0 * J)
     omega = rate_to_omega(pose[4], pose[5]) @ dpose[3:]
     n6 = np.zeros(6)
-    n6[3:] = np.cross(omega, M6[3:, 3:] @ omega)
+    n6[3:] = np.cross(omega, np.ascontiguousarray(M6[3:, 3:]) @ omega)
     w_g = np.zeros(6)
     w_g[2] = -model.mass_kg * model.gravity_m_per_s2
-    return -mu * M_X, -mu * B_X, -mu * (G.T @ n6), -mu * (G.T @ w_g)
+    return -mu * M_X, -mu * B_X, -mu * (GT @ n6), -mu * (GT @ w_g)
