@@ -84,3 +84,35 @@ def trajectory_feasibility(
     margins, conds = _margins(model, np.ascontiguousarray(X), np.ascontiguousarray(dX),
                               np.ascontiguousarray(ddX), float(t_min_N), float(t_max_N))
     return FeasibilityReport(trajectory.name, t, margins, conds, float(t_min_N), float(t_max_N))
+
+
+def fully_feasible_attitude_ranges_rad(
+    model: PlantModel,
+    t_min_N: float,
+    t_max_N: float,
+    step_rad: float = np.deg2rad(1.0),
+    max_rad: float = np.deg2rad(60.0),
+    samples: int = DEFAULT_SAMPLES_PER_PERIOD,
+) -> list[tuple[float, float]]:
+    """Intervals [lo, hi] of the attitude amplitude b of eq. (36) (translation 0.2 m) on which
+    the trajectory is 100 % feasible, scanned over 0, step, ..., max_rad.
+
+    A scan, not a bisection: eq. (36) moves attitude and position together, so feasibility is
+    not monotonic in b (a tilt can help the wires hold a displaced platform).
+    """
+    from .trajectories import paper_6dof
+
+    ranges: list[tuple[float, float]] = []
+    start = None
+    amplitudes = np.arange(0.0, max_rad + 0.5 * step_rad, step_rad)
+    for b in amplitudes:
+        ok = trajectory_feasibility(model, paper_6dof(attitude_amplitude_rad=float(b)), t_min_N, t_max_N,
+                                    samples).feasible_share == 1.0
+        if ok and start is None:
+            start = float(b)
+        if not ok and start is not None:
+            ranges.append((start, float(b - step_rad)))
+            start = None
+    if start is not None:
+        ranges.append((start, float(amplitudes[-1])))
+    return ranges

@@ -1,0 +1,30 @@
+"""The ``wdpr-cosim`` command: one entry point, one subcommand per job."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import feasibility_command
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="wdpr-cosim", description="FMI co-simulation of a wire-driven parallel robot")
+    sub = parser.add_subparsers(dest="command", required=True)
+    feasibility_command.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from wdpr.errors import WdprError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except WdprError as exc:
+        print(f"wdpr-cosim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

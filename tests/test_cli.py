@@ -1,0 +1,43 @@
+import subprocess
+import sys
+
+import pytest
+
+from orchestrator.cli import main
+from wdpr.feasibility import trajectory_feasibility
+from wdpr.geometry import load_geometry
+from wdpr.model import build_model
+from wdpr.params import load_physical_params, with_overrides
+from wdpr.trajectories import prototype_1dof
+
+
+def test_feasibility_command_prints_the_share_the_core_computes(capsys):
+    assert main(["feasibility", "--geometry", "table1", "--trajectory", "prototype-1dof", "--mass", "5"]) == 0
+    out = capsys.readouterr().out
+    params = with_overrides(load_physical_params(), {"end_effector.mass_kg": 5.0})
+    report = trajectory_feasibility(build_model(load_geometry("table1"), params), prototype_1dof(), 5.0, 500.0)
+    assert f"{100 * report.feasible_share:.1f}%" in out
+    assert f"{report.min_margin_N:.2f} N" in out
+    assert "mass 5 kg, 5 N <= T <= 500 N" in out
+
+
+def test_feasibility_command_rejects_bad_mass_with_a_message_naming_it(capsys):
+    assert main(["feasibility", "--mass", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert "end_effector.mass_kg = -1.0 is out of range; allowed (0, 1000] kg" in err
+
+
+def test_feasibility_command_rejects_inverted_tension_bounds(capsys):
+    assert main(["feasibility", "--geometry", "feasible", "--t-min", "50", "--t-max", "10"]) == 2
+    assert "tension bounds [50.0, 10.0] N must satisfy 0 <= T_min < T_max" in capsys.readouterr().err
+
+
+def test_console_script_is_installed_and_shows_help():
+    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "feasibility", "--help"],
+                            capture_output=True, text=True, check=True)
+    assert "--trajectory" in result.stdout
+
+
+def test_unknown_geometry_is_refused_by_the_parser():
+    with pytest.raises(SystemExit):
+        main(["feasibility", "--geometry", "nope"])
