@@ -64,9 +64,10 @@ class EnvironmentParams:
 
 @dataclass(frozen=True)
 class IntegrationParams:
-    """Fixed-step RK4 sub-step of the elastic model (see wdpr.dynamics_elastic)."""
+    """Largest fixed RK4 sub-steps of the elastic and rigid models (see wdpr.integrate)."""
 
     elastic_substep_s: float = _p(0.0, 0.01, "s", low_open=True)
+    rigid_substep_s: float = _p(0.0, 0.01, "s", low_open=True)
 
 
 @dataclass(frozen=True)

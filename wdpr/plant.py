@@ -9,9 +9,29 @@ from __future__ import annotations
 import numpy as np
 
 from .attitude import omega_to_rate
-from .integrate import integrate_window
+from .integrate import integrate_window, rhs
+from .jit import kernel
 from .kinematics import twist_jacobian, wire_vectors
 from .model import PlantModel
+
+
+
+@kernel
+def plant_outputs(y, rest0, model, rigid, T, out) -> None:
+    """Fill ``out`` = [X (6), X' (6), theta (m), theta' (m), T (m), L (m)] from the state."""
+    m = rest0.shape[0]
+    r, u, L = wire_vectors(model.frame_points_m, model.platform_points_m, y[:6])
+    out[:6] = y[:6]
+    out[6:9] = y[6:9]
+    omega_to_rate(y[4], y[5], y[9:12], out[9:12])
+    if rigid:
+        dL = twist_jacobian(r, u) @ y[6:12]
+        out[12:12 + m] = (rest0 - L) / model.mu_m_per_rad
+        out[12 + m:12 + 2 * m] = -dL / model.mu_m_per_rad
+    else:
+        out[12:12 + 2 * m] = y[12:12 + 2 * m]
+    out[12 + 2 * m:12 + 3 * m] = T
+    out[12 + 3 * m:12 + 4 * m] = L
 
 STATE_HEADER = 2  # [time_s, rigid flag] in front of the flat state vector
 
@@ -31,6 +51,18 @@ class Plant:
         self._tau = np.zeros(self.n_wires)
         self._w_ext = np.zeros(6)
         self._dy = np.zeros_like(self.y)
+        self.refresh_tensions()
+
+    def refresh_tensions(self) -> None:
+        """Tensions at the present state and inputs (a step leaves them up to date too)."""
+        rhs(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid, self._dy, self.tension_N,
+            np.zeros(6), np.zeros((3, 3)))
+
+    def set_inputs(self, tau_N_m: np.ndarray, w_ext: np.ndarray) -> None:
+        """Hold these torques and wrench; tensions are refreshed (for the rigid model they depend on tau)."""
+        self._tau[:] = tau_N_m
+        self._w_ext[:] = w_ext
+        self.refresh_tensions()
 
     def step(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray) -> None:
         """Advance by dt_s with torques and external wrench held constant."""
@@ -68,6 +100,10 @@ class Plant:
     def n_slack_or_negative(self) -> int:
         """Elastic: wires at zero tension (slack). Rigid: wires whose tension is negative."""
         return int(np.sum(self.tension_N < 0.0)) if self.rigid else int(np.sum(self.tension_N <= 0.0))
+
+    def write_outputs(self, out: np.ndarray) -> None:
+        """All outputs in one call, in the order of :func:`plant_outputs`."""
+        plant_outputs(self.y, self.rest0_m, self.model, self.rigid, self.tension_N, out)
 
     # the whole state ----------------------------------------------------------------------
     def get_state(self) -> np.ndarray:

@@ -10,7 +10,7 @@ def test_every_packaged_parameter_names_its_source(params):
     import dataclasses
 
     n_fields = sum(len(dataclasses.fields(getattr(params, f.name))) for f in dataclasses.fields(params) if f.name != "sources")
-    assert len(params.sources) == n_fields == 17
+    assert len(params.sources) == n_fields == 18
     assert all(s.strip() for s in params.sources.values())
 
 

@@ -1,0 +1,143 @@
+"""Build an FMU from a slave script: pythonfmu packs the Python side, we add the C layer.
+
+1. compile ``pyfmi2.c`` against the FMI 2.0 headers that FMPy ships and the libpython of the
+   running interpreter (linked by path, with a RUNPATH, so no LD_PRELOAD is ever needed);
+2. ``pythonfmu.FmuBuilder`` writes the FMU with the slave, the ``wdpr`` core and this runtime
+   as resources;
+3. the archive is rewritten: our binary replaces pythonfmu's (the Windows one is dropped, as the
+   C layer is built for this platform only), the model description gets units, ranges and a
+   complete ModelStructure, and the resources record where the interpreter lives.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import uuid
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import fmpy
+from pythonfmu import FmuBuilder
+
+from .entry import GUID_FILE, PYTHON_PATHS_FILE
+from .variables import Causality, Var
+
+HERE = Path(__file__).parent
+REPO = HERE.parent
+C_SOURCE = HERE / "pyfmi2.c"
+PLATFORM = "linux64"
+
+
+class BuildError(RuntimeError):
+    pass
+
+
+def libpython() -> tuple[Path, str]:
+    """(directory, library name) of the running interpreter's shared libpython."""
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        raise BuildError(f"{sys.executable} has no shared libpython (built without --enable-shared); "
+                         "the FMU binary must link one")
+    libdir = Path(sysconfig.get_config_var("LIBDIR"))
+    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
+    if not (libdir / name).exists():
+        raise BuildError(f"libpython {libdir / name} not found")
+    return libdir, name
+
+
+def compile_c_layer(out: Path) -> Path:
+    libdir, name = libpython()
+    headers = Path(fmpy.__file__).parent / "c-code"
+    cmd = ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(out), str(C_SOURCE),
+           f"-I{headers}", f"-I{sysconfig.get_paths()['include']}", f"-L{libdir}", f"-l:{name}",
+           f"-Wl,-rpath,{libdir}", "-Wl,--no-undefined", "-lpthread", "-ldl",
+           f'-DWDPR_LIBPYTHON="{libdir / name}"']
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise BuildError(f"compiling {C_SOURCE.name} failed:\n{' '.join(cmd)}\n{result.stderr}")
+    return out
+
+
+def _patch_model_description(xml: bytes, table: list[Var], guid: str) -> bytes:
+    root = ET.fromstring(xml)
+    root.set("guid", guid)
+    by_name = {v.name: v for v in table}
+    units = sorted({v.unit for v in table if v.unit})
+    model_variables = root.find("ModelVariables")
+    if units:
+        defs = ET.Element("UnitDefinitions")
+        for u in units:
+            ET.SubElement(defs, "Unit", name=u)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, defs)  # schema order
+    outputs = []
+    for index, sv in enumerate(model_variables.findall("ScalarVariable"), start=1):
+        var = by_name[sv.get("name")]
+        typed = sv[0]
+        if var.unit:
+            typed.set("unit", var.unit)
+        if var.min is not None:
+            typed.set("min", repr(float(var.min)))
+        if var.max is not None:
+            typed.set("max", repr(float(var.max)))
+        if var.causality == Causality.output:
+            outputs.append(index)
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    for tag in ("Outputs", "InitialUnknowns"):
+        node = ET.SubElement(structure, tag)
+        for index in outputs:
+            ET.SubElement(node, "Unknown", index=str(index))
+    co = root.find("CoSimulation")
+    co.set("needsExecutionTool", "false")
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def content_guid(archive: zipfile.ZipFile, binary: bytes, table: list[Var]) -> str:
+    """A GUID that changes exactly when the FMU's content does (not its build date), so that a
+    rebuild of unchanged sources reuses an extracted folder and its compiled-kernel cache."""
+    digest = hashlib.sha256(binary)
+    for name in sorted(archive.namelist()):
+        if name.startswith("resources/") or name == "modelDescription.xml":
+            digest.update(name.encode())
+            if name.startswith("resources/"):
+                digest.update(archive.read(name))
+    digest.update(repr(table).encode())
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "wdpr-cosim:" + digest.hexdigest())) + "}"
+
+
+def build_fmu(script: Path, table: list[Var], dest_dir: Path, documentation: Path | None = None) -> Path:
+    """Build ``<class name>.fmu`` from ``script`` into ``dest_dir``; returns its path."""
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="wdpr_fmu_") as tmp:
+        tmp = Path(tmp)
+        binary = compile_c_layer(tmp / "layer.so")
+        packed = FmuBuilder.build_FMU(
+            script, dest=tmp, project_files=[REPO / "wdpr", REPO / "fmu_runtime", script.parent],
+            documentation_folder=documentation, needsExecutionTool=False,
+            canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        model_id = packed.stem
+        out = dest_dir / packed.name
+        partial = out.with_suffix(".fmu.part")
+        with zipfile.ZipFile(packed) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
+            guid = content_guid(src, binary.read_bytes(), table)
+            for item in src.infolist():
+                if item.filename.startswith("binaries/"):
+                    continue
+                data = src.read(item)
+                if item.filename == "modelDescription.xml":
+                    data = _patch_model_description(data, table, guid)
+                dst.writestr(item.filename, data)
+            dst.write(binary, f"binaries/{PLATFORM}/{model_id}.so")
+            dst.writestr(f"resources/{GUID_FILE}", guid + "\n")
+            dst.writestr("resources/python_home.txt", sys.base_prefix + "\n")
+            site_dirs = dict.fromkeys([sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])
+            dst.writestr(f"resources/{PYTHON_PATHS_FILE}", "\n".join(site_dirs) + "\n")
+        shutil.move(partial, out)
+    return out

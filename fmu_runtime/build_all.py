@@ -1,0 +1,31 @@
+"""Build every FMU of the project into a folder (default dist/): ``python -m fmu_runtime.build_all``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .build import REPO, build_fmu
+
+
+def catalog():
+    """(slave script, variable table, documentation folder) of each FMU."""
+    from plant_fmu.variables import VARIABLES as PLANT
+
+    return [(REPO / "plant_fmu" / "WDPRPlant.py", PLANT, REPO / "plant_fmu" / "documentation")]
+
+
+def build_all(dest: Path) -> list[Path]:
+    return [build_fmu(script, table, dest, docs if docs.exists() else None) for script, table, docs in catalog()]
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--dest", type=Path, default=REPO / "dist")
+    args = parser.parse_args(argv)
+    for path in build_all(args.dest):
+        print(f"built {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,307 @@
+"""A table-driven FMI 2.0 co-simulation slave on top of pythonfmu's ``Fmi2Slave``.
+
+Subclasses give ``VARIABLES`` (a list of :class:`Var`) and implement four hooks:
+``initialize()`` (parameters are final: build the model), ``step(t, h)`` (advance),
+``model_state()`` / ``load_model_state(arrays)`` (everything beyond the variable values that the
+future depends on). This base class owns the values, the checks and the call sequence, so that
+a slave is only the glue between the table and the ``wdpr`` core.
+
+Values live in one numpy array per FMI type, indexed by a dense position; value references are
+the table positions. The C layer (pyfmi2.c) calls the methods below and turns
+:class:`FmiCallError` into fmi2Error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from enum import Enum
+from typing import Any, ClassVar, Sequence
+
+import numpy as np
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+from .errors import FmiCallError
+from .variables import Causality, Var, VarType
+
+TIME_TOLERANCE_S = 1e-9  # currentCommunicationPoint may differ from the FMU's time by this much
+
+
+class Phase(str, Enum):
+    instantiated = "instantiated"
+    initialization = "initialization mode"
+    stepping = "step complete"
+    terminated = "terminated"
+
+
+_PY_VAR = {VarType.real: Real, VarType.integer: Integer, VarType.boolean: Boolean, VarType.string: String}
+_CAUSALITY = {Causality.parameter: Fmi2Causality.parameter, Causality.input: Fmi2Causality.input,
+              Causality.output: Fmi2Causality.output}
+_NUMPY = {VarType.real: np.float64, VarType.integer: np.int64, VarType.boolean: np.bool_}
+
+
+class ArraySlave(Fmi2Slave):
+    VARIABLES: ClassVar[list[Var]] = []
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.table = list(self.VARIABLES)
+        self.position: dict[str, int] = {v.name: vr for vr, v in enumerate(self.table)}
+        self._dense: list[tuple[VarType, int]] = []
+        counts = {t: 0 for t in VarType}
+        for v in self.table:
+            self._dense.append((v.type, counts[v.type]))
+            counts[v.type] += 1
+        self.values: dict[VarType, Any] = {
+            t: (np.zeros(counts[t], dtype=_NUMPY[t]) if t in _NUMPY else [""] * counts[t]) for t in VarType}
+        self._start_values()
+        self.phase = Phase.instantiated
+        self.time_s = 0.0
+        self._plans: dict[int, tuple] = {}
+        for vr, v in enumerate(self.table):
+            kind, i = self._dense[vr]
+            variability = Fmi2Variability.fixed if v.causality == Causality.parameter else (
+                Fmi2Variability.continuous if v.type == VarType.real else Fmi2Variability.discrete)
+            initial = Fmi2Initial.exact if v.causality == Causality.parameter else None
+            self.register_variable(_PY_VAR[kind](v.name, causality=_CAUSALITY[v.causality], variability=variability,
+                                                 initial=initial, description=v.description or None,
+                                                 getter=self._getter(kind, i), setter=lambda _v: None), nested=False)
+
+    def to_xml(self, model_options: dict | None = None):
+        """pythonfmu reads start values through get_*; allow that while describing the model."""
+        saved, self.phase = self.phase, Phase.initialization
+        try:
+            return super().to_xml(model_options or {})
+        finally:
+            self.phase = saved
+
+    # ---- helpers for subclasses -----------------------------------------------------------
+    def view(self, prefix: str) -> np.ndarray:
+        """The slice of Real values of ``prefix[1..n]`` (a writable numpy view)."""
+        first = self._dense[self.position[f"{prefix}[1]"]][1]
+        n = sum(1 for v in self.table if v.name.startswith(f"{prefix}["))
+        return self.values[VarType.real][first:first + n]
+
+    def value(self, name: str) -> Any:
+        kind, i = self._dense[self.position[name]]
+        return self.values[kind][i]
+
+    def set_output(self, name: str, value: Any) -> None:
+        kind, i = self._dense[self.position[name]]
+        self.values[kind][i] = value
+
+    def warn(self, message: str) -> None:
+        self.log(message, Fmi2Status.warning)
+
+    # ---- hooks ----------------------------------------------------------------------------
+    def initialize(self) -> None:
+        raise NotImplementedError
+
+    def step(self, t: float, h: float) -> None:
+        raise NotImplementedError
+
+    def model_state(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
+        pass
+
+    # ---- FMI calls, in the order an importer makes them -----------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None):
+        self._require(Phase.instantiated, "fmi2SetupExperiment")
+        if not math.isfinite(start_time):
+            raise FmiCallError(f"fmi2SetupExperiment: startTime = {start_time} is not finite")
+        self.time_s = float(start_time)
+
+    def enter_initialization_mode(self):
+        self._require(Phase.instantiated, "fmi2EnterInitializationMode")
+        self.phase = Phase.initialization
+
+    def exit_initialization_mode(self):
+        self._require(Phase.initialization, "fmi2ExitInitializationMode")
+        self.initialize()
+        self.phase = Phase.stepping
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        self._require(Phase.stepping, "fmi2DoStep")
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            raise FmiCallError(f"fmi2DoStep: communicationStepSize = {step_size} must be finite and > 0")
+        if not math.isfinite(current_time) or abs(current_time - self.time_s) > TIME_TOLERANCE_S * max(1.0, abs(self.time_s)):
+            raise FmiCallError(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} does not match the "
+                               f"FMU's time {self.time_s!r} (tolerance {TIME_TOLERANCE_S:g} s)")
+        self.step(self.time_s, float(step_size))
+        self.time_s += float(step_size)
+        return True
+
+    def terminate(self):
+        self._require((Phase.stepping, Phase.initialization), "fmi2Terminate")
+        self.phase = Phase.terminated
+
+    def reset(self):
+        """fmi2Reset: back to the state after fmi2Instantiate, start values included."""
+        self.__init__(instance_name=self.instance_name, resources=self.resources)
+
+    # ---- get / set ------------------------------------------------------------------------
+    def _lookup(self, vr: int, kind: VarType, function: str) -> int:
+        if not isinstance(vr, int) or not 0 <= vr < len(self.table):
+            raise FmiCallError(f"{function}: value reference {vr} is not a variable of {self.modelName} "
+                               f"(valid 0..{len(self.table) - 1})")
+        actual, i = self._dense[vr]
+        if actual != kind:
+            raise FmiCallError(f"{function}: {self.table[vr].name} (value reference {vr}) is {actual.value}, "
+                               f"not {kind.value}")
+        return i
+
+    def _get(self, vrs: Sequence[int], kind: VarType) -> list:
+        if self.phase == Phase.instantiated:
+            raise FmiCallError(f"fmi2Get{kind.value}: not allowed before fmi2EnterInitializationMode")
+        store = self.values[kind]
+        return [store[self._lookup(vr, kind, f"fmi2Get{kind.value}")] for vr in vrs] if kind == VarType.string \
+            else store[[self._lookup(vr, kind, f"fmi2Get{kind.value}") for vr in vrs]].tolist()
+
+    def _set(self, vrs: Sequence[int], values: Sequence[Any], kind: VarType) -> None:
+        function = f"fmi2Set{kind.value}"
+        checked = []
+        for vr, value in zip(vrs, values):  # check all first: a rejected call changes nothing
+            i = self._lookup(vr, kind, function)
+            var = self.table[vr]
+            if var.causality == Causality.output:
+                raise FmiCallError(f"{function}: {var.name} is an output and cannot be set")
+            if var.causality == Causality.parameter and self.phase not in (Phase.instantiated, Phase.initialization):
+                raise FmiCallError(f"{function}: {var.name} is a fixed parameter, settable only before "
+                                   f"fmi2ExitInitializationMode (now: {self.phase.value})")
+            if self.phase == Phase.terminated:
+                raise FmiCallError(f"{function}: not allowed after fmi2Terminate")
+            checked.append((i, self._check_value(var, value, function)))
+        for i, value in checked:
+            self.values[kind][i] = value
+
+    @staticmethod
+    def _check_value(var: Var, value: Any, function: str) -> Any:
+        if var.type == VarType.string:
+            return str(value)
+        if var.type == VarType.real:
+            value = float(value)
+            if not math.isfinite(value):
+                raise FmiCallError(f"{function}: {var.name} = {value} is not finite")
+        low = -math.inf if var.min is None else var.min
+        high = math.inf if var.max is None else var.max
+        if not low <= value <= high:
+            unit = f" {var.unit}" if var.unit else ""
+            raise FmiCallError(f"{function}: {var.name} = {value!r} is out of range; allowed [{low:g}, {high:g}]{unit}")
+        return value
+
+    def get_real(self, vrs):
+        plan = self._plan(vrs)
+        if plan is not None and self.phase != Phase.instantiated:
+            return self.values[VarType.real][plan[0]].tolist()
+        return self._get(vrs, VarType.real)
+
+    def get_integer(self, vrs):
+        return self._get(vrs, VarType.integer)
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, VarType.boolean)
+
+    def get_string(self, vrs):
+        return self._get(vrs, VarType.string)
+
+    def set_real(self, vrs, values):
+        plan = self._plan(vrs)
+        if plan is not None:
+            index, low, high, allowed = plan
+            x = np.asarray(values, dtype=np.float64)
+            if self.phase in allowed and x.shape == index.shape and np.all(np.isfinite(x) & (x >= low) & (x <= high)):
+                self.values[VarType.real][index] = x
+                return
+        self._set(vrs, values, VarType.real)  # slow path: the same checks, one by one, with messages
+
+    def _plan(self, vrs):
+        """Cached (dense index, low, high, phases that may set) for a list of Real references.
+
+        The C layer passes the same list object for repeated identical calls, so the checks that
+        depend only on the references run once. None when the fast path does not apply.
+        """
+        entry = self._plans.get(id(vrs))
+        if entry is not None and entry[0] is vrs:
+            return entry[1]
+        plan = None
+        if all(isinstance(vr, int) and 0 <= vr < len(self.table) and self._dense[vr][0] == VarType.real for vr in vrs):
+            vars_ = [self.table[vr] for vr in vrs]
+            low = np.array([-math.inf if v.min is None else v.min for v in vars_])
+            high = np.array([math.inf if v.max is None else v.max for v in vars_])
+            causes = {v.causality for v in vars_}
+            allowed = () if Causality.output in causes else (
+                (Phase.instantiated, Phase.initialization) if Causality.parameter in causes
+                else (Phase.instantiated, Phase.initialization, Phase.stepping))
+            plan = (np.array([self._dense[vr][1] for vr in vrs], dtype=np.int64), low, high, allowed)
+        if len(self._plans) > 16:
+            self._plans.clear()
+        self._plans[id(vrs)] = (vrs, plan)
+        return plan
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, VarType.integer)
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, VarType.boolean)
+
+    def set_string(self, vrs, values):
+        self._set(vrs, values, VarType.string)
+
+    # ---- FMU state: every value, the clock, the phase and the model's own arrays ----------
+    def get_fmu_state(self) -> bytes:
+        if self.phase == Phase.instantiated:
+            raise FmiCallError("fmi2GetFMUstate: not allowed before fmi2EnterInitializationMode")
+        arrays = {f"values.{t.value}": self.values[t] for t in _NUMPY}
+        arrays.update({f"model.{k}": np.asarray(v, dtype=np.float64) for k, v in self.model_state().items()})
+        header = {"model": self.modelName, "time_s": self.time_s, "phase": self.phase.value,
+                  "strings": self.values[VarType.string],
+                  "arrays": [[name, str(a.dtype), list(a.shape)] for name, a in arrays.items()]}
+        blob = json.dumps(header).encode()
+        return len(blob).to_bytes(8, "little") + blob + b"".join(np.ascontiguousarray(a).tobytes() for a in arrays.values())
+
+    def set_fmu_state(self, state: bytes) -> None:
+        try:
+            n = int.from_bytes(state[:8], "little")
+            header = json.loads(state[8:8 + n])
+            offset, arrays = 8 + n, {}
+            for name, dtype, shape in header["arrays"]:
+                count = int(np.prod(shape))
+                arrays[name] = np.frombuffer(state, dtype=dtype, count=count, offset=offset).reshape(shape).copy()
+                offset += count * np.dtype(dtype).itemsize
+        except (ValueError, KeyError, TypeError) as exc:
+            raise FmiCallError(f"fmi2SetFMUstate: not a state of this FMU ({exc})") from exc
+        if header.get("model") != self.modelName or offset != len(state):
+            raise FmiCallError(f"fmi2SetFMUstate: state of {header.get('model')!r} ({len(state)} bytes) "
+                               f"does not fit {self.modelName}")
+        for t in _NUMPY:
+            self.values[t][:] = arrays[f"values.{t.value}"]
+        self.values[VarType.string] = list(header["strings"])
+        self.time_s = float(header["time_s"])
+        self.phase = Phase(header["phase"])
+        self.load_model_state({k[6:]: v for k, v in arrays.items() if k.startswith("model.")})
+
+    # ---- plumbing -------------------------------------------------------------------------
+    def drain_log(self) -> list[tuple[int, str, str]]:
+        """Messages queued since the last call, as (status, category, text), for the C layer."""
+        out = [(int(m.status), m.category, m.msg) for m in self.log_queue]
+        self.log_queue.clear()
+        return out
+
+    def _require(self, allowed, function: str) -> None:
+        allowed = allowed if isinstance(allowed, tuple) else (allowed,)
+        if self.phase not in allowed:
+            raise FmiCallError(f"{function}: not allowed in {self.phase.value} (allowed in: "
+                               f"{', '.join(p.value for p in allowed)})")
+
+    def _getter(self, kind: VarType, i: int):
+        return lambda: self.values[kind][i]
+
+    def _start_values(self) -> None:
+        for vr, v in enumerate(self.table):
+            kind, i = self._dense[vr]
+            if v.start is not None:
+                self.values[kind][i] = v.start

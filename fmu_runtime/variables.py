@@ -1,0 +1,41 @@
+"""FMU variables as data: one table per FMU drives registration, storage and checks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+
+class Causality(str, Enum):
+    parameter = "parameter"
+    input = "input"
+    output = "output"
+
+
+class VarType(str, Enum):
+    real = "Real"
+    integer = "Integer"
+    boolean = "Boolean"
+    string = "String"
+
+
+@dataclass(frozen=True)
+class Var:
+    """One scalar FMI variable. ``min``/``max`` bound what an importer may set."""
+
+    name: str
+    causality: Causality
+    type: VarType = VarType.real
+    start: float | int | bool | str | None = None
+    unit: str | None = None
+    description: str = ""
+    min: float | None = None
+    max: float | None = None
+
+
+def vector(name: str, size: int, causality: Causality, start: float | None = 0.0, unit: str | None = None,
+           description: str = "", starts: list[float] | None = None, **kw) -> list[Var]:
+    """``name[1]`` .. ``name[size]`` (FMI structured naming, 1-based as in the paper)."""
+    return [Var(f"{name}[{i + 1}]", causality, start=starts[i] if starts is not None else start, unit=unit,
+                description=f"{description} ({i + 1} of {size})" if description else "", **kw)
+            for i in range(size)]

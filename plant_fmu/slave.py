@@ -1,0 +1,111 @@
+"""WDPRPlant: the wire robot as an FMI 2.0 co-simulation slave. Glue only; physics in wdpr/."""
+
+from __future__ import annotations
+
+import numpy as np
+from pythonfmu.default_experiment import DefaultExperiment
+
+from fmu_runtime.errors import FmiCallError
+from fmu_runtime.slave_base import ArraySlave
+from fmu_runtime.variables import VarType
+from wdpr.equilibrium import static_equilibrium
+from wdpr.errors import WdprError
+from wdpr.geometry import load_geometry
+from wdpr.model import build_model
+from wdpr.params import load_physical_params, with_overrides
+from wdpr.plant import Plant
+
+from .variables import N_WIRES, VARIABLES
+
+WIRE_MODELS = ("elastic", "rigid")
+_OVERRIDES = {  # FMU parameter -> wdpr parameter-file key
+    "mass_kg": "end_effector.mass_kg", "inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
+    "inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2", "inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
+    "motor_inertia_kg_m2": "drive.motor_inertia_kg_m2", "motor_damping_N_m_s_per_rad": "drive.motor_damping_N_m_s_per_rad",
+    "screw_lead_m": "drive.screw_lead_m", "wire_EA_N": "wire.axial_stiffness_EA_N",
+    "wire_damping_N_s_per_m": "wire.damping_N_s_per_m", "gravity_m_per_s2": "environment.gravity_m_per_s2",
+    "elastic_substep_s": "integration.elastic_substep_s", "rigid_substep_s": "integration.rigid_substep_s",
+}
+
+
+class WDPRPlant(ArraySlave):
+    """Motors + ball screws + 8 wires + end effector of the WDPR (see wdpr.dynamics_*)."""
+
+    VARIABLES = VARIABLES
+    description = "6-DOF, 8-wire wire-driven parallel robot: motors, ball screws, wires, end effector"
+    author = "wdpr-cosim"
+    version = "0.1.0"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+
+    def initialize(self) -> None:
+        self.plant, self.tau_hold = self._build()
+        self._slack = np.zeros(N_WIRES, dtype=bool)
+        self._publish()
+
+    def _build(self) -> tuple[Plant, np.ndarray]:
+        wire_model = self.value("wire_model")
+        problems = []
+        if wire_model not in WIRE_MODELS:
+            problems.append(f"wire_model = {wire_model!r} is not one of {WIRE_MODELS}")
+        if self.value("pretension_min_N") >= self.value("pretension_max_N"):
+            problems.append(f"pretension_min_N = {self.value('pretension_min_N')} must be below "
+                            f"pretension_max_N = {self.value('pretension_max_N')}")
+        try:
+            geometry = load_geometry(self.value("geometry"))
+            params = with_overrides(load_physical_params(), {k: float(self.value(n)) for n, k in _OVERRIDES.items()})
+        except WdprError as exc:
+            problems.append(str(exc))
+        if problems:
+            raise FmiCallError("fmi2ExitInitializationMode: " + "; ".join(problems))
+        rigid = wire_model == "rigid"
+        model = build_model(geometry, params)
+        pose0 = self.view("X0").copy()
+        try:
+            eq = static_equilibrium(model, pose0, rigid, self.value("pretension_min_N"), self.value("pretension_max_N"))
+        except WdprError as exc:
+            raise FmiCallError(f"fmi2ExitInitializationMode: {exc}") from exc
+        substep = params.integration.rigid_substep_s if rigid else params.integration.elastic_substep_s
+        if rigid and eq.negative_wires:
+            self.warn(f"rigid wires: {eq.negative_wires} of {N_WIRES} wires push at the initial pose "
+                      f"(tensions {np.round(eq.tension0_N, 2).tolist()} N)")
+        plant = Plant(model, eq.y0, eq.rest0_m, rigid, substep)
+        plant.set_inputs(eq.tau0_N_m, np.zeros(6))
+        return plant, eq.tau0_N_m
+
+    def step(self, t: float, h: float) -> None:
+        self.plant.step(h, self.view("tau"), self.view("w_ext"))
+        if not np.all(np.isfinite(self.plant.y)):
+            raise FmiCallError(f"fmi2DoStep: the plant state became non-finite at t = {t + h:.6f} s "
+                               f"(inputs tau = {self.view('tau').tolist()})")
+        self._publish()
+
+    def _publish(self) -> None:
+        self.plant.write_outputs(self._outputs)
+        self.view("tau_hold")[:] = self.tau_hold
+        self.set_output("n_slack", self.plant.n_slack_or_negative())
+        tension = self.plant.tension_N
+        slack = tension < 0.0 if self.plant.rigid else tension <= 0.0
+        if np.any(slack & ~self._slack):
+            kind = "negative tension (rigid wires push)" if self.plant.rigid else "slack"
+            wires = (np.flatnonzero(slack & ~self._slack) + 1).tolist()
+            self.warn(f"t = {self.plant.time_s:.6f} s: wire(s) {wires} {kind}")
+        self._slack = slack
+
+    @property
+    def _outputs(self) -> np.ndarray:
+        first = self._dense[self.position["X[1]"]][1]
+        return self.values[VarType.real][first:first + 12 + 4 * N_WIRES]
+
+    def model_state(self) -> dict[str, np.ndarray]:
+        if not hasattr(self, "plant"):
+            return {}
+        return {"plant": self.plant.get_state(), "slack": self._slack.astype(float), "tau_hold": self.tau_hold}
+
+    def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
+        if "plant" not in arrays:
+            self.__dict__.pop("plant", None)
+            return
+        self.plant, _ = self._build()
+        self.plant.set_state(arrays["plant"])
+        self.tau_hold = arrays["tau_hold"]
+        self._slack = arrays["slack"].astype(bool)
