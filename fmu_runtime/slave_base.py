@@ -60,6 +60,7 @@ class ArraySlave(Fmi2Slave):
         self.phase = Phase.instantiated
         self.time_s = 0.0
         self._plans: dict[int, tuple] = {}
+        self._views: dict[str, np.ndarray] = {}
         for vr, v in enumerate(self.table):
             kind, i = self._dense[vr]
             variability = Fmi2Variability.fixed if v.causality == Causality.parameter else (
@@ -79,10 +80,13 @@ class ArraySlave(Fmi2Slave):
 
     # ---- helpers for subclasses -----------------------------------------------------------
     def view(self, prefix: str) -> np.ndarray:
-        """The slice of Real values of ``prefix[1..n]`` (a writable numpy view)."""
-        first = self._dense[self.position[f"{prefix}[1]"]][1]
-        n = sum(1 for v in self.table if v.name.startswith(f"{prefix}["))
-        return self.values[VarType.real][first:first + n]
+        """The Real values of ``prefix[1..n]`` as a writable numpy view (made once, then cached)."""
+        cached = self._views.get(prefix)
+        if cached is None:
+            first = self._dense[self.position[f"{prefix}[1]"]][1]
+            n = sum(1 for v in self.table if v.name.startswith(f"{prefix}["))
+            cached = self._views[prefix] = self.values[VarType.real][first:first + n]
+        return cached
 
     def value(self, name: str) -> Any:
         kind, i = self._dense[self.position[name]]

@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import feasibility_command
+from . import build_command, feasibility_command
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wdpr-cosim", description="FMI co-simulation of a wire-driven parallel robot")
     sub = parser.add_subparsers(dest="command", required=True)
     feasibility_command.add_parser(sub)
+    build_command.add_parser(sub)
     return parser
 
 

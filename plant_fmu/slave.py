@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -40,6 +42,7 @@ class WDPRPlant(ArraySlave):
     def initialize(self) -> None:
         self.plant, self.tau_hold = self._build()
         self._slack = np.zeros(N_WIRES, dtype=bool)
+        self.view("tau_hold")[:] = self.tau_hold
         self._publish()
 
     def _build(self) -> tuple[Plant, np.ndarray]:
@@ -68,33 +71,38 @@ class WDPRPlant(ArraySlave):
         if rigid and eq.negative_wires:
             self.warn(f"rigid wires: {eq.negative_wires} of {N_WIRES} wires push at the initial pose "
                       f"(tensions {np.round(eq.tension0_N, 2).tolist()} N)")
+        self.log(f"initial equilibrium at X0 = {pose0.tolist()}: tensions {np.round(eq.tension0_N, 3).tolist()} N, "
+                 f"holding torques {np.round(eq.tau0_N_m, 5).tolist()} N.m ({wire_model} wires)")
         plant = Plant(model, eq.y0, eq.rest0_m, rigid, substep)
         plant.set_inputs(eq.tau0_N_m, np.zeros(6))
         return plant, eq.tau0_N_m
 
     def step(self, t: float, h: float) -> None:
         self.plant.step(h, self.view("tau"), self.view("w_ext"))
-        if not np.all(np.isfinite(self.plant.y)):
+        if not math.isfinite(self.plant.y.sum()):  # a sum is NaN or inf when any entry is
             raise FmiCallError(f"fmi2DoStep: the plant state became non-finite at t = {t + h:.6f} s "
                                f"(inputs tau = {self.view('tau').tolist()})")
         self._publish()
 
     def _publish(self) -> None:
         self.plant.write_outputs(self._outputs)
-        self.view("tau_hold")[:] = self.tau_hold
-        self.set_output("n_slack", self.plant.n_slack_or_negative())
-        tension = self.plant.tension_N
-        slack = tension < 0.0 if self.plant.rigid else tension <= 0.0
-        if np.any(slack & ~self._slack):
+        slack = self.plant.slack_mask()
+        count = int(slack.sum())
+        self.set_output("n_slack", count)
+        if count and (slack > self._slack).any():  # a wire that was taut went slack (or negative)
             kind = "negative tension (rigid wires push)" if self.plant.rigid else "slack"
-            wires = (np.flatnonzero(slack & ~self._slack) + 1).tolist()
+            wires = (np.flatnonzero(slack > self._slack) + 1).tolist()
             self.warn(f"t = {self.plant.time_s:.6f} s: wire(s) {wires} {kind}")
         self._slack = slack
 
     @property
     def _outputs(self) -> np.ndarray:
-        first = self._dense[self.position["X[1]"]][1]
-        return self.values[VarType.real][first:first + 12 + 4 * N_WIRES]
+        """X, dX, theta, dtheta, T, L: contiguous in the table, filled by one core call."""
+        block = self._views.get("outputs")
+        if block is None:
+            first = self._dense[self.position["X[1]"]][1]
+            block = self._views["outputs"] = self.values[VarType.real][first:first + 12 + 4 * N_WIRES]
+        return block
 
     def model_state(self) -> dict[str, np.ndarray]:
         if not hasattr(self, "plant"):

@@ -97,9 +97,12 @@ class Plant:
             return -(twist_jacobian(r, u) @ self.y[6:12]) / self.model.mu_m_per_rad
         return self.y[12 + self.n_wires:].copy()
 
-    def n_slack_or_negative(self) -> int:
+    def slack_mask(self) -> np.ndarray:
         """Elastic: wires at zero tension (slack). Rigid: wires whose tension is negative."""
-        return int(np.sum(self.tension_N < 0.0)) if self.rigid else int(np.sum(self.tension_N <= 0.0))
+        return self.tension_N < 0.0 if self.rigid else self.tension_N <= 0.0
+
+    def n_slack_or_negative(self) -> int:
+        return int(self.slack_mask().sum())
 
     def write_outputs(self, out: np.ndarray) -> None:
         """All outputs in one call, in the order of :func:`plant_outputs`."""
