@@ -10,9 +10,11 @@ from .build import REPO, build_fmu
 
 def catalog():
     """(slave script, variable table, documentation folder) of each FMU."""
+    from controller_fmu.variables import VARIABLES as CONTROLLER
     from plant_fmu.variables import VARIABLES as PLANT
 
-    return [(REPO / "plant_fmu" / "WDPRPlant.py", PLANT, REPO / "plant_fmu" / "documentation")]
+    return [(REPO / "plant_fmu" / "WDPRPlant.py", PLANT, REPO / "plant_fmu" / "documentation"),
+            (REPO / "controller_fmu" / "RBFAdaptivePD.py", CONTROLLER, REPO / "controller_fmu" / "documentation")]
 
 
 def build_all(dest: Path) -> list[Path]:

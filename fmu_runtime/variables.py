@@ -39,3 +39,12 @@ def vector(name: str, size: int, causality: Causality, start: float | None = 0.0
     return [Var(f"{name}[{i + 1}]", causality, start=starts[i] if starts is not None else start, unit=unit,
                 description=f"{description} ({i + 1} of {size})" if description else "", **kw)
             for i in range(size)]
+
+
+AXES = "x, y, z, roll, pitch, yaw"
+
+
+def axes(name: str, causality: Causality, units: list[str], description: str, starts=None, **kw) -> list[Var]:
+    """``name[1..6]`` over the pose axes (x, y, z, roll, pitch, yaw), each with its own unit."""
+    return [Var(f"{name}[{i + 1}]", causality, start=None if starts is None else float(starts[i]), unit=units[i],
+                description=f"{description}, axis {i + 1} ({AXES})", **kw) for i in range(6)]

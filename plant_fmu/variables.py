@@ -6,7 +6,7 @@ the core never disagree. Names carry units, as everywhere in this project.
 
 from __future__ import annotations
 
-from fmu_runtime.variables import Causality, Var, VarType, vector
+from fmu_runtime.variables import Causality, Var, VarType, axes, vector
 from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
@@ -18,10 +18,6 @@ POSE_UNITS = ["m", "m", "m", "rad", "rad", "rad"]
 RATE_UNITS = ["m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"]
 WRENCH_UNITS = ["N", "N", "N", "N.m", "N.m", "N.m"]
 
-
-def _axes(name, causality, units, description, starts=None, **kw):
-    return [Var(f"{name}[{i + 1}]", causality, start=None if starts is None else float(starts[i]), unit=units[i],
-                description=f"{description}, axis {i + 1} (x, y, z, roll, pitch, yaw)", **kw) for i in range(6)]
 
 
 PARAMETERS = [
@@ -41,16 +37,16 @@ PARAMETERS = [
     Var("rigid_substep_s", P, start=_params.integration.rigid_substep_s, unit="s", min=1e-6, max=1e-2, description="largest RK4 sub-step, rigid wires"),
     Var("pretension_min_N", P, start=_wire.tension_min_N, unit="N", min=0.0, max=1e5, description="lowest tension of the initial equilibrium (elastic)"),
     Var("pretension_max_N", P, start=_wire.tension_max_N, unit="N", min=1e-3, max=1e6, description="highest tension of the initial equilibrium (elastic)"),
-    *_axes("X0", P, POSE_UNITS, "initial pose (static equilibrium)", NOMINAL_POSE, min=-5.0, max=5.0),
+    *axes("X0", P, POSE_UNITS, "initial pose (static equilibrium)", NOMINAL_POSE, min=-5.0, max=5.0),
 ]
 INPUTS = [
     *vector("tau", N_WIRES, I, 0.0, "N.m", "motor torque"),
-    *_axes("w_ext", I, WRENCH_UNITS, "external wrench on the end effector about its centre of mass, world axes", [0.0] * 6),
+    *axes("w_ext", I, WRENCH_UNITS, "external wrench on the end effector about its centre of mass, world axes", [0.0] * 6),
 ]
 # Outputs in the order wdpr.plant.plant_outputs writes them, then the rest.
 OUTPUTS = [
-    *_axes("X", O, POSE_UNITS, "pose"),
-    *_axes("dX", O, RATE_UNITS, "pose rate"),
+    *axes("X", O, POSE_UNITS, "pose"),
+    *axes("dX", O, RATE_UNITS, "pose rate"),
     *vector("theta", N_WIRES, O, None, "rad", "motor angle (positive reels in)"),
     *vector("dtheta", N_WIRES, O, None, "rad/s", "motor speed"),
     *vector("T", N_WIRES, O, None, "N", "wire tension"),

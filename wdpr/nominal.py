@@ -24,6 +24,13 @@ from .platform import spatial_inertia
 @kernel
 def nominal_model(pose: np.ndarray, dpose: np.ndarray, model):
     """(A (6,6), B (6,6), C (6,), D_g (6,)) of eq. (4) at (X, X')."""
+    A, B, C, D_g, _, _ = nominal_model_and_jacobians(pose, dpose, model)
+    return A, B, C, D_g
+
+
+@kernel
+def nominal_model_and_jacobians(pose: np.ndarray, dpose: np.ndarray, model):
+    """(A, B, C, D_g, J, J'): the nominal model and the Jacobians it was built from."""
     B_pts = model.frame_points_m
     P_pts = model.platform_points_m
     mu = model.mu_m_per_rad
@@ -45,4 +52,4 @@ def nominal_model(pose: np.ndarray, dpose: np.ndarray, model):
     n6[3:] = np.cross(omega, np.ascontiguousarray(M6[3:, 3:]) @ omega)
     w_g = np.zeros(6)
     w_g[2] = -model.mass_kg * model.gravity_m_per_s2
-    return -mu * M_X, -mu * B_X, -mu * (GT @ n6), -mu * (GT @ w_g)
+    return -mu * M_X, -mu * B_X, -mu * (GT @ n6), -mu * (GT @ w_g), J, Jd

@@ -22,18 +22,37 @@ import numpy as np
 from .jit import kernel
 
 REDUNDANCY = 2
-RANK_TOLERANCE = 1e-10  # smallest singular value / largest below which S is rank deficient
 FEASIBILITY_TOLERANCE_N = 1e-9
 
 
 @kernel
 def null_space_split(S: np.ndarray, w: np.ndarray):
-    """(T_p, N, sigma_ratio): minimum-norm solution, null-space basis (m, m-6), s_min / s_max."""
-    U, s, Vt = np.linalg.svd(S)
-    k = S.shape[0]
-    Tp = np.ascontiguousarray(Vt[:k].T) @ ((U.T @ w) / s)
-    N = np.ascontiguousarray(Vt[k:].T)
-    return Tp, N, s[k - 1] / s[0]
+    """(T_p, N): minimum-norm solution S^T (S S^T)^-1 w and an orthonormal null-space basis (m, m-6).
+
+    N comes from the projector I - S^T (S S^T)^-1 S, whose range is the null space: Gram-Schmidt
+    on its largest columns. Needs S of full row rank (checked by the callers' feasibility study
+    through cond(S)); no SVD, so it is cheap enough for every control step.
+    """
+    k, m = S.shape
+    SSt = S @ S.T
+    Tp = S.T @ np.linalg.solve(SSt, w)
+    proj = np.eye(m) - S.T @ np.linalg.solve(SSt, S)
+    r = m - k
+    basis = np.zeros((r, m))  # rows: contiguous vectors for the dot products
+    for c in range(r):
+        best, best_norm = 0, -1.0
+        for j in range(m):
+            v = proj[j].copy()  # proj is symmetric: row j is column j
+            for q in range(c):
+                v -= np.dot(basis[q], v) * basis[q]
+            nv = np.sqrt(np.dot(v, v))
+            if nv > best_norm:
+                best, best_norm = j, nv
+        v = proj[best].copy()
+        for q in range(c):
+            v -= np.dot(basis[q], v) * basis[q]
+        basis[c] = v / np.sqrt(np.dot(v, v))
+    return Tp, np.ascontiguousarray(basis.T)
 
 
 @kernel
@@ -65,37 +84,45 @@ def _margin_from_split(Tp, N, t_min, t_max):
     g, h = _constraint_rows(Tp, N, t_min, t_max)
     n = g.shape[0]
     best_t = -np.inf
-    best = np.zeros(2)
+    best0 = 0.0
+    best1 = 0.0
     tol = FEASIBILITY_TOLERANCE_N * max(1.0, abs(t_max))
     for a in range(n):
         for b in range(a + 1, n):
+            # 2x2 minors of rows a, b (Cramer's rule for the 3x3 system of rows a, b, c)
+            m01 = g[a, 0] * g[b, 1] - g[a, 1] * g[b, 0]
+            m02 = g[a, 0] * g[b, 2] - g[a, 2] * g[b, 0]
+            m12 = g[a, 1] * g[b, 2] - g[a, 2] * g[b, 1]
             for c in range(b + 1, n):
-                A = np.empty((3, 3))
-                A[0] = g[a]
-                A[1] = g[b]
-                A[2] = g[c]
-                det = np.linalg.det(A)
+                det = g[c, 0] * m12 - g[c, 1] * m02 + g[c, 2] * m01
                 if abs(det) < 1e-12:
                     continue
-                z = np.linalg.solve(A, np.array([h[a], h[b], h[c]]))
-                if z[2] <= best_t:
+                # z = A^-1 [h_a, h_b, h_c] with A = rows a, b, c
+                t = (g[a, 0] * (g[b, 1] * h[c] - h[b] * g[c, 1]) - g[a, 1] * (g[b, 0] * h[c] - h[b] * g[c, 0])
+                     + h[a] * (g[b, 0] * g[c, 1] - g[b, 1] * g[c, 0])) / det
+                if t <= best_t:
                     continue
+                z0 = (h[a] * (g[b, 1] * g[c, 2] - g[b, 2] * g[c, 1]) - g[a, 1] * (h[b] * g[c, 2] - g[b, 2] * h[c])
+                      + g[a, 2] * (h[b] * g[c, 1] - g[b, 1] * h[c])) / det
+                z1 = (g[a, 0] * (h[b] * g[c, 2] - g[b, 2] * h[c]) - h[a] * (g[b, 0] * g[c, 2] - g[b, 2] * g[c, 0])
+                      + g[a, 2] * (g[b, 0] * h[c] - h[b] * g[c, 0])) / det
                 ok = True
                 for k in range(n):
-                    if g[k, 0] * z[0] + g[k, 1] * z[1] + g[k, 2] * z[2] > h[k] + tol:
+                    if g[k, 0] * z0 + g[k, 1] * z1 + g[k, 2] * t > h[k] + tol:
                         ok = False
                         break
                 if ok:
-                    best_t = z[2]
-                    best[0] = z[0]
-                    best[1] = z[1]
-    return best_t, Tp + N @ best
+                    best_t, best0, best1 = t, z0, z1
+    T = np.empty(Tp.shape[0])
+    for i in range(Tp.shape[0]):
+        T[i] = Tp[i] + N[i, 0] * best0 + N[i, 1] * best1
+    return best_t, T
 
 
 @kernel
 def tension_margin(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float):
     """(margin_N, T): the best achievable margin to the bounds and the tensions that reach it."""
-    Tp, N, _ = null_space_split(S, w)
+    Tp, N = null_space_split(S, w)
     return _margin_from_split(Tp, N, t_min, t_max)
 
 
@@ -112,18 +139,17 @@ def _is_feasible(Tp, N, lam0, lam1, t_min, t_max, tol) -> bool:
 def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t_ref: float):
     """(T, feasible, margin_N): T closest to t_ref within [t_min, t_max] with S T = w.
 
-    When no such T exists, T is the max-margin solution (it violates the bounds by -margin_N
-    at most) and feasible is False.
+    Feasible: margin_N is the margin of that T to its bounds (>= 0). When no such T exists, T
+    is the max-margin solution (it violates the bounds by -margin_N at most) and feasible is
+    False. The margin LP (the costly part) runs only in that case.
     """
-    Tp, N, _ = null_space_split(S, w)
+    Tp, N = null_space_split(S, w)
     m = Tp.shape[0]
     lam_star = N.T @ (np.full(m, t_ref) - Tp)
     tol = FEASIBILITY_TOLERANCE_N * max(1.0, abs(t_max))
-    margin, T_margin = _margin_from_split(Tp, N, t_min, t_max)
-    if margin < -tol:
-        return T_margin, False, margin
     if _is_feasible(Tp, N, lam_star[0], lam_star[1], t_min, t_max, tol):
-        return Tp + N @ lam_star, True, margin
+        T = Tp + N @ lam_star
+        return T, True, _solution_margin(T, t_min, t_max)
     # Edge lines: N_i . lam = bound - Tp_i for each wire and each bound.
     n_lines = 2 * m
     nrm = np.empty((n_lines, 2))
@@ -159,6 +185,16 @@ def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t
                 best_d = d
                 best[0] = l0
                 best[1] = l1
-    if best_d == np.inf:  # round-off at a degenerate polygon: fall back to the margin solution
+    if best_d == np.inf:  # no feasible point (or round-off at a degenerate polygon)
+        margin, T_margin = _margin_from_split(Tp, N, t_min, t_max)
         return T_margin, margin >= -tol, margin
-    return Tp + N @ best, True, margin
+    T = Tp + N @ best
+    return T, True, _solution_margin(T, t_min, t_max)
+
+
+@kernel
+def _solution_margin(T, t_min, t_max) -> float:
+    worst = np.inf
+    for i in range(T.shape[0]):
+        worst = min(worst, T[i] - t_min, t_max - T[i])
+    return max(worst, 0.0)

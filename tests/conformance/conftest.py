@@ -22,6 +22,7 @@ class Case:
     inputs: Callable[[Loaded, float, dict], dict[str, float]]  # (instance, time, memo) -> input values
     bad_parameters: dict[str, object]  # parameter -> a value the FMU must refuse
     step_s: float = 1e-3
+    state_outputs: tuple[str, ...] | None = None  # outputs that integrate over time (None: all)
 
 
 def plant_inputs(inst: Loaded, t: float, memo: dict) -> dict[str, float]:
@@ -31,10 +32,25 @@ def plant_inputs(inst: Loaded, t: float, memo: dict) -> dict[str, float]:
     return {f"tau[{i + 1}]": float(v) for i, v in enumerate(tau)}
 
 
+def controller_inputs(inst: Loaded, t: float, memo: dict) -> dict[str, float]:
+    from wdpr.trajectories import paper_6dof
+
+    Xd, dXd, ddXd = paper_6dof().evaluate(t)
+    offset = 1e-3 * np.sin(3.0 * t + np.arange(6))  # a measured pose near the desired one
+    values = {}
+    for name, vec in (("Xd", Xd), ("dXd", dXd), ("ddXd", ddXd), ("X", Xd + offset), ("dX", dXd + 3e-3 * np.cos(3.0 * t + np.arange(6)))):
+        values.update({f"{name}[{i + 1}]": float(v) for i, v in enumerate(vec)})
+    return values
+
+
 CASES = {
     "WDPRPlant": Case("WDPRPlant", plant_inputs,
                       {"mass_kg": -1.0, "wire_EA_N": 0.0, "screw_lead_m": float("nan"), "geometry": "no-such-frame",
                        "wire_model": "springy"}),
+    "RBFAdaptivePD": Case("RBFAdaptivePD", controller_inputs,
+                          {"gamma": -1.0, "nominal_mass_kg": 0.0, "Kd[3]": float("inf"), "mode": "fuzzy",
+                           "tension_handling": "magic", "geometry": "no-such-frame"}, step_s=5e-4,
+                          state_outputs=("weight_norm",)),
 }
 
 

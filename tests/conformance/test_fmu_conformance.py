@@ -80,6 +80,8 @@ def test_state_get_set_and_serialize_give_bit_identical_futures(case):
 
 
 def test_variable_step_sizes_agree_with_fixed_steps(case):
+    """Same inputs, same end time: what integrates over time agrees within integrator tolerance.
+    (A sampled controller's outputs depend on when it samples; its weights must not.)"""
     c, path = case
     fixed = Loaded(path, "fixed").instantiate().init()
     rng = np.random.default_rng(3)
@@ -92,8 +94,10 @@ def test_variable_step_sizes_agree_with_fixed_steps(case):
         return {k: v for k, v in _case.inputs(inst, 0.0, hold).items()}
 
     const_case = type(c)(c.name, constant, c.bad_parameters, c.step_s)
-    a = run(fixed, const_case, 100)[-1]
-    b = run(variable, const_case, 100, step_sizes=sizes)[-1]
+    columns = [fixed.outputs().index(n) for n in (c.state_outputs or fixed.outputs())]
+    a = run(fixed, const_case, 100)[-1, columns]
+    b = run(variable, const_case, 100, step_sizes=sizes)[-1, columns]
+    assert np.any(a != 0.0)
     np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-8)
     fixed.close()
     variable.close()

@@ -44,9 +44,10 @@ def test_bounded_distribution_meets_wrench_and_bounds_exactly_when_lp_says_feasi
         if feasible:
             np.testing.assert_allclose(S @ T, w, atol=1e-8)
             assert np.all(T >= 5.0 - 1e-7) and np.all(T <= 100.0 + 1e-7)
+            assert 0.0 <= margin <= lp_margin(S, w, 5.0, 100.0) + 1e-6  # margin of this T, not the best
         else:
+            assert margin == pytest.approx(lp_margin(S, w, 5.0, 100.0), abs=1e-6)
             assert margin < 0
-        assert margin == pytest.approx(lp_margin(S, w, 5.0, 100.0), abs=1e-6)
     assert counts[True] > 20 and counts[False] > 20  # both branches exercised
 
 

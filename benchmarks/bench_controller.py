@@ -1,0 +1,106 @@
+"""Cost of one control step: in-process (wdpr.controller.control_step) and as an FMU doStep.
+
+    python benchmarks/bench_controller.py [--repeats 7] [--steps 2000]
+
+The FMU figure includes setting its 30 inputs and reading its 28 Real outputs through FMPy
+with preallocated ctypes arrays. Also timed: the worst case of bounded tensions, when no
+feasible tensions exist and the max-margin LP runs. Targets (issue 4): in-process <= 30 us,
+FMU <= 50 us.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import time
+from pathlib import Path
+
+import numpy as np
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from fmu_runtime.build_all import build_all
+from fmu_runtime.extract import extract_cached
+from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
+from wdpr.geometry import load_geometry
+from wdpr.model import build_model
+from wdpr.params import load_physical_params
+from wdpr.trajectories import paper_6dof
+
+REPO = Path(__file__).resolve().parents[1]
+STEP_S = 5e-4
+
+
+def _medians(fn, repeats: int, steps: int) -> list[float]:
+    fn()
+    out = []
+    for _ in range(repeats):
+        times = np.empty(steps)
+        for k in range(steps):
+            start = time.perf_counter()
+            fn()
+            times[k] = time.perf_counter() - start
+        out.append(float(np.median(times) * 1e6))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--steps", type=int, default=2000)
+    args = parser.parse_args()
+    model = build_model(load_geometry("feasible"), load_physical_params())
+    Xd, dXd, ddXd = paper_6dof().evaluate(1.0)
+    X, dX = Xd + 1e-3, dXd + 1e-3
+    xi = np.zeros((5, 6))
+    tau, T, z, e = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6)
+    print(f"{args.repeats} repeats of {args.steps} steps, medians")
+    for handling in ("pseudo_inverse", "bounded"):
+        gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
+                           handling, 5.0, 500.0)
+        def step():
+            xi[:] = 0.0  # fixed inputs would otherwise make the weights grow without bound
+            control_step(Xd, dXd, ddXd, X, dX, xi, gains, model, STEP_S, tau, T, z, e)
+
+        m = _medians(step, args.repeats, args.steps)
+        print(f"in-process control step, {handling:<15} median {np.median(m):7.2f} us   (repeats {min(m):.2f} .. {max(m):.2f})")
+
+    gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
+                       "bounded", 200.0, 201.0)
+    m = _medians(lambda: control_step(Xd, dXd, ddXd, X, dX, xi, gains, model, STEP_S, tau, T, z, e),
+                 args.repeats, args.steps)
+    print(f"in-process, bounded, infeasible       median {np.median(m):7.2f} us   (repeats {min(m):.2f} .. {max(m):.2f})")
+
+    path = next(p for p in build_all(REPO / "dist") if p.stem == "RBFAdaptivePD")
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(extract_cached(path)), modelIdentifier="RBFAdaptivePD",
+                    instanceName="bench")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["gamma"]], [0.0])  # same work per step, but fixed inputs cannot grow the weights
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    ins = [f"{g}[{i}]" for g in ("Xd", "dXd", "ddXd", "X", "dX") for i in range(1, 7)]
+    outs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    in_vr = (ctypes.c_uint * len(ins))(*[vr[n] for n in ins])
+    out_vr = (ctypes.c_uint * len(outs))(*[vr[n] for n in outs])
+    in_val = (ctypes.c_double * len(ins))(*np.concatenate([Xd, dXd, ddXd, X, dX]))
+    out_val = (ctypes.c_double * len(outs))()
+    dll, c = fmu.dll, fmu.component
+    clock = {"t": 0.0}
+
+    def fmu_step():
+        dll.fmi2SetReal(c, in_vr, len(ins), in_val)
+        dll.fmi2DoStep(c, clock["t"], STEP_S, 1)
+        dll.fmi2GetReal(c, out_vr, len(outs), out_val)
+        clock["t"] += STEP_S
+
+    m = _medians(fmu_step, args.repeats, args.steps)
+    print(f"FMU doStep + I/O (bounded, raw ctypes) median {np.median(m):7.2f} us   (repeats {min(m):.2f} .. {max(m):.2f})")
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+if __name__ == "__main__":
+    main()

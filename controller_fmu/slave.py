@@ -1,0 +1,106 @@
+"""RBFAdaptivePD: the paper's controller as an FMI 2.0 co-simulation slave. Glue only; the law is
+wdpr.controller.control_step."""
+
+from __future__ import annotations
+
+import numpy as np
+from pythonfmu.default_experiment import DefaultExperiment
+
+from fmu_runtime.errors import FmiCallError
+from fmu_runtime.slave_base import ArraySlave
+from wdpr.controller import MODES, N_NODES, TENSION_HANDLING, control_step, make_gains
+from wdpr.errors import WdprError
+from wdpr.geometry import load_geometry
+from wdpr.model import build_model
+from wdpr.params import load_physical_params, with_overrides
+
+from .variables import VARIABLES
+
+_NOMINAL = {
+    "nominal_mass_kg": "end_effector.mass_kg", "nominal_inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
+    "nominal_inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2", "nominal_inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
+    "nominal_motor_inertia_kg_m2": "drive.motor_inertia_kg_m2",
+    "nominal_motor_damping_N_m_s_per_rad": "drive.motor_damping_N_m_s_per_rad",
+    "nominal_screw_lead_m": "drive.screw_lead_m", "nominal_gravity_m_per_s2": "environment.gravity_m_per_s2",
+}
+
+
+class RBFAdaptivePD(ArraySlave):
+    """tau = (J^T)^+ [A0 (Xd'' - Kd e' - Kp e) + B0 X' + C0 - z_hat], z_hat = Xi^T Theta([e; e'])."""
+
+    VARIABLES = VARIABLES
+    description = "RBF-neural-network adaptive PD controller for the 8-wire WDPR (eq. 11-15, 26-27, 33)"
+    author = "wdpr-cosim"
+    version = "0.1.0"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=5e-4)
+
+    def initialize(self) -> None:
+        self.gains, self.model = self._build()
+        self.xi = np.zeros((N_NODES, 6))
+        self._saturations = 0
+        self._infeasible = False
+
+    def _build(self):
+        problems = []
+        mode, handling = self.value("mode"), self.value("tension_handling")
+        if mode not in MODES:
+            problems.append(f"mode = {mode!r} is not one of {MODES}")
+        if handling not in TENSION_HANDLING:
+            problems.append(f"tension_handling = {handling!r} is not one of {TENSION_HANDLING}")
+        if self.value("tension_min_N") >= self.value("tension_max_N"):
+            problems.append(f"tension_min_N = {self.value('tension_min_N')} must be below "
+                            f"tension_max_N = {self.value('tension_max_N')}")
+        try:
+            geometry = load_geometry(self.value("geometry"))
+            params = with_overrides(load_physical_params(), {k: float(self.value(n)) for n, k in _NOMINAL.items()})
+        except WdprError as exc:
+            problems.append(str(exc))
+        if problems:
+            raise FmiCallError("fmi2ExitInitializationMode: " + "; ".join(problems))
+        gains = make_gains(self.view("Kp"), self.view("Kd"), self.value("q_lyapunov"), self.value("rbf_pose_scale"),
+                           self.value("rbf_rate_scale"), self.view("rbf_width"), self.value("gamma"),
+                           self.value("sigma_emod"), self.value("torque_limit_N_m"), mode, handling,
+                           self.value("tension_min_N"), self.value("tension_max_N"),
+                           bool(self.value("compensate_gravity")), self.value("q_rate_weight"))
+        if not np.all(np.linalg.eigvalsh(gains.P) > 0):
+            raise FmiCallError("fmi2ExitInitializationMode: Kp and Kd must make the error dynamics stable "
+                               f"(P of the Lyapunov equation is not positive definite for Kp = "
+                               f"{self.view('Kp').tolist()}, Kd = {self.view('Kd').tolist()})")
+        return gains, build_model(geometry, params)
+
+    def step(self, t: float, h: float) -> None:
+        saturated, feasible, margin = control_step(
+            self.view("Xd"), self.view("dXd"), self.view("ddXd"), self.view("X"), self.view("dX"), self.xi,
+            self.gains, self.model, h, self.view("tau"), self.view("T_cmd"), self.view("z_hat"), self.view("e"))
+        if not np.all(np.isfinite(self.view("tau"))):
+            raise FmiCallError(f"fmi2DoStep: the control law gave non-finite torques at t = {t:.6f} s "
+                               f"(pose error {self.view('e').tolist()})")
+        self.set_output("weight_norm", float(np.linalg.norm(self.xi)))
+        self.set_output("tension_margin_N", float(margin))
+        self.set_output("tensions_feasible", bool(feasible))
+        self.set_output("saturated", bool(saturated))
+        if saturated and not self._saturations:
+            self.warn(f"t = {t:.6f} s: torque limit {self.value('torque_limit_N_m')} N.m reached "
+                      f"(further saturations are counted, not logged)")
+        self._saturations += int(saturated)
+        if not feasible and not self._infeasible:
+            self.warn(f"t = {t:.6f} s: no tensions within [{self.value('tension_min_N')}, "
+                      f"{self.value('tension_max_N')}] N give the commanded wrench (margin {margin:.3f} N); "
+                      f"the max-margin tensions are used until a feasible step")
+        elif feasible and self._infeasible:
+            self.warn(f"t = {t:.6f} s: commanded tensions feasible again")
+        self._infeasible = not feasible
+
+    def model_state(self) -> dict[str, np.ndarray]:
+        if not hasattr(self, "xi"):
+            return {}
+        return {"xi": self.xi, "counters": np.array([self._saturations, self._infeasible], dtype=float)}
+
+    def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
+        if "xi" not in arrays:
+            self.__dict__.pop("xi", None)
+            return
+        self.gains, self.model = self._build()
+        self.xi = arrays["xi"].reshape(N_NODES, 6).copy()
+        self._saturations, self._infeasible = int(arrays["counters"][0]), bool(arrays["counters"][1])
+

@@ -1,0 +1,54 @@
+"""Controller + plant stepped together directly through the core, with no FMI in between.
+
+The reference the co-simulation must reproduce (and the baseline of its speed benchmark).
+Each step of length h: sample the trajectory and the measured state at t, compute the torques
+(wdpr.controller.control_step), hold them over [t, t + h] on the plant. The disturbance, if
+given, is evaluated from the same sample and held too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .controller import ControllerGains, control_step
+from .model import PlantModel
+from .plant import Plant
+from .trajectories import SineTrajectory
+
+
+@dataclass
+class ClosedLoopLog:
+    t_s: np.ndarray
+    X: np.ndarray  # (n, 6) pose at the start of each step
+    Xd: np.ndarray  # (n, 6)
+    tau: np.ndarray  # (n, m)
+    T: np.ndarray  # (n, m) plant tensions at the end of each step
+    z_hat: np.ndarray  # (n, 6)
+    weight_norm: np.ndarray  # (n,)
+    saturated: np.ndarray  # (n,) bool
+
+
+def run_closed_loop(plant: Plant, gains: ControllerGains, nominal: PlantModel, trajectory: SineTrajectory,
+                    dt_s: float, duration_s: float,
+                    disturbance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> ClosedLoopLog:
+    n = int(round(duration_s / dt_s))
+    m = plant.n_wires
+    xi = np.zeros((5, 6))
+    tau, T_cmd, z_hat, e = np.zeros(m), np.zeros(m), np.zeros(6), np.zeros(6)
+    log = ClosedLoopLog(np.arange(n) * dt_s, np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, m)),
+                        np.zeros((n, m)), np.zeros((n, 6)), np.zeros(n), np.zeros(n, dtype=bool))
+    w_ext = np.zeros(6)
+    for k in range(n):
+        t = k * dt_s
+        Xd, dXd, ddXd = trajectory.evaluate(t)
+        X, dX = plant.pose, plant.pose_rate()
+        saturated, _, _ = control_step(Xd, dXd, ddXd, X, dX, xi, gains, nominal, dt_s, tau, T_cmd, z_hat, e)
+        if disturbance is not None:
+            w_ext = disturbance(X - Xd, dX - dXd)
+        plant.step(dt_s, tau, w_ext)
+        log.X[k], log.Xd[k], log.tau[k], log.T[k] = X, Xd, tau, plant.tension_N
+        log.z_hat[k], log.weight_norm[k], log.saturated[k] = z_hat, np.linalg.norm(xi), saturated
+    return log

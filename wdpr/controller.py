@@ -1,0 +1,220 @@
+"""The RBF-network adaptive PD controller of the paper (eq. 11-15, 26-27), with its baselines.
+
+With e = X - Xd (eq. 10), x = [e; e'] and the nominal model of eq. (5) (wdpr.nominal),
+
+    u   = A0 (Xd'' - Kd e' - Kp e) + B0 X' + C0 - D_g0 - z_hat          (eq. 15)
+    tau = (J^T)^+ u                                                     (pseudo_inverse)
+
+D_g0 is the nominal weight: we compensate it (the paper leaves it to the network; set
+``compensate_gravity`` false for that). Against A X'' + B X' + C = J^T tau + D the error obeys
+e'' + Kd e' + Kp e = A0^-1 (zeta - z_hat) (eq. 16), i.e. x' = K1 x + K2 (zeta - z_hat) with
+K1 = [[0, I], [-Kp, -Kd]] and K2 = [0; A0^-1].
+
+RBF network (eq. 11). Theta_j = exp(-|x - c_j|^2 / (2 b_j^2)), 5 nodes. The network's output is
+an acceleration correction a_hat = Xi^T Theta(x), and the compensation of eq. (15) is
+z_hat = A0 a_hat: the error equation becomes e'' + Kd e' + Kp e = eta - a_hat with
+eta = A0^-1 zeta, i.e. x' = K1 x + K2 (eta - a_hat) with K2 = [0; I].
+Why not z_hat = Xi^T Theta directly (eq. 11 as printed): in the units of eq. (4) A0^-1 is about
+3000 on the attitude axes and 10 on translation, so any adaptation gain is either unstable on the
+attitude axes in discrete time (the textbook gamma = 20 gives a rate near 1e6 1/s) or leaves
+translation unlearnt for hours, and a matrix gain that equalises them at one pose is so badly
+conditioned (1e12) that a few centimetres of motion wreck it. In acceleration units the axes
+differ only through Kp, which a constant diagonal gain absorbs.
+
+Adaptive law. With P from P K1 + K1^T P = -Q (Q: see lyapunov_weights), a constant diagonal gain G > 0 and
+V = x^T P x + tr(Xi~ G^-1 Xi~^T), Xi~ = Xi* - Xi_hat, the choice
+
+    Xi_hat' = (Theta(x) x^T P K2  [ - sigma |x| Xi_hat  (e-modification, optional) ]) G
+
+gives V' = -x^T Q x + 2 x^T P K2 eps (eps: approximation error), so V decreases outside a ball
+set by |eps|. This is eq. (27) with the sign that our e = X - Xd requires (the paper's minus
+sign belongs to e = Xd - X). G_k = gamma Kp_k / (|Theta(0)|^2 P[k, 6+k]) makes ``gamma`` (1/s)
+the rate at which a_hat_k approaches a constant eta_k quasi-statically, on every axis.
+Discrete: one sample per communication step, z_hat from the present weights (zero-order hold),
+then the weights advance by explicit Euler over the step (stable while gamma * h << 1).
+
+Tension handling. ``bounded`` keeps the wrench J^T tau = u and moves tau in the null space of
+J^T so that the tensions it implies, T = (tau + (M0/mu) L'' + (D0/mu) L') / mu with
+L'' = J a + J' X' for the commanded acceleration a, lie in [T_min, T_max] (wdpr.tension).
+Torques are then clipped to +/- the torque limit; clipping is reported.
+
+Modes: ``rbf_pd`` (the paper), ``pd`` (z_hat = 0, no learning), ``computed_torque`` (z_hat = 0;
+meant to run with the plant's true parameters as its nominal ones, which the scenario supplies).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from scipy.linalg import solve_continuous_lyapunov
+
+from .jit import kernel
+from .kinematics import structure_matrix
+from .nominal import nominal_model_and_jacobians
+from .tension import bounded_tensions
+
+MODES = ("rbf_pd", "pd", "computed_torque")
+TENSION_HANDLING = ("pseudo_inverse", "bounded")
+N_NODES = 5
+N_INPUTS = 12
+PAPER_KP = np.array([3000.0, 11000.0, 12000.0, 95.0, 80.0, 180.0])  # eq. (33)
+PAPER_KD = np.array([150.0, 1900.0, 2100.0, 25.0, 22.0, 40.0])  # eq. (33)
+NODE_GRID = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])  # centre of node j = grid_j * scale of each input
+
+
+class ControllerGains(NamedTuple):
+    kp: np.ndarray  # (6,)
+    kd: np.ndarray  # (6,)
+    P: np.ndarray  # (12, 12) Lyapunov matrix
+    centres: np.ndarray  # (12, 5)
+    widths: np.ndarray  # (5,)
+    G: np.ndarray  # (6, 6) adaptation gain, diagonal positive
+    sigma: float  # e-modification (0: off)
+    torque_limit_N_m: float
+    learn: bool  # rbf_pd
+    bounded: bool
+    t_min_N: float
+    t_max_N: float
+    compensate_gravity: bool
+
+
+def lyapunov_weights(kp: np.ndarray, q: float, rate_weight: float) -> np.ndarray:
+    """Q = diag(q on the errors, rate_weight q / Kp_k on their rates).
+
+    Per axis the adaptation drives s = p12 e + p22 e' to zero, after which e decays at
+    p12 / p22 = Kd q1 / (q1 + Kp q2). With Q = q I that is Kd / (1 + Kp): 0.05 1/s for the x axis
+    of eq. (33), so a learnt bias would take a minute to fade. q2 = q1 / Kp makes it Kd / 2.
+    """
+    return np.diag(np.r_[np.full(6, q), rate_weight * q / np.asarray(kp, dtype=float)])
+
+
+def lyapunov_matrix(kp: np.ndarray, kd: np.ndarray, q: float, rate_weight: float = 1.0) -> np.ndarray:
+    """P solving P K1 + K1^T P = -Q (scipy), Q from :func:`lyapunov_weights`."""
+    K1 = error_dynamics(kp, kd)
+    return solve_continuous_lyapunov(K1.T, -lyapunov_weights(kp, q, rate_weight))
+
+
+def error_dynamics(kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
+    K1 = np.zeros((N_INPUTS, N_INPUTS))
+    K1[:6, 6:] = np.eye(6)
+    K1[6:, :6] = -np.diag(kp)
+    K1[6:, 6:] = -np.diag(kd)
+    return K1
+
+
+def rbf_centres(pose_scale: float, rate_scale: float) -> np.ndarray:
+    """Centres (12, 5): node j sits at grid_j * scale on every input (errors, then rates)."""
+    scale = np.r_[np.full(6, pose_scale), np.full(6, rate_scale)]
+    return np.ascontiguousarray(scale[:, None] * NODE_GRID[None, :])
+
+
+def adaptation_gain(P: np.ndarray, kp: np.ndarray, theta0: np.ndarray, rate_per_s: float) -> np.ndarray:
+    """G = diag(gamma Kp_k / (|Theta0|^2 P[k, 6+k])) (see the module docstring)."""
+    coupling = np.array([P[k, 6 + k] for k in range(6)])
+    return np.diag(rate_per_s * kp / (float(theta0 @ theta0) * coupling))
+
+
+def make_gains(kp, kd, q, pose_scale, rate_scale, widths, gamma, sigma, torque_limit_N_m, mode,
+               tension_handling, t_min_N, t_max_N, compensate_gravity=True, q_rate_weight=1.0) -> ControllerGains:
+    """All controller constants; ``gamma`` is the adaptation rate in 1/s."""
+    kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+    P = lyapunov_matrix(kp, kd, q, q_rate_weight)
+    centres, widths = rbf_centres(pose_scale, rate_scale), np.asarray(widths, dtype=float)
+    G = adaptation_gain(P, kp, rbf_activation(np.zeros(N_INPUTS), centres, widths), gamma)
+    return ControllerGains(kp, kd, P, centres, widths, np.ascontiguousarray(G), float(sigma), float(torque_limit_N_m),
+                           mode == "rbf_pd", tension_handling == "bounded", float(t_min_N), float(t_max_N),
+                           bool(compensate_gravity))
+
+
+@kernel
+def rbf_activation(x: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    theta = np.empty(centres.shape[1])
+    for j in range(centres.shape[1]):
+        d = 0.0
+        for i in range(x.shape[0]):
+            d += (x[i] - centres[i, j]) ** 2
+        theta[j] = math.exp(-d / (2.0 * widths[j] ** 2))
+    return theta
+
+
+@kernel
+def adapt_weights(xi, theta, x, PK2, G, sigma, dt) -> None:
+    """xi += dt * (Theta x^T P K2 - sigma |x| xi) G, in place."""
+    g = x @ PK2  # (6,)
+    nx = math.sqrt(np.dot(x, x))
+    rate = np.empty(xi.shape)
+    for j in range(xi.shape[0]):
+        for k in range(xi.shape[1]):
+            rate[j, k] = theta[j] * g[k] - sigma * nx * xi[j, k]
+    xi += dt * (rate @ G)
+
+
+@kernel
+def control_step(Xd, dXd, ddXd, X, dX, xi, gains, model, dt, tau, T_cmd, z_hat, e):
+    """One control sample. Writes tau (m,), T_cmd (m,), z_hat (6,), e (6,); advances xi.
+
+    Returns (saturated, tension_feasible, tension_margin_N).
+    """
+    mu = model.mu_m_per_rad
+    M0 = model.motor_inertia_kg_m2
+    D0 = model.motor_damping_N_m_s_per_rad
+    x = np.empty(N_INPUTS)
+    for i in range(6):
+        e[i] = X[i] - Xd[i]
+        x[i] = e[i]
+        x[6 + i] = dX[i] - dXd[i]
+    theta = rbf_activation(x, gains.centres, gains.widths)
+    A, B, C, D_g, J, Jd = nominal_model_and_jacobians(X, dX, model)
+    a_hat = xi.T @ theta if gains.learn else np.zeros(6)
+    z_hat[:] = A @ a_hat
+    accel = ddXd - gains.kd * x[6:] - gains.kp * x[:6]
+    u = A @ accel + B @ dX + C - z_hat
+    if gains.compensate_gravity:
+        u -= D_g
+    tau[:] = J @ np.linalg.solve(J.T @ J, u)  # (J^T)^+ u: J has full column rank
+    Ldd = J @ accel + Jd @ dX
+    Ld = J @ dX
+    for i in range(tau.shape[0]):
+        T_cmd[i] = (tau[i] + M0[i] / mu * Ldd[i] + D0[i] / mu * Ld[i]) / mu
+    feasible, margin = True, np.nan
+    if gains.bounded:
+        S = structure_matrix(model.frame_points_m, model.platform_points_m, X)
+        T_new, feasible, margin = bounded_tensions(S, S @ T_cmd, gains.t_min_N, gains.t_max_N, gains.t_min_N)
+        T_cmd[:] = T_new
+        for i in range(tau.shape[0]):
+            tau[i] = mu * T_cmd[i] - M0[i] / mu * Ldd[i] - D0[i] / mu * Ld[i]
+    saturated = False
+    for i in range(tau.shape[0]):
+        if abs(tau[i]) > gains.torque_limit_N_m:
+            tau[i] = math.copysign(gains.torque_limit_N_m, tau[i])
+            saturated = True
+    if gains.learn:
+        adapt_weights(xi, theta, x, np.ascontiguousarray(gains.P[:, 6:]), gains.G, gains.sigma, dt)
+    return saturated, feasible, margin
+
+
+def sampled_spectral_radius(kp: float, kd: float, h: float) -> float:
+    """Spectral radius of one axis of the sampled loop: a double integrator (the model-based law
+    cancels the rest) under PD with zero-order hold, e_{k+1} = (A_d - B_d [Kp, Kd]) e_k."""
+    A_d = np.array([[1.0, h], [0.0, 1.0]])
+    B_d = np.array([[0.5 * h * h], [h]])
+    return float(max(abs(np.linalg.eigvals(A_d - B_d @ np.array([[kp, kd]])))))
+
+
+def max_stable_step_s(kp: np.ndarray, kd: np.ndarray, tol_s: float = 1e-7) -> float:
+    """Largest communication step at which every axis of the sampled loop is stable (bisection)."""
+    def stable(h: float) -> bool:
+        return all(sampled_spectral_radius(p, d, h) < 1.0 for p, d in zip(kp, kd))
+
+    lo, hi = 0.0, 1.0
+    while not stable(hi):
+        hi *= 0.5
+        if hi < tol_s:
+            return 0.0
+    lo, hi = hi, hi * 2.0
+    while hi - lo > tol_s:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
