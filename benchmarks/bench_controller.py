@@ -53,21 +53,21 @@ def main() -> None:
     Xd, dXd, ddXd = paper_6dof().evaluate(1.0)
     X, dX = Xd + 1e-3, dXd + 1e-3
     xi = np.zeros((5, 6))
-    tau, T, z, e = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6)
+    tau, T, z, e, dtheta = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6), np.zeros(8)
     print(f"{args.repeats} repeats of {args.steps} steps, medians")
     for handling in ("pseudo_inverse", "bounded"):
         gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
                            handling, 5.0, 500.0)
         def step():
             xi[:] = 0.0  # fixed inputs would otherwise make the weights grow without bound
-            control_step(Xd, dXd, ddXd, X, dX, xi, gains, model, STEP_S, tau, T, z, e)
+            control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e)
 
         m = _medians(step, args.repeats, args.steps)
         print(f"in-process control step, {handling:<15} median {np.median(m):7.2f} us   (repeats {min(m):.2f} .. {max(m):.2f})")
 
     gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
                        "bounded", 200.0, 201.0)
-    m = _medians(lambda: control_step(Xd, dXd, ddXd, X, dX, xi, gains, model, STEP_S, tau, T, z, e),
+    m = _medians(lambda: control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e),
                  args.repeats, args.steps)
     print(f"in-process, bounded, infeasible       median {np.median(m):7.2f} us   (repeats {min(m):.2f} .. {max(m):.2f})")
 

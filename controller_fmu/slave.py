@@ -61,7 +61,8 @@ class RBFAdaptivePD(ArraySlave):
                            self.value("rbf_rate_scale"), self.view("rbf_width"), self.value("gamma"),
                            self.value("sigma_emod"), self.value("torque_limit_N_m"), mode, handling,
                            self.value("tension_min_N"), self.value("tension_max_N"),
-                           bool(self.value("compensate_gravity")), self.value("q_rate_weight"))
+                           bool(self.value("compensate_gravity")), self.value("q_rate_weight"),
+                           self.value("motor_damping_N_m_s_per_rad"))
         if not np.all(np.linalg.eigvalsh(gains.P) > 0):
             raise FmiCallError("fmi2ExitInitializationMode: Kp and Kd must make the error dynamics stable "
                                f"(P of the Lyapunov equation is not positive definite for Kp = "
@@ -70,7 +71,7 @@ class RBFAdaptivePD(ArraySlave):
 
     def step(self, t: float, h: float) -> None:
         saturated, feasible, margin = control_step(
-            self.view("Xd"), self.view("dXd"), self.view("ddXd"), self.view("X"), self.view("dX"), self.xi,
+            self.view("Xd"), self.view("dXd"), self.view("ddXd"), self.view("X"), self.view("dX"), self.view("dtheta"), self.xi,
             self.gains, self.model, h, self.view("tau"), self.view("T_cmd"), self.view("z_hat"), self.view("e"))
         if not np.all(np.isfinite(self.view("tau"))):
             raise FmiCallError(f"fmi2DoStep: the control law gave non-finite torques at t = {t:.6f} s "

@@ -29,6 +29,8 @@ PARAMETERS = [
     Var("rbf_pose_scale", P, start=2e-3, unit="m", min=1e-9, max=10.0, description="centre spacing on pose errors (m and rad)"),
     Var("rbf_rate_scale", P, start=2e-2, unit="m/s", min=1e-9, max=100.0, description="centre spacing on pose-rate errors"),
     *[Var(f"rbf_width[{j + 1}]", P, start=0.05, min=1e-9, max=100.0, description="Gaussian width b_j") for j in range(5)],
+    Var("motor_damping_N_m_s_per_rad", P, start=0.0, unit="N.m.s/rad", min=0.0, max=100.0,
+        description="Kv of the collocated motor-speed damping (0: off, the paper); needs dtheta"),
     Var("torque_limit_N_m", P, start=_drive.torque_limit_N_m, unit="N.m", min=1e-6, max=100.0, description="motor torque limit (paper: 640 N.mm)"),
     Var("tension_min_N", P, start=_wire.tension_min_N, unit="N", min=0.0, max=1e5, description="lowest commanded tension (bounded)"),
     Var("tension_max_N", P, start=_wire.tension_max_N, unit="N", min=1e-3, max=1e6, description="highest commanded tension (bounded)"),
@@ -47,6 +49,7 @@ INPUTS = [
     *axes("ddXd", I, ACCEL_UNITS, "desired pose acceleration", [0.0] * 6),
     *axes("X", I, POSE_UNITS, "measured pose", [0.0, 0.0, -0.582, 0.0, 0.0, 0.0]),
     *axes("dX", I, RATE_UNITS, "measured pose rate", [0.0] * 6),
+    *vector("dtheta", N_WIRES, I, 0.0, "rad/s", "measured motor speed (for the motor-speed damping)"),
 ]
 OUTPUTS = [
     *vector("tau", N_WIRES, O, None, "N.m", "motor torque command (held over the step)"),

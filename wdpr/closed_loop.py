@@ -45,7 +45,8 @@ def run_closed_loop(plant: Plant, gains: ControllerGains, nominal: PlantModel, t
         t = k * dt_s
         Xd, dXd, ddXd = trajectory.evaluate(t)
         X, dX = plant.pose, plant.pose_rate()
-        saturated, _, _ = control_step(Xd, dXd, ddXd, X, dX, xi, gains, nominal, dt_s, tau, T_cmd, z_hat, e)
+        saturated, _, _ = control_step(Xd, dXd, ddXd, X, dX, plant.motor_speeds_rad_per_s(), xi, gains, nominal, dt_s,
+                                       tau, T_cmd, z_hat, e)
         if disturbance is not None:
             w_ext = disturbance(X - Xd, dX - dXd)
         plant.step(dt_s, tau, w_ext)

@@ -38,6 +38,13 @@ J^T so that the tensions it implies, T = (tau + (M0/mu) L'' + (D0/mu) L') / mu w
 L'' = J a + J' X' for the commanded acceleration a, lie in [T_min, T_max] (wdpr.tension).
 Torques are then clipped to +/- the torque limit; clipping is reported.
 
+Motor-speed damping (optional, default off = the paper). The law above assumes rigid wires. With
+elastic wires it commands torques on heavy drives (M0 / mu^2 = 77 kg per wire here) through
+springs while seeing only the light platform: non-collocated, and unstable at any gain scale
+(scripts/controller_stability.py). A collocated term tau -= Kv (theta' - theta'_ref), with
+theta'_ref = -J X'_d / mu the motor speeds of the desired motion, damps the drives; it needs the
+measured motor speeds and Kv h / M0 < 2 for the sampled loop.
+
 Modes: ``rbf_pd`` (the paper), ``pd`` (z_hat = 0, no learning), ``computed_torque`` (z_hat = 0;
 meant to run with the plant's true parameters as its nominal ones, which the scenario supplies).
 """
@@ -78,6 +85,7 @@ class ControllerGains(NamedTuple):
     t_min_N: float
     t_max_N: float
     compensate_gravity: bool
+    motor_damping_N_m_s_per_rad: float  # Kv of the collocated damping (0: off, the paper)
 
 
 def lyapunov_weights(kp: np.ndarray, q: float, rate_weight: float) -> np.ndarray:
@@ -117,7 +125,8 @@ def adaptation_gain(P: np.ndarray, kp: np.ndarray, theta0: np.ndarray, rate_per_
 
 
 def make_gains(kp, kd, q, pose_scale, rate_scale, widths, gamma, sigma, torque_limit_N_m, mode,
-               tension_handling, t_min_N, t_max_N, compensate_gravity=True, q_rate_weight=1.0) -> ControllerGains:
+               tension_handling, t_min_N, t_max_N, compensate_gravity=True, q_rate_weight=1.0,
+               motor_damping_N_m_s_per_rad=0.0) -> ControllerGains:
     """All controller constants; ``gamma`` is the adaptation rate in 1/s."""
     kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
     P = lyapunov_matrix(kp, kd, q, q_rate_weight)
@@ -125,7 +134,7 @@ def make_gains(kp, kd, q, pose_scale, rate_scale, widths, gamma, sigma, torque_l
     G = adaptation_gain(P, kp, rbf_activation(np.zeros(N_INPUTS), centres, widths), gamma)
     return ControllerGains(kp, kd, P, centres, widths, np.ascontiguousarray(G), float(sigma), float(torque_limit_N_m),
                            mode == "rbf_pd", tension_handling == "bounded", float(t_min_N), float(t_max_N),
-                           bool(compensate_gravity))
+                           bool(compensate_gravity), float(motor_damping_N_m_s_per_rad))
 
 
 @kernel
@@ -152,8 +161,10 @@ def adapt_weights(xi, theta, x, PK2, G, sigma, dt) -> None:
 
 
 @kernel
-def control_step(Xd, dXd, ddXd, X, dX, xi, gains, model, dt, tau, T_cmd, z_hat, e):
+def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd, z_hat, e):
     """One control sample. Writes tau (m,), T_cmd (m,), z_hat (6,), e (6,); advances xi.
+
+    ``dtheta`` (m,): measured motor speeds, used only by the motor-speed damping.
 
     Returns (saturated, tension_feasible, tension_margin_N).
     """
@@ -185,6 +196,10 @@ def control_step(Xd, dXd, ddXd, X, dX, xi, gains, model, dt, tau, T_cmd, z_hat, 
         T_cmd[:] = T_new
         for i in range(tau.shape[0]):
             tau[i] = mu * T_cmd[i] - M0[i] / mu * Ldd[i] - D0[i] / mu * Ld[i]
+    if gains.motor_damping_N_m_s_per_rad > 0.0:
+        dtheta_ref = -(J @ dXd) / mu
+        for i in range(tau.shape[0]):
+            tau[i] -= gains.motor_damping_N_m_s_per_rad * (dtheta[i] - dtheta_ref[i])
     saturated = False
     for i in range(tau.shape[0]):
         if abs(tau[i]) > gains.torque_limit_N_m:

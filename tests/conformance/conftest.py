@@ -40,6 +40,7 @@ def controller_inputs(inst: Loaded, t: float, memo: dict) -> dict[str, float]:
     values = {}
     for name, vec in (("Xd", Xd), ("dXd", dXd), ("ddXd", ddXd), ("X", Xd + offset), ("dX", dXd + 3e-3 * np.cos(3.0 * t + np.arange(6)))):
         values.update({f"{name}[{i + 1}]": float(v) for i, v in enumerate(vec)})
+    values.update({f"dtheta[{i + 1}]": float(0.5 * np.sin(2.0 * t + i)) for i in range(8)})
     return values
 
 
