@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import build_command, feasibility_command
+from . import build_command, feasibility_command, run_command
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -13,6 +13,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     feasibility_command.add_parser(sub)
     build_command.add_parser(sub)
+    run_command.add_parsers(sub)
     return parser
 
 

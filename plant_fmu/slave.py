@@ -10,7 +10,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from fmu_runtime.errors import FmiCallError
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
-from wdpr.equilibrium import static_equilibrium
+from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.errors import WdprError
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
@@ -73,7 +73,9 @@ class WDPRPlant(ArraySlave):
                       f"(tensions {np.round(eq.tension0_N, 2).tolist()} N)")
         self.log(f"initial equilibrium at X0 = {pose0.tolist()}: tensions {np.round(eq.tension0_N, 3).tolist()} N, "
                  f"holding torques {np.round(eq.tau0_N_m, 5).tolist()} N.m ({wire_model} wires)")
-        plant = Plant(model, eq.y0, eq.rest0_m, rigid, substep)
+        y0 = eq.y0.copy()
+        set_initial_rate(y0, model, rigid, self.view("dX0").copy())
+        plant = Plant(model, y0, eq.rest0_m, rigid, substep)
         plant.set_inputs(eq.tau0_N_m, np.zeros(6))
         return plant, eq.tau0_N_m
 

@@ -38,6 +38,7 @@ PARAMETERS = [
     Var("pretension_min_N", P, start=_wire.tension_min_N, unit="N", min=0.0, max=1e5, description="lowest tension of the initial equilibrium (elastic)"),
     Var("pretension_max_N", P, start=_wire.tension_max_N, unit="N", min=1e-3, max=1e6, description="highest tension of the initial equilibrium (elastic)"),
     *axes("X0", P, POSE_UNITS, "initial pose (static equilibrium)", NOMINAL_POSE, min=-5.0, max=5.0),
+    *axes("dX0", P, RATE_UNITS, "initial pose rate (0: at rest; else the motors move with it)", [0.0] * 6, min=-10.0, max=10.0),
 ]
 INPUTS = [
     *vector("tau", N_WIRES, I, 0.0, "N.m", "motor torque"),

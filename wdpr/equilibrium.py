@@ -6,8 +6,8 @@ tau0 = mu T0 (motor eq. 1 at rest).
 * elastic wires: T0 is the bounded distribution (T_min acts as pretension; raises
   InfeasibleTensionError when no tensions within the bounds exist). Each wire is pre-stretched so
   that k s = T0 with k = EA / ell:  ell0 = L(X0) / (1 + T0 / EA), motor angles 0.
-* rigid wires: rest lengths equal L(X0) and T0 is the paper's minimum-norm distribution, which
-  may be negative (``negative_wires`` counts them).
+* rigid wires: rest lengths equal L(X0); T0 is the bounded distribution where one exists, else
+  the paper's minimum-norm distribution, which may be negative (``negative_wires`` counts them).
 """
 
 from __future__ import annotations
@@ -50,7 +50,9 @@ def static_equilibrium(
     y0 = np.zeros(state_size(B.shape[0], rigid))
     y0[:6] = pose
     if rigid:
-        T0 = min_norm_tensions(S, demand)
+        T0, feasible, _ = bounded_tensions(S, demand, t_min_N, t_max_N, t_min_N)
+        if not feasible:
+            T0 = min_norm_tensions(S, demand)
         rest0 = L.copy()
     else:
         T0, feasible, margin = bounded_tensions(S, demand, t_min_N, t_max_N, t_min_N)
@@ -61,3 +63,18 @@ def static_equilibrium(
             )
         rest0 = L / (1.0 + T0 / model.wire_EA_N)
     return Equilibrium(y0, rest0, model.mu_m_per_rad * T0, T0, int(np.sum(T0 < 0.0)))
+
+
+def set_initial_rate(y0: np.ndarray, model: PlantModel, rigid: bool, pose_rate: np.ndarray) -> None:
+    """Give the platform the pose rate X' and, for elastic wires, the motors the speeds that keep
+    every stretch constant (theta' = -J X' / mu). The tensions are then those of the static
+    equilibrium, not the exact dynamic ones: a start on a moving trajectory, for simulation."""
+    from .attitude import rate_to_omega
+    from .kinematics import pose_jacobian
+
+    pose = y0[:6]
+    y0[6:9] = pose_rate[:3]
+    y0[9:12] = rate_to_omega(pose[4], pose[5]) @ pose_rate[3:]
+    if not rigid:
+        m = model.frame_points_m.shape[0]
+        y0[12 + m:12 + 2 * m] = -(pose_jacobian(model.frame_points_m, model.platform_points_m, pose) @ pose_rate) / model.mu_m_per_rad

@@ -1,0 +1,84 @@
+"""Signal blocks: the trajectory (eq. 36, prototype 1-DOF) and the disturbance (eq. 34-35).
+
+Every component (these blocks, FmuComponent, later the hardware adapter) offers the same small
+interface: named ``inputs`` and ``outputs``, value arrays ``in_values`` / ``out_values`` in that
+order, ``initialize(t0)``, ``advance(t, h)`` and ``terminate()``. A block's outputs after
+``advance(t, h)`` are its values at t (a sampled, memory-less block); an FMU's are at t + h.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from wdpr.disturbance import PAPER_COEFFICIENTS, paper_disturbance
+from wdpr.errors import WdprError
+from wdpr.params import load_physical_params
+from wdpr.trajectories import trajectory_by_name
+
+from .errors import ScenarioError
+
+AXES = 6
+
+
+def _vec(name: str, n: int = AXES) -> list[str]:
+    return [f"{name}[{i}]" for i in range(1, n + 1)]
+
+
+class Block:
+    kind = "block"
+
+    def __init__(self, name: str, inputs: list[str], outputs: list[str]) -> None:
+        self.name, self.inputs, self.outputs = name, inputs, outputs
+        self.in_values = np.zeros(len(inputs))
+        self.out_values = np.zeros(len(outputs))
+
+    def initialize(self, start_time_s: float) -> None:
+        self.advance(start_time_s, 0.0)
+
+    def terminate(self) -> None:
+        pass
+
+    def advance(self, t: float, h: float) -> None:
+        raise NotImplementedError
+
+
+class TrajectoryBlock(Block):
+    """Outputs Xd, dXd, ddXd (m, rad and their rates) of a named trajectory at t."""
+
+    kind = "trajectory"
+
+    def __init__(self, name: str, options: dict[str, Any]) -> None:
+        super().__init__(name, [], _vec("Xd") + _vec("dXd") + _vec("ddXd"))
+        try:
+            self.trajectory = trajectory_by_name(str(options.get("trajectory", "paper-6dof")),
+                                                 **dict(options.get("amplitudes", {})))
+        except (WdprError, TypeError) as exc:
+            raise ScenarioError([f"components.{name}: {exc}"]) from exc
+
+    def advance(self, t: float, h: float) -> None:
+        X, dX, ddX = self.trajectory.evaluate(t)
+        self.out_values[:6], self.out_values[6:12], self.out_values[12:] = X, dX, ddX
+
+
+class DisturbanceBlock(Block):
+    """Eq. (34)-(35): w = d1 + d2 |e| + d3 |e'| on every axis (N, N.m), from X - Xd at t."""
+
+    kind = "disturbance"
+
+    def __init__(self, name: str, options: dict[str, Any]) -> None:
+        super().__init__(name, _vec("Xd") + _vec("dXd") + _vec("X") + _vec("dX"), _vec("w"))
+        params = load_physical_params()
+        self.coefficients = tuple(float(c) for c in options.get("coefficients", PAPER_COEFFICIENTS))
+        self.include_weight = bool(options.get("include_weight", False))
+        self.mass_kg = float(options.get("mass_kg", params.end_effector.mass_kg))
+        self.gravity = float(options.get("gravity_m_per_s2", params.environment.gravity_m_per_s2))
+        self.scale = float(options.get("scale", 1.0))  # 1: eq. (34) literally, in N and N.m
+        if len(self.coefficients) != 3:
+            raise ScenarioError([f"components.{name}.coefficients = {self.coefficients} must be 3 numbers (eq. 34)"])
+
+    def advance(self, t: float, h: float) -> None:
+        v = self.in_values
+        self.out_values[:] = self.scale * paper_disturbance(v[12:18] - v[:6], v[18:24] - v[6:12], self.mass_kg,
+                                                            self.gravity, self.coefficients, self.include_weight)

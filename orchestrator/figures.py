@@ -1,0 +1,109 @@
+"""PNG figures of a run that correspond to the paper's Figures 6-13 (simulation)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .log_reader import RunData  # noqa: E402
+from .metrics import AXES, aligned, reference_amplitude, zeta_of_disturbance  # noqa: E402
+
+UNITS = ("m", "m", "m", "rad", "rad", "rad")
+
+
+def _save(fig, folder: Path, name: str, written: list[Path]) -> None:
+    fig.tight_layout()
+    path = folder / name
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+
+
+def _tracking(run, axes, title, folder, name, written):
+    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    Xd, X = run.topics["/reference"]["Xd"][i_r], run.topics["/plant/state"]["X"][i_s]
+    fig, ax = plt.subplots(len(axes), 1, figsize=(8, 2.2 * len(axes)), sharex=True)
+    for a, k in zip(ax, axes):
+        a.plot(t, Xd[:, k], "k--", lw=1, label="desired")
+        a.plot(t, X[:, k], lw=1, label="actual")
+        a.set_ylabel(f"{AXES[k]} ({UNITS[k]})")
+    ax[0].legend(loc="upper right")
+    ax[0].set_title(title)
+    ax[-1].set_xlabel("t (s)")
+    _save(fig, folder, name, written)
+
+
+def write_figures(run: RunData, folder: Path) -> list[Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    if "/reference" in run.topics and "/plant/state" in run.topics:
+        _tracking(run, (0, 1, 2), "Position tracking (cf. paper Fig. 6)", folder, "fig06_position_tracking.png", written)
+        _tracking(run, (3, 4, 5), "Angle tracking (cf. paper Fig. 7)", folder, "fig07_angle_tracking.png", written)
+        i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+        Xd = run.topics["/reference"]["Xd"]
+        amplitude = reference_amplitude(run)[0]
+        e = run.topics["/plant/state"]["X"][i_s] - Xd[i_r]
+        fig, ax = plt.subplots(figsize=(8, 4))
+        for k in range(6):
+            if amplitude[k] > 1e-9:
+                ax.plot(t, 100 * e[:, k] / amplitude[k], lw=1, label=AXES[k])
+        ax.set_ylabel("relative error (% of the axis' amplitude)")
+        ax.set_xlabel("t (s)")
+        ax.set_title("Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion")
+        ax.legend(ncol=6, fontsize=8)
+        _save(fig, folder, "fig08_relative_error_pose.png", written)
+    ctrl = run.topics.get("/controller/output")
+    if ctrl is not None:
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(ctrl["t"], 1e3 * ctrl["tau"], lw=0.8)
+        limit = 1e3 * float(run.parameters("controller").get("torque_limit_N_m", 0.64))
+        if limit < 5e3:
+            ax.axhline(limit, color="r", ls="--", lw=1)
+            ax.axhline(-limit, color="r", ls="--", lw=1, label="torque limit")
+            ax.legend()
+        ax.set_ylabel("motor torque (N.mm)")
+        ax.set_xlabel("t (s)")
+        ax.set_title("Motor torques (cf. paper Fig. 9)")
+        _save(fig, folder, "fig09_motor_torques.png", written)
+    zeta, rbf = zeta_of_disturbance(run), run.topics.get("/controller/rbf")
+    if zeta is not None and rbf is not None:
+        t_z, z = zeta
+        fig, ax = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
+        for k in range(6):
+            ax[k].plot(t_z, z[:, k], "k--", lw=1, label="zeta (injected)")
+            ax[k].plot(rbf["t"], rbf["z_hat"][:, k], lw=1, label="z_hat")
+            ax[k].set_ylabel(AXES[k])
+        ax[0].legend(loc="upper right")
+        ax[0].set_title("Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
+        ax[-1].set_xlabel("t (s)")
+        _save(fig, folder, "fig10_uncertainty_vs_compensation.png", written)
+        n = min(len(t_z), len(rbf["t"]))
+        rel = (rbf["z_hat"][:n] - z[:n]) / np.maximum(np.max(np.abs(z[:n]), axis=0), 1e-12)
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(t_z[:n], rel, lw=0.8)
+        ax.set_ylabel("(z_hat - zeta) / max |zeta|")
+        ax.set_xlabel("t (s)")
+        ax.set_title("Relative compensation error (cf. paper Fig. 11)")
+        _save(fig, folder, "fig11_compensation_relative_error.png", written)
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(t_z, np.linalg.norm(z, axis=1), "k--", label="|zeta|")
+        ax.plot(rbf["t"], np.linalg.norm(rbf["z_hat"], axis=1), label="|z_hat|")
+        ax.set_xlabel("t (s)")
+        ax.set_title("RBF approximation of |z| (cf. paper Fig. 13)")
+        ax.legend()
+        _save(fig, folder, "fig13_rbf_approximation.png", written)
+    tens = run.topics.get("/plant/tensions")
+    if tens is not None:
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(tens["t"], tens["T"], lw=0.8)
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set_ylabel("wire tension (N)")
+        ax.set_xlabel("t (s)")
+        ax.set_title("Wire tensions (cf. paper Fig. 12); below 0: a rigid wire pushes")
+        _save(fig, folder, "fig12_wire_tensions.png", written)
+    return written

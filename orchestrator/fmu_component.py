@@ -1,0 +1,138 @@
+"""An FMU as a co-simulation component, through FMPy's FMI 2.0 bindings.
+
+Value references are resolved once by name; every step passes preallocated arrays straight to
+fmi2SetReal / fmi2DoStep / fmi2Get*. Each FMI status goes through one check that turns a
+failure into a CosimError naming the component, the function and the time, with the messages
+the FMU logged. The FMU's log messages also reach the user (``on_message``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import difflib
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from fmpy import read_model_description
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+from fmu_runtime.extract import extract_cached
+
+from .errors import CosimError, ScenarioError
+
+FMI2_WARNING = 1
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+_STATUS_NAMES = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+
+Messenger = Callable[[str, int, str], None]  # (component, status, text)
+
+
+class FmuComponent:
+    kind = "fmu"
+
+    def __init__(self, name: str, path: Path, parameters: dict[str, Any], on_message: Messenger | None = None):
+        self.name, self.path = name, Path(path)
+        self.md = read_model_description(str(self.path))
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+        self.parameters = dict(parameters)
+        self.on_message = on_message
+        self.messages: list[tuple[int, str]] = []
+        self._check_parameters()
+        self.in_values = np.zeros(len(self.inputs))
+        self.out_values = np.zeros(len(self.outputs))
+        bad = [n for n in self.inputs if self.variables[n].type != "Real"]
+        if bad:
+            raise ScenarioError([f"components.{name}: inputs {bad} are not Real; only Real inputs can be connected"])
+        self._in_vr = (ctypes.c_uint * len(self.inputs))(*[self.variables[n].valueReference for n in self.inputs])
+        self._groups = {}
+        for kind in ("Real", "Integer", "Boolean"):
+            idx = [i for i, n in enumerate(self.outputs) if self.variables[n].type == kind]
+            ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}[kind]
+            vrs = (ctypes.c_uint * len(idx))(*[self.variables[self.outputs[i]].valueReference for i in idx])
+            self._groups[kind] = (np.array(idx, dtype=np.int64), vrs, (ctype * len(idx))())
+        self._fmu: FMU2Slave | None = None
+        self.time_s = 0.0
+
+    def _check_parameters(self) -> None:
+        known = [n for n, v in self.variables.items() if v.causality == "parameter"]
+        problems = [f"components.{self.name}.parameters: {n!r} is not a parameter of {self.md.modelName}"
+                    + (f" (did you mean {difflib.get_close_matches(n, known, 1)[0]!r}?)" if difflib.get_close_matches(n, known, 1) else "")
+                    for n in self.parameters if n not in self.variables or self.variables[n].causality != "parameter"]
+        if problems:
+            raise ScenarioError(problems)
+
+    def _log(self, env, instance, status, category, message) -> None:
+        text = (message or b"").decode(errors="replace")
+        self.messages.append((status, text))
+        if self.on_message:
+            self.on_message(self.name, status, text)
+
+    def _check(self, status: int, function: str) -> None:
+        if status > FMI2_WARNING:
+            errors = [m for s, m in self.messages[-5:] if s > FMI2_WARNING] or ["(no message logged)"]
+            raise CosimError(self.name, function, self.time_s, f"status {_STATUS_NAMES.get(status, status)}: " + " | ".join(errors))
+
+    def initialize(self, start_time_s: float) -> None:
+        folder = extract_cached(self.path)
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(folder),
+                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        self.time_s = start_time_s
+        try:
+            self._fmu.instantiate(callbacks=self._callbacks)
+        except Exception as exc:
+            raise CosimError(self.name, "fmi2Instantiate", start_time_s, " | ".join(m for _, m in self.messages) or str(exc)) from exc
+        dll, c = self._fmu.dll, self._fmu.component
+        self._dll, self._c = dll, c
+        self._check(dll.fmi2SetupExperiment(c, 0, 0.0, start_time_s, 0, 0.0), "fmi2SetupExperiment")
+        for name, value in self.parameters.items():
+            self._set_parameter(name, value)
+        self._check(dll.fmi2EnterInitializationMode(c), "fmi2EnterInitializationMode")
+        self._check(dll.fmi2ExitInitializationMode(c), "fmi2ExitInitializationMode")
+        self._read_outputs("fmi2Get* after initialization")
+
+    def _set_parameter(self, name: str, value: Any) -> None:
+        var = self.variables[name]
+        vr = (ctypes.c_uint * 1)(var.valueReference)
+        if var.type == "String":
+            status = self._dll.fmi2SetString(self._c, vr, 1, (ctypes.c_char_p * 1)(str(value).encode()))
+        elif var.type == "Boolean":
+            status = self._dll.fmi2SetBoolean(self._c, vr, 1, (ctypes.c_int * 1)(int(bool(value))))
+        elif var.type == "Integer":
+            status = self._dll.fmi2SetInteger(self._c, vr, 1, (ctypes.c_int * 1)(int(value)))
+        else:
+            status = self._dll.fmi2SetReal(self._c, vr, 1, (ctypes.c_double * 1)(float(value)))
+        self._check(status, f"fmi2Set{var.type}({name} = {value!r})")
+
+    def _read_outputs(self, function: str) -> None:
+        dll, c = self._dll, self._c
+        for kind, (idx, vrs, buf) in self._groups.items():
+            if len(idx):
+                getter = {"Real": dll.fmi2GetReal, "Integer": dll.fmi2GetInteger, "Boolean": dll.fmi2GetBoolean}[kind]
+                self._check(getter(c, vrs, len(idx), buf), function)
+                self.out_values[idx] = np.ctypeslib.as_array(buf)
+
+    def advance(self, t: float, h: float) -> None:
+        dll, c = self._dll, self._c
+        if len(self.inputs):
+            self._check(dll.fmi2SetReal(c, self._in_vr, len(self.inputs),
+                                        self.in_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))), "fmi2SetReal")
+        self._check(dll.fmi2DoStep(c, t, h, 1), "fmi2DoStep")
+        self.time_s = t + h
+        self._read_outputs("fmi2GetReal")
+
+    def terminate(self) -> None:
+        if self._fmu is not None:
+            self._dll.fmi2Terminate(self._c)
+            self._fmu.freeInstance()
+            self._fmu = None

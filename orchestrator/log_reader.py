@@ -1,0 +1,55 @@
+"""Read a run's MCAP back into arrays: {topic: {"t": (n,), field: (n,) or (n, k)}}.
+
+Reads through the stream reader, so a file cut short by a killed process still yields every
+message of its completed chunks (``complete`` tells whether the file ended properly).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import orjson
+from mcap.stream_reader import StreamReader
+from mcap.records import Attachment, Channel, Footer, Message, Metadata
+
+
+@dataclass
+class RunData:
+    topics: dict[str, dict[str, np.ndarray]]
+    metadata: dict[str, dict[str, str]]
+    attachments: dict[str, bytes]
+    complete: bool
+
+    def parameters(self, component: str) -> dict:
+        return json.loads(self.metadata.get("parameters", {}).get(component, "{}"))
+
+
+def read_run(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
+    channels: dict[int, str] = {}
+    rows: dict[str, list[dict]] = {}
+    metadata, attachments, complete = {}, {}, False
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Message):
+                    topic = channels[record.channel_id]
+                    if not topic.startswith(skip_topics_prefix):
+                        rows.setdefault(topic, []).append(orjson.loads(record.data))
+                elif isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Attachment):
+                    attachments[record.name] = record.data
+                elif isinstance(record, Footer):
+                    complete = True
+        except Exception:  # noqa: BLE001 - a truncated file ends in a partial record: keep what was read
+            complete = False
+    topics = {}
+    for topic, msgs in rows.items():
+        msgs.sort(key=lambda m: m["t"])
+        topics[topic] = {k: np.array([m[k] for m in msgs], dtype=float) for k in msgs[0]}
+    return RunData(topics, metadata, attachments, complete)

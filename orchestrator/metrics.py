@@ -1,0 +1,119 @@
+"""Numbers from a run log: what the paper claims, measured.
+
+Definitions (also written into metrics.json):
+- error e = X - Xd at the same instant (the plant's state at t vs the reference sampled at t);
+- relative error = e / A, with A the amplitude of that axis' desired motion (from the trajectory
+  of the scenario attached to the log; else half the range of Xd over the run); axes that do not
+  move have no relative error;
+- settled at: the first time after which every axis stays within 5 % of A (moving axes) or
+  within 1 mm / 1 mrad (axes that do not move);
+- zeta (compensation target): the injected disturbance in the units of eq. (4),
+  -mu G(X)^T w; it is the whole of zeta only when the controller's nominal model is exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wdpr.attitude import pose_rate_map
+from wdpr.params import load_physical_params
+
+from .log_reader import RunData
+
+SETTLE_SHARE = 0.05
+STATIC_TOLERANCE = np.array([1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])  # m and rad
+COMPENSATION_FROM_S = 0.02  # the paper: z and z_hat "tend to be consistent after 0.02 s"
+AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def aligned(run: RunData, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row indices of topics a and b at common times (to the nanosecond), and those times."""
+    ta = np.round(run.topics[a]["t"] * 1e9).astype(np.int64)
+    tb = np.round(run.topics[b]["t"] * 1e9).astype(np.int64)
+    common, ia, ib = np.intersect1d(ta, tb, return_indices=True)
+    return ia, ib, common * 1e-9
+
+
+def zeta_of_disturbance(run: RunData) -> tuple[np.ndarray, np.ndarray] | None:
+    if "/disturbance" not in run.topics or "/plant/state" not in run.topics:
+        return None
+    lead = run.parameters("plant").get("screw_lead_m", load_physical_params().drive.screw_lead_m)
+    mu = lead / (2 * np.pi)
+    i_w, i_x, t = aligned(run, "/disturbance", "/plant/state")
+    w, X = run.topics["/disturbance"]["w"][i_w], run.topics["/plant/state"]["X"][i_x]
+    return t, np.array([-mu * pose_rate_map(x).T @ wi for x, wi in zip(X, w)])
+
+
+def reference_amplitude(run: RunData) -> np.ndarray:
+    """Per-axis amplitude of the desired pose and of its rate."""
+    import tomllib
+
+    from wdpr.trajectories import trajectory_by_name
+
+    for text in run.attachments.values():
+        try:
+            scenario = tomllib.loads(text.decode())
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError):
+            continue
+        for spec in scenario.get("components", {}).values():
+            if spec.get("type") == "trajectory":
+                traj = trajectory_by_name(spec.get("trajectory", "paper-6dof"), **spec.get("amplitudes", {}))
+                return np.abs(traj.amplitude), np.abs(traj.amplitude * traj.omega_rad_per_s)
+    Xd, dXd = run.topics["/reference"]["Xd"], run.topics["/reference"]["dXd"]
+    return 0.5 * (Xd.max(axis=0) - Xd.min(axis=0)), 0.5 * (dXd.max(axis=0) - dXd.min(axis=0))
+
+
+def _range(a: np.ndarray) -> list[float] | None:
+    return [float(np.min(a)), float(np.max(a))] if a.size else None
+
+
+def compute_metrics(run: RunData) -> dict:
+    out: dict = {"definitions": __doc__.split("Definitions (also written into metrics.json):")[1].strip(),
+                 "log_complete": run.complete}
+    ref, state = run.topics.get("/reference"), run.topics.get("/plant/state")
+    if ref is not None and state is not None:
+        i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+        e = state["X"][i_s] - ref["Xd"][i_r]
+        de = state["dX"][i_s] - ref["dXd"][i_r]
+        amplitude, rate_amplitude = reference_amplitude(run)
+        out["duration_s"] = float(t[-1]) if t.size else 0.0
+        axes = {}
+        for k, axis in enumerate(AXES):
+            moving = amplitude[k] > 1e-9
+            axes[axis] = {"rms_error": float(np.sqrt(np.mean(e[:, k] ** 2))), "max_abs_error": float(np.max(np.abs(e[:, k]))),
+                          "amplitude": float(amplitude[k]),
+                          "relative_error_range": _range(e[:, k] / amplitude[k]) if moving else None,
+                          "rate_relative_error_range": _range(de[:, k] / rate_amplitude[k]) if rate_amplitude[k] > 1e-9 else None}
+        out["axes"] = axes
+        tolerance = np.where(amplitude > 1e-9, SETTLE_SHARE * amplitude, STATIC_TOLERANCE)
+        outside = np.any(np.abs(e) > tolerance, axis=1)
+        out["settled_at_s"] = (float(t[0]) if not outside.any() else
+                               float(t[np.flatnonzero(outside)[-1] + 1]) if np.flatnonzero(outside)[-1] + 1 < len(t) else None)
+        out["diverged"] = bool(not np.all(np.isfinite(e)) or not run.complete)
+    ctrl = run.topics.get("/controller/output")
+    if ctrl is not None:
+        limit = float(run.parameters("controller").get("torque_limit_N_m", load_physical_params().drive.torque_limit_N_m))
+        peak = float(np.max(np.abs(ctrl["tau"])))
+        out["torque"] = {"peak_N_m": peak, "limit_N_m": limit, "peak_over_limit": peak / limit,
+                         "saturated_share": float(np.mean(ctrl["saturated"] > 0)),
+                         "infeasible_tension_share": float(np.mean(ctrl["tensions_feasible"] < 0.5))}
+    tens = run.topics.get("/plant/tensions")
+    if tens is not None:
+        wire_model = run.parameters("plant").get("wire_model", "elastic")
+        out["tension"] = {"min_N": float(np.min(tens["T"])), "max_N": float(np.max(tens["T"])),
+                          "share_of_time_slack_or_negative": float(np.mean(tens["n_slack"] > 0)),
+                          "meaning": "negative (rigid wires push)" if wire_model == "rigid" else "slack (elastic wires)"}
+    zeta = zeta_of_disturbance(run)
+    rbf = run.topics.get("/controller/rbf")
+    if zeta is not None and rbf is not None:
+        t_z, z = zeta
+        tz_ns = np.round(t_z * 1e9).astype(np.int64)
+        tr_ns = np.round(rbf["t"] * 1e9).astype(np.int64)
+        _, iz, ir = np.intersect1d(tz_ns, tr_ns, return_indices=True)
+        late = t_z[iz] > COMPENSATION_FROM_S
+        scale = np.maximum(np.max(np.abs(z[iz]), axis=0), 1e-12)
+        rel = (rbf["z_hat"][ir] - z[iz]) / scale
+        out["compensation"] = {"after_s": COMPENSATION_FROM_S,
+                               "relative_error_range_per_axis": {a: _range(rel[late, k]) for k, a in enumerate(AXES)},
+                               "normalised_by": "max |zeta| of that axis over the run"}
+    return out

@@ -1,0 +1,145 @@
+"""Run one scenario: resolve components and connections, step them, log to MCAP."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import threading
+import sys
+import time
+from dataclasses import dataclass
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Callable
+
+from fmu_runtime.build import REPO
+
+from .components import DisturbanceBlock, TrajectoryBlock
+from .errors import ScenarioError
+from .fmu_component import FmuComponent
+from .master import Master
+from .mcap_log import RunLogger
+from .recorder import Recorder
+from .scenario import Scenario, check_wiring
+
+DIST = REPO / "dist"
+PACKAGES = ("wdpr-cosim", "numpy", "scipy", "numba", "fmpy", "pythonfmu", "mcap")
+
+
+@dataclass
+class RunResult:
+    mcap_path: Path
+    steps: int
+    wall_s: float
+    startup_s: float
+
+
+def fmu_path(name_or_path: str) -> Path:
+    """A packaged FMU by model name (built into dist/ when missing), or a path to an .fmu."""
+    path = Path(name_or_path)
+    if path.suffix == ".fmu":
+        if not path.exists():
+            raise ScenarioError([f"FMU {path} does not exist"])
+        return path
+    built = DIST / f"{name_or_path}.fmu"
+    if not built.exists():
+        from fmu_runtime.build_all import build_all
+
+        names = [p.stem for p in build_all(DIST)]
+        if name_or_path not in names:
+            raise ScenarioError([f"FMU {name_or_path!r} is not one this project builds ({names})"])
+    return built
+
+
+def make_components(scenario: Scenario, variant: str | None, on_message) -> dict:
+    overrides = scenario.variants.get(variant, {}) if variant else {}
+    components = {}
+    for name, spec in scenario.components.items():
+        params = {**spec.parameters, **overrides.get(name, {})}
+        if spec.type == "fmu":
+            components[name] = FmuComponent(name, fmu_path(spec.options["fmu"]), params, on_message)
+        elif spec.type == "trajectory":
+            components[name] = TrajectoryBlock(name, spec.options)
+        else:
+            components[name] = DisturbanceBlock(name, spec.options)
+    return components
+
+
+def _git_revision() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _versions() -> dict[str, str]:
+    versions = {"python": sys.version.split()[0]}
+    for p in PACKAGES:
+        try:
+            versions[p] = importlib_metadata.version(p)
+        except importlib_metadata.PackageNotFoundError:
+            versions[p] = "not installed"
+    return versions
+
+
+class _StopRequest:
+    """Ctrl-C sets a flag instead of raising wherever Python happens to be (often inside an FMU's
+    own code, which would turn it into an fmi2Error); the loop stops between two steps."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = None
+
+    def __enter__(self) -> "_StopRequest":
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.requested = True
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+
+def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
+                 on_message: Callable[[str, int, str], None] | None = None,
+                 on_progress: Callable[[float], None] | None = None) -> RunResult:
+    start = time.perf_counter()
+    components = make_components(scenario, variant, on_message)
+    links = check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
+    master = Master(scenario, components, links)
+    params = {n: {**s.parameters, **(scenario.variants.get(variant, {}).get(n, {}) if variant else {})}
+              for n, s in scenario.components.items()}
+    meta = {"run": {"scenario": scenario.name, "variant": variant or "", "description": scenario.description,
+                    "step_s": repr(scenario.step_s), "stop_time_s": repr(scenario.stop_time_s),
+                    "algorithm": scenario.algorithm, "order": json.dumps(scenario.order),
+                    "git_revision": _git_revision(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
+            "parameters": {n: json.dumps(p) for n, p in params.items()},
+            "versions": _versions()}
+    plant_geometry = params.get("plant", {}).get("geometry")
+    if "plant" in components and plant_geometry is None and "geometry" in getattr(components["plant"], "variables", {}):
+        plant_geometry = components["plant"].variables["geometry"].start
+    with RunLogger(out_mcap, meta, {scenario.path.name: ("application/toml", scenario.text.encode())}) as log:
+        try:
+            recorder = Recorder(log, components, scenario.step_s, scenario.log_every, plant_geometry)
+            master.initialize(0.0)
+            recorder.record(0, 0.0, initial=True)
+            startup = time.perf_counter() - start
+            every = max(1, master.steps // 100)
+
+            def on_step(k: int, t: float) -> None:
+                recorder.record(k, t)
+                if stop.requested:
+                    raise KeyboardInterrupt(f"stopped by the user after {k + 1} steps (t = {t + scenario.step_s:.4f} s)")
+                if on_progress is not None and (k + 1) % every == 0:
+                    on_progress((k + 1) / master.steps)
+
+            with _StopRequest() as stop:
+                steps = master.run(on_step)
+        finally:
+            master.terminate()
+    return RunResult(Path(out_mcap), steps, time.perf_counter() - start, startup)

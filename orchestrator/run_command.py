@@ -1,0 +1,132 @@
+"""``wdpr-cosim run [SCENARIO] [--out DIR]`` and ``wdpr-cosim report RUN.mcap``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from wdpr.errors import WdprError
+
+from .errors import CosimError
+from .report import export_csv, write_report
+from .run import run_scenario
+from .scenario import load_scenario
+
+DEFAULT_SCENARIO = "paper-6dof"
+EXIT_DIVERGED = 3
+STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal"}
+
+
+def add_parsers(sub) -> None:
+    p = sub.add_parser("run", help=f"run a scenario (default {DEFAULT_SCENARIO}), log it, report it")
+    p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="packaged scenario name or .toml path")
+    p.add_argument("--out", type=Path, help="output folder (default results/<scenario>-<timestamp>/)")
+    p.add_argument("--variant", help="run only this variant of a scenario that has variants")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no FMU messages")
+    p.set_defaults(handler=run)
+    r = sub.add_parser("report", help="figures and metrics.json from a run log alone")
+    r.add_argument("mcap", type=Path)
+    r.add_argument("--out", type=Path, help="output folder (default: the log's folder)")
+    r.set_defaults(handler=report)
+    e = sub.add_parser("export", help="CSV files (one per topic) from a run log")
+    e.add_argument("mcap", type=Path)
+    e.add_argument("--out", type=Path, help="output folder (default: <log folder>/csv)")
+    e.set_defaults(handler=export)
+
+
+def _progress(fraction: float) -> None:
+    filled = int(30 * fraction)
+    sys.stderr.write(f"\r  [{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f} %")
+    sys.stderr.flush()
+    if fraction >= 1.0:
+        sys.stderr.write("\n")
+
+
+def _summary(name: str, metrics: dict) -> list[str]:
+    lines = [f"{name}: settled at {metrics.get('settled_at_s')} s, diverged: {metrics.get('diverged')}"]
+    for axis, m in metrics.get("axes", {}).items():
+        rel = m["relative_error_range"]
+        rel_text = f"{100 * rel[0]:+7.2f} .. {100 * rel[1]:+7.2f} %" if rel else "        (static axis)"
+        lines.append(f"  {axis:<6} RMS {m['rms_error']:.3e}  max {m['max_abs_error']:.3e}  relative {rel_text}")
+    if "torque" in metrics:
+        tq = metrics["torque"]
+        lines.append(f"  torque peak {1e3 * tq['peak_N_m']:.1f} N.mm (limit {1e3 * tq['limit_N_m']:.0f}), "
+                     f"saturated {100 * tq['saturated_share']:.1f} % of steps")
+    if "tension" in metrics:
+        tn = metrics["tension"]
+        lines.append(f"  tensions {tn['min_N']:.1f} .. {tn['max_N']:.1f} N, "
+                     f"{tn['meaning']} {100 * tn['share_of_time_slack_or_negative']:.1f} % of the time")
+    return lines
+
+
+def _run_one(scenario, out: Path, variant: str | None, quiet: bool) -> tuple[int, dict]:
+    out.mkdir(parents=True, exist_ok=True)
+    mcap_path = out / "run.mcap"
+    label = scenario.name + (f" [{variant}]" if variant else "")
+    print(f"running {label}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms steps -> {mcap_path}")
+    code = 0
+    seen: set[str] = set()
+
+    def on_message(component: str, status: int, text: str) -> None:
+        key = f"{component}:{text[:60]}"
+        if not quiet and status >= 1 and key not in seen:
+            seen.add(key)
+            sys.stderr.write(f"\n  [{component} {STATUS.get(status, status)}] {text.splitlines()[0]}\n")
+
+    try:
+        result = run_scenario(scenario, mcap_path, variant, on_message, None if quiet else _progress)
+        print(f"  {result.steps} steps in {result.wall_s:.2f} s (start-up {result.startup_s:.2f} s), "
+              f"real-time factor {scenario.stop_time_s / max(result.wall_s - result.startup_s, 1e-9):.1f}")
+    except CosimError as exc:
+        sys.stderr.write("\n")
+        print(f"  STOPPED: {exc}".splitlines()[0])
+        code = EXIT_DIVERGED
+    except KeyboardInterrupt:
+        sys.stderr.write("\n")
+        print("  interrupted: the log was closed properly; reporting what ran")
+        code = 130
+    metrics, figures = write_report(mcap_path, out)
+    for line in _summary(label, metrics):
+        print(line)
+    print(f"  wrote {mcap_path}, {out / 'metrics.json'} and {len(figures)} figures")
+    return code, metrics
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = args.out or Path("results") / f"{scenario.name}-{stamp}"
+    variants = [args.variant] if args.variant else (list(scenario.variants) or [None])
+    if args.variant and args.variant not in scenario.variants:
+        raise WdprError(f"scenario {scenario.name} has no variant {args.variant!r}; variants: {sorted(scenario.variants)}")
+    results = {}
+    worst = 0
+    for variant in variants:
+        code, metrics = _run_one(scenario, out / variant if variant and len(variants) > 1 else out, variant, args.quiet)
+        results[variant] = metrics
+        worst = max(worst, code)
+    if len(variants) > 1:
+        print(f"\n{'variant':<16}" + "".join(f"{'RMS ' + a:>12}" for a in ("x", "z", "roll", "yaw")) + f"{'torque peak':>14}")
+        for variant, m in results.items():
+            axes = m.get("axes", {})
+            print(f"{variant:<16}" + "".join(f"{axes.get(a, {}).get('rms_error', float('nan')):12.3e}" for a in ("x", "z", "roll", "yaw"))
+                  + f"{1e3 * m.get('torque', {}).get('peak_N_m', float('nan')):11.1f} N.mm")
+    return worst
+
+
+def report(args: argparse.Namespace) -> int:
+    out = args.out or args.mcap.parent
+    metrics, figures = write_report(args.mcap, out)
+    for line in _summary(args.mcap.name, metrics):
+        print(line)
+    print(f"wrote {out / 'metrics.json'} and {len(figures)} figures")
+    return 0
+
+
+def export(args: argparse.Namespace) -> int:
+    out = args.out or args.mcap.parent / "csv"
+    for path in export_csv(args.mcap, out):
+        print(f"wrote {path}")
+    return 0

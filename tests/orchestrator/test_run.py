@@ -1,0 +1,144 @@
+"""End-to-end runs through real FMUs, read back with the mcap reader."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from orchestrator.log_reader import read_run
+from orchestrator.report import export_csv, write_report
+from orchestrator.run import run_scenario
+from orchestrator.scenario import load_scenario
+from wdpr.closed_loop import run_closed_loop
+from wdpr.controller import PAPER_KD, PAPER_KP, make_gains
+from wdpr.equilibrium import set_initial_rate, static_equilibrium
+from wdpr.geometry import load_geometry
+from wdpr.model import build_model
+from wdpr.params import load_physical_params
+from wdpr.plant import Plant
+from wdpr.trajectories import NOMINAL_POSE, prototype_1dof
+
+from .conftest import short_scenario
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def prototype_run(built_fmus, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("proto")
+    scenario = load_scenario(short_scenario(folder, "prototype-1dof", built_fmus, stop_time_s=0.3))
+    result = run_scenario(scenario, folder / "run.mcap")
+    return scenario, result
+
+
+def test_gauss_seidel_cosimulation_reproduces_the_direct_core_loop(prototype_run):
+    scenario, result = prototype_run
+    run = read_run(result.mcap_path)
+    params = load_physical_params()
+    model = build_model(load_geometry("feasible"), params)
+    eq = static_equilibrium(model, NOMINAL_POSE, True, 5.0, 500.0)
+    y0 = eq.y0.copy()
+    set_initial_rate(y0, model, True, np.array([0.2, 0, 0, 0, 0, 0]))
+    plant = Plant(model, y0, eq.rest0_m, True, params.integration.rigid_substep_s)
+    gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd", "bounded",
+                       5.0, 500.0)
+    log = run_closed_loop(plant, gains, model, prototype_1dof(), scenario.step_s, scenario.stop_time_s)
+    X_cosim = run.topics["/plant/state"]["X"][:-1]  # states at the start of each step
+    np.testing.assert_allclose(X_cosim, log.X, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(run.topics["/controller/output"]["tau"], log.tau, rtol=0, atol=1e-12)
+
+
+def test_mcap_log_round_trips_with_schemas_metadata_and_the_scenario_attached(prototype_run):
+    scenario, result = prototype_run
+    with open(result.mcap_path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        topics = {c.topic: c for c in summary.channels.values()}
+        assert {"/reference", "/plant/state", "/plant/tensions", "/plant/motors", "/controller/output",
+                "/controller/rbf", "/foxglove/end_effector", "/foxglove/wires"} <= set(topics)
+        schemas = {s.id: s for s in summary.schemas.values()}
+        assert schemas[topics["/foxglove/end_effector"].schema_id].name == "foxglove.FrameTransform"
+        assert json.loads(schemas[topics["/plant/state"].schema_id].data)["required"] == ["t", "X", "dX"]
+        assert summary.chunk_indexes and summary.chunk_indexes[0].compression == "zstd"
+        steps = int(round(scenario.stop_time_s / scenario.step_s))
+        counts = summary.statistics.channel_message_counts
+        assert counts[topics["/plant/state"].id] == steps + 1  # the initial state, then one per step
+        assert counts[topics["/reference"].id] == steps
+        first = next(reader.iter_messages(topics=["/plant/state"]))
+        assert first[2].log_time == 0 and json.loads(first[2].data)["X"][2] == pytest.approx(-0.582)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        assert meta["run"]["scenario"] == "prototype-1dof" and meta["versions"]["mcap"]
+        attachment = next(reader.iter_attachments())
+        assert attachment.data.decode() == scenario.text
+    run = read_run(result.mcap_path)
+    assert run.complete
+    t = run.topics["/plant/state"]["t"]
+    np.testing.assert_allclose(np.diff(t), scenario.step_s, atol=1e-12)
+
+
+def test_report_and_csv_come_from_the_log_alone(prototype_run, tmp_path):
+    _, result = prototype_run
+    metrics, figures = write_report(result.mcap_path, tmp_path / "report")
+    assert (tmp_path / "report" / "metrics.json").exists()
+    assert json.loads((tmp_path / "report" / "metrics.json").read_text())["axes"]["x"]["amplitude"] == pytest.approx(0.2, abs=1e-3)
+    assert {"fig06_position_tracking.png", "fig09_motor_torques.png", "fig12_wire_tensions.png"} <= {p.name for p in figures}
+    assert all(p.stat().st_size > 5000 for p in figures)
+    assert metrics["torque"]["peak_N_m"] <= metrics["torque"]["limit_N_m"] + 1e-12
+    csvs = export_csv(result.mcap_path, tmp_path / "csv")
+    state = np.loadtxt(next(p for p in csvs if p.name == "plant_state.csv"), delimiter=",", skiprows=1)
+    np.testing.assert_allclose(state[:, 1:7], read_run(result.mcap_path).topics["/plant/state"]["X"])
+
+
+def test_jacobi_master_runs_the_same_scenario_one_step_behind(built_fmus, tmp_path):
+    gs = load_scenario(short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=0.05))
+    jac = load_scenario(short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=0.05,
+                                       **{'algorithm = "gauss-seidel"': 'algorithm = "jacobi"'}))
+    a = read_run(run_scenario(gs, tmp_path / "gs.mcap").mcap_path).topics["/plant/state"]["X"]
+    b = read_run(run_scenario(jac, tmp_path / "jac.mcap").mcap_path).topics["/plant/state"]["X"]
+    assert np.max(np.abs(a - b)) > 0  # the plant sees each torque one step later
+    assert np.max(np.abs(a - b)) < 1e-3  # but follows the same path
+
+
+def _start_long_run(built_fmus, tmp_path):
+    scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=60.0)
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
+                             "--quiet"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "out" / "run.mcap"
+    deadline = time.time() + 120
+    while time.time() < deadline and (not log.exists() or log.stat().st_size < 600_000):
+        time.sleep(0.2)
+    return proc, log
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_run_and_still_closes_the_log(built_fmus, tmp_path):
+    proc, log = _start_long_run(built_fmus, tmp_path)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, out + err
+    assert "interrupted: the log was closed properly" in out
+    run = read_run(log)
+    assert run.complete and len(run.topics["/plant/state"]["t"]) > 100
+    with open(log, "rb") as f:
+        assert make_reader(f).get_summary() is not None  # footer and summary written
+    assert (tmp_path / "out" / "metrics.json").exists()
+
+
+@pytest.mark.slow
+def test_killed_run_leaves_a_log_whose_completed_chunks_are_readable(built_fmus, tmp_path):
+    proc, log = _start_long_run(built_fmus, tmp_path)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=60)
+    run = read_run(log)
+    assert not run.complete
+    t = run.topics["/plant/state"]["t"]
+    assert len(t) > 100 and np.all(np.diff(t) > 0)

@@ -1,0 +1,57 @@
+import pytest
+
+from orchestrator.errors import ScenarioError
+from orchestrator.run import make_components
+from orchestrator.scenario import check_wiring, load_scenario
+
+from .conftest import short_scenario
+
+
+def _load(tmp_path, fmus, **replace):
+    return load_scenario(short_scenario(tmp_path, "prototype-1dof", fmus, **replace))
+
+
+def _wire(scenario):
+    comps = make_components(scenario, None, None)
+    return check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()})
+
+
+def test_packaged_scenarios_load_and_wire(built_fmus, tmp_path):
+    for name in ("paper-6dof", "paper-6dof-honest", "prototype-1dof", "ablation"):
+        links = _wire(load_scenario(short_scenario(tmp_path, name, built_fmus)))
+        assert len(links) >= 19  # 3 x 6 reference + pose + torques ...
+
+
+def test_unknown_keys_and_components_are_named_with_suggestions(built_fmus, tmp_path):
+    with pytest.raises(ScenarioError) as info:
+        _load(tmp_path, built_fmus, **{'algorithm = "gauss-seidel"': 'algoritm = "gauss-seidel"',
+                                        '"controller.tau -> plant.tau"': '"controler.tau -> plant.tau"'})
+    text = str(info.value)
+    assert "prototype-1dof-short.toml: unknown key 'algoritm' (did you mean 'algorithm'?)" in text
+    assert "no component 'controler' (did you mean 'controller'?)" in text
+
+
+def test_every_input_must_be_driven_exactly_once(built_fmus, tmp_path):
+    with pytest.raises(ScenarioError) as info:
+        _wire(_load(tmp_path, built_fmus, **{'unconnected = ["plant.w_ext"]': "unconnected = []"}))
+    assert "input plant.w_ext[1] is not driven (connect it or list it in unconnected)" in str(info.value)
+    with pytest.raises(ScenarioError) as info:
+        _wire(_load(tmp_path, built_fmus, **{'"controller.tau -> plant.tau",': '"controller.tau -> plant.tau", "controller.tau -> plant.tau",'}))
+    assert "input plant.tau[1] is driven 2 times" in str(info.value)
+
+
+def test_port_names_are_checked_with_suggestions(built_fmus, tmp_path):
+    with pytest.raises(ScenarioError) as info:
+        _wire(_load(tmp_path, built_fmus, **{'"plant.X -> controller.X"': '"plant.XX -> controller.X"'}))
+    assert "plant has no output 'XX'" in str(info.value)
+
+
+def test_bad_values_are_refused(built_fmus, tmp_path):
+    with pytest.raises(ScenarioError, match=r"algorithm = 'seidel' is not one of \('gauss-seidel', 'jacobi'\)"):
+        _load(tmp_path, built_fmus, **{'algorithm = "gauss-seidel"': 'algorithm = "seidel"'})
+    with pytest.raises(ScenarioError, match=r"step_s = -0.001 must be a number > 0"):
+        _load(tmp_path, built_fmus, **{"step_s = 5e-4": "step_s = -0.001"})
+    with pytest.raises(ScenarioError, match=r"'mass' is not a parameter of WDPRPlant \(did you mean 'mass_kg'\?\)"):
+        make_components(_load(tmp_path, built_fmus, **{'geometry = "feasible", wire_model = "rigid"': 'mass = 2.0, wire_model = "rigid"'}), None, None)
+    with pytest.raises(ScenarioError, match="scenario 'paper-6doff' is neither a file nor a packaged scenario"):
+        load_scenario("paper-6doff")
