@@ -25,7 +25,7 @@ PARAMETERS = [
     Var("gamma", P, start=20.0, unit="1/s", min=0.0, max=1e6, description="adaptation rate (see wdpr.controller)"),
     Var("q_lyapunov", P, start=50.0, min=1e-9, max=1e9, description="weight q of the errors in Q (P K1 + K1^T P = -Q)"),
     Var("q_rate_weight", P, start=1.0, min=1e-9, max=1e9, description="weight of the rates in Q, times q / Kp"),
-    Var("sigma_emod", P, start=0.0, min=0.0, max=1e6, description="e-modification coefficient (0: off)"),
+    Var("sigma_emod", P, start=0.0, unit="1/s", min=0.0, max=1e6, description="e-modification leakage rate per unit normalised error (0: off)"),
     Var("rbf_pose_scale", P, start=2e-3, unit="m", min=1e-9, max=10.0, description="centre spacing on pose errors (m and rad)"),
     Var("rbf_rate_scale", P, start=2e-2, unit="m/s", min=1e-9, max=100.0, description="centre spacing on pose-rate errors"),
     *[Var(f"rbf_width[{j + 1}]", P, start=0.05, min=1e-9, max=100.0, description="Gaussian width b_j") for j in range(5)],

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .log_reader import RunData  # noqa: E402
-from .metrics import AXES, aligned, reference_amplitude, zeta_of_disturbance  # noqa: E402
+from .metrics import AXES, aligned, reference_amplitude, zeta_of_run  # noqa: E402
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 
@@ -70,22 +70,25 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
         ax.set_xlabel("t (s)")
         ax.set_title("Motor torques (cf. paper Fig. 9)")
         _save(fig, folder, "fig09_motor_torques.png", written)
-    zeta, rbf = zeta_of_disturbance(run), run.topics.get("/controller/rbf")
+    finite = np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1))))
+    zeta, rbf = (zeta_of_run(run) if finite else None), run.topics.get("/controller/rbf")
     if zeta is not None and rbf is not None:
         t_z, z = zeta
         fig, ax = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
         for k in range(6):
-            ax[k].plot(t_z, z[:, k], "k--", lw=1, label="zeta (injected)")
+            ax[k].plot(t_z, z[:, k], "k--", lw=1, label="zeta (nominal-model residual)")
             ax[k].plot(rbf["t"], rbf["z_hat"][:, k], lw=1, label="z_hat")
             ax[k].set_ylabel(AXES[k])
         ax[0].legend(loc="upper right")
         ax[0].set_title("Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
         ax[-1].set_xlabel("t (s)")
         _save(fig, folder, "fig10_uncertainty_vs_compensation.png", written)
-        n = min(len(t_z), len(rbf["t"]))
-        rel = (rbf["z_hat"][:n] - z[:n]) / np.maximum(np.max(np.abs(z[:n]), axis=0), 1e-12)
+        tz = np.round(t_z * 1e9).astype(np.int64)
+        _, iz, ir = np.intersect1d(tz, np.round(rbf["t"] * 1e9).astype(np.int64), return_indices=True)
+        rel = (rbf["z_hat"][ir] - z[iz]) / np.maximum(np.max(np.abs(z[iz]), axis=0), 1e-12)
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(t_z[:n], rel, lw=0.8)
+        ax.plot(t_z[iz], rel, lw=0.8)
+        ax.legend(AXES, ncol=6, fontsize=8)
         ax.set_ylabel("(z_hat - zeta) / max |zeta|")
         ax.set_xlabel("t (s)")
         ax.set_title("Relative compensation error (cf. paper Fig. 11)")

@@ -58,6 +58,9 @@ class RunLogger:
         if self._messages % FLUSH_EVERY_MESSAGES == 0:
             self._file.flush()  # what the writer has chunked reaches the OS: a kill loses one chunk at most
 
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        self._writer.add_metadata(name, values)
+
     def __exit__(self, *exc) -> None:
         try:
             self._writer.finish()

@@ -7,15 +7,17 @@ Definitions (also written into metrics.json):
   move have no relative error;
 - settled at: the first time after which every axis stays within 5 % of A (moving axes) or
   within 1 mm / 1 mrad (axes that do not move);
-- zeta (compensation target): the injected disturbance in the units of eq. (4),
-  -mu G(X)^T w; it is the whole of zeta only when the controller's nominal model is exact.
+- zeta (what the network should learn): the residual of the controller's nominal model along the
+  motion that happened, zeta = A0 X'' + B0 X' + C0 - D_g0 - J^T tau (eq. 7, units of eq. 4),
+  with X'' the mean acceleration over each step (from the logged rates) and A0.. built from the
+  controller's own parameters; it holds disturbance and model mismatch alike;
+- compensation relative error = (z_hat - zeta) / max |zeta| of that axis over the run.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from wdpr.attitude import pose_rate_map
 from wdpr.params import load_physical_params
 
 from .log_reader import RunData
@@ -34,14 +36,41 @@ def aligned(run: RunData, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.nd
     return ia, ib, common * 1e-9
 
 
-def zeta_of_disturbance(run: RunData) -> tuple[np.ndarray, np.ndarray] | None:
-    if "/disturbance" not in run.topics or "/plant/state" not in run.topics:
+def controller_model(run: RunData):
+    """The controller's nominal PlantModel and its compensate_gravity flag, from the logged parameters."""
+    from controller_fmu.slave import _NOMINAL
+    from controller_fmu.variables import PARAMETERS
+    from wdpr.geometry import load_geometry
+    from wdpr.model import build_model
+    from wdpr.params import with_overrides
+
+    logged = run.parameters("controller")
+    starts = {v.name: v.start for v in PARAMETERS}
+    value = lambda n: logged.get(n, starts[n])  # noqa: E731
+    params = with_overrides(load_physical_params(), {key: float(value(name)) for name, key in _NOMINAL.items()})
+    return build_model(load_geometry(value("geometry")), params), bool(value("compensate_gravity"))
+
+
+def zeta_of_run(run: RunData) -> tuple[np.ndarray, np.ndarray] | None:
+    """(t, zeta (n, 6)): the nominal model's residual along the logged motion (see the definitions)."""
+    if not {"/plant/state", "/controller/output"} <= set(run.topics):
         return None
-    lead = run.parameters("plant").get("screw_lead_m", load_physical_params().drive.screw_lead_m)
-    mu = lead / (2 * np.pi)
-    i_w, i_x, t = aligned(run, "/disturbance", "/plant/state")
-    w, X = run.topics["/disturbance"]["w"][i_w], run.topics["/plant/state"]["X"][i_x]
-    return t, np.array([-mu * pose_rate_map(x).T @ wi for x, wi in zip(X, w)])
+    from wdpr.kinematics import pose_jacobian
+    from wdpr.nominal import nominal_model
+
+    model, compensate_gravity = controller_model(run)
+    state, ctrl = run.topics["/plant/state"], run.topics["/controller/output"]
+    i_c, i_s, t = aligned(run, "/controller/output", "/plant/state")
+    keep = i_s + 1 < len(state["t"])
+    i_c, i_s, t = i_c[keep], i_s[keep], t[keep]
+    h = state["t"][i_s + 1] - state["t"][i_s]
+    accel = (state["dX"][i_s + 1] - state["dX"][i_s]) / h[:, None]
+    zeta = np.empty((len(t), 6))
+    for k, (X, dX, a, tau) in enumerate(zip(state["X"][i_s], state["dX"][i_s], accel, ctrl["tau"][i_c])):
+        A, B, C, D_g = nominal_model(X, dX, model)
+        J = pose_jacobian(model.frame_points_m, model.platform_points_m, X)
+        zeta[k] = A @ a + B @ dX + C - (D_g if compensate_gravity else 0.0) - J.T @ tau
+    return t, zeta
 
 
 def reference_amplitude(run: RunData) -> np.ndarray:
@@ -68,8 +97,9 @@ def _range(a: np.ndarray) -> list[float] | None:
 
 
 def compute_metrics(run: RunData) -> dict:
+    outcome = run.metadata.get("outcome", {"status": "unknown (log cut short)", "detail": ""})
     out: dict = {"definitions": __doc__.split("Definitions (also written into metrics.json):")[1].strip(),
-                 "log_complete": run.complete}
+                 "log_complete": run.complete, "outcome": outcome}
     ref, state = run.topics.get("/reference"), run.topics.get("/plant/state")
     if ref is not None and state is not None:
         i_r, i_s, t = aligned(run, "/reference", "/plant/state")
@@ -89,7 +119,7 @@ def compute_metrics(run: RunData) -> dict:
         outside = np.any(np.abs(e) > tolerance, axis=1)
         out["settled_at_s"] = (float(t[0]) if not outside.any() else
                                float(t[np.flatnonzero(outside)[-1] + 1]) if np.flatnonzero(outside)[-1] + 1 < len(t) else None)
-        out["diverged"] = bool(not np.all(np.isfinite(e)) or not run.complete)
+        out["stopped_early"] = outcome.get("status") != "completed"
     ctrl = run.topics.get("/controller/output")
     if ctrl is not None:
         limit = float(run.parameters("controller").get("torque_limit_N_m", load_physical_params().drive.torque_limit_N_m))
@@ -103,7 +133,7 @@ def compute_metrics(run: RunData) -> dict:
         out["tension"] = {"min_N": float(np.min(tens["T"])), "max_N": float(np.max(tens["T"])),
                           "share_of_time_slack_or_negative": float(np.mean(tens["n_slack"] > 0)),
                           "meaning": "negative (rigid wires push)" if wire_model == "rigid" else "slack (elastic wires)"}
-    zeta = zeta_of_disturbance(run)
+    zeta = zeta_of_run(run) if np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1)))) else None
     rbf = run.topics.get("/controller/rbf")
     if zeta is not None and rbf is not None:
         t_z, z = zeta

@@ -138,8 +138,19 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
                 if on_progress is not None and (k + 1) % every == 0:
                     on_progress((k + 1) / master.steps)
 
+            outcome = {"status": "completed", "detail": ""}
             with _StopRequest() as stop:
-                steps = master.run(on_step)
+                try:
+                    steps = master.run(on_step)
+                except KeyboardInterrupt as exc:
+                    outcome = {"status": "interrupted", "detail": str(exc)}
+                    raise
+                except Exception as exc:
+                    outcome = {"status": "failed", "detail": str(exc).splitlines()[0]}
+                    raise
         finally:
-            master.terminate()
+            try:
+                master.terminate()
+            finally:
+                log.metadata("outcome", locals().get("outcome", {"status": "failed", "detail": "before the first step"}))
     return RunResult(Path(out_mcap), steps, time.perf_counter() - start, startup)

@@ -45,7 +45,10 @@ def _progress(fraction: float) -> None:
 
 
 def _summary(name: str, metrics: dict) -> list[str]:
-    lines = [f"{name}: settled at {metrics.get('settled_at_s')} s, diverged: {metrics.get('diverged')}"]
+    outcome = metrics.get("outcome", {})
+    lines = [f"{name}: {outcome.get('status')} after {metrics.get('duration_s', 0):.4f} s"
+             + (f" ({outcome['detail']})" if outcome.get("detail") else "")
+             + f"; settled at {metrics.get('settled_at_s')} s"]
     for axis, m in metrics.get("axes", {}).items():
         rel = m["relative_error_range"]
         rel_text = f"{100 * rel[0]:+7.2f} .. {100 * rel[1]:+7.2f} %" if rel else "        (static axis)"

@@ -24,10 +24,13 @@ differ only through Kp, which a constant diagonal gain absorbs.
 Adaptive law. With P from P K1 + K1^T P = -Q (Q: see lyapunov_weights), a constant diagonal gain G > 0 and
 V = x^T P x + tr(Xi~ G^-1 Xi~^T), Xi~ = Xi* - Xi_hat, the choice
 
-    Xi_hat' = (Theta(x) x^T P K2  [ - sigma |x| Xi_hat  (e-modification, optional) ]) G
+    Xi_hat' = Theta(x) x^T P K2 G  [ - sigma |x|_n Xi_hat  (e-modification, optional) ]
 
 gives V' = -x^T Q x + 2 x^T P K2 eps (eps: approximation error), so V decreases outside a ball
-set by |eps|. This is eq. (27) with the sign that our e = X - Xd requires (the paper's minus
+set by |eps|. The e-modification leaks the weights towards zero at sigma |x|_n (1/s), with
+|x|_n the error norm in units of the RBF centre spacings; it is kept outside G, whose entries
+(1e2..1e7) would make the leakage stiff in discrete time. It bounds the weights when the error
+is not persistently exciting (the drift seen when nothing is left to learn). This is eq. (27) with the sign that our e = X - Xd requires (the paper's minus
 sign belongs to e = Xd - X). G_k = gamma Kp_k / (|Theta(0)|^2 P[k, 6+k]) makes ``gamma`` (1/s)
 the rate at which a_hat_k approaches a constant eta_k quasi-statically, on every axis.
 Discrete: one sample per communication step, z_hat from the present weights (zero-order hold),
@@ -78,7 +81,8 @@ class ControllerGains(NamedTuple):
     centres: np.ndarray  # (12, 5)
     widths: np.ndarray  # (5,)
     G: np.ndarray  # (6, 6) adaptation gain, diagonal positive
-    sigma: float  # e-modification (0: off)
+    sigma: float  # e-modification rate, 1/s (0: off)
+    x_scale: np.ndarray  # (12,) RBF centre spacing per input, to normalise |x|
     torque_limit_N_m: float
     learn: bool  # rbf_pd
     bounded: bool
@@ -132,7 +136,8 @@ def make_gains(kp, kd, q, pose_scale, rate_scale, widths, gamma, sigma, torque_l
     P = lyapunov_matrix(kp, kd, q, q_rate_weight)
     centres, widths = rbf_centres(pose_scale, rate_scale), np.asarray(widths, dtype=float)
     G = adaptation_gain(P, kp, rbf_activation(np.zeros(N_INPUTS), centres, widths), gamma)
-    return ControllerGains(kp, kd, P, centres, widths, np.ascontiguousarray(G), float(sigma), float(torque_limit_N_m),
+    x_scale = np.r_[np.full(6, pose_scale), np.full(6, rate_scale)].astype(float)
+    return ControllerGains(kp, kd, P, centres, widths, np.ascontiguousarray(G), float(sigma), x_scale, float(torque_limit_N_m),
                            mode == "rbf_pd", tension_handling == "bounded", float(t_min_N), float(t_max_N),
                            bool(compensate_gravity), float(motor_damping_N_m_s_per_rad))
 
@@ -149,15 +154,16 @@ def rbf_activation(x: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np
 
 
 @kernel
-def adapt_weights(xi, theta, x, PK2, G, sigma, dt) -> None:
-    """xi += dt * (Theta x^T P K2 - sigma |x| xi) G, in place."""
-    g = x @ PK2  # (6,)
-    nx = math.sqrt(np.dot(x, x))
-    rate = np.empty(xi.shape)
+def adapt_weights(xi, theta, x, PK2, G, sigma, x_scale, dt) -> None:
+    """xi += dt * (Theta x^T P K2 G - sigma |x / x_scale| xi), in place."""
+    gG = (x @ PK2) @ G  # (6,)
+    nx = 0.0
+    for i in range(x.shape[0]):
+        nx += (x[i] / x_scale[i]) ** 2
+    leak = sigma * math.sqrt(nx)
     for j in range(xi.shape[0]):
         for k in range(xi.shape[1]):
-            rate[j, k] = theta[j] * g[k] - sigma * nx * xi[j, k]
-    xi += dt * (rate @ G)
+            xi[j, k] += dt * (theta[j] * gG[k] - leak * xi[j, k])
 
 
 @kernel
@@ -206,7 +212,7 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
             tau[i] = math.copysign(gains.torque_limit_N_m, tau[i])
             saturated = True
     if gains.learn:
-        adapt_weights(xi, theta, x, np.ascontiguousarray(gains.P[:, 6:]), gains.G, gains.sigma, dt)
+        adapt_weights(xi, theta, x, np.ascontiguousarray(gains.P[:, 6:]), gains.G, gains.sigma, gains.x_scale, dt)
     return saturated, feasible, margin
 
 

@@ -89,7 +89,7 @@ def test_lyapunov_function_does_not_grow_along_a_run():
     for _ in range(20000):
         theta = rbf_activation(x, g.centres, g.widths)
         push = (xi_star - xi).T @ theta
-        adapt_weights(xi, theta, x, np.ascontiguousarray(g.P[:, 6:]), g.G, 0.0, dt)
+        adapt_weights(xi, theta, x, np.ascontiguousarray(g.P[:, 6:]), g.G, 0.0, g.x_scale, dt)
         x = step @ x + forced @ push
         values.append(V(x, xi))
     values = np.array(values)
