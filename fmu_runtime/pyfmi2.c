@@ -28,6 +28,7 @@
 #include "fmi2Functions.h"
 
 #define MAX_CATEGORIES 16
+#define VR_SLOTS 4 /* an importer typically reads Real, Integer and Boolean outputs every step */
 
 #ifndef WDPR_LIBPYTHON
 #error "build with -DWDPR_LIBPYTHON=\"/path/to/libpythonX.Y.so.1.0\" (fmu_runtime/build.py does)"
@@ -41,10 +42,11 @@ typedef struct {
     int n_categories;
     char *categories[MAX_CATEGORIES];
     PyObject *strings; /* keeps fmi2GetString results alive until the next call */
-    /* the last value-reference list passed to a get (slot 0) and a set (slot 1) */
-    fmi2ValueReference *last_vr[2];
-    size_t last_nvr[2];
-    PyObject *last_vr_list[2];
+    /* recent value-reference lists, VR_SLOTS for gets then VR_SLOTS for sets (round robin) */
+    fmi2ValueReference *last_vr[2 * VR_SLOTS];
+    size_t last_nvr[2 * VR_SLOTS];
+    PyObject *last_vr_list[2 * VR_SLOTS];
+    int next_slot[2];
 } Instance;
 
 static pthread_mutex_t init_lock = PTHREAD_MUTEX_INITIALIZER;
@@ -286,12 +288,10 @@ void fmi2FreeInstance(fmi2Component c)
     PyGILState_STATE gil = PyGILState_Ensure();
     Py_XDECREF(in->slave);
     Py_XDECREF(in->strings);
-    Py_XDECREF(in->last_vr_list[0]);
-    Py_XDECREF(in->last_vr_list[1]);
+    for (int s = 0; s < 2 * VR_SLOTS; s++) Py_XDECREF(in->last_vr_list[s]);
     PyGILState_Release(gil);
     for (int i = 0; i < in->n_categories; i++) free(in->categories[i]);
-    free(in->last_vr[0]);
-    free(in->last_vr[1]);
+    for (int s = 0; s < 2 * VR_SLOTS; s++) free(in->last_vr[s]);
     free(in->name);
     free(in);
 }
@@ -365,17 +365,23 @@ fmi2Status fmi2CancelStep(fmi2Component c)
 
 /* ---- get / set ----------------------------------------------------------------------- */
 
-/* A Python list of the value references; reuses the last one when the importer passes the
- * same references again (the common case of preallocated arrays). New reference. */
-static PyObject *vr_list(Instance *in, int slot, const fmi2ValueReference vr[], size_t nvr)
+/* A Python list of the value references; reuses a recent one when the importer passes the same
+ * references again (the common case of preallocated arrays), so the slave can cache what it
+ * derives from them. direction 0: get, 1: set. New reference. */
+static PyObject *vr_list(Instance *in, int direction, const fmi2ValueReference vr[], size_t nvr)
 {
-    if (in->last_vr_list[slot] && in->last_nvr[slot] == nvr && memcmp(in->last_vr[slot], vr, nvr * sizeof *vr) == 0) {
-        Py_INCREF(in->last_vr_list[slot]);
-        return in->last_vr_list[slot];
+    int base = direction * VR_SLOTS;
+    for (int s = base; s < base + VR_SLOTS; s++) {
+        if (in->last_vr_list[s] && in->last_nvr[s] == nvr && memcmp(in->last_vr[s], vr, nvr * sizeof *vr) == 0) {
+            Py_INCREF(in->last_vr_list[s]);
+            return in->last_vr_list[s];
+        }
     }
     PyObject *list = PyList_New((Py_ssize_t)nvr);
     if (!list) return NULL;
     for (size_t i = 0; i < nvr; i++) PyList_SET_ITEM(list, (Py_ssize_t)i, PyLong_FromUnsignedLong(vr[i]));
+    int slot = base + in->next_slot[direction];
+    in->next_slot[direction] = (in->next_slot[direction] + 1) % VR_SLOTS;
     Py_CLEAR(in->last_vr_list[slot]);
     free(in->last_vr[slot]);
     in->last_vr[slot] = malloc(nvr * sizeof *vr + 1);

@@ -209,6 +209,8 @@ class ArraySlave(Fmi2Slave):
     def get_boolean(self, vrs):
         return self._get(vrs, VarType.boolean)
 
+    # (Integer and Boolean outputs are few; their slow path costs a few microseconds.)
+
     def get_string(self, vrs):
         return self._get(vrs, VarType.string)
 

@@ -142,3 +142,24 @@ def test_killed_run_leaves_a_log_whose_completed_chunks_are_readable(built_fmus,
     assert not run.complete
     t = run.topics["/plant/state"]["t"]
     assert len(t) > 100 and np.all(np.diff(t) > 0)
+
+
+def test_a_diverging_run_exits_3_and_still_writes_its_log_and_report(built_fmus, tmp_path):
+    scenario = short_scenario(tmp_path, "paper-6dof", built_fmus, stop_time_s=0.2)
+    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
+                             "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 3, result.stdout + result.stderr
+    assert "STOPPED: plant: fmi2DoStep failed at t = 0.073000 s" in result.stdout
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert metrics["outcome"]["status"] == "failed" and metrics["stopped_early"]
+    assert read_run(tmp_path / "out" / "run.mcap").complete  # closed properly despite the failure
+
+
+def test_ablation_runs_every_variant_and_prints_one_table(built_fmus, tmp_path):
+    scenario = short_scenario(tmp_path, "ablation", built_fmus, stop_time_s=0.05)
+    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
+                             "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    table = result.stdout.split("variant")[-1]
+    assert all(v in table for v in ("pd", "rbf_pd", "computed_torque"))
+    assert all((tmp_path / "out" / v / "metrics.json").exists() for v in ("pd", "rbf_pd", "computed_torque"))

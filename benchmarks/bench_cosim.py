@@ -1,0 +1,107 @@
+"""Speed of whole co-simulations: real-time factor, start-up, and the cost of the co-simulation
+against the same physics stepped directly through the core.
+
+    python benchmarks/bench_cosim.py [--repeats 3] [--seconds 10]
+
+For each scenario: "co-simulation" is `orchestrator.run.run_scenario` (FMUs through FMPy, MCAP
+logging of every step); "no log" the same master loop without the logger; "direct core" is
+`wdpr.closed_loop.run_closed_loop` with the same plant, controller and disturbance in one Python
+loop. Start-up = instantiating and initialising the FMUs with their compiled kernels cached
+(warm). paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so it is
+timed here with the disturbance at 0.1 (the cost of a step does not depend on it).
+Targets (issue 5): >= 30x real time, ratio <= 2, warm start-up <= 3 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.run import make_components, run_scenario
+from orchestrator.master import Master
+from orchestrator.scenario import check_wiring, load_scenario
+from wdpr.closed_loop import run_closed_loop
+from wdpr.controller import PAPER_KD, PAPER_KP, make_gains
+from wdpr.disturbance import paper_disturbance
+from wdpr.equilibrium import set_initial_rate, static_equilibrium
+from wdpr.geometry import load_geometry
+from wdpr.model import build_model
+from wdpr.params import load_physical_params
+from wdpr.plant import Plant
+from wdpr.trajectories import paper_6dof
+
+SCENARIOS = {"paper-6dof": dict(geometry="table1", rigid=True, handling="pseudo_inverse", limit=100.0, kv=0.0, sigma=0.0),
+             "paper-6dof-honest": dict(geometry="feasible", rigid=False, handling="bounded", limit=0.64, kv=0.1, sigma=10.0)}
+DISTURBANCE_SCALE = 0.1
+
+
+def scenario_for(name: str, seconds: float):
+    s = load_scenario(name)
+    spec = s.components["disturbance"]
+    spec = dataclasses.replace(spec, options={**spec.options, "scale": DISTURBANCE_SCALE})
+    return dataclasses.replace(s, stop_time_s=seconds, components={**s.components, "disturbance": spec})
+
+
+def direct_core(name: str, scenario) -> float:
+    cfg = SCENARIOS[name]
+    params = load_physical_params()
+    model = build_model(load_geometry(cfg["geometry"]), params)
+    eq = static_equilibrium(model, paper_6dof().centre, cfg["rigid"], 5.0, 500.0)
+    y0 = eq.y0.copy()
+    set_initial_rate(y0, model, cfg["rigid"], paper_6dof().evaluate(0.0)[1])
+    substep = params.integration.rigid_substep_s if cfg["rigid"] else params.integration.elastic_substep_s
+    plant = Plant(model, y0, eq.rest0_m, cfg["rigid"], substep)
+    gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, cfg["sigma"], cfg["limit"], "rbf_pd",
+                       cfg["handling"], 5.0, 500.0, motor_damping_N_m_s_per_rad=cfg["kv"])
+    start = time.perf_counter()
+    run_closed_loop(plant, gains, model, paper_6dof(), scenario.step_s, scenario.stop_time_s,
+                    disturbance=lambda e, de: DISTURBANCE_SCALE * paper_disturbance(e, de, 1.5, 9.81))
+    return time.perf_counter() - start
+
+
+def master_only(scenario) -> tuple[float, float]:
+    start = time.perf_counter()
+    comps = make_components(scenario, None, None)
+    master = Master(scenario, comps, check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()}))
+    master.initialize(0.0)
+    startup = time.perf_counter() - start
+    t0 = time.perf_counter()
+    master.run()
+    wall = time.perf_counter() - t0
+    master.terminate()
+    return startup, wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--seconds", type=float, default=10.0)
+    args = parser.parse_args()
+    for name in SCENARIOS:
+        scenario = scenario_for(name, args.seconds)
+        steps = int(round(scenario.stop_time_s / scenario.step_s))
+        with tempfile.TemporaryDirectory() as tmp:
+            run_scenario(scenario, Path(tmp) / "warm.mcap")  # compile / load caches
+            runs = [run_scenario(scenario, Path(tmp) / f"r{i}.mcap") for i in range(args.repeats)]
+        loop = [r.wall_s - r.startup_s for r in runs]
+        bare = [master_only(scenario) for _ in range(args.repeats)]
+        core = [direct_core(name, scenario) for _ in range(args.repeats)]
+        m_loop, m_bare, m_core = np.median(loop), np.median([b[1] for b in bare]), np.median(core)
+        print(f"{name}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms ({steps} steps), medians of {args.repeats}")
+        print(f"  co-simulation with MCAP log : {m_loop:7.2f} s  real-time factor {scenario.stop_time_s / m_loop:6.2f}  "
+              f"{1e6 * m_loop / steps:6.1f} us/step  start-up {np.median([r.startup_s for r in runs]):.2f} s")
+        print(f"  co-simulation, no log       : {m_bare:7.2f} s  real-time factor {scenario.stop_time_s / m_bare:6.2f}  "
+              f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s")
+        print(f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
+              f"{1e6 * m_core / steps:6.1f} us/step")
+        print(f"  ratio co-simulation / core  : {m_loop / m_core:.2f} with log, {m_bare / m_core:.2f} without")
+        print(f"  at 1 kHz (twice the step) the real-time factors would double; eq. (33) is unstable there")
+
+
+if __name__ == "__main__":
+    main()
