@@ -9,10 +9,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from fmu_runtime.errors import FmiCallError
 from fmu_runtime.slave_base import ArraySlave
 from wdpr.controller import MODES, N_NODES, TENSION_HANDLING, control_step, make_gains
-from wdpr.errors import WdprError
-from wdpr.geometry import load_geometry
 from wdpr.model import build_model
-from wdpr.params import load_physical_params, with_overrides
 
 from .variables import VARIABLES
 
@@ -50,13 +47,8 @@ class RBFAdaptivePD(ArraySlave):
         if self.value("tension_min_N") >= self.value("tension_max_N"):
             problems.append(f"tension_min_N = {self.value('tension_min_N')} must be below "
                             f"tension_max_N = {self.value('tension_max_N')}")
-        try:
-            geometry = load_geometry(self.value("geometry"))
-            params = with_overrides(load_physical_params(), {k: float(self.value(n)) for n, k in _NOMINAL.items()})
-        except WdprError as exc:
-            problems.append(str(exc))
-        if problems:
-            raise FmiCallError("fmi2ExitInitializationMode: " + "; ".join(problems))
+        geometry, params = self.core_inputs(_NOMINAL, problems)
+        self.refuse(problems)
         gains = make_gains(self.view("Kp"), self.view("Kd"), self.value("q_lyapunov"), self.value("rbf_pose_scale"),
                            self.value("rbf_rate_scale"), self.view("rbf_width"), self.value("gamma"),
                            self.value("sigma_emod"), self.value("torque_limit_N_m"), mode, handling,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fmu_runtime.variables import Causality, Var, VarType, axes, vector
+from fmu_runtime.variables import ACCEL_UNITS, POSE_UNITS, RATE_UNITS, Causality, Var, VarType, axes, vector
 from wdpr.controller import PAPER_KD, PAPER_KP
 from wdpr.params import load_physical_params
 
@@ -10,9 +10,6 @@ P, I, O = Causality.parameter, Causality.input, Causality.output
 N_WIRES = 8
 _params = load_physical_params()
 _ee, _drive, _wire = _params.end_effector, _params.drive, _params.wire
-POSE_UNITS = ["m", "m", "m", "rad", "rad", "rad"]
-RATE_UNITS = ["m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"]
-ACCEL_UNITS = ["m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"]
 ZETA_UNITS = ["N.m"] * 6  # eq. (4) is written in torque units: J^T tau + D
 
 PARAMETERS = [

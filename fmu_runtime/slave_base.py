@@ -99,6 +99,25 @@ class ArraySlave(Fmi2Slave):
     def warn(self, message: str) -> None:
         self.log(message, Fmi2Status.warning)
 
+    def core_inputs(self, overrides: dict[str, str], problems: list[str]):
+        """(Geometry, PhysicalParams) from the ``geometry`` parameter and the parameters mapped by
+        ``overrides`` (FMU name -> parameter-file key); problems are appended, (None, None) then."""
+        from wdpr.errors import WdprError
+        from wdpr.geometry import load_geometry
+        from wdpr.params import load_physical_params, with_overrides
+
+        try:
+            return (load_geometry(self.value("geometry")),
+                    with_overrides(load_physical_params(), {key: float(self.value(n)) for n, key in overrides.items()}))
+        except WdprError as exc:
+            problems.append(str(exc))
+            return None, None
+
+    @staticmethod
+    def refuse(problems: list[str]) -> None:
+        if problems:
+            raise FmiCallError("fmi2ExitInitializationMode: " + "; ".join(problems))
+
     # ---- hooks ----------------------------------------------------------------------------
     def initialize(self) -> None:
         raise NotImplementedError

@@ -42,6 +42,10 @@ def vector(name: str, size: int, causality: Causality, start: float | None = 0.0
 
 
 AXES = "x, y, z, roll, pitch, yaw"
+POSE_UNITS = ["m", "m", "m", "rad", "rad", "rad"]
+RATE_UNITS = ["m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"]
+ACCEL_UNITS = ["m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"]
+WRENCH_UNITS = ["N", "N", "N", "N.m", "N.m", "N.m"]
 
 
 def axes(name: str, causality: Causality, units: list[str], description: str, starts=None, **kw) -> list[Var]:

@@ -12,9 +12,7 @@ from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.errors import WdprError
-from wdpr.geometry import load_geometry
 from wdpr.model import build_model
-from wdpr.params import load_physical_params, with_overrides
 from wdpr.plant import Plant
 
 from .variables import N_WIRES, VARIABLES
@@ -53,13 +51,8 @@ class WDPRPlant(ArraySlave):
         if self.value("pretension_min_N") >= self.value("pretension_max_N"):
             problems.append(f"pretension_min_N = {self.value('pretension_min_N')} must be below "
                             f"pretension_max_N = {self.value('pretension_max_N')}")
-        try:
-            geometry = load_geometry(self.value("geometry"))
-            params = with_overrides(load_physical_params(), {k: float(self.value(n)) for n, k in _OVERRIDES.items()})
-        except WdprError as exc:
-            problems.append(str(exc))
-        if problems:
-            raise FmiCallError("fmi2ExitInitializationMode: " + "; ".join(problems))
+        geometry, params = self.core_inputs(_OVERRIDES, problems)
+        self.refuse(problems)
         rigid = wire_model == "rigid"
         model = build_model(geometry, params)
         pose0 = self.view("X0").copy()

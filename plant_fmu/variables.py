@@ -6,7 +6,7 @@ the core never disagree. Names carry units, as everywhere in this project.
 
 from __future__ import annotations
 
-from fmu_runtime.variables import Causality, Var, VarType, axes, vector
+from fmu_runtime.variables import RATE_UNITS, POSE_UNITS, WRENCH_UNITS, Causality, Var, VarType, axes, vector
 from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
@@ -14,9 +14,6 @@ P, I, O = Causality.parameter, Causality.input, Causality.output
 N_WIRES = 8
 _params = load_physical_params()
 _ee, _drive, _wire = _params.end_effector, _params.drive, _params.wire
-POSE_UNITS = ["m", "m", "m", "rad", "rad", "rad"]
-RATE_UNITS = ["m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"]
-WRENCH_UNITS = ["N", "N", "N", "N.m", "N.m", "N.m"]
 
 
 
