@@ -133,5 +133,17 @@ def reply_error(code: int) -> bytes:
 
 
 def split_packets(reply: bytes, size: int = MAX_PACKET_BYTES) -> list[bytes]:
-    """The pieces of a long reply: the first answers GETRESPONSE, the rest GETBUFFER."""
-    return [reply[i:i + size] for i in range(0, len(reply), size)] or [b""]
+    """The pieces of a long reply: the first answers GETRESPONSE, the rest GETBUFFER.
+
+    The common client reads on while a piece is at least ``size`` bytes and does not end in CR
+    or ACK, so a piece that would end in CR at ``size`` bytes takes one byte more.
+    """
+    pieces, start = [], 0
+    while len(reply) - start > size:
+        end = start + size
+        while end < len(reply) and reply[end - 1:end] in (CR, ACK):
+            end += 1
+        pieces.append(reply[start:end])
+        start = end
+    pieces.append(reply[start:])
+    return pieces

@@ -44,8 +44,11 @@ def test_reply_framing_golden_bytes():
     assert reply_error(3) == BELL + b"ERR003" + CR
 
 
-def test_long_replies_are_split_into_1400_byte_packets():
-    reply = reply_lines(["x" * 99] * 30)  # 3001 bytes
+def test_long_replies_are_split_so_the_client_keeps_reading():
+    """Non-final pieces: >= 1400 bytes and not ending in CR or ACK (the client stops there)."""
+    reply = reply_lines(["x" * 99] * 30)  # 3001 bytes, a CR every 100: byte 1400 would be one
     pieces = split_packets(reply)
-    assert [len(p) for p in pieces] == [MAX_PACKET_BYTES, MAX_PACKET_BYTES, 201]
+    assert [len(p) for p in pieces] == [1401, 1400, 200]
+    assert all(len(p) >= MAX_PACKET_BYTES and p[-1:] not in (CR, ACK) for p in pieces[:-1])
     assert b"".join(pieces) == reply and pieces[-1].endswith(ACK)
+    assert split_packets(reply_lines(["12"])) == [b"12\r\x06"]
