@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import build_command, feasibility_command, run_command
+from . import build_command, feasibility_command, pmac_command, run_command
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -14,6 +14,7 @@ def build_parser() -> argparse.ArgumentParser:
     feasibility_command.add_parser(sub)
     build_command.add_parser(sub)
     run_command.add_parsers(sub)
+    pmac_command.add_parser(sub)
     return parser
 
 

@@ -1,0 +1,44 @@
+"""``wdpr-cosim pmac-sim``: the simulated Turbo PMAC on TCP (see hw_adapter/server.py)."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("pmac-sim", help="run the simulated Turbo PMAC (servo core + Ethernet protocol) on TCP")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=1025, help="PMAC Ethernet port (default 1025)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--realtime", action="store_true", help="advance the servo loop on the wall clock (default)")
+    mode.add_argument("--lockstep", action="store_true", help="advance only when asked on the side channel")
+    p.add_argument("--lockstep-port", type=int, default=1026, help="side channel port in lock-step mode (default 1026)")
+    p.add_argument("--geometry", default="feasible", help="geometry variant of the simulated robot")
+    p.add_argument("--verbose", action="store_true", help="log every command")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hw_adapter.server import PmacServer
+    from hw_adapter.servo import ServoCore
+
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(asctime)s %(message)s")
+    server = PmacServer(ServoCore(args.geometry), args.host, args.port, args.lockstep_port if args.lockstep else None)
+
+    async def main() -> None:
+        await server.start()
+        mode = f"lock-step (side channel on port {server.lockstep_port})" if args.lockstep else "real-time"
+        print(f"simulated Turbo PMAC on {args.host}:{server.port}, {mode}, servo period "
+              f"{server.core.servo_period_s * 1e3:.4f} ms; Ctrl-C stops it", flush=True)
+        if args.lockstep:
+            await asyncio.Event().wait()
+        else:
+            await server.run_realtime()
+
+    try:
+        asyncio.run(main())
+    except KeyboardInterrupt:
+        print(f"stopped after {server.core.cycles} servo cycles ({server.overruns} overruns)")
+    return 0
