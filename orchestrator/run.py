@@ -61,6 +61,10 @@ def make_components(scenario: Scenario, variant: str | None, on_message) -> dict
             components[name] = FmuComponent(name, fmu_path(spec.options["fmu"]), params, on_message)
         elif spec.type == "trajectory":
             components[name] = TrajectoryBlock(name, spec.options)
+        elif spec.type == "pmac":
+            from hw_adapter.adapter import PmacAdapter
+
+            components[name] = PmacAdapter(name, spec.options)
         else:
             components[name] = DisturbanceBlock(name, spec.options)
     return components

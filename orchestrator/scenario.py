@@ -31,11 +31,11 @@ from .errors import ScenarioError
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 ALGORITHMS = ("gauss-seidel", "jacobi")
-COMPONENT_TYPES = ("fmu", "trajectory", "disturbance")
+COMPONENT_TYPES = ("fmu", "trajectory", "disturbance", "pmac")
 TOP_KEYS = {"name", "description", "stop_time_s", "step_s", "algorithm", "order", "connections", "unconnected",
             "components", "variants", "log_every"}
 COMPONENT_KEYS = {"type", "fmu", "parameters", "trajectory", "amplitudes", "coefficients", "include_weight",
-                  "mass_kg", "gravity_m_per_s2", "scale"}
+                  "mass_kg", "gravity_m_per_s2", "scale", "mode", "geometry", "amp_gain_N_m_per_V"}
 
 
 @dataclass(frozen=True)
