@@ -7,6 +7,15 @@ wall clock); one query line reads every encoder (``#1P..#8P#1V..#8V``). The pose
 measured wire lengths by the core's forward kinematics, L_i = L_i(X_home) - mu (theta_i -
 theta_home,i) (wire stretch is not measured, as on the prototype), so the controller cannot tell
 which plant it drives. Tensions are not measured: T and n_slack read 0.
+
+Like a careful lab program it checks every tick: each motor's status word (amplifier fault,
+fatal following error, a motor that is no longer in open loop), encoder jumps no motor can make
+(beyond MAX_MOTOR_SPEED_RAD_PER_S), a lost connection and replies slower than
+``max_reply_s``. Any of them raises CosimError, the master stops, and terminate() kills every
+motor (Ctrl-K) before the simulator is stopped; the log stays complete. Faults listed in the
+scenario (``faults = [{ kind = "amplifier", motor = 3, at_s = 0.05 }, ...]``; kinds amplifier,
+encoder_glitch (counts), following_error, slow (ms), drop) are injected through the simulator's
+side channel when their time comes.
 """
 
 from __future__ import annotations
@@ -34,6 +43,10 @@ from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV
 
 REPO = Path(__file__).resolve().parents[1]
 N = 8
+MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm
+FAULT_COMMANDS = {"amplifier": "FAULT AMP {motor}", "encoder_glitch": "FAULT GLITCH {motor} {counts}",
+                  "following_error": "FAULT FOLLOWING {motor}", "slow": "FAULT SLOW {ms}", "drop": "FAULT DROP"}
+AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
 COUNT_RAD = 2 * math.pi / ENCODER_COUNTS_PER_REV
 
 
@@ -56,6 +69,11 @@ class PmacAdapter:
             raise ScenarioError([f"components.{name}.mode = {self.mode!r} is not 'lockstep' or 'realtime'"])
         self.geometry_name = str(options.get("geometry", "feasible"))
         self.amp_gain = float(options.get("amp_gain_N_m_per_V", 0.127))
+        self.max_reply_s = float(options.get("max_reply_s", 0.05))
+        self.faults = sorted((dict(f) for f in options.get("faults", [])), key=lambda f: f.get("at_s", 0.0))
+        for f in self.faults:
+            if f.get("kind") not in FAULT_COMMANDS:
+                raise ScenarioError([f"components.{name}.faults: kind {f.get('kind')!r} is not one of {sorted(FAULT_COMMANDS)}"])
         params = load_physical_params()
         self.model = build_model(load_geometry(self.geometry_name), params)
         eq = static_equilibrium(self.model, NOMINAL_POSE, False, params.wire.tension_min_N, params.wire.tension_max_N)
@@ -68,9 +86,8 @@ class PmacAdapter:
     # ---- connection -----------------------------------------------------------------------
     def initialize(self, start_time_s: float) -> None:
         port, side = _free_port(), _free_port()
-        args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", self.geometry_name]
-        if self.mode == "lockstep":
-            args += ["--lockstep", "--lockstep-port", str(side)]
+        args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", self.geometry_name,
+                "--lockstep-port", str(side)] + (["--lockstep"] if self.mode == "lockstep" else [])
         # stdout carries only the banner; the command log (stderr) is dropped so no pipe can fill
         self._process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         banner = self._process.stdout.readline()
@@ -81,37 +98,61 @@ class PmacAdapter:
         error = self.pmac.connect()
         if error:
             raise CosimError(self.name, "connect", start_time_s, error)
-        if self.mode == "lockstep":
-            self._side = socket.create_connection(("127.0.0.1", side), timeout=5.0)
-            self._side_file = self._side.makefile("rwb")
+        self._side = socket.create_connection(("127.0.0.1", side), timeout=5.0)
+        self._side_file = self._side.makefile("rwb")
         ivars = self._ask("i10 i169")
         self.servo_period_s = float(ivars[0]) / 8_388_608 * 1e-3
         self.dac_limit = float(ivars[1])
         self._theta_home = None
+        self._last_counts = None
+        self._started = False
+        self._tick_s = self.servo_period_s
         self._wall0 = time.perf_counter()
         self.time_s = start_time_s
         self._read()
 
     def _ask(self, line: str) -> list[str]:
-        reply, ok = self.pmac.sendCommand(line)
-        if not ok or reply.startswith("\x07"):
-            raise CosimError(self.name, f"PMAC command {line!r}", self.time_s, repr(reply))
+        start = time.perf_counter()
+        try:
+            reply, ok = self.pmac.sendCommand(line)
+        except (OSError, IndexError, ValueError) as exc:  # dls-pmaclib indexes an empty reply when the peer closes
+            reply, ok = f"{type(exc).__name__}: {exc}", False
+        elapsed = time.perf_counter() - start
+        if not ok:
+            raise CosimError(self.name, f"PMAC command {line[:40]!r}", self.time_s, f"connection lost or unusable: {reply}")
+        if reply.startswith("\x07"):
+            raise CosimError(self.name, f"PMAC command {line[:40]!r}", self.time_s, f"controller error {reply.strip()!r}")
+        if elapsed > self.max_reply_s:
+            raise CosimError(self.name, f"PMAC command {line[:40]!r}", self.time_s,
+                             f"reply took {elapsed * 1e3:.1f} ms (limit max_reply_s = {self.max_reply_s * 1e3:.0f} ms)")
         return reply.split("\r")[:-1]
 
-    def _advance_cycles(self, cycles: int) -> None:
-        self._side_file.write(f"ADVANCE {cycles}\n".encode())
+    def _side_request(self, text: str) -> str:
+        self._side_file.write((text + "\n").encode())
         self._side_file.flush()
-        answer = self._side_file.readline()
-        if not answer.startswith(b"OK"):
-            raise CosimError(self.name, "lock-step ADVANCE", self.time_s, repr(answer))
+        answer = self._side_file.readline().decode().strip()
+        if not answer.startswith("OK"):
+            raise CosimError(self.name, f"side channel {text!r}", self.time_s, answer or "no answer")
+        return answer
+
+    def _advance_cycles(self, cycles: int) -> None:
+        self._side_request(f"ADVANCE {cycles}")
+
+    def _inject_due_faults(self, t: float) -> None:
+        while self.faults and self.faults[0].get("at_s", 0.0) <= t + 1e-12:
+            fault = self.faults.pop(0)
+            self._side_request(FAULT_COMMANDS[fault["kind"]].format(motor=fault.get("motor", 1),
+                                                                   counts=fault.get("counts", 100000), ms=fault.get("ms", 100)))
 
     # ---- one tick -------------------------------------------------------------------------
     def advance(self, t: float, h: float) -> None:
+        self._inject_due_faults(t)
         tau = self.in_values[:N]
         percent = tau / (self.amp_gain * DAC_FULL_SCALE_V * self.dac_limit / DAC_FULL_SCALE) * 100.0
         line = "".join(f"#{i + 1}O{p:.4f}" for i, p in enumerate(percent))
         assert len(line) < 255, line  # the common client packs the length in one byte
         self._ask(line)
+        self._started, self._tick_s = True, max(h, self.servo_period_s)
         if self.mode == "lockstep":
             self._advance_cycles(max(1, round(h / self.servo_period_s)))
         else:
@@ -122,8 +163,12 @@ class PmacAdapter:
         self._read()
 
     def _read(self) -> None:
-        values = [float(v) for v in self._ask("".join(f"#{i}P" for i in range(1, N + 1)) + "".join(f"#{i}V" for i in range(1, N + 1)))]
+        query = "".join(f"#{i}P" for i in range(1, N + 1)) + "".join(f"#{i}V" for i in range(1, N + 1)) \
+            + "".join(f"#{i}?" for i in range(1, N + 1))
+        lines = self._ask(query)
+        values = [float(v) for v in lines[:2 * N]]
         counts, per_cycle = np.array(values[:N]), np.array(values[N:])
+        self._check_status(lines[2 * N:], counts)
         theta = counts * COUNT_RAD
         if self._theta_home is None:
             self._theta_home = theta.copy()
@@ -136,6 +181,25 @@ class PmacAdapter:
         J = pose_jacobian(self.model.frame_points_m, self.model.platform_points_m, pose)
         dpose = np.linalg.lstsq(J, -mu * dtheta, rcond=None)[0]
         self.out_values[:] = np.concatenate([pose, dpose, theta, dtheta, np.zeros(N), lengths, self.tau_hold, [0.0]])
+
+    def _check_status(self, words: list[str], counts: np.ndarray) -> None:
+        for i, word in enumerate(words):
+            w1, w2 = int(word[:6], 16), int(word[6:], 16)
+            if w2 & AMP_FAULT_BIT:
+                raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1}: amplifier fault")
+            if w2 & FATAL_FE_BIT:
+                raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1}: fatal following error")
+            if self._started and not w1 & AMP_ENABLED_BIT:
+                raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1} was killed (amplifier off)")
+        if self._last_counts is not None:
+            jump = np.abs(counts - self._last_counts)
+            limit = MAX_MOTOR_SPEED_RAD_PER_S * self._tick_s / COUNT_RAD + 1.0
+            worst = int(np.argmax(jump))
+            if jump[worst] > limit:
+                raise CosimError(self.name, "encoder check", self.time_s,
+                                 f"motor {worst + 1}: encoder jumped {jump[worst]:.0f} counts in one tick "
+                                 f"(at most {limit:.0f} at 6000 rpm): glitch or lost counts")
+        self._last_counts = counts
 
     def terminate(self) -> None:
         """Kill every motor (Ctrl-K), then stop the simulator."""

@@ -153,6 +153,11 @@ class ServoCore:
     def inject_encoder_glitch(self, motor: int, counts: int) -> None:
         self.motors[motor - 1].home_offset_counts -= counts
 
+    def inject_following_error(self, motor: int) -> None:
+        """Trip the motor as the servo loop does when |FE| exceeds Ixx11: killed, bit set."""
+        self.motors[motor - 1].fatal_following_error = True
+        self._kill(motor - 1)
+
     # ---- what the parser asks (commands.Device) ------------------------------------------
     def ivar(self, i: int, offset: int) -> float:
         return self.ivars[100 * (i + 1) + offset]
@@ -192,8 +197,8 @@ class ServoCore:
     def open_loop(self, motor: int, percent: float) -> None:
         i = motor - 1
         m = self._check_motor(i)
-        if m.amp_fault:
-            return  # a faulted amplifier stays off until the fault is cleared ($$$)
+        if m.amp_fault or m.fatal_following_error:
+            return  # a tripped motor stays off until the fault is cleared (J/ or $$$)
         m.mode = "open"
         self._set_dac(i, max(-100.0, min(100.0, percent)) / 100.0 * self.ivar(i, 69))
 

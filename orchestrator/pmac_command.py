@@ -14,7 +14,8 @@ def add_parser(sub) -> None:
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--realtime", action="store_true", help="advance the servo loop on the wall clock (default)")
     mode.add_argument("--lockstep", action="store_true", help="advance only when asked on the side channel")
-    p.add_argument("--lockstep-port", type=int, default=1026, help="side channel port in lock-step mode (default 1026)")
+    p.add_argument("--lockstep-port", type=int, default=1026,
+                   help="side channel port: ADVANCE in lock-step mode, FAULT in both (default 1026)")
     p.add_argument("--geometry", default="feasible", help="geometry variant of the simulated robot")
     p.add_argument("--verbose", action="store_true", help="log every command")
     p.set_defaults(handler=run)
@@ -28,8 +29,8 @@ def run(args: argparse.Namespace) -> int:
     server = PmacServer(ServoCore(args.geometry), args.host, args.port, args.lockstep_port if args.lockstep else None)
 
     async def main() -> None:
-        await server.start()
-        mode = f"lock-step (side channel on port {server.lockstep_port})" if args.lockstep else "real-time"
+        await server.start(side_port=args.lockstep_port)
+        mode = f"{'lock-step' if args.lockstep else 'real-time'} (side channel on port {server.side_port})"
         print(f"simulated Turbo PMAC on {args.host}:{server.port}, {mode}, servo period "
               f"{server.core.servo_period_s * 1e3:.4f} ms; Ctrl-C stops it", flush=True)
         if args.lockstep:

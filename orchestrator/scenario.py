@@ -35,7 +35,8 @@ COMPONENT_TYPES = ("fmu", "trajectory", "disturbance", "pmac")
 TOP_KEYS = {"name", "description", "stop_time_s", "step_s", "algorithm", "order", "connections", "unconnected",
             "components", "variants", "log_every"}
 COMPONENT_KEYS = {"type", "fmu", "parameters", "trajectory", "amplitudes", "coefficients", "include_weight",
-                  "mass_kg", "gravity_m_per_s2", "scale", "mode", "geometry", "amp_gain_N_m_per_V"}
+                  "mass_kg", "gravity_m_per_s2", "scale", "mode", "geometry", "amp_gain_N_m_per_V",
+                  "max_reply_s", "faults"}
 
 
 @dataclass(frozen=True)

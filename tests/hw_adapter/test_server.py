@@ -56,7 +56,7 @@ def test_dls_pmaclib_connects_and_talks_to_the_simulated_controller(server):
 
 
 def test_lockstep_side_channel_advances_simulated_time_only_when_asked(server):
-    with socket.create_connection(("127.0.0.1", server.lockstep_port), timeout=5) as s:
+    with socket.create_connection(("127.0.0.1", server.side_port), timeout=5) as s:
         f = s.makefile("rwb")
         f.write(b"TIME\n")
         f.flush()
