@@ -44,6 +44,7 @@ from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV
 REPO = Path(__file__).resolve().parents[1]
 N = 8
 MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm
+MAX_LATE_TICKS_IN_A_ROW = 20  # real-time mode: this many ticks started a whole tick late -> stop
 FAULT_COMMANDS = {"amplifier": "FAULT AMP {motor}", "encoder_glitch": "FAULT GLITCH {motor} {counts}",
                   "following_error": "FAULT FOLLOWING {motor}", "slow": "FAULT SLOW {ms}", "drop": "FAULT DROP"}
 AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
@@ -107,6 +108,7 @@ class PmacAdapter:
         self._last_counts = None
         self._started = False
         self._tick_s = self.servo_period_s
+        self._late = 0
         self._wall0 = time.perf_counter()
         self.time_s = start_time_s
         self._read()
@@ -159,6 +161,10 @@ class PmacAdapter:
             delay = self._wall0 + t + h - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
+            self._late = self._late + 1 if delay < -h else 0
+            if self._late >= MAX_LATE_TICKS_IN_A_ROW:
+                raise CosimError(self.name, "real-time tick", t, f"{self._late} ticks in a row started more than one "
+                                 f"tick ({h * 1e3:.3f} ms) late: this loop cannot keep real time; use lock-step or a longer step")
         self.time_s = t + h
         self._read()
 

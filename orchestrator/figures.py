@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .log_reader import RunData  # noqa: E402
-from .metrics import AXES, aligned, reference_amplitude, zeta_of_run  # noqa: E402
+from .metrics import AXES, aligned, motor_speed_reference, reference_amplitude, zeta_of_run  # noqa: E402
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 
@@ -109,4 +109,60 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
         ax.set_xlabel("t (s)")
         ax.set_title("Wire tensions (cf. paper Fig. 12); below 0: a rigid wire pushes")
         _save(fig, folder, "fig12_wire_tensions.png", written)
+    written += prototype_figures(run, folder)
+    return written
+
+
+def prototype_figures(run: RunData, folder: Path) -> list[Path]:
+    """Figures that correspond to the paper's prototype results, Figures 17-23."""
+    written: list[Path] = []
+    if not {"/reference", "/plant/state"} <= set(run.topics):
+        return written
+    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    X, Xd = run.topics["/plant/state"]["X"][i_s], run.topics["/reference"]["Xd"][i_r]
+    amplitude = reference_amplitude(run)[0]
+    for name, title, values, unit in (
+            ("fig17_actual_pose.png", "Actual pose of the end effector (cf. paper Fig. 17)", X, ""),
+            ("fig18_absolute_pose_error.png", "Absolute pose error (cf. paper Fig. 18)", 1e3 * (X - Xd), " (mm, mrad)")):
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(t, values, lw=0.8)
+        ax.legend(AXES, ncol=6, fontsize=8)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("pose" + unit if unit else "pose (m, rad)")
+        ax.set_title(title)
+        _save(fig, folder, name, written)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for k in range(6):
+        if amplitude[k] > 1e-9:
+            ax.plot(t, 100 * (X[:, k] - Xd[:, k]) / amplitude[k], lw=0.8, label=AXES[k])
+    ax.legend(fontsize=8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("relative error (% of amplitude)")
+    ax.set_title("Relative pose error (cf. paper Fig. 19)")
+    _save(fig, folder, "fig19_relative_pose_error.png", written)
+    speeds = motor_speed_reference(run)
+    if speeds is not None:
+        ts, desired, measured = speeds
+        amp = max(float(np.max(np.abs(desired[:, 0]))), 1e-12)
+        for name, title, series, ylabel in (
+                ("fig20_motor1_speed.png", "Angular velocity of motor #1 (cf. paper Fig. 20)", [(desired[:, 0], "k--", "desired"), (measured[:, 0], "-", "actual")], "rad/s"),
+                ("fig21_motor1_speed_abs_error.png", "Absolute error of motor #1 angular velocity (cf. paper Fig. 21)", [(measured[:, 0] - desired[:, 0], "-", None)], "rad/s"),
+                ("fig22_motor1_speed_rel_error.png", "Relative error of motor #1 angular velocity (cf. paper Fig. 22)", [(100 * (measured[:, 0] - desired[:, 0]) / amp, "-", None)], "% of its amplitude")):
+            fig, ax = plt.subplots(figsize=(8, 4))
+            for values, style, label in series:
+                ax.plot(ts, values, style, lw=0.8, label=label)
+            if series[0][2]:
+                ax.legend()
+            ax.set_xlabel("t (s)")
+            ax.set_ylabel(ylabel)
+            ax.set_title(title)
+            _save(fig, folder, name, written)
+    ctrl = run.topics.get("/controller/output")
+    if ctrl is not None:
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(ctrl["t"], ctrl["tau"][:, 0], lw=0.8)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("torque (N.m)")
+        ax.set_title("Output torque of motor #1 (cf. paper Fig. 23)")
+        _save(fig, folder, "fig23_motor1_torque.png", written)
     return written

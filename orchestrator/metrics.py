@@ -92,6 +92,20 @@ def reference_amplitude(run: RunData) -> np.ndarray:
     return 0.5 * (Xd.max(axis=0) - Xd.min(axis=0)), 0.5 * (dXd.max(axis=0) - dXd.min(axis=0))
 
 
+def motor_speed_reference(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(t, desired, measured) speeds of every motor: theta'_d = -J(Xd) Xd' / mu (rigid wires)."""
+    if not {"/reference", "/plant/motors"} <= set(run.topics):
+        return None
+    from wdpr.kinematics import pose_jacobian
+
+    model, _ = controller_model(run)
+    i_r, i_m, t = aligned(run, "/reference", "/plant/motors")
+    ref = run.topics["/reference"]
+    desired = np.array([-(pose_jacobian(model.frame_points_m, model.platform_points_m, X) @ dX) / model.mu_m_per_rad
+                        for X, dX in zip(ref["Xd"][i_r], ref["dXd"][i_r])])
+    return t, desired, run.topics["/plant/motors"]["dtheta"][i_m]
+
+
 def _range(a: np.ndarray) -> list[float] | None:
     return [float(np.min(a)), float(np.max(a))] if a.size else None
 
@@ -133,6 +147,14 @@ def compute_metrics(run: RunData) -> dict:
         out["tension"] = {"min_N": float(np.min(tens["T"])), "max_N": float(np.max(tens["T"])),
                           "share_of_time_slack_or_negative": float(np.mean(tens["n_slack"] > 0)),
                           "meaning": "negative (rigid wires push)" if wire_model == "rigid" else "slack (elastic wires)"}
+    speeds = motor_speed_reference(run)
+    if speeds is not None and len(speeds[0]):
+        _, desired, measured = speeds
+        err = measured[:, 0] - desired[:, 0]
+        amp = float(np.max(np.abs(desired[:, 0])))
+        out["motor1_speed"] = {"abs_error_range_rad_per_s": _range(err),
+                               "relative_error_range": _range(err / amp) if amp > 1e-9 else None,
+                               "desired_amplitude_rad_per_s": amp}
     zeta = zeta_of_run(run) if np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1)))) else None
     rbf = run.topics.get("/controller/rbf")
     if zeta is not None and rbf is not None:

@@ -56,17 +56,19 @@ def make_components(scenario: Scenario, variant: str | None, on_message) -> dict
     overrides = scenario.variants.get(variant, {}) if variant else {}
     components = {}
     for name, spec in scenario.components.items():
-        params = {**spec.parameters, **overrides.get(name, {})}
-        if spec.type == "fmu":
+        if spec.type == "fmu":  # a variant overrides an FMU's parameters, or another component's options
+            params = {**spec.parameters, **overrides.get(name, {})}
             components[name] = FmuComponent(name, fmu_path(spec.options["fmu"]), params, on_message)
-        elif spec.type == "trajectory":
-            components[name] = TrajectoryBlock(name, spec.options)
+            continue
+        options = {**spec.options, **overrides.get(name, {})}
+        if spec.type == "trajectory":
+            components[name] = TrajectoryBlock(name, options)
         elif spec.type == "pmac":
             from hw_adapter.adapter import PmacAdapter
 
-            components[name] = PmacAdapter(name, spec.options)
+            components[name] = PmacAdapter(name, options)
         else:
-            components[name] = DisturbanceBlock(name, spec.options)
+            components[name] = DisturbanceBlock(name, options)
     return components
 
 

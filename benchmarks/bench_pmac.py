@@ -1,0 +1,104 @@
+"""The simulated Turbo PMAC on loopback: can it serve a 1 kHz control tick in real time?
+
+    python benchmarks/bench_pmac.py [--seconds 10] [--tick-ms 1.0]
+
+Real-time mode: `wdpr-cosim pmac-sim --realtime` in its own process; this client sends one
+batched torque line and one encoder query per tick (what the adapter sends), paced on the wall
+clock. Prints the share of missed ticks (a tick that starts more than one tick late), tick jitter
+(start time minus schedule) p50/p99, and the command round-trip latency p50/p99. Lock-step
+mode: the real-time factor of the same traffic with two servo cycles advanced per tick.
+Targets (issue 6): missed <= 0.1 %, jitter p99 <= 200 us.
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
+
+REPO = Path(__file__).resolve().parents[1]
+TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
+QUERY = "".join(f"#{i}P" for i in range(1, 9)) + "".join(f"#{i}V" for i in range(1, 9)) + "".join(f"#{i}?" for i in range(1, 9))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start(lockstep: bool):
+    port, side = _free_port(), _free_port()
+    args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--lockstep-port", str(side)]
+    proc = subprocess.Popen(args + (["--lockstep"] if lockstep else []), cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True)
+    proc.stdout.readline()
+    pmac = PmacEthernetInterface(timeout=5.0)
+    pmac.setConnectionParams("127.0.0.1", port)
+    assert pmac.connect() is None
+    return proc, pmac, side
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--tick-ms", type=float, default=1.0)
+    args = parser.parse_args()
+    tick = args.tick_ms * 1e-3
+    n = int(args.seconds / tick)
+
+    proc, pmac, _ = _start(lockstep=False)
+    late, starts, latency = 0, np.empty(n), []
+    t0 = time.perf_counter() + 0.1
+    for k in range(n):
+        due = t0 + k * tick
+        while (now := time.perf_counter()) < due:
+            pass  # spin: sleep() alone adds 50-100 us of its own jitter
+        starts[k] = now - due
+        late += now - due > tick
+        for line in (TORQUES, QUERY):
+            a = time.perf_counter()
+            pmac.sendCommand(line)
+            latency.append(time.perf_counter() - a)
+    pmac.sendCommand("\x0b")
+    pmac.disconnect()
+    proc.terminate()
+    proc.wait(10)
+    proc.stdout.close()
+    lat = np.array(latency) * 1e6
+    print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({n} ticks):")
+    print(f"  missed ticks {100 * late / n:.3f} %   tick jitter p50 {np.percentile(starts, 50) * 1e6:.1f} us  "
+          f"p99 {np.percentile(starts, 99) * 1e6:.1f} us")
+    print(f"  command round trip p50 {np.percentile(lat, 50):.1f} us  p99 {np.percentile(lat, 99):.1f} us")
+
+    proc, pmac, side = _start(lockstep=True)
+    s = socket.create_connection(("127.0.0.1", side))
+    f = s.makefile("rwb")
+    start = time.perf_counter()
+    ticks = int(2.0 / tick)
+    for _ in range(ticks):
+        pmac.sendCommand(TORQUES)
+        f.write(b"ADVANCE 2\n")
+        f.flush()
+        f.readline()
+        pmac.sendCommand(QUERY)
+    wall = time.perf_counter() - start
+    simulated = ticks * 2 * 3713707 / 8_388_608e3
+    print(f"lock-step mode: {ticks} ticks of 2 servo cycles, {simulated:.2f} s simulated in {wall:.2f} s: "
+          f"real-time factor {simulated / wall:.2f}")
+    f.close()
+    s.close()
+    pmac.disconnect()
+    proc.terminate()
+    proc.wait(10)
+    proc.stdout.close()
+
+
+if __name__ == "__main__":
+    main()
