@@ -29,8 +29,8 @@ def test_injected_fault_stops_the_run_cleanly(built_fmus, tmp_path, kind):
     fault, expected = FAULTS[kind]
     scenario = short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.1,
                               **{'geometry = "feasible"\n': f'geometry = "feasible"\nfaults = [{fault}]\n'})
-    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
-                             "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--variant", "lockstep",
+                             "--out", str(tmp_path / "out"), "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert result.returncode == 3, result.stdout + result.stderr
     assert "STOPPED: plant:" in result.stdout and expected in result.stdout, result.stdout
     run = read_run(tmp_path / "out" / "run.mcap")
