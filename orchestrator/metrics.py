@@ -149,11 +149,14 @@ def compute_metrics(run: RunData) -> dict:
                           "meaning": "negative (rigid wires push)" if wire_model == "rigid" else "slack (elastic wires)"}
     speeds = motor_speed_reference(run)
     if speeds is not None and len(speeds[0]):
-        _, desired, measured = speeds
+        ts, desired, measured = speeds
         err = measured[:, 0] - desired[:, 0]
         amp = float(np.max(np.abs(desired[:, 0])))
+        late = ts > 1.0  # the drives start at rest while the desired motion starts moving
         out["motor1_speed"] = {"abs_error_range_rad_per_s": _range(err),
                                "relative_error_range": _range(err / amp) if amp > 1e-9 else None,
+                               "after_1s_abs_error_range_rad_per_s": _range(err[late]),
+                               "after_1s_relative_error_range": _range(err[late] / amp) if amp > 1e-9 else None,
                                "desired_amplitude_rad_per_s": amp}
     zeta = zeta_of_run(run) if np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1)))) else None
     rbf = run.topics.get("/controller/rbf")
