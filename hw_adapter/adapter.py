@@ -109,7 +109,7 @@ class PmacAdapter:
         self._started = False
         self._tick_s = self.servo_period_s
         self._late = 0
-        self._wall0 = time.perf_counter()
+        self._wall0 = None
         self.time_s = start_time_s
         self._read()
 
@@ -158,6 +158,8 @@ class PmacAdapter:
         if self.mode == "lockstep":
             self._advance_cycles(max(1, round(h / self.servo_period_s)))
         else:
+            if self._wall0 is None:  # the wall clock starts with the first tick, not at start-up
+                self._wall0 = time.perf_counter() - t
             delay = self._wall0 + t + h - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
