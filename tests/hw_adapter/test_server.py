@@ -84,3 +84,14 @@ def test_server_survives_random_bytes_and_keeps_serving(server):
     pmac = client(server)
     assert pmac.sendCommand("ver")[0] == "1.947\r\x06"
     pmac.disconnect()
+
+
+def test_several_clients_at_once_keep_their_own_modal_addressing(server):
+    a, b = client(server), client(server)
+    assert a.sendCommand("#3")[0] == "\x06" and b.sendCommand("#5")[0] == "\x06"
+    a.sendCommand("O10")  # open loop on a's motor 3, not on b's motor 5
+    b.sendCommand("O-20")
+    assert server.core.motors[2].dac == 2048 and server.core.motors[4].dac == -4096
+    assert a.sendCommand("i130")[0] == b.sendCommand("i130")[0]  # variables are shared, addressing is not
+    a.disconnect()
+    b.disconnect()
