@@ -1,6 +1,6 @@
 """Build an FMU from a slave script: pythonfmu packs the Python side, we add the C layer.
 
-1. compile ``pyfmi2.c`` against the FMI 2.0 headers that FMPy ships and the libpython of the
+1. compile ``pyfmi2.c`` and ``pyfmi2_values.c`` against the FMI 2.0 headers that FMPy ships and the libpython of the
    running interpreter (linked by path, with a RUNPATH, so no LD_PRELOAD is ever needed);
 2. ``pythonfmu.FmuBuilder`` writes the FMU with the slave, the ``wdpr`` core and this runtime
    as resources;
@@ -30,7 +30,7 @@ from .variables import Causality, Var
 
 HERE = Path(__file__).parent
 REPO = HERE.parent
-C_SOURCE = HERE / "pyfmi2.c"
+C_SOURCES = [HERE / "pyfmi2.c", HERE / "pyfmi2_values.c"]
 PLATFORM = "linux64"
 
 
@@ -53,13 +53,13 @@ def libpython() -> tuple[Path, str]:
 def compile_c_layer(out: Path) -> Path:
     libdir, name = libpython()
     headers = Path(fmpy.__file__).parent / "c-code"
-    cmd = ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(out), str(C_SOURCE),
+    cmd = ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(out), *map(str, C_SOURCES),
            f"-I{headers}", f"-I{sysconfig.get_paths()['include']}", f"-L{libdir}", f"-l:{name}",
            f"-Wl,-rpath,{libdir}", "-Wl,--no-undefined", "-lpthread", "-ldl",
            f'-DWDPR_LIBPYTHON="{libdir / name}"']
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
-        raise BuildError(f"compiling {C_SOURCE.name} failed:\n{' '.join(cmd)}\n{result.stderr}")
+        raise BuildError(f"compiling {[c.name for c in C_SOURCES]} failed:\n{' '.join(cmd)}\n{result.stderr}")
     return out
 
 

@@ -73,10 +73,13 @@ class WDPRPlant(ArraySlave):
         return plant, eq.tau0_N_m
 
     def step(self, t: float, h: float) -> None:
-        self.plant.step(h, self.view("tau"), self.view("w_ext"))
+        try:
+            self.plant.step(h, self.view("tau"), self.view("w_ext"))
+        except np.linalg.LinAlgError:  # the rigid model's mass matrix went non-finite within the step
+            self.plant.y[:] = np.nan
         if not math.isfinite(self.plant.y.sum()):  # a sum is NaN or inf when any entry is
-            raise FmiCallError(f"fmi2DoStep: the plant state became non-finite at t = {t + h:.6f} s "
-                               f"(inputs tau = {self.view('tau').tolist()})")
+            raise FmiCallError(f"fmi2DoStep: the plant diverged: its state became non-finite between t = {t:.6f} s "
+                               f"and {t + h:.6f} s (inputs tau = {np.round(self.view('tau'), 4).tolist()} N.m)")
         self._publish()
 
     def _publish(self) -> None:
