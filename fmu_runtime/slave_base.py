@@ -59,7 +59,7 @@ class ArraySlave(Fmi2Slave):
         self._start_values()
         self.phase = Phase.instantiated
         self.time_s = 0.0
-        self._plans: dict[int, tuple] = {}
+        self._plans: dict[tuple[int, VarType], tuple] = {}
         self._views: dict[str, np.ndarray] = {}
         for vr, v in enumerate(self.table):
             kind, i = self._dense[vr]
@@ -216,19 +216,20 @@ class ArraySlave(Fmi2Slave):
             raise FmiCallError(f"{function}: {var.name} = {value!r} is out of range; allowed [{low:g}, {high:g}]{unit}")
         return value
 
-    def get_real(self, vrs):
-        plan = self._plan(vrs)
+    def _fast_get(self, vrs, kind: VarType):
+        plan = self._plan(vrs, kind)
         if plan is not None and self.phase != Phase.instantiated:
-            return self.values[VarType.real][plan[0]].tolist()
-        return self._get(vrs, VarType.real)
+            return self.values[kind][plan[0]].tolist()
+        return self._get(vrs, kind)
+
+    def get_real(self, vrs):
+        return self._fast_get(vrs, VarType.real)
 
     def get_integer(self, vrs):
-        return self._get(vrs, VarType.integer)
+        return self._fast_get(vrs, VarType.integer)
 
     def get_boolean(self, vrs):
-        return self._get(vrs, VarType.boolean)
-
-    # (Integer and Boolean outputs are few; their slow path costs a few microseconds.)
+        return self._fast_get(vrs, VarType.boolean)
 
     def get_string(self, vrs):
         return self._get(vrs, VarType.string)
@@ -243,17 +244,17 @@ class ArraySlave(Fmi2Slave):
                 return
         self._set(vrs, values, VarType.real)  # slow path: the same checks, one by one, with messages
 
-    def _plan(self, vrs):
-        """Cached (dense index, low, high, phases that may set) for a list of Real references.
+    def _plan(self, vrs, kind: VarType = VarType.real):
+        """Cached (dense index, low, high, phases that may set) for a list of references of one type.
 
         The C layer passes the same list object for repeated identical calls, so the checks that
         depend only on the references run once. None when the fast path does not apply.
         """
-        entry = self._plans.get(id(vrs))
+        entry = self._plans.get((id(vrs), kind))
         if entry is not None and entry[0] is vrs:
             return entry[1]
         plan = None
-        if all(isinstance(vr, int) and 0 <= vr < len(self.table) and self._dense[vr][0] == VarType.real for vr in vrs):
+        if all(isinstance(vr, int) and 0 <= vr < len(self.table) and self._dense[vr][0] == kind for vr in vrs):
             vars_ = [self.table[vr] for vr in vrs]
             low = np.array([-math.inf if v.min is None else v.min for v in vars_])
             high = np.array([math.inf if v.max is None else v.max for v in vars_])
@@ -264,7 +265,7 @@ class ArraySlave(Fmi2Slave):
             plan = (np.array([self._dense[vr][1] for vr in vrs], dtype=np.int64), low, high, allowed)
         if len(self._plans) > 16:
             self._plans.clear()
-        self._plans[id(vrs)] = (vrs, plan)
+        self._plans[(id(vrs), kind)] = (vrs, plan)
         return plan
 
     def set_integer(self, vrs, values):
