@@ -17,6 +17,8 @@ def add_parser(sub) -> None:
     p.add_argument("--lockstep-port", type=int, default=1026,
                    help="side channel port: ADVANCE in lock-step mode, FAULT in both (default 1026)")
     p.add_argument("--geometry", default="feasible", help="geometry variant of the simulated robot")
+    p.add_argument("--cid", type=int, default=602413,
+                   help="card identity answered to CID (default 602413, Turbo PMAC2; the IMAC-HX's own is unverified)")
     p.add_argument("--verbose", action="store_true", help="log every command")
     p.set_defaults(handler=run)
 
@@ -26,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from hw_adapter.servo import ServoCore
 
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(asctime)s %(message)s")
-    server = PmacServer(ServoCore(args.geometry), args.host, args.port, args.lockstep_port if args.lockstep else None)
+    server = PmacServer(ServoCore(args.geometry, cid=args.cid), args.host, args.port, args.lockstep_port if args.lockstep else None)
 
     async def main() -> None:
         await server.start(side_port=args.lockstep_port)

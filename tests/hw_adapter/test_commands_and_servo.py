@@ -75,3 +75,7 @@ def test_amplifier_fault_kills_the_motor_and_sets_its_status_bit():
     assert core.motors[3].mode == "killed" and word2 & (1 << 3)
     execute("#4O20", Session(), core)
     assert core.motors[3].mode == "killed"  # stays off until $$$
+
+
+def test_card_identity_is_configurable_for_controllers_whose_cid_differs():
+    assert execute("cid", Session(), ServoCore(cid=603382)) == ["603382"]
