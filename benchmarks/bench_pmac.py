@@ -22,19 +22,15 @@ from pathlib import Path
 import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
+from hw_adapter.adapter import free_port
+
 REPO = Path(__file__).resolve().parents[1]
 TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
 QUERY = "".join(f"#{i}P" for i in range(1, 9)) + "".join(f"#{i}V" for i in range(1, 9)) + "".join(f"#{i}?" for i in range(1, 9))
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _start(lockstep: bool):
-    port, side = _free_port(), _free_port()
+    port, side = free_port(), free_port()
     args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--lockstep-port", str(side)]
     proc = subprocess.Popen(args + (["--lockstep"] if lockstep else []), cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True)

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
+from orchestrator.components import port_names
 from orchestrator.errors import CosimError, ScenarioError
 from wdpr.equilibrium import static_equilibrium
 from wdpr.forward_kinematics import forward_kinematics
@@ -51,24 +52,20 @@ AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
 COUNT_RAD = 2 * math.pi / ENCODER_COUNTS_PER_REV
 
 
-def _vec(name: str, n: int) -> list[str]:
-    return [f"{name}[{i}]" for i in range(1, n + 1)]
-
-
 class PmacAdapter:
     kind = "pmac"
 
     def __init__(self, name: str, options: dict):
         self.name = name
-        self.inputs = _vec("tau", N) + _vec("w_ext", 6)
-        self.outputs = (_vec("X", 6) + _vec("dX", 6) + _vec("theta", N) + _vec("dtheta", N) + _vec("T", N)
-                        + _vec("L", N) + _vec("tau_hold", N) + ["n_slack"])
+        self.inputs = port_names("tau", N) + port_names("w_ext", 6)
+        self.outputs = (port_names("X", 6) + port_names("dX", 6) + port_names("theta", N) + port_names("dtheta", N) + port_names("T", N)
+                        + port_names("L", N) + port_names("tau_hold", N) + ["n_slack"])
         self.in_values = np.zeros(len(self.inputs))
         self.out_values = np.zeros(len(self.outputs))
         self.mode = str(options.get("mode", "lockstep"))
         if self.mode not in ("lockstep", "realtime"):
             raise ScenarioError([f"components.{name}.mode = {self.mode!r} is not 'lockstep' or 'realtime'"])
-        self.geometry_name = str(options.get("geometry", "feasible"))
+        self.geometry = str(options.get("geometry", "feasible"))
         self.amp_gain = float(options.get("amp_gain_N_m_per_V", 0.127))
         self.max_reply_s = float(options.get("max_reply_s", 0.05))
         self.faults = sorted((dict(f) for f in options.get("faults", [])), key=lambda f: f.get("at_s", 0.0))
@@ -76,7 +73,7 @@ class PmacAdapter:
             if f.get("kind") not in FAULT_COMMANDS:
                 raise ScenarioError([f"components.{name}.faults: kind {f.get('kind')!r} is not one of {sorted(FAULT_COMMANDS)}"])
         params = load_physical_params()
-        self.model = build_model(load_geometry(self.geometry_name), params)
+        self.model = build_model(load_geometry(self.geometry), params)
         eq = static_equilibrium(self.model, NOMINAL_POSE, False, params.wire.tension_min_N, params.wire.tension_max_N)
         self.tau_hold = eq.tau0_N_m
         self.home_lengths = wire_lengths(self.model.frame_points_m, self.model.platform_points_m, NOMINAL_POSE)
@@ -86,8 +83,8 @@ class PmacAdapter:
 
     # ---- connection -----------------------------------------------------------------------
     def initialize(self, start_time_s: float) -> None:
-        port, side = _free_port(), _free_port()
-        args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", self.geometry_name,
+        port, side = free_port(), free_port()
+        args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", self.geometry,
                 "--lockstep-port", str(side)] + (["--lockstep"] if self.mode == "lockstep" else [])
         # stdout carries only the banner; the command log (stderr) is dropped so no pipe can fill
         self._process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -225,7 +222,8 @@ class PmacAdapter:
                 self._process.stdout.close()
 
 
-def _free_port() -> int:
+def free_port() -> int:
+    """A loopback TCP port nobody listens on now."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]

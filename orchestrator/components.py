@@ -22,7 +22,8 @@ from .errors import ScenarioError
 AXES = 6
 
 
-def _vec(name: str, n: int = AXES) -> list[str]:
+def port_names(name: str, n: int = AXES) -> list[str]:
+    """``name[1]`` .. ``name[n]``."""
     return [f"{name}[{i}]" for i in range(1, n + 1)]
 
 
@@ -50,7 +51,7 @@ class TrajectoryBlock(Block):
     kind = "trajectory"
 
     def __init__(self, name: str, options: dict[str, Any]) -> None:
-        super().__init__(name, [], _vec("Xd") + _vec("dXd") + _vec("ddXd"))
+        super().__init__(name, [], port_names("Xd") + port_names("dXd") + port_names("ddXd"))
         try:
             self.trajectory = trajectory_by_name(str(options.get("trajectory", "paper-6dof")),
                                                  **dict(options.get("amplitudes", {})))
@@ -68,7 +69,7 @@ class DisturbanceBlock(Block):
     kind = "disturbance"
 
     def __init__(self, name: str, options: dict[str, Any]) -> None:
-        super().__init__(name, _vec("Xd") + _vec("dXd") + _vec("X") + _vec("dX"), _vec("w"))
+        super().__init__(name, port_names("Xd") + port_names("dXd") + port_names("X") + port_names("dX"), port_names("w"))
         params = load_physical_params()
         self.coefficients = tuple(float(c) for c in options.get("coefficients", PAPER_COEFFICIENTS))
         self.include_weight = bool(options.get("include_weight", False))

@@ -60,11 +60,21 @@ class FmuComponent:
         self._fmu: FMU2Slave | None = None
         self.time_s = 0.0
 
+    @property
+    def geometry(self) -> str | None:
+        """The geometry variant this FMU runs (its ``geometry`` parameter), if it has one."""
+        if "geometry" not in self.variables:
+            return None
+        return str(self.parameters.get("geometry", self.variables["geometry"].start))
+
     def _check_parameters(self) -> None:
         known = [n for n, v in self.variables.items() if v.causality == "parameter"]
-        problems = [f"components.{self.name}.parameters: {n!r} is not a parameter of {self.md.modelName}"
-                    + (f" (did you mean {difflib.get_close_matches(n, known, 1)[0]!r}?)" if difflib.get_close_matches(n, known, 1) else "")
-                    for n in self.parameters if n not in self.variables or self.variables[n].causality != "parameter"]
+        problems = []
+        for n in self.parameters:
+            if n not in known:
+                close = difflib.get_close_matches(n, known, 1)
+                problems.append(f"components.{self.name}.parameters: {n!r} is not a parameter of {self.md.modelName}"
+                                + (f" (did you mean {close[0]!r}?)" if close else ""))
         if problems:
             raise ScenarioError(problems)
 

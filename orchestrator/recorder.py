@@ -48,7 +48,7 @@ def _indices(outputs: list[str], field: str) -> tuple[np.ndarray, bool]:
 
 
 class Recorder:
-    def __init__(self, log: RunLogger, components: dict, step_s: float, log_every: int, plant_geometry: str | None):
+    def __init__(self, log: RunLogger, components: dict, step_s: float, log_every: int):
         self.log, self.step_s, self.log_every = log, step_s, log_every
         self._plans = []
         for g in GROUPS:
@@ -66,7 +66,8 @@ class Recorder:
                 self._plans.append((g, comp, fields, channel))
         self._plant = components.get("plant")
         self._fox_every = max(1, int(round(FOXGLOVE_PERIOD_S / step_s)))
-        self._geometry = load_geometry(plant_geometry) if (plant_geometry and self._plant is not None) else None
+        plant_geometry = getattr(self._plant, "geometry", None)  # the variant name a plant component reports
+        self._geometry = load_geometry(plant_geometry) if plant_geometry else None
         if self._geometry is not None:
             self._pose_idx, _ = _indices(self._plant.outputs, "X")
             self._tension_idx, _ = _indices(self._plant.outputs, "T")

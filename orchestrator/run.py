@@ -52,16 +52,22 @@ def fmu_path(name_or_path: str) -> Path:
     return built
 
 
-def make_components(scenario: Scenario, variant: str | None, on_message) -> dict:
+def component_settings(scenario: Scenario, variant: str | None) -> dict[str, dict]:
+    """Each component's settings with the variant's overrides: an FMU's parameters, another
+    component's options. What the components are built from, and what the log records."""
     overrides = scenario.variants.get(variant, {}) if variant else {}
+    return {name: {**(spec.parameters if spec.type == "fmu" else spec.options), **overrides.get(name, {})}
+            for name, spec in scenario.components.items()}
+
+
+def make_components(scenario: Scenario, variant: str | None, on_message) -> dict:
+    settings = component_settings(scenario, variant)
     components = {}
     for name, spec in scenario.components.items():
-        if spec.type == "fmu":  # a variant overrides an FMU's parameters, or another component's options
-            params = {**spec.parameters, **overrides.get(name, {})}
-            components[name] = FmuComponent(name, fmu_path(spec.options["fmu"]), params, on_message)
-            continue
-        options = {**spec.options, **overrides.get(name, {})}
-        if spec.type == "trajectory":
+        options = settings[name]
+        if spec.type == "fmu":
+            components[name] = FmuComponent(name, fmu_path(spec.options["fmu"]), options, on_message)
+        elif spec.type == "trajectory":
             components[name] = TrajectoryBlock(name, options)
         elif spec.type == "pmac":
             from hw_adapter.adapter import PmacAdapter
@@ -118,20 +124,16 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
     components = make_components(scenario, variant, on_message)
     links = check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
     master = Master(scenario, components, links)
-    params = {n: {**s.parameters, **(scenario.variants.get(variant, {}).get(n, {}) if variant else {})}
-              for n, s in scenario.components.items()}
+    params = component_settings(scenario, variant)
     meta = {"run": {"scenario": scenario.name, "variant": variant or "", "description": scenario.description,
                     "step_s": repr(scenario.step_s), "stop_time_s": repr(scenario.stop_time_s),
                     "algorithm": scenario.algorithm, "order": json.dumps(scenario.order),
                     "git_revision": _git_revision(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
             "parameters": {n: json.dumps(p) for n, p in params.items()},
             "versions": _versions()}
-    plant_geometry = params.get("plant", {}).get("geometry")
-    if "plant" in components and plant_geometry is None and "geometry" in getattr(components["plant"], "variables", {}):
-        plant_geometry = components["plant"].variables["geometry"].start
     with RunLogger(out_mcap, meta, {scenario.path.name: ("application/toml", scenario.text.encode())}) as log:
         try:
-            recorder = Recorder(log, components, scenario.step_s, scenario.log_every, plant_geometry)
+            recorder = Recorder(log, components, scenario.step_s, scenario.log_every)
             master.initialize(0.0)
             recorder.record(0, 0.0, initial=True)
             startup = time.perf_counter() - start

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from mcap.reader import make_reader
 
 from orchestrator.log_reader import read_run
 from orchestrator.run import run_scenario
@@ -27,3 +28,6 @@ def test_lockstep_adapter_run_is_reproduced_bit_for_bit_and_tracks(built_fmus, t
     assert len(X) == 113  # 0.1 s at 2 servo cycles per tick
     assert np.max(np.abs(X - Xd)[:, 0]) < 2e-3  # follows the 1-DOF path within 2 mm from the start
     assert np.max(np.abs(a.topics["/controller/output"]["tau"])) <= 0.64 + 1e-12
+    with open(tmp_path / "a.mcap", "rb") as f:  # the 3D view works for hardware runs too (geometry from the adapter)
+        wires = list(make_reader(f).iter_messages(topics=["/foxglove/wires"]))
+    assert len(wires) >= 5
