@@ -12,15 +12,11 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import time
 from pathlib import Path
 
 import numpy as np
-from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave
-
 from fmu_runtime.build_all import build_all
-from fmu_runtime.extract import extract_cached
+from timing import open_initialized_fmu, repeat_medians_us, summary
 from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
@@ -29,19 +25,6 @@ from wdpr.trajectories import paper_6dof
 
 REPO = Path(__file__).resolve().parents[1]
 STEP_S = 5e-4
-
-
-def _medians(fn, repeats: int, steps: int) -> list[float]:
-    fn()
-    out = []
-    for _ in range(repeats):
-        times = np.empty(steps)
-        for k in range(steps):
-            start = time.perf_counter()
-            fn()
-            times[k] = time.perf_counter() - start
-        out.append(float(np.median(times) * 1e6))
-    return out
 
 
 def main() -> None:
@@ -62,25 +45,17 @@ def main() -> None:
             xi[:] = 0.0  # fixed inputs would otherwise make the weights grow without bound
             control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e)
 
-        m = _medians(step, args.repeats, args.steps)
-        print(f"in-process control step, {handling:<15} median {np.median(m):7.2f} us   (repeats {min(m):.2f} .. {max(m):.2f})")
+        print(summary(f"in-process control step, {handling}", repeat_medians_us(step, args.repeats, args.steps), width=40))
 
     gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
                        "bounded", 200.0, 201.0)
-    m = _medians(lambda: control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e),
-                 args.repeats, args.steps)
-    print(f"in-process, bounded, infeasible       median {np.median(m):7.2f} us   (repeats {min(m):.2f} .. {max(m):.2f})")
+    m = repeat_medians_us(lambda: control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e),
+                          args.repeats, args.steps)
+    print(summary("in-process, bounded, infeasible", m, width=40))
 
     path = next(p for p in build_all(REPO / "dist") if p.stem == "RBFAdaptivePD")
-    md = read_model_description(str(path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(extract_cached(path)), modelIdentifier="RBFAdaptivePD",
-                    instanceName="bench")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.setReal([vr["gamma"]], [0.0])  # same work per step, but fixed inputs cannot grow the weights
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    # gamma = 0: the same work per step, but fixed inputs cannot grow the weights
+    fmu, md, vr = open_initialized_fmu(path, {"gamma": 0.0})
     ins = [f"{g}[{i}]" for g in ("Xd", "dXd", "ddXd", "X", "dX") for i in range(1, 7)]
     outs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
     in_vr = (ctypes.c_uint * len(ins))(*[vr[n] for n in ins])
@@ -96,8 +71,7 @@ def main() -> None:
         dll.fmi2GetReal(c, out_vr, len(outs), out_val)
         clock["t"] += STEP_S
 
-    m = _medians(fmu_step, args.repeats, args.steps)
-    print(f"FMU doStep + I/O (bounded, raw ctypes) median {np.median(m):7.2f} us   (repeats {min(m):.2f} .. {max(m):.2f})")
+    print(summary("FMU doStep + I/O (bounded, raw ctypes)", repeat_medians_us(fmu_step, args.repeats, args.steps), width=40))
     fmu.terminate()
     fmu.freeInstance()
 

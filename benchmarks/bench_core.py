@@ -10,10 +10,10 @@ Target (issue 2): elastic window <= 20 us.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
+from timing import repeat_medians_us, summary
 from wdpr.dynamics_elastic import elastic_rhs
 from wdpr.equilibrium import static_equilibrium
 from wdpr.geometry import load_geometry
@@ -23,15 +23,6 @@ from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
 WINDOW_S = 1e-3
-
-
-def _median_call_us(fn, calls: int) -> float:
-    times = np.empty(calls)
-    for k in range(calls):
-        start = time.perf_counter()
-        fn()
-        times[k] = time.perf_counter() - start
-    return float(np.median(times) * 1e6)
 
 
 def main() -> None:
@@ -63,15 +54,13 @@ def main() -> None:
         "rigid window (1 ms, one RK4 step)": lambda: integrate_window(y_r, eq_r.tau0_N_m, w, model, eq_r.rest0_m, True, WINDOW_S, WINDOW_S, T),
         "elastic right-hand side": lambda: many_rhs(rhs_batch, y_e, eq_e.tau0_N_m, w, model, eq_e.rest0_m, dy, T, f, R),
     }
-    for fn in cases.values():
-        fn()  # compile / load from cache
     print(f"elastic sub-step {h * 1e6:.0f} us -> {int(np.ceil(WINDOW_S / h))} RK4 steps, "
           f"{4 * int(np.ceil(WINDOW_S / h)) + 1} right-hand sides per window; {args.repeats} repeats")
     for name, fn in cases.items():
-        per_repeat = [_median_call_us(fn, args.windows if "window" in name else 200) for _ in range(args.repeats)]
+        per_repeat = repeat_medians_us(fn, args.repeats, args.windows if "window" in name else 200)
         if "right-hand" in name:
             per_repeat = [v / rhs_batch for v in per_repeat]
-        print(f"{name:<36} median {np.median(per_repeat):8.3f} us   (repeats {min(per_repeat):.3f} .. {max(per_repeat):.3f})")
+        print(summary(name, per_repeat, digits=3))
 
 
 if __name__ == "__main__":

@@ -11,15 +11,10 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import time
 from pathlib import Path
 
-import numpy as np
-from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave
-
 from fmu_runtime.build_all import build_all
-from fmu_runtime.extract import extract_cached
+from timing import open_initialized_fmu, repeat_medians_us, summary
 
 REPO = Path(__file__).resolve().parents[1]
 STEP_S = 1e-3
@@ -32,14 +27,7 @@ def main() -> None:
     parser.add_argument("--fmu", type=Path, default=None, help="default: build into dist/ first")
     args = parser.parse_args()
     path = args.fmu or next(p for p in build_all(REPO / "dist") if p.stem == "WDPRPlant")
-    md = read_model_description(str(path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(extract_cached(path)), modelIdentifier="WDPRPlant",
-                    instanceName="bench")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    fmu, md, vr = open_initialized_fmu(path)
     in_names = [f"tau[{i}]" for i in range(1, 9)] + [f"w_ext[{i}]" for i in range(1, 7)]
     out_names = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
     hold = fmu.getReal([vr[f"tau_hold[{i}]"] for i in range(1, 9)])
@@ -72,16 +60,7 @@ def main() -> None:
     print(f"plant FMU: {len(in_names)} inputs set, {len(out_names)} outputs read per step, elastic wires, "
           f"{args.repeats} repeats of {args.steps} steps")
     for name, fn in (("raw ctypes, preallocated", raw_step), ("FMPy API", api_step), ("raw set + get only", raw_io_only)):
-        fn()
-        medians = []
-        for _ in range(args.repeats):
-            times = np.empty(args.steps)
-            for k in range(args.steps):
-                start = time.perf_counter()
-                fn()
-                times[k] = time.perf_counter() - start
-            medians.append(np.median(times) * 1e6)
-        print(f"{name:<28} median {np.median(medians):7.2f} us   (repeats {min(medians):.2f} .. {max(medians):.2f})")
+        print(summary(name, repeat_medians_us(fn, args.repeats, args.steps), width=28))
     fmu.terminate()
     fmu.freeInstance()
 
