@@ -16,9 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .attitude import rate_to_omega
 from .errors import InfeasibleTensionError
 from .integrate import state_size
-from .kinematics import structure_matrix, wire_lengths
+from .kinematics import pose_jacobian, structure_matrix, wire_lengths
 from .model import PlantModel
 from .tension import bounded_tensions, min_norm_tensions
 
@@ -69,9 +70,6 @@ def set_initial_rate(y0: np.ndarray, model: PlantModel, rigid: bool, pose_rate: 
     """Give the platform the pose rate X' and, for elastic wires, the motors the speeds that keep
     every stretch constant (theta' = -J X' / mu). The tensions are then those of the static
     equilibrium, not the exact dynamic ones: a start on a moving trajectory, for simulation."""
-    from .attitude import rate_to_omega
-    from .kinematics import pose_jacobian
-
     pose = y0[:6]
     y0[6:9] = pose_rate[:3]
     y0[9:12] = rate_to_omega(pose[4], pose[5]) @ pose_rate[3:]
