@@ -13,7 +13,7 @@ from wdpr.model import build_model
 
 from .variables import VARIABLES
 
-_NOMINAL = {
+NOMINAL_PARAMETERS = {  # FMU parameter -> parameter-file key of the controller's own model (also read by the report)
     "nominal_mass_kg": "end_effector.mass_kg", "nominal_inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
     "nominal_inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2", "nominal_inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
     "nominal_motor_inertia_kg_m2": "drive.motor_inertia_kg_m2",
@@ -47,7 +47,7 @@ class RBFAdaptivePD(ArraySlave):
         if self.value("tension_min_N") >= self.value("tension_max_N"):
             problems.append(f"tension_min_N = {self.value('tension_min_N')} must be below "
                             f"tension_max_N = {self.value('tension_max_N')}")
-        geometry, params = self.core_inputs(_NOMINAL, problems)
+        geometry, params = self.core_inputs(NOMINAL_PARAMETERS, problems)
         self.refuse(problems)
         gains = make_gains(self.view("Kp"), self.view("Kd"), self.value("q_lyapunov"), self.value("rbf_pose_scale"),
                            self.value("rbf_rate_scale"), self.view("rbf_width"), self.value("gamma"),

@@ -38,7 +38,7 @@ def aligned(run: RunData, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.nd
 
 def controller_model(run: RunData):
     """The controller's nominal PlantModel and its compensate_gravity flag, from the logged parameters."""
-    from controller_fmu.slave import _NOMINAL
+    from controller_fmu.slave import NOMINAL_PARAMETERS
     from controller_fmu.variables import PARAMETERS
     from wdpr.geometry import load_geometry
     from wdpr.model import build_model
@@ -47,7 +47,7 @@ def controller_model(run: RunData):
     logged = run.parameters("controller")
     starts = {v.name: v.start for v in PARAMETERS}
     value = lambda n: logged.get(n, starts[n])  # noqa: E731
-    params = with_overrides(load_physical_params(), {key: float(value(name)) for name, key in _NOMINAL.items()})
+    params = with_overrides(load_physical_params(), {key: float(value(name)) for name, key in NOMINAL_PARAMETERS.items()})
     return build_model(load_geometry(value("geometry")), params), bool(value("compensate_gravity"))
 
 
