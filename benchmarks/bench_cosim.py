@@ -4,7 +4,8 @@ against the same physics stepped directly through the core.
     python benchmarks/bench_cosim.py [--repeats 3] [--seconds 10]
 
 For each scenario: "co-simulation" is `orchestrator.run.run_scenario` (FMUs through FMPy, MCAP
-logging of every step); "no log" the same master loop without the logger; "direct core" is
+logging of every step by the log writer process beside the master, the wait for it to finish
+included); "no log" the same master loop without the logger; "direct core" is
 `wdpr.closed_loop.run_closed_loop` with the same plant, controller and disturbance in one Python
 loop. Start-up = instantiating and initialising the FMUs with their compiled kernels cached
 (warm). paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so it is

@@ -3,11 +3,14 @@ wdpr.controller.control_step."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_runtime.errors import FmiCallError
 from fmu_runtime.slave_base import ArraySlave
+from fmu_runtime.variables import VarType
 from wdpr.controller import MODES, N_NODES, TENSION_HANDLING, control_step, make_gains
 from wdpr.model import build_model
 
@@ -36,6 +39,17 @@ class RBFAdaptivePD(ArraySlave):
         self.xi = np.zeros((N_NODES, 6))
         self._saturations = 0
         self._infeasible = False
+        self._bind()
+
+    def _bind(self) -> None:
+        """The law's arguments as views into the value table, looked up once."""
+        self._inputs = tuple(self.view(n) for n in ("Xd", "dXd", "ddXd", "X", "dX", "dtheta"))
+        self._results = tuple(self.view(n) for n in ("tau", "T_cmd", "z_hat", "e"))
+        self._tau = self._results[0]
+        real, boolean = self.values[VarType.real], self.values[VarType.boolean]
+        self._scalar_outputs = [(real if self._dense[self.position[n]][0] == VarType.real else boolean,
+                                 self._dense[self.position[n]][1])
+                                for n in ("weight_norm", "tension_margin_N", "tensions_feasible", "saturated")]
 
     def _build(self):
         problems = []
@@ -62,16 +76,13 @@ class RBFAdaptivePD(ArraySlave):
         return gains, build_model(geometry, params)
 
     def step(self, t: float, h: float) -> None:
-        saturated, feasible, margin = control_step(
-            self.view("Xd"), self.view("dXd"), self.view("ddXd"), self.view("X"), self.view("dX"), self.view("dtheta"), self.xi,
-            self.gains, self.model, h, self.view("tau"), self.view("T_cmd"), self.view("z_hat"), self.view("e"))
-        if not np.all(np.isfinite(self.view("tau"))):
+        saturated, feasible, margin = control_step(*self._inputs, self.xi, self.gains, self.model, h, *self._results)
+        if not math.isfinite(self._tau.sum()):  # a sum is NaN or inf when any entry is
             raise FmiCallError(f"fmi2DoStep: the control law gave non-finite torques at t = {t:.6f} s "
                                f"(pose error {self.view('e').tolist()})")
-        self.set_output("weight_norm", float(np.linalg.norm(self.xi)))
-        self.set_output("tension_margin_N", float(margin))
-        self.set_output("tensions_feasible", bool(feasible))
-        self.set_output("saturated", bool(saturated))
+        flat = self.xi.ravel()
+        for (store, i), value in zip(self._scalar_outputs, (math.sqrt(flat @ flat), margin, feasible, saturated)):
+            store[i] = value
         if saturated and not self._saturations:
             self.warn(f"t = {t:.6f} s: torque limit {self.value('torque_limit_N_m')} N.m reached "
                       f"(further saturations are counted, not logged)")
@@ -95,5 +106,6 @@ class RBFAdaptivePD(ArraySlave):
             return
         self.gains, self.model = self._build()
         self.xi = arrays["xi"].reshape(N_NODES, 6).copy()
+        self._bind()
         self._saturations, self._infeasible = int(arrays["counters"][0]), bool(arrays["counters"][1])
 

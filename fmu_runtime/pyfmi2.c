@@ -44,6 +44,11 @@ void log_msg(Instance *in, fmi2Status status, const char *category, const char *
 /* Forward what the slave queued. Called with the GIL held. */
 static void drain(Instance *in)
 {
+    PyObject *queue = PyObject_GetAttrString(in->slave, "log_queue");
+    Py_ssize_t queued = queue ? PyObject_Length(queue) : 1;
+    Py_XDECREF(queue);
+    if (queued < 0) PyErr_Clear();
+    if (queued == 0) return; /* the usual case: nothing to forward, no call */
     PyObject *msgs = PyObject_CallMethod(in->slave, "drain_log", NULL);
     if (!msgs) { PyErr_Clear(); return; }
     Py_ssize_t n = PyList_Size(msgs);

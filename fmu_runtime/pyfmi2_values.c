@@ -34,15 +34,27 @@ static PyObject *vr_list(Instance *in, int direction, const fmi2ValueReference v
 
 typedef enum { K_REAL, K_INTEGER, K_BOOLEAN } Kind;
 
-static fmi2Status get_numbers(Instance *in, const char *function, const char *method,
+/* The slave's get_raw(vrs, kind): raw bytes on the fast path, else a sequence. */
+static fmi2Status get_numbers(Instance *in, const char *function, const char *kind_label,
                               const fmi2ValueReference vr[], size_t nvr, void *value, Kind kind)
 {
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *result = NULL;
     PyObject *vrs = vr_list(in, 0, vr, nvr);
-    fmi2Status s = call(in, function, method, vrs ? PyTuple_Pack(1, vrs) : NULL, &result);
+    PyObject *kind_name = PyUnicode_FromString(kind_label);
+    fmi2Status s = call(in, function, "get_raw", vrs && kind_name ? PyTuple_Pack(2, vrs, kind_name) : NULL, &result);
     Py_XDECREF(vrs);
-    if (s == fmi2OK) {
+    Py_XDECREF(kind_name);
+    size_t item = kind == K_REAL ? sizeof(fmi2Real) : kind == K_INTEGER ? sizeof(fmi2Integer) : sizeof(fmi2Boolean);
+    if (s == fmi2OK && PyBytes_Check(result)) { /* the fast path: the raw C array */
+        if ((size_t)PyBytes_GET_SIZE(result) == nvr * item) {
+            memcpy(value, PyBytes_AS_STRING(result), nvr * item);
+        } else {
+            log_msg(in, fmi2Error, "logStatusError", "slave returned the wrong number of values");
+            s = fmi2Error;
+        }
+        Py_DECREF(result);
+    } else if (s == fmi2OK) {
         PyObject *seq = PySequence_Fast(result, "values must be a sequence");
         if (!seq || (size_t)PySequence_Fast_GET_SIZE(seq) != nvr) {
             if (!seq) PyErr_Clear();
@@ -68,10 +80,10 @@ static fmi2Status set_numbers(Instance *in, const char *function, const char *me
                               const fmi2ValueReference vr[], size_t nvr, const void *value, Kind kind)
 {
     PyGILState_STATE gil = PyGILState_Ensure();
-    PyObject *values = PyList_New((Py_ssize_t)nvr);
-    for (size_t i = 0; values && i < nvr; i++) {
-        PyObject *v = kind == K_REAL ? PyFloat_FromDouble(((const fmi2Real *)value)[i])
-                    : kind == K_INTEGER ? PyLong_FromLong(((const fmi2Integer *)value)[i])
+    PyObject *values = kind == K_REAL ? PyBytes_FromStringAndSize((const char *)value, (Py_ssize_t)(nvr * sizeof(fmi2Real)))
+                                      : PyList_New((Py_ssize_t)nvr);
+    for (size_t i = 0; values && kind != K_REAL && i < nvr; i++) {
+        PyObject *v = kind == K_INTEGER ? PyLong_FromLong(((const fmi2Integer *)value)[i])
                     : PyBool_FromLong(((const fmi2Boolean *)value)[i]);
         PyList_SET_ITEM(values, (Py_ssize_t)i, v);
     }
@@ -87,19 +99,19 @@ static fmi2Status set_numbers(Instance *in, const char *function, const char *me
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetReal");
-    return get_numbers(in, "fmi2GetReal", "get_real", vr, nvr, value, K_REAL);
+    return get_numbers(in, "fmi2GetReal", "real", vr, nvr, value, K_REAL);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetInteger");
-    return get_numbers(in, "fmi2GetInteger", "get_integer", vr, nvr, value, K_INTEGER);
+    return get_numbers(in, "fmi2GetInteger", "integer", vr, nvr, value, K_INTEGER);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetBoolean");
-    return get_numbers(in, "fmi2GetBoolean", "get_boolean", vr, nvr, value, K_BOOLEAN);
+    return get_numbers(in, "fmi2GetBoolean", "boolean", vr, nvr, value, K_BOOLEAN);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])

@@ -40,6 +40,7 @@ _PY_VAR = {VarType.real: Real, VarType.integer: Integer, VarType.boolean: Boolea
 _CAUSALITY = {Causality.parameter: Fmi2Causality.parameter, Causality.input: Fmi2Causality.input,
               Causality.output: Fmi2Causality.output}
 _NUMPY = {VarType.real: np.float64, VarType.integer: np.int64, VarType.boolean: np.bool_}
+_RAW_KINDS = {"real": VarType.real, "integer": VarType.integer, "boolean": VarType.boolean}
 
 
 class ArraySlave(Fmi2Slave):
@@ -231,18 +232,29 @@ class ArraySlave(Fmi2Slave):
     def get_boolean(self, vrs):
         return self._fast_get(vrs, VarType.boolean)
 
+    def get_raw(self, vrs, kind: str):
+        """For the C layer: the values as its raw array's bytes (fmi2Real float64, fmi2Integer and
+        fmi2Boolean int32), or, when the fast path does not apply, a list (or the checks' error)."""
+        kind = _RAW_KINDS[kind]
+        plan = self._plan(vrs, kind)
+        if plan is not None and self.phase != Phase.instantiated:
+            values = self.values[kind][plan[0]]
+            return values.tobytes() if kind == VarType.real else values.astype(np.int32).tobytes()
+        return self._get(vrs, kind)
+
     def get_string(self, vrs):
         return self._get(vrs, VarType.string)
 
     def set_real(self, vrs, values):
+        """``values``: the C layer's raw float64 bytes, or any sequence of numbers."""
+        x = np.frombuffer(values, dtype=np.float64) if isinstance(values, bytes) else np.asarray(values, dtype=np.float64)
         plan = self._plan(vrs)
         if plan is not None:
             index, low, high, allowed = plan
-            x = np.asarray(values, dtype=np.float64)
             if self.phase in allowed and x.shape == index.shape and np.all(np.isfinite(x) & (x >= low) & (x <= high)):
                 self.values[VarType.real][index] = x
                 return
-        self._set(vrs, values, VarType.real)  # slow path: the same checks, one by one, with messages
+        self._set(vrs, x.tolist(), VarType.real)  # slow path: the same checks, one by one, with messages
 
     def _plan(self, vrs, kind: VarType = VarType.real):
         """Cached (dense index, low, high, phases that may set) for a list of references of one type.
@@ -312,7 +324,8 @@ class ArraySlave(Fmi2Slave):
 
     # ---- plumbing -------------------------------------------------------------------------
     def drain_log(self) -> list[tuple[int, str, str]]:
-        """Messages queued since the last call, as (status, category, text), for the C layer."""
+        """Messages queued since the last call, as (status, category, text), for the C layer
+        (which calls this only when ``log_queue`` is not empty)."""
         out = [(int(m.status), m.category, m.msg) for m in self.log_queue]
         self.log_queue.clear()
         return out

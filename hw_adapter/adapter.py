@@ -1,12 +1,15 @@
 """The hardware adapter: an orchestrator component with the plant FMU's ports that drives a
 (simulated) Turbo PMAC over its Ethernet protocol instead of an FMU.
 
-Per control tick: one batched line of open-loop commands (``#1O<c1>#2O<c2>...``, under 255
-characters) carries the torques; time advances (lock-step: the side channel; real-time: the
-wall clock); one query line reads every encoder (``#1P..#8P#1V..#8V``). The pose comes from the
-measured wire lengths by the core's forward kinematics, L_i = L_i(X_home) - mu (theta_i -
-theta_home,i) (wire stretch is not measured, as on the prototype), so the controller cannot tell
-which plant it drives. Tensions are not measured: T and n_slack read 0.
+Per control tick: one line (under 255 characters) carries the torques as open-loop commands
+(``#1O<c1>..#8O<c8>``) as soon as the controller has them; time advances to the tick's end
+(lock-step: the side channel; real-time: the wall clock); one query line reads every encoder
+(``#1P..#8P#1V..#8V#1?..#8?``). In lock-step the torques act from the instant they were measured
+for, unless ``command_delay_cycles`` delays them by whole servo cycles: how lock-step reproduces
+the measurement-to-actuation latency of a real-time loop. The pose comes from the measured wire
+lengths by the core's forward kinematics, L_i = L_i(X_home) - mu (theta_i - theta_home,i) (wire
+stretch is not measured, as on the prototype), so the controller cannot tell which plant it
+drives. Tensions are not measured: T and n_slack read 0.
 
 Like a careful lab program it checks every tick: each motor's status word (amplifier fault,
 fatal following error, a motor that is no longer in open loop), encoder jumps no motor can make
@@ -45,11 +48,14 @@ from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV
 REPO = Path(__file__).resolve().parents[1]
 N = 8
 MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm
-MAX_LATE_TICKS_IN_A_ROW = 20  # real-time mode: this many ticks started a whole tick late -> stop
+MAX_LATE_TICKS_IN_A_ROW = 20  # real-time mode: this many overruns in a row -> the loop cannot keep real time
+OVERRUN_FRACTION = 0.1  # real-time mode: a tick that starts later than this share of a tick is an overrun
 FAULT_COMMANDS = {"amplifier": "FAULT AMP {motor}", "encoder_glitch": "FAULT GLITCH {motor} {counts}",
                   "following_error": "FAULT FOLLOWING {motor}", "slow": "FAULT SLOW {ms}", "drop": "FAULT DROP"}
 AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
 COUNT_RAD = 2 * math.pi / ENCODER_COUNTS_PER_REV
+QUERY = "".join(f"#{i}P" for i in range(1, N + 1)) + "".join(f"#{i}V" for i in range(1, N + 1)) \
+    + "".join(f"#{i}?" for i in range(1, N + 1))  # every encoder's position and speed, every motor's status
 
 
 class PmacAdapter:
@@ -68,6 +74,10 @@ class PmacAdapter:
         self.geometry = str(options.get("geometry", "feasible"))
         self.amp_gain = float(options.get("amp_gain_N_m_per_V", 0.127))
         self.max_reply_s = float(options.get("max_reply_s", 0.05))
+        self.delay_cycles = int(options.get("command_delay_cycles", 0))
+        if self.delay_cycles < 0 or (self.delay_cycles and self.mode != "lockstep"):
+            raise ScenarioError([f"components.{name}.command_delay_cycles = {self.delay_cycles}: allowed 0 or more, "
+                                 "and only in lock-step mode (real time has its own latency)"])
         self.faults = sorted((dict(f) for f in options.get("faults", [])), key=lambda f: f.get("at_s", 0.0))
         for f in self.faults:
             if f.get("kind") not in FAULT_COMMANDS:
@@ -107,6 +117,7 @@ class PmacAdapter:
         self._tick_s = self.servo_period_s
         self._late = 0
         self._wall0 = None
+        self.ticks, self.overruns, self.slip_s, self.worst_late_s = 0, 0, 0.0, 0.0
         self.time_s = start_time_s
         self._read()
 
@@ -146,31 +157,62 @@ class PmacAdapter:
     # ---- one tick -------------------------------------------------------------------------
     def advance(self, t: float, h: float) -> None:
         self._inject_due_faults(t)
+        self._started, self._tick_s = True, max(h, self.servo_period_s)
+        commands = self._torque_commands()
+        if self.mode == "lockstep":
+            cycles = max(1, round(h / self.servo_period_s))
+            if self.delay_cycles:
+                self._advance_cycles(min(self.delay_cycles, cycles))
+            self._ask(commands)
+            if cycles > self.delay_cycles:
+                self._advance_cycles(cycles - self.delay_cycles)
+        else:
+            self._ask(commands)
+            self._pace(t, h)
+        self.time_s = t + h
+        self._read()
+
+    def _pace(self, t: float, h: float) -> None:
+        """Real time: wait for the tick's end on the wall clock. A tick that comes later than
+        OVERRUN_FRACTION of a tick is an overrun: it runs at once and the schedule restarts from
+        it (the lost time is ``slip_s``), as a lab loop skips rather than bunches ticks."""
+        self.ticks += 1
+        if self._wall0 is None:  # the wall clock starts with the first tick, not at start-up
+            self._wall0 = time.perf_counter() - t
+        late = time.perf_counter() - (self._wall0 + t + h)
+        if late < 0:
+            time.sleep(-late)
+        self.worst_late_s = max(self.worst_late_s, late)
+        if late <= OVERRUN_FRACTION * h:
+            self._late = 0
+            return
+        self.overruns += 1
+        self._late += 1
+        self._wall0 += late
+        self.slip_s += late
+        if self._late >= MAX_LATE_TICKS_IN_A_ROW:
+            raise CosimError(self.name, "real-time tick", t, f"{self._late} overruns in a row (ticks of {h * 1e3:.3f} ms "
+                             f"starting over {OVERRUN_FRACTION:.0%} of a tick late): this loop cannot keep real time; "
+                             "use lock-step or a longer step")
+
+    def run_report(self) -> dict[str, str]:
+        """Timing of the run, for the log's metadata."""
+        if self.mode == "lockstep":
+            return {"mode": "lockstep"}
+        return {"mode": "realtime", "ticks": str(self.ticks), "overruns": str(self.overruns),
+                "overrun_share": f"{self.overruns / max(1, self.ticks):.4%}", "slip_s": f"{self.slip_s:.6f}",
+                "worst_late_s": f"{self.worst_late_s:.6f}"}
+
+    def _torque_commands(self) -> str:
+        """``#1O<percent>..#8O<percent>``: the torques, as open-loop DAC output in % of Ixx69."""
         tau = self.in_values[:N]
         percent = tau / (self.amp_gain * DAC_FULL_SCALE_V * self.dac_limit / DAC_FULL_SCALE) * 100.0
         line = "".join(f"#{i + 1}O{p:.4f}" for i, p in enumerate(percent))
         assert len(line) < 255, line  # the common client packs the length in one byte
-        self._ask(line)
-        self._started, self._tick_s = True, max(h, self.servo_period_s)
-        if self.mode == "lockstep":
-            self._advance_cycles(max(1, round(h / self.servo_period_s)))
-        else:
-            if self._wall0 is None:  # the wall clock starts with the first tick, not at start-up
-                self._wall0 = time.perf_counter() - t
-            delay = self._wall0 + t + h - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            self._late = self._late + 1 if delay < -h else 0
-            if self._late >= MAX_LATE_TICKS_IN_A_ROW:
-                raise CosimError(self.name, "real-time tick", t, f"{self._late} ticks in a row started more than one "
-                                 f"tick ({h * 1e3:.3f} ms) late: this loop cannot keep real time; use lock-step or a longer step")
-        self.time_s = t + h
-        self._read()
+        return line
 
     def _read(self) -> None:
-        query = "".join(f"#{i}P" for i in range(1, N + 1)) + "".join(f"#{i}V" for i in range(1, N + 1)) \
-            + "".join(f"#{i}?" for i in range(1, N + 1))
-        lines = self._ask(query)
+        lines = self._ask(QUERY)
         values = [float(v) for v in lines[:2 * N]]
         counts, per_cycle = np.array(values[:N]), np.array(values[N:])
         self._check_status(lines[2 * N:], counts)

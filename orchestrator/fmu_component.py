@@ -51,12 +51,15 @@ class FmuComponent:
         if bad:
             raise ScenarioError([f"components.{name}: inputs {bad} are not Real; only Real inputs can be connected"])
         self._in_vr = (ctypes.c_uint * len(self.inputs))(*[self.variables[n].valueReference for n in self.inputs])
-        self._groups = {}
+        self._in_ptr = self.in_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self._groups = {}  # kind -> (output positions, value references, numpy buffer, its C pointer)
         for kind in ("Real", "Integer", "Boolean"):
-            idx = [i for i, n in enumerate(self.outputs) if self.variables[n].type == kind]
-            ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}[kind]
-            vrs = (ctypes.c_uint * len(idx))(*[self.variables[self.outputs[i]].valueReference for i in idx])
-            self._groups[kind] = (np.array(idx, dtype=np.int64), vrs, (ctype * len(idx))())
+            idx = np.array([i for i, n in enumerate(self.outputs) if self.variables[n].type == kind], dtype=np.int64)
+            if len(idx):
+                vrs = (ctypes.c_uint * len(idx))(*[self.variables[self.outputs[i]].valueReference for i in idx])
+                buf = np.zeros(len(idx), dtype=np.float64 if kind == "Real" else np.int32)
+                pointer = ctypes.POINTER(ctypes.c_double if kind == "Real" else ctypes.c_int)
+                self._groups[kind] = (idx, vrs, buf, buf.ctypes.data_as(pointer))
         self._fmu: FMU2Slave | None = None
         self.time_s = 0.0
 
@@ -104,6 +107,8 @@ class FmuComponent:
             raise CosimError(self.name, "fmi2Instantiate", start_time_s, " | ".join(m for _, m in self.messages) or str(exc)) from exc
         dll, c = self._fmu.dll, self._fmu.component
         self._dll, self._c = dll, c
+        getters = {"Real": dll.fmi2GetReal, "Integer": dll.fmi2GetInteger, "Boolean": dll.fmi2GetBoolean}
+        self._reads = [(getters[kind], idx, vrs, len(idx), buf, ptr) for kind, (idx, vrs, buf, ptr) in self._groups.items()]
         self._check(dll.fmi2SetupExperiment(c, 0, 0.0, start_time_s, 0, 0.0), "fmi2SetupExperiment")
         for name, value in self.parameters.items():
             self._set_parameter(name, value)
@@ -125,19 +130,22 @@ class FmuComponent:
         self._check(status, f"fmi2Set{var.type}({name} = {value!r})")
 
     def _read_outputs(self, function: str) -> None:
-        dll, c = self._dll, self._c
-        for kind, (idx, vrs, buf) in self._groups.items():
-            if len(idx):
-                getter = {"Real": dll.fmi2GetReal, "Integer": dll.fmi2GetInteger, "Boolean": dll.fmi2GetBoolean}[kind]
-                self._check(getter(c, vrs, len(idx), buf), function)
-                self.out_values[idx] = np.ctypeslib.as_array(buf)
+        c, out = self._c, self.out_values
+        for getter, idx, vrs, n, buf, ptr in self._reads:
+            status = getter(c, vrs, n, ptr)
+            if status:
+                self._check(status, function)
+            out[idx] = buf
 
     def advance(self, t: float, h: float) -> None:
         dll, c = self._dll, self._c
         if len(self.inputs):
-            self._check(dll.fmi2SetReal(c, self._in_vr, len(self.inputs),
-                                        self.in_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))), "fmi2SetReal")
-        self._check(dll.fmi2DoStep(c, t, h, 1), "fmi2DoStep")
+            status = dll.fmi2SetReal(c, self._in_vr, len(self.inputs), self._in_ptr)
+            if status:
+                self._check(status, "fmi2SetReal")
+        status = dll.fmi2DoStep(c, t, h, 1)
+        if status:
+            self._check(status, "fmi2DoStep")
         self.time_s = t + h
         self._read_outputs("fmi2GetReal")
 

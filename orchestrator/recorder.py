@@ -73,6 +73,9 @@ class Recorder:
             self._tension_idx, _ = _indices(self._plant.outputs, "T")
             self._tf = log.channel("/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
             self._scene = log.channel("/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)
+            # load the compiled kernels now, not inside the first step
+            wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, np.zeros(6))
+            rotation_matrix(0.0, 0.0, 0.0)
 
     def record(self, k: int, t: float, initial: bool = False) -> None:
         """After step k (which began at t); ``initial`` logs the plant's state at t before any step."""

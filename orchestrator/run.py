@@ -19,8 +19,7 @@ from .components import DisturbanceBlock, TrajectoryBlock
 from .errors import ScenarioError
 from .fmu_component import FmuComponent
 from .master import Master
-from .mcap_log import RunLogger
-from .recorder import Recorder
+from .log_process import LogProcess
 from .scenario import Scenario, check_wiring
 
 DIST = REPO / "dist"
@@ -131,16 +130,17 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
                     "git_revision": _git_revision(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
             "parameters": {n: json.dumps(p) for n, p in params.items()},
             "versions": _versions()}
-    with RunLogger(out_mcap, meta, {scenario.path.name: ("application/toml", scenario.text.encode())}) as log:
+    attachments = {scenario.path.name: ("application/toml", scenario.text.encode())}
+    with LogProcess(out_mcap, meta, attachments, components, scenario.step_s, scenario.log_every) as log:
         try:
-            recorder = Recorder(log, components, scenario.step_s, scenario.log_every)
             master.initialize(0.0)
-            recorder.record(0, 0.0, initial=True)
+            log.wait_ready()
+            log.record(0, 0.0, initial=True)
             startup = time.perf_counter() - start
             every = max(1, master.steps // 100)
 
             def on_step(k: int, t: float) -> None:
-                recorder.record(k, t)
+                log.record(k, t)
                 if stop.requested:
                     raise KeyboardInterrupt(f"stopped by the user after {k + 1} steps (t = {t + scenario.step_s:.4f} s)")
                 if on_progress is not None and (k + 1) % every == 0:
@@ -160,5 +160,8 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
             try:
                 master.terminate()
             finally:
+                for name, comp in components.items():  # what a component reports of its run (real-time timing)
+                    if hasattr(comp, "run_report"):
+                        log.metadata(f"component.{name}", comp.run_report())
                 log.metadata("outcome", locals().get("outcome", {"status": "failed", "detail": "before the first step"}))
     return RunResult(Path(out_mcap), steps, time.perf_counter() - start, startup)

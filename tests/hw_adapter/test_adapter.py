@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from mcap.reader import make_reader
 
 from orchestrator.log_reader import read_run
@@ -14,9 +15,9 @@ from orchestrator.scenario import load_scenario
 from tests.orchestrator.conftest import short_scenario
 
 
-def _run(built_fmus, tmp_path: Path, name: str):
-    scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.1))
-    return read_run(run_scenario(scenario, tmp_path / f"{name}.mcap").mcap_path)
+def _run(built_fmus, tmp_path: Path, name: str, variant: str | None = None, stop_time_s: float = 0.1):
+    scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=stop_time_s))
+    return read_run(run_scenario(scenario, tmp_path / f"{name}.mcap", variant).mcap_path)
 
 
 def test_lockstep_adapter_run_is_reproduced_bit_for_bit_and_tracks(built_fmus, tmp_path):
@@ -31,3 +32,33 @@ def test_lockstep_adapter_run_is_reproduced_bit_for_bit_and_tracks(built_fmus, t
     with open(tmp_path / "a.mcap", "rb") as f:  # the 3D view works for hardware runs too (geometry from the adapter)
         wires = list(make_reader(f).iter_messages(topics=["/foxglove/wires"]))
     assert len(wires) >= 5
+
+
+def test_a_command_delay_in_lockstep_acts_one_servo_cycle_late_and_stays_reproducible(built_fmus, tmp_path):
+    plain = _run(built_fmus, tmp_path, "plain", "lockstep", 0.03)
+    late, again = (_run(built_fmus, tmp_path, n, "lockstep-latency", 0.03) for n in ("late", "again"))
+    assert np.array_equal(late.topics["/plant/motors"]["theta"], again.topics["/plant/motors"]["theta"])
+    assert not np.array_equal(late.topics["/plant/motors"]["theta"], plain.topics["/plant/motors"]["theta"])
+    assert plain.topics["/plant/motors"]["theta"][0].tolist() == late.topics["/plant/motors"]["theta"][0].tolist()
+    assert late.metadata["component.plant"] == {"mode": "lockstep"}
+
+
+def test_a_command_delay_is_refused_in_real_time(built_fmus, tmp_path):
+    from hw_adapter.adapter import PmacAdapter
+    from orchestrator.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="command_delay_cycles = 1: allowed 0 or more, and only in lock-step"):
+        PmacAdapter("plant", {"mode": "realtime", "command_delay_cycles": 1})
+
+
+def test_a_real_time_run_reports_its_ticks_and_overruns(built_fmus, tmp_path):
+    from orchestrator.errors import CosimError
+
+    scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.05))
+    try:
+        run_scenario(scenario, tmp_path / "rt.mcap", "realtime")
+    except CosimError as exc:  # a slow machine may not keep the tick; the log must still say how it went
+        assert "cannot keep real time" in str(exc) or "encoder" in str(exc), exc
+    report = read_run(tmp_path / "rt.mcap").metadata["component.plant"]
+    assert report["mode"] == "realtime" and int(report["ticks"]) > 10
+    assert 0 <= int(report["overruns"]) <= int(report["ticks"]) and float(report["worst_late_s"]) >= 0

@@ -108,10 +108,10 @@ def test_jacobi_master_runs_the_same_scenario_one_step_behind(built_fmus, tmp_pa
     assert np.max(np.abs(a - b)) < 1e-3  # but follows the same path
 
 
-def _start_long_run(built_fmus, tmp_path):
+def _start_long_run(built_fmus, tmp_path, **popen):
     scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=60.0)
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
-                             "--quiet"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--quiet"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
     log = tmp_path / "out" / "run.mcap"
     deadline = time.time() + 120
     while time.time() < deadline and (not log.exists() or log.stat().st_size < 600_000):
@@ -134,9 +134,22 @@ def test_ctrl_c_stops_the_run_and_still_closes_the_log(built_fmus, tmp_path):
 
 
 @pytest.mark.slow
-def test_killed_run_leaves_a_log_whose_completed_chunks_are_readable(built_fmus, tmp_path):
+def test_a_killed_master_leaves_a_closed_log_marked_aborted(built_fmus, tmp_path):
     proc, log = _start_long_run(built_fmus, tmp_path)
-    os.kill(proc.pid, signal.SIGKILL)
+    os.kill(proc.pid, signal.SIGKILL)  # the log writer process lives on and closes the file
+    proc.communicate(timeout=60)
+    deadline = time.time() + 60
+    while not (run := read_run(log)).complete and time.time() < deadline:
+        time.sleep(0.2)
+    assert run.complete and run.metadata["outcome"]["status"] == "aborted"
+    t = run.topics["/plant/state"]["t"]
+    assert len(t) > 100 and np.all(np.diff(t) > 0)
+
+
+@pytest.mark.slow
+def test_killing_every_process_of_a_run_leaves_a_log_whose_completed_chunks_are_readable(built_fmus, tmp_path):
+    proc, log = _start_long_run(built_fmus, tmp_path, start_new_session=True)
+    os.killpg(proc.pid, signal.SIGKILL)  # master and log writer at once
     proc.communicate(timeout=60)
     run = read_run(log)
     assert not run.complete

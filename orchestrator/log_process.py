@@ -1,0 +1,171 @@
+"""The run log in its own process, so building and writing MCAP messages runs beside the master
+loop instead of inside it.
+
+The master copies every component's outputs into one float64 row per step (a few numpy slice
+copies) and hands blocks of ROWS_PER_BLOCK rows to the writer process through a pipe. The writer
+(``python -m orchestrator.log_process``) rebuilds the components' output arrays from each row and
+runs the same Recorder and RunLogger an in-process log would, so the file is the same.
+
+Nothing is lost: metadata and the outcome go through the same ordered pipe; if the master dies
+without closing the log, the writer sees the pipe's end, records the outcome "aborted" and
+finishes the file. The writer ignores SIGINT: Ctrl-C reaches the master, which stops the loop and
+closes the log. If the writer fails (a full disk), the master's next hand-over raises LogError
+with the writer's own message, so a run never continues without its log.
+
+Frames on the pipe: a 4-byte little-endian length, then a pickled tuple (both ends are this file,
+in the same environment).
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fmu_runtime.build import REPO
+from wdpr.errors import WdprError
+
+ROWS_PER_BLOCK = 128  # a killed master loses at most this many steps (0.06 s at 0.5 ms)
+HEAD = 3  # row = [k, t, initial] + every component's outputs
+_LEN = struct.Struct("<I")
+
+
+class LogError(WdprError, RuntimeError):
+    """The log writer process failed; the run stops rather than go on unlogged."""
+
+
+@dataclass
+class LoggedComponent:
+    """What the Recorder reads of a component, rebuilt in the writer from the master's rows."""
+
+    name: str
+    outputs: list[str]
+    geometry: str | None
+    out_values: np.ndarray
+
+
+class LogProcess:
+    """Master side: ``with LogProcess(...) as log: log.record(k, t); log.metadata(name, values)``."""
+
+    def __init__(self, path: Path, metadata: dict, attachments: dict, components: dict, step_s: float, log_every: int):
+        self.path = Path(path)
+        self._order = [c for c in components.values() if len(c.outputs)]
+        self._spans, offset = [], HEAD
+        for comp in self._order:
+            self._spans.append((offset, offset + len(comp.outputs)))
+            offset += len(comp.outputs)
+        layout = [(c.name, list(c.outputs), getattr(c, "geometry", None), a, b) for c, (a, b) in zip(self._order, self._spans)]
+        self._opening = ("open", str(self.path), metadata, attachments, layout, offset, step_s, log_every)
+        self._block = np.zeros((ROWS_PER_BLOCK, offset))
+        self._rows, self._log_every = 0, log_every
+        self._process: subprocess.Popen | None = None
+
+    def __enter__(self) -> "LogProcess":
+        self._stderr = tempfile.TemporaryFile()
+        self._process = subprocess.Popen([sys.executable, "-m", "orchestrator.log_process"], cwd=REPO,
+                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr)
+        self._send(self._opening)
+        self._process.stdin.flush()
+        return self
+
+    def wait_ready(self) -> None:
+        """Block until the writer has opened the file and can keep up (call before the first
+        step: it starts while the components initialise)."""
+        if self._process.stdout.readline() != b"ready\n":
+            raise LogError(f"the log writer for {self.path} did not start: {self._writer_error()}")
+
+    def _send(self, message: tuple) -> None:
+        data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            self._process.stdin.write(_LEN.pack(len(data)) + data)
+        except (BrokenPipeError, OSError) as exc:
+            raise LogError(f"the log writer for {self.path} stopped: {self._writer_error() or exc}") from exc
+
+    def _writer_error(self) -> str:
+        try:
+            self._process.wait(5)
+        except subprocess.TimeoutExpired:
+            return ""
+        self._stderr.seek(0)
+        lines = self._stderr.read().decode(errors="replace").strip().splitlines()
+        return lines[-1] if lines else f"exit status {self._process.returncode}"
+
+    def record(self, k: int, t: float, initial: bool = False) -> None:
+        """After step k (which began at t), or the state at t before any step when ``initial``."""
+        if k % self._log_every and not initial:
+            return
+        row = self._block[self._rows]
+        row[0], row[1], row[2] = k, t, initial
+        for comp, (a, b) in zip(self._order, self._spans):
+            row[a:b] = comp.out_values
+        self._rows += 1
+        if self._rows == ROWS_PER_BLOCK:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._rows:
+            self._send(("rows", self._block[:self._rows].tobytes()))
+            self._rows = 0
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        self.flush()
+        self._send(("metadata", name, values))
+
+    def __exit__(self, *exc) -> None:
+        try:
+            self.flush()
+            self._send(("close",))
+            self._process.stdin.close()
+        except (LogError, OSError):
+            pass  # reported below from the exit status
+        code = self._process.wait()
+        self._process.stdout.close()
+        error = self._writer_error() if code else ""
+        self._stderr.close()
+        if code and exc[0] is None:
+            raise LogError(f"the log writer for {self.path} failed: {error}")
+
+
+def _read_frame(stream) -> tuple | None:
+    head = stream.read(_LEN.size)
+    if len(head) < _LEN.size:
+        return None
+    data = stream.read(_LEN.unpack(head)[0])
+    return pickle.loads(data)
+
+
+def serve(stream) -> None:
+    """Writer side: open the log from the first frame, then write what the master sends."""
+    from .mcap_log import RunLogger
+    from .recorder import Recorder
+
+    _, path, metadata, attachments, layout, width, step_s, log_every = _read_frame(stream)
+    row = np.zeros(width)
+    components = {name: LoggedComponent(name, outputs, geometry, row[a:b]) for name, outputs, geometry, a, b in layout}
+    with RunLogger(Path(path), metadata, attachments) as log:
+        recorder = Recorder(log, components, step_s, log_every)
+        sys.stdout.write("ready\n")
+        sys.stdout.flush()
+        while (message := _read_frame(stream)) is not None:
+            if message[0] == "rows":
+                for values in np.frombuffer(message[1]).reshape(-1, width):
+                    row[:] = values
+                    recorder.record(int(values[0]), float(values[1]), bool(values[2]))
+            elif message[0] == "metadata":
+                log.metadata(message[1], message[2])
+            elif message[0] == "close":
+                return
+        log.metadata("outcome", {"status": "aborted", "detail": "the master process ended without closing the log"})
+
+
+if __name__ == "__main__":
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the master's to handle
+    serve(os.fdopen(sys.stdin.fileno(), "rb", buffering=1 << 20))
