@@ -7,7 +7,8 @@ For each scenario: "co-simulation" is `orchestrator.run.run_scenario` (FMUs thro
 logging of every step by the log writer process beside the master, the wait for it to finish
 included); "no log" the same master loop without the logger; "direct core" is
 `wdpr.closed_loop.run_closed_loop` with the same plant, controller and disturbance in one Python
-loop. Start-up = instantiating and initialising the FMUs with their compiled kernels cached
+loop; "log writer alone" is the writer process's code fed rows from memory (is the log or the
+master the slower side?). Start-up = instantiating and initialising the FMUs with their compiled kernels cached
 (warm). paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so it is
 timed here with the disturbance at 0.1 (the cost of a step does not depend on it).
 Targets (issue 5): >= 30x real time, ratio <= 2, warm start-up <= 3 s.
@@ -16,13 +17,18 @@ Targets (issue 5): >= 30x real time, ratio <= 2, warm start-up <= 3 s.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import io
+import pickle
+import struct
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from orchestrator.log_process import ROWS_PER_BLOCK, LogProcess, serve
 from orchestrator.run import make_components, run_scenario
 from orchestrator.master import Master
 from orchestrator.scenario import check_wiring, load_scenario
@@ -78,6 +84,21 @@ def master_only(scenario) -> tuple[float, float]:
     return startup, wall
 
 
+def writer_only(scenario, steps: int) -> float:
+    """Seconds the log writer alone needs for ``steps`` rows (fed from memory, no master)."""
+    comps = make_components(scenario, None, None)
+    with tempfile.TemporaryDirectory() as tmp:
+        log = LogProcess(Path(tmp) / "w.mcap", {}, {}, comps, scenario.step_s, 1)
+        rows = np.random.default_rng(0).random((steps, log._block.shape[1]))
+        rows[:, 0], rows[:, 1], rows[:, 2] = np.arange(steps), np.arange(steps) * scenario.step_s, 0.0
+        frames = [log._opening] + [("rows", rows[i:i + ROWS_PER_BLOCK].tobytes()) for i in range(0, steps, ROWS_PER_BLOCK)]
+        data = b"".join(struct.pack("<I", len(f)) + f for f in (pickle.dumps(m) for m in frames + [("close",)]))
+        with contextlib.redirect_stdout(io.StringIO()):  # the writer's "ready" line
+            start = time.perf_counter()
+            serve(io.BytesIO(data))
+            return time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
@@ -92,6 +113,7 @@ def main() -> None:
         loop = [r.wall_s - r.startup_s for r in runs]
         bare = [master_only(scenario) for _ in range(args.repeats)]
         core = [direct_core(name, scenario) for _ in range(args.repeats)]
+        writer = np.median([writer_only(scenario, min(steps, 20000)) for _ in range(args.repeats)]) / min(steps, 20000)
         m_loop, m_bare, m_core = np.median(loop), np.median([b[1] for b in bare]), np.median(core)
         print(f"{name}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms ({steps} steps), medians of {args.repeats}")
         print(f"  co-simulation with MCAP log : {m_loop:7.2f} s  real-time factor {scenario.stop_time_s / m_loop:6.2f}  "
@@ -100,6 +122,7 @@ def main() -> None:
               f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s")
         print(f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
               f"{1e6 * m_core / steps:6.1f} us/step")
+        print(f"  log writer process alone    : {1e6 * writer:6.1f} us/row (the pure-Python mcap writer, 7 messages a row)")
         print(f"  ratio co-simulation / core  : {m_loop / m_core:.2f} with log, {m_bare / m_core:.2f} without")
         print(f"  at 1 kHz (twice the step) the real-time factors would double; eq. (33) is unstable there")
 
