@@ -8,8 +8,8 @@ logging of every step by the log writer process beside the master, the wait for 
 included); "no log" the same master loop without the logger; "direct core" is
 `wdpr.closed_loop.run_closed_loop` with the same plant, controller and disturbance in one Python
 loop; "log writer alone" is the writer process's code fed rows from memory (is the log or the
-master the slower side?). Start-up = instantiating and initialising the FMUs with their compiled kernels cached
-(warm). paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so it is
+master the slower side?). Start-up = instantiating and initialising the FMUs with their compiled
+kernels cached (warm), and with the log also the writer's start, which overlaps it. paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so it is
 timed here with the disturbance at 0.1 (the cost of a step does not depend on it).
 Targets (issue 5): >= 30x real time, ratio <= 2, warm start-up <= 3 s.
 """
