@@ -65,7 +65,10 @@ def _summary(name: str, metrics: dict) -> list[str]:
 
 
 def _run_one(scenario, out: Path, variant: str | None, quiet: bool) -> tuple[int, dict]:
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise WdprError(f"--out {out}: cannot create the output folder ({exc.strerror})") from exc
     mcap_path = out / "run.mcap"
     label = scenario.name + (f" [{variant}]" if variant else "")
     print(f"running {label}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms steps -> {mcap_path}")

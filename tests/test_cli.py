@@ -41,3 +41,10 @@ def test_console_script_is_installed_and_shows_help():
 def test_unknown_geometry_is_refused_by_the_parser():
     with pytest.raises(SystemExit):
         main(["feasibility", "--geometry", "nope"])
+
+
+def test_an_output_folder_that_cannot_be_made_is_a_clear_error(tmp_path, capsys):
+    (tmp_path / "a_file").write_text("")
+    assert main(["run", "prototype-1dof", "--out", str(tmp_path / "a_file" / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "cannot create the output folder (Not a directory)" in err
