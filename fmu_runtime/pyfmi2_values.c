@@ -99,19 +99,19 @@ static fmi2Status set_numbers(Instance *in, const char *function, const char *me
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetReal");
-    return get_numbers(in, "fmi2GetReal", "real", vr, nvr, value, K_REAL);
+    return get_numbers(in, "fmi2GetReal", "Real", vr, nvr, value, K_REAL);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetInteger");
-    return get_numbers(in, "fmi2GetInteger", "integer", vr, nvr, value, K_INTEGER);
+    return get_numbers(in, "fmi2GetInteger", "Integer", vr, nvr, value, K_INTEGER);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetBoolean");
-    return get_numbers(in, "fmi2GetBoolean", "boolean", vr, nvr, value, K_BOOLEAN);
+    return get_numbers(in, "fmi2GetBoolean", "Boolean", vr, nvr, value, K_BOOLEAN);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])

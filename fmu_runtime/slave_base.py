@@ -40,7 +40,6 @@ _PY_VAR = {VarType.real: Real, VarType.integer: Integer, VarType.boolean: Boolea
 _CAUSALITY = {Causality.parameter: Fmi2Causality.parameter, Causality.input: Fmi2Causality.input,
               Causality.output: Fmi2Causality.output}
 _NUMPY = {VarType.real: np.float64, VarType.integer: np.int64, VarType.boolean: np.bool_}
-_RAW_KINDS = {"real": VarType.real, "integer": VarType.integer, "boolean": VarType.boolean}
 
 
 class ArraySlave(Fmi2Slave):
@@ -217,11 +216,14 @@ class ArraySlave(Fmi2Slave):
             raise FmiCallError(f"{function}: {var.name} = {value!r} is out of range; allowed [{low:g}, {high:g}]{unit}")
         return value
 
-    def _fast_get(self, vrs, kind: VarType):
+    def _planned_values(self, vrs, kind: VarType) -> np.ndarray | None:
+        """The values of a cached plan (the fast path), or None when the checked path must run."""
         plan = self._plan(vrs, kind)
-        if plan is not None and self.phase != Phase.instantiated:
-            return self.values[kind][plan[0]].tolist()
-        return self._get(vrs, kind)
+        return self.values[kind][plan[0]] if plan is not None and self.phase != Phase.instantiated else None
+
+    def _fast_get(self, vrs, kind: VarType):
+        values = self._planned_values(vrs, kind)
+        return values.tolist() if values is not None else self._get(vrs, kind)
 
     def get_real(self, vrs):
         return self._fast_get(vrs, VarType.real)
@@ -233,14 +235,14 @@ class ArraySlave(Fmi2Slave):
         return self._fast_get(vrs, VarType.boolean)
 
     def get_raw(self, vrs, kind: str):
-        """For the C layer: the values as its raw array's bytes (fmi2Real float64, fmi2Integer and
-        fmi2Boolean int32), or, when the fast path does not apply, a list (or the checks' error)."""
-        kind = _RAW_KINDS[kind]
-        plan = self._plan(vrs, kind)
-        if plan is not None and self.phase != Phase.instantiated:
-            values = self.values[kind][plan[0]]
-            return values.tobytes() if kind == VarType.real else values.astype(np.int32).tobytes()
-        return self._get(vrs, kind)
+        """For the C layer (``kind`` "Real", "Integer" or "Boolean"): the values as its raw array's
+        bytes (fmi2Real float64, fmi2Integer and fmi2Boolean int32), or, when the fast path does
+        not apply, a list (or the checks' error)."""
+        kind = VarType(kind)
+        values = self._planned_values(vrs, kind)
+        if values is None:
+            return self._get(vrs, kind)
+        return values.tobytes() if kind == VarType.real else values.astype(np.int32).tobytes()
 
     def get_string(self, vrs):
         return self._get(vrs, VarType.string)
