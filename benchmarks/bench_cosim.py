@@ -20,15 +20,13 @@ import argparse
 import contextlib
 import dataclasses
 import io
-import pickle
-import struct
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from orchestrator.log_process import ROWS_PER_BLOCK, LogProcess, serve
+from orchestrator.log_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
 from orchestrator.run import make_components, run_scenario
 from orchestrator.master import Master
 from orchestrator.scenario import check_wiring, load_scenario
@@ -89,10 +87,10 @@ def writer_only(scenario, steps: int) -> float:
     comps = make_components(scenario, None, None)
     with tempfile.TemporaryDirectory() as tmp:
         log = LogProcess(Path(tmp) / "w.mcap", {}, {}, comps, scenario.step_s, 1)
-        rows = np.random.default_rng(0).random((steps, log._block.shape[1]))
+        rows = np.random.default_rng(0).random((steps, log.width))
         rows[:, 0], rows[:, 1], rows[:, 2] = np.arange(steps), np.arange(steps) * scenario.step_s, 0.0
-        frames = [log._opening] + [("rows", rows[i:i + ROWS_PER_BLOCK].tobytes()) for i in range(0, steps, ROWS_PER_BLOCK)]
-        data = b"".join(struct.pack("<I", len(f)) + f for f in (pickle.dumps(m) for m in frames + [("close",)]))
+        frames = [log.opening] + [("rows", rows[i:i + ROWS_PER_BLOCK].tobytes()) for i in range(0, steps, ROWS_PER_BLOCK)]
+        data = b"".join(encode_frame(m) for m in frames + [("close",)])
         with contextlib.redirect_stdout(io.StringIO()):  # the writer's "ready" line
             start = time.perf_counter()
             serve(io.BytesIO(data))

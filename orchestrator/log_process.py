@@ -38,6 +38,12 @@ HEAD = 3  # row = [k, t, initial] + every component's outputs
 _LEN = struct.Struct("<I")
 
 
+def encode_frame(message: tuple) -> bytes:
+    """One frame of the pipe: the length, then the pickled message."""
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    return _LEN.pack(len(data)) + data
+
+
 class LogError(WdprError, RuntimeError):
     """The log writer process failed; the run stops rather than go on unlogged."""
 
@@ -63,7 +69,8 @@ class LogProcess:
             self._spans.append((offset, offset + len(comp.outputs)))
             offset += len(comp.outputs)
         layout = [(c.name, list(c.outputs), getattr(c, "geometry", None), a, b) for c, (a, b) in zip(self._order, self._spans)]
-        self._opening = ("open", str(self.path), metadata, attachments, layout, offset, step_s, log_every)
+        self.width = offset  # floats in a row
+        self.opening = ("open", str(self.path), metadata, attachments, layout, offset, step_s, log_every)  # the first frame
         self._block = np.zeros((ROWS_PER_BLOCK, offset))
         self._rows, self._log_every = 0, log_every
         self._process: subprocess.Popen | None = None
@@ -72,7 +79,7 @@ class LogProcess:
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen([sys.executable, "-m", "orchestrator.log_process"], cwd=REPO,
                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr)
-        self._send(self._opening)
+        self._send(self.opening)
         self._process.stdin.flush()
         return self
 
@@ -83,9 +90,8 @@ class LogProcess:
             raise LogError(f"the log writer for {self.path} did not start: {self._writer_error()}")
 
     def _send(self, message: tuple) -> None:
-        data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
         try:
-            self._process.stdin.write(_LEN.pack(len(data)) + data)
+            self._process.stdin.write(encode_frame(message))
         except (BrokenPipeError, OSError) as exc:
             raise LogError(f"the log writer for {self.path} stopped: {self._writer_error() or exc}") from exc
 
