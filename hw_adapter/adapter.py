@@ -161,8 +161,11 @@ class PmacAdapter:
         commands = self._torque_commands()
         if self.mode == "lockstep":
             cycles = max(1, round(h / self.servo_period_s))
+            if self.delay_cycles > cycles:
+                raise CosimError(self.name, "lock-step tick", t, f"command_delay_cycles = {self.delay_cycles} is longer "
+                                 f"than the tick ({cycles} servo cycles); allowed 0..{cycles}")
             if self.delay_cycles:
-                self._advance_cycles(min(self.delay_cycles, cycles))
+                self._advance_cycles(self.delay_cycles)
             self._ask(commands)
             if cycles > self.delay_cycles:
                 self._advance_cycles(cycles - self.delay_cycles)

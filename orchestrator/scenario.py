@@ -36,7 +36,7 @@ TOP_KEYS = {"name", "description", "stop_time_s", "step_s", "algorithm", "order"
             "components", "variants", "log_every"}
 COMPONENT_KEYS = {"type", "fmu", "parameters", "trajectory", "amplitudes", "coefficients", "include_weight",
                   "mass_kg", "gravity_m_per_s2", "scale", "mode", "geometry", "amp_gain_N_m_per_V",
-                  "max_reply_s", "faults"}
+                  "max_reply_s", "faults", "command_delay_cycles"}
 
 
 @dataclass(frozen=True)
@@ -142,9 +142,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         connections.append(Connection(parts[0], parts[1]))
     variants = raw.get("variants", {})
     for variant, overrides in variants.items():
-        for comp in overrides:
+        for comp, values in overrides.items():
             if comp not in components:
                 problems.append(f"{where}: variants.{variant}: no component {comp!r}{_suggest(comp, components)}")
+            elif components[comp].type != "fmu":  # an FMU's overrides are its parameters, checked when it loads
+                for key in sorted(set(values) - COMPONENT_KEYS):
+                    problems.append(f"{where}: variants.{variant}.{comp}: unknown key {key!r}{_suggest(key, COMPONENT_KEYS)}")
     log_every = raw.get("log_every", 1)
     if not isinstance(log_every, int) or log_every < 1:
         problems.append(f"{where}: log_every = {log_every!r} must be an integer >= 1")

@@ -51,6 +51,15 @@ def test_a_command_delay_is_refused_in_real_time(built_fmus, tmp_path):
         PmacAdapter("plant", {"mode": "realtime", "command_delay_cycles": 1})
 
 
+def test_a_command_delay_longer_than_the_tick_stops_the_run_with_the_allowed_range(built_fmus, tmp_path):
+    from orchestrator.errors import CosimError
+
+    scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.01,
+                                            **{'geometry = "feasible"\n': 'geometry = "feasible"\ncommand_delay_cycles = 3\n'}))
+    with pytest.raises(CosimError, match=r"command_delay_cycles = 3 is longer than the tick \(2 servo cycles\); allowed 0..2"):
+        run_scenario(scenario, tmp_path / "late.mcap", "lockstep")
+
+
 def test_a_real_time_run_reports_its_ticks_and_overruns(built_fmus, tmp_path):
     from orchestrator.errors import CosimError
 

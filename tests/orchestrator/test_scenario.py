@@ -55,3 +55,12 @@ def test_bad_values_are_refused(built_fmus, tmp_path):
         make_components(_load(tmp_path, built_fmus, **{'geometry = "feasible", wire_model = "rigid"': 'mass = 2.0, wire_model = "rigid"'}), None, None)
     with pytest.raises(ScenarioError, match="scenario 'paper-6doff' is neither a file nor a packaged scenario"):
         load_scenario("paper-6doff")
+
+
+def test_a_variant_with_an_unknown_option_of_a_block_is_named_with_a_suggestion(built_fmus, tmp_path):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus,
+                                     **{'plant = { mode = "lockstep", command_delay_cycles = 1 }':
+                                        'plant = { mode = "lockstep", command_delay_cycle = 1 }'}))
+    assert ("variants.lockstep-latency.plant: unknown key 'command_delay_cycle' (did you mean 'command_delay_cycles'?)"
+            in str(info.value))
