@@ -40,6 +40,7 @@ _PY_VAR = {VarType.real: Real, VarType.integer: Integer, VarType.boolean: Boolea
 _CAUSALITY = {Causality.parameter: Fmi2Causality.parameter, Causality.input: Fmi2Causality.input,
               Causality.output: Fmi2Causality.output}
 _NUMPY = {VarType.real: np.float64, VarType.integer: np.int64, VarType.boolean: np.bool_}
+_BY_VALUE = {t.value: t for t in VarType}  # "Real" -> VarType.real, without Enum's slower call on the hot path
 
 
 class ArraySlave(Fmi2Slave):
@@ -238,7 +239,7 @@ class ArraySlave(Fmi2Slave):
         """For the C layer (``kind`` "Real", "Integer" or "Boolean"): the values as its raw array's
         bytes (fmi2Real float64, fmi2Integer and fmi2Boolean int32), or, when the fast path does
         not apply, a list (or the checks' error)."""
-        kind = VarType(kind)
+        kind = _BY_VALUE[kind]
         values = self._planned_values(vrs, kind)
         if values is None:
             return self._get(vrs, kind)
