@@ -4,8 +4,9 @@
 
 Real-time mode: `wdpr-cosim pmac-sim --realtime` in its own process; this client sends one
 batched torque line and one encoder query per tick (what the adapter sends), paced on the wall
-clock. Prints the share of missed ticks (a tick that starts more than one tick late), tick jitter
-(start time minus schedule) p50/p99, and the command round-trip latency p50/p99. Lock-step
+clock (sleep, then spin the last 250 us: hw_adapter.clock). Prints the share of missed ticks (a
+tick that starts more than one tick late) and in how many stalls they came, tick jitter (start
+time minus schedule) p50/p99, and the command round-trip latency p50/p99. Lock-step
 mode: the real-time factor of the same traffic with two servo cycles advanced per tick.
 Targets (issue 6): missed <= 0.1 %, jitter p99 <= 200 us.
 """
@@ -13,6 +14,7 @@ Targets (issue 6): missed <= 0.1 %, jitter p99 <= 200 us.
 from __future__ import annotations
 
 import argparse
+import gc
 import socket
 import subprocess
 import sys
@@ -23,6 +25,7 @@ import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from hw_adapter.adapter import free_port
+from hw_adapter.clock import wait_until
 
 REPO = Path(__file__).resolve().parents[1]
 TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
@@ -50,14 +53,12 @@ def main() -> None:
     n = int(args.seconds / tick)
 
     proc, pmac, _ = _start(lockstep=False)
-    late, starts, latency = 0, np.empty(n), []
+    gc.freeze()  # as the simulator does: a full collection of the start-up heap stalls for ms
+    starts, latency = np.empty(n), []
     t0 = time.perf_counter() + 0.1
     for k in range(n):
         due = t0 + k * tick
-        while (now := time.perf_counter()) < due:
-            pass  # spin: sleep() alone adds 50-100 us of its own jitter
-        starts[k] = now - due
-        late += now - due > tick
+        starts[k] = wait_until(due) - due
         for line in (TORQUES, QUERY):
             a = time.perf_counter()
             pmac.sendCommand(line)
@@ -69,7 +70,10 @@ def main() -> None:
     proc.stdout.close()
     lat = np.array(latency) * 1e6
     print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({n} ticks):")
-    print(f"  missed ticks {100 * late / n:.3f} %   tick jitter p50 {np.percentile(starts, 50) * 1e6:.1f} us  "
+    missed = starts > tick
+    stalls = int(missed[0]) + int(np.count_nonzero(missed[1:] & ~missed[:-1]))
+    print(f"  missed ticks {100 * missed.mean():.3f} % (in {stalls} stalls, the longest "
+          f"{starts.max() * 1e3:.1f} ms late)   tick jitter p50 {np.percentile(starts, 50) * 1e6:.1f} us  "
           f"p99 {np.percentile(starts, 99) * 1e6:.1f} us")
     print(f"  command round trip p50 {np.percentile(lat, 50):.1f} us  p99 {np.percentile(lat, 99):.1f} us")
 

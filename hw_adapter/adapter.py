@@ -43,6 +43,7 @@ from wdpr.model import build_model
 from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
+from .clock import wait_until
 from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV
 
 REPO = Path(__file__).resolve().parents[1]
@@ -184,7 +185,7 @@ class PmacAdapter:
             self._wall0 = time.perf_counter() - t
         late = time.perf_counter() - (self._wall0 + t + h)
         if late < 0:
-            time.sleep(-late)
+            wait_until(self._wall0 + t + h)
         self.worst_late_s = max(self.worst_late_s, late)
         if late <= OVERRUN_FRACTION * h:
             self._late = 0

@@ -59,7 +59,9 @@ class Session:
 
 VARIABLE = re.compile(r"([IPQM])(\d+)(?:\.\.(\d+))?(?:=(\$[0-9A-F]+|[-+]?\d*\.?\d+(?:E[-+]?\d+)?))?")
 NUMBER = re.compile(r"[-+]?\d*\.?\d+")
+DIGITS = re.compile(r"\d+")
 WORDS = ("VER", "CID", "SAVE", "$$$")
+WORD_INITIALS = frozenset(w[0] for w in WORDS)
 MAX_VARIABLE = {"I": 8191, "P": 8191, "Q": 8191, "M": 8191}
 MAX_RANGE = 64  # values in one range query
 
@@ -75,7 +77,7 @@ def execute(line: str, session: Session, device: Device) -> list[str]:
             device.kill_all()
             i += 1
         elif ch in "#&":
-            m = re.match(r"\d+", text[i + 1:])
+            m = DIGITS.match(text, i + 1)
             if not m:
                 raise PmacCommandError(PmacErrorCode.UNRECOGNISED_COMMAND, f"{ch} needs a number at {text[i:]!r}")
             n = int(m.group())
@@ -88,16 +90,17 @@ def execute(line: str, session: Session, device: Device) -> list[str]:
                     raise PmacCommandError(PmacErrorCode.ILLEGAL_PARAMETER, f"coordinate system &{n} (1..16)")
                 session.cs = n
             i += 1 + len(m.group())
-        elif text.startswith("???", i):
-            out.append(device.global_status())
-            i += 3
-        elif text.startswith("??", i):
-            out.append(device.cs_status(session.cs))
-            i += 2
         elif ch == "?":
-            out.append(device.motor_status(session.motor))
-            i += 1
-        elif any(text.startswith(w, i) for w in WORDS):
+            if text.startswith("???", i):
+                out.append(device.global_status())
+                i += 3
+            elif text.startswith("??", i):
+                out.append(device.cs_status(session.cs))
+                i += 2
+            else:
+                out.append(device.motor_status(session.motor))
+                i += 1
+        elif ch in WORD_INITIALS and any(text.startswith(w, i) for w in WORDS):
             word = next(w for w in WORDS if text.startswith(w, i))
             if word == "$$$":
                 device.reset()
@@ -106,7 +109,7 @@ def execute(line: str, session: Session, device: Device) -> list[str]:
             else:
                 out.append(device.identity(word))
             i += len(word)
-        elif text.startswith("HM", i):
+        elif ch == "H" and text.startswith("HM", i):
             device.home(session.motor)
             i += 2
         elif ch == "J":

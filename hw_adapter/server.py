@@ -9,7 +9,7 @@ when asked), ``TIME`` -> ``<cycle count>``, and fault injection for tests and sc
 ``FAULT AMP <motor>``, ``FAULT GLITCH <motor> <counts>``, ``FAULT FOLLOWING <motor>``,
 ``FAULT SLOW <ms>`` (every later reply waits that long), ``FAULT DROP`` (closes every client
 connection) -> ``OK``. Real-time mode: a task advances the servo core on the wall clock and
-counts overruns.
+counts overruns; by default it spins between cycles (see ``run_realtime``).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import asyncio
 import logging
 import socket
 import time
+from collections import deque
 
 from .commands import PmacCommandError, PmacErrorCode, Session, execute
 from .protocol import ACK, Decoder, ProtocolError, Request, reply_error, reply_lines, split_packets
@@ -26,6 +27,7 @@ from .servo import ServoCore
 log = logging.getLogger("wdpr.pmac")
 DEFAULT_PORT = 1025
 FLUSH_REPLY = b"\x40"
+RECEIVE_BYTES = 4096
 
 
 class PmacServer:
@@ -34,15 +36,16 @@ class PmacServer:
         self.overruns = 0
         self.lockstep = lockstep_port is not None
         self.reply_delay_s = 0.0
-        self._writers: set[asyncio.StreamWriter] = set()
+        self._connections: set[asyncio.Transport] = set()
         self._servers: list[asyncio.base_events.Server] = []
 
     async def start(self, side_port: int | None = None) -> None:
         """Listen; the side channel on ``lockstep_port`` (lock-step) or ``side_port`` (faults only)."""
-        self._servers.append(await asyncio.start_server(self._client, self.host, self.port))
+        loop = asyncio.get_running_loop()
+        self._servers.append(await loop.create_server(lambda: _PmacConnection(self), self.host, self.port))
         port = self.lockstep_port if self.lockstep else side_port
         if port is not None:
-            self._servers.append(await asyncio.start_server(self._side, self.host, port))
+            self._servers.append(await loop.create_server(lambda: _SideConnection(self), self.host, port))
             self.side_port = self._servers[1].sockets[0].getsockname()[1]
             if self.lockstep:
                 self.lockstep_port = self.side_port
@@ -53,16 +56,22 @@ class PmacServer:
             s.close()
             await s.wait_closed()
 
-    async def run_realtime(self) -> None:
-        """Advance the servo core with the wall clock; a cycle that starts late is an overrun."""
+    async def run_realtime(self, spin: bool = True) -> None:
+        """Advance the servo core with the wall clock; a cycle that starts over one period late
+        is an overrun. ``spin``: between cycles, poll the sockets without blocking, so each cycle
+        starts on time and requests are served at once (one core stays busy, as a controller's
+        servo processor is). Otherwise sleep: the event loop's timers resolve to 1 ms (epoll),
+        so cycles come in bunches, and every wake-up from sleep costs its own latency (about
+        60 us on our VM)."""
         period = self.core.servo_period_s
         start = time.perf_counter()
         while True:
             due = start + (self.core.cycles + 1) * period
             delay = due - time.perf_counter()
             if delay > 0:
-                await asyncio.sleep(delay)
-            elif delay < -period:
+                await asyncio.sleep(0 if spin else delay)
+                continue
+            if delay < -period:
                 self.overruns += 1
             self.core.advance(1)
 
@@ -92,35 +101,6 @@ class PmacServer:
             return socket.inet_aton(self.host if self.host != "0.0.0.0" else "127.0.0.1")
         return reply_error(int(PmacErrorCode.UNRECOGNISED_COMMAND))
 
-    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        sock = writer.get_extra_info("socket")
-        if sock is not None:
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        peer = writer.get_extra_info("peername")
-        decoder, session, pending = Decoder(), Session(), []
-        self._writers.add(writer)
-        try:
-            while data := await reader.read(4096):
-                try:
-                    packets = decoder.feed(data)
-                except ProtocolError as exc:
-                    log.warning("%s: %s; closing", peer, exc)
-                    writer.write(reply_error(int(PmacErrorCode.UNRECOGNISED_COMMAND)))
-                    await writer.drain()
-                    break
-                for packet in packets:
-                    log.debug("%s: %s %r", peer, packet.request.name, packet.text)
-                    reply = self.handle(packet, session, pending)
-                    if self.reply_delay_s:
-                        await asyncio.sleep(self.reply_delay_s)
-                    writer.write(reply)
-                await writer.drain()
-        except (ConnectionError, asyncio.IncompleteReadError):
-            pass
-        finally:
-            self._writers.discard(writer)
-            writer.close()
-
     def side_request(self, words: list[str]) -> str:
         """One side-channel request (pure apart from its effect)."""
         upper = [w.upper() for w in words]
@@ -143,8 +123,8 @@ class PmacServer:
                 elif kind == "SLOW" and len(args) == 1:
                     self.reply_delay_s = float(args[0]) / 1e3
                 elif kind == "DROP" and not args:
-                    for w in list(self._writers):
-                        w.close()
+                    for transport in list(self._connections):
+                        transport.close()
                 else:
                     return f"ERR unknown fault {' '.join(words[1:])!r}"
             except (ValueError, IndexError) as exc:
@@ -153,12 +133,107 @@ class PmacServer:
             return "OK"
         return "ERR expected ADVANCE <cycles>, TIME or FAULT <kind> ..."
 
-    async def _side(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+
+class _Receiving(asyncio.BufferedProtocol):
+    """Reads into one preallocated buffer. (A plain Protocol or StreamReader makes the transport
+    allocate a 256 KiB bytes object per read; on our VM that alone cost 80 us a round trip.)"""
+
+    def connection_made(self, transport: asyncio.Transport) -> None:
+        self.transport = transport
+        self._buffer = memoryview(bytearray(RECEIVE_BYTES))
+
+    def get_buffer(self, sizehint: int) -> memoryview:
+        return self._buffer
+
+    def buffer_updated(self, nbytes: int) -> None:
+        self.received(bytes(self._buffer[:nbytes]))
+
+    def received(self, data: bytes) -> None:
+        raise NotImplementedError
+
+    # back-pressure: a client that stops reading its replies stops being read
+    def pause_writing(self) -> None:
+        self.transport.pause_reading()
+
+    def resume_writing(self) -> None:
+        self.transport.resume_reading()
+
+
+class _PmacConnection(_Receiving):
+    """One PMAC client: its decoder, modal session and pending GETBUFFER pieces. Replies leave in
+    request order, each in one write; with FAULT SLOW each waits, and reading pauses meanwhile."""
+
+    def __init__(self, server: PmacServer) -> None:
+        self.server = server
+        self.decoder, self.session, self.pending = Decoder(), Session(), []
+        self._queue: deque = deque()
+        self._waiting = False
+
+    def connection_made(self, transport: asyncio.Transport) -> None:
+        super().connection_made(transport)
+        sock = transport.get_extra_info("socket")
+        if sock is not None:
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.peer = transport.get_extra_info("peername")
+        self.server._connections.add(transport)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self.server._connections.discard(self.transport)
+
+    def received(self, data: bytes) -> None:
         try:
-            while line := await reader.readline():
-                writer.write((self.side_request(line.decode(errors="replace").split()) + "\n").encode())
-                await writer.drain()
-        except ConnectionError:
-            pass
-        finally:
-            writer.close()
+            self._queue.extend(self.decoder.feed(data))
+        except ProtocolError as exc:
+            log.warning("%s: %s; closing", self.peer, exc)
+            self._queue.clear()
+            self.transport.write(reply_error(int(PmacErrorCode.UNRECOGNISED_COMMAND)))
+            self.transport.close()
+            return
+        self._serve()
+
+    def _serve(self) -> None:
+        while self._queue and not self._waiting and not self.transport.is_closing():
+            packet = self._queue.popleft()
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug("%s: %s %r", self.peer, packet.request.name, packet.text)
+            reply = self.server.handle(packet, self.session, self.pending)
+            delay = self.server.reply_delay_s
+            if delay:
+                self._waiting = True
+                self.transport.pause_reading()
+                asyncio.get_running_loop().call_later(delay, self._release, reply)
+                return
+            self.transport.write(reply)
+
+    def _release(self, reply: bytes) -> None:
+        self._waiting = False
+        if self.transport.is_closing():
+            return
+        self.transport.write(reply)
+        self.transport.resume_reading()
+        self._serve()
+
+
+class _SideConnection(_Receiving):
+    """The side channel: one plain-text request per line, one reply line each. A line longer
+    than RECEIVE_BYTES gets one error reply and is skipped up to its end."""
+
+    def __init__(self, server: PmacServer) -> None:
+        self.server = server
+        self._partial = b""
+        self._skipping = False
+
+    def received(self, data: bytes) -> None:
+        lines = (self._partial + data).split(b"\n")
+        self._partial = lines.pop()
+        if self._skipping and lines:
+            lines.pop(0)  # the end of the over-long line
+            self._skipping = False
+        replies = [self.server.side_request(line.decode(errors="replace").split()) for line in lines]
+        if len(self._partial) > RECEIVE_BYTES:
+            self._partial = b""
+            if not self._skipping:
+                replies.append(f"ERR line longer than {RECEIVE_BYTES} bytes")
+            self._skipping = True
+        if replies:
+            self.transport.write("".join(r + "\n" for r in replies).encode())

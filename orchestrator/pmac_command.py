@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import logging
 
 
@@ -16,6 +17,9 @@ def add_parser(sub) -> None:
     mode.add_argument("--lockstep", action="store_true", help="advance only when asked on the side channel")
     p.add_argument("--lockstep-port", type=int, default=1026,
                    help="side channel port: ADVANCE in lock-step mode, FAULT in both (default 1026)")
+    p.add_argument("--servo-clock", choices=("spin", "sleep"), default="spin",
+                   help="real-time mode: between servo cycles, spin (poll without blocking; cycles on time, one "
+                        "core busy; default) or sleep (cycles bunched to the event loop's 1 ms timer)")
     p.add_argument("--geometry", default="feasible", help="geometry variant of the simulated robot")
     p.add_argument("--cid", type=int, default=602413,
                    help="card identity answered to CID (default 602413, Turbo PMAC2; the IMAC-HX's own is unverified)")
@@ -32,13 +36,14 @@ def run(args: argparse.Namespace) -> int:
 
     async def main() -> None:
         await server.start(side_port=args.lockstep_port)
+        gc.freeze()  # the start-up heap (numba, scipy) is never garbage: a full collection of it stalls a cycle by ms
         mode = f"{'lock-step' if args.lockstep else 'real-time'} (side channel on port {server.side_port})"
         print(f"simulated Turbo PMAC on {args.host}:{server.port}, {mode}, servo period "
               f"{server.core.servo_period_s * 1e3:.4f} ms; Ctrl-C stops it", flush=True)
         if args.lockstep:
             await asyncio.Event().wait()
         else:
-            await server.run_realtime()
+            await server.run_realtime(spin=args.servo_clock == "spin")
 
     try:
         asyncio.run(main())

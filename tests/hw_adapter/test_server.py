@@ -69,6 +69,18 @@ def test_lockstep_side_channel_advances_simulated_time_only_when_asked(server):
         assert f.readline().startswith(b"ERR")
 
 
+def test_side_channel_answers_every_line_of_a_batch_in_order_and_skips_an_over_long_line(server):
+    with socket.create_connection(("127.0.0.1", server.side_port), timeout=5) as s:
+        f = s.makefile("rwb")
+        f.write(b"ADVANCE 2\nTIME\nADVANCE 3\n")
+        f.flush()
+        assert [f.readline() for _ in range(3)] == [b"OK 2\n", b"2\n", b"OK 5\n"]
+        f.write(b"T" * 10_000 + b"\nTIME\n")
+        f.flush()
+        assert f.readline() == b"ERR line longer than 4096 bytes\n"
+        assert f.readline() == b"5\n"  # the next line is served again
+
+
 def test_server_survives_random_bytes_and_keeps_serving(server):
     rng = random.Random(11)
     for _ in range(20):
