@@ -1,6 +1,6 @@
 """Build an FMU from a slave script: pythonfmu packs the Python side, we add the C layer.
 
-1. compile ``pyfmi2.c`` and ``pyfmi2_values.c`` against the FMI 2.0 headers that FMPy ships and the libpython of the
+1. compile ``pyfmi2.c``, ``pyfmi2_values.c`` and ``pyfmi2_plans.c`` against the FMI 2.0 headers that FMPy ships and the libpython of the
    running interpreter (linked by path, with a RUNPATH, so no LD_PRELOAD is ever needed);
 2. ``pythonfmu.FmuBuilder`` writes the FMU with the slave, the ``wdpr`` core and this runtime
    as resources;
@@ -30,7 +30,7 @@ from .variables import Causality, Var
 
 HERE = Path(__file__).parent
 REPO = HERE.parent
-C_SOURCES = [HERE / "pyfmi2.c", HERE / "pyfmi2_values.c"]
+C_SOURCES = [HERE / "pyfmi2.c", HERE / "pyfmi2_values.c", HERE / "pyfmi2_plans.c"]
 PLATFORM = "linux64"
 
 

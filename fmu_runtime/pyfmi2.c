@@ -201,6 +201,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     Instance *in = calloc(1, sizeof *in);
+    in->epoch = 1;
     in->cb = *functions;
     in->name = strdup(name);
     in->logging_on = loggingOn;
@@ -234,6 +235,7 @@ void fmi2FreeInstance(fmi2Component c)
     Instance *in = (Instance *)c;
     if (!in) return;
     PyGILState_STATE gil = PyGILState_Ensure();
+    plans_release(in);
     Py_XDECREF(in->slave);
     Py_XDECREF(in->strings);
     for (int s = 0; s < 2 * VR_SLOTS; s++) Py_XDECREF(in->last_vr_list[s]);
@@ -264,6 +266,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     INSTANCE(c);
+    in->epoch++;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : (Py_INCREF(Py_None), Py_None);
     PyObject *tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : (Py_INCREF(Py_None), Py_None);
@@ -275,24 +278,28 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     INSTANCE(c);
+    in->epoch++; /* the phase changes: plans are made again */
     GIL_CALL("fmi2EnterInitializationMode", "enter_initialization_mode", PyTuple_New(0), NULL);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     INSTANCE(c);
+    in->epoch++; /* the phase changes: plans are made again */
     GIL_CALL("fmi2ExitInitializationMode", "exit_initialization_mode", PyTuple_New(0), NULL);
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
     INSTANCE(c);
+    in->epoch++; /* the phase changes: plans are made again */
     GIL_CALL("fmi2Terminate", "terminate", PyTuple_New(0), NULL);
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
     INSTANCE(c);
+    in->epoch++; /* the phase changes: plans are made again */
     GIL_CALL("fmi2Reset", "reset", PyTuple_New(0), NULL);
 }
 

@@ -15,7 +15,10 @@
  *  - calls the slave through fmu_runtime.entry.create() and plain method calls;
  *  - turns any Python exception into fmi2Error with its message sent to the logger callback;
  *  - forwards the slave's queued log messages after every call (warnings and errors always,
- *    other messages when debug logging is on for their category).
+ *    other messages when debug logging is on for their category);
+ *  - serves repeated fmi2Get{Real,Integer,Boolean} and fmi2SetReal calls with the same value
+ *    references from a plan the slave gave, without Python (pyfmi2_plans.c); anything a plan
+ *    cannot take goes to the slave's checks.
  */
 #ifndef WDPR_PYFMI2_H
 #define WDPR_PYFMI2_H
@@ -37,6 +40,23 @@
 #error "build with -DWDPR_LIBPYTHON=\"/path/to/libpythonX.Y.so.1.0\" (fmu_runtime/build.py does)"
 #endif
 
+typedef enum { K_REAL, K_INTEGER, K_BOOLEAN } Kind;
+
+#define PLAN_SLOTS 8 /* value-reference lists with a plan (pyfmi2_plans.c) */
+
+typedef struct {
+    unsigned epoch; /* the instance's epoch it was made in; 0: empty */
+    int direction;  /* 0: get, 1: set */
+    Kind kind;
+    size_t nvr;
+    fmi2ValueReference *vr;
+    int usable;       /* 0: the slave declined; the checked path serves these calls */
+    Py_ssize_t *index; /* dense positions in the slave's value array */
+    double *low, *high; /* sets: each value's allowed range */
+    char format;        /* the array's items: 'd', 'q' (int64), 'i' (int32), '?' (bool) */
+    Py_buffer view;     /* the slave's value array, held while the plan lives */
+} Plan;
+
 typedef struct {
     PyObject *slave;
     fmi2CallbackFunctions cb;
@@ -50,12 +70,20 @@ typedef struct {
     size_t last_nvr[2 * VR_SLOTS];
     PyObject *last_vr_list[2 * VR_SLOTS];
     int next_slot[2];
+    Plan plans[PLAN_SLOTS];
+    unsigned epoch; /* starts at 1; every life-cycle call adds one, so older plans are made again */
+    int next_plan;
 } Instance;
 
 /* shared by pyfmi2.c (life cycle, logging, interpreter) and pyfmi2_values.c (values, state) */
 void log_msg(Instance *in, fmi2Status status, const char *category, const char *text);
 fmi2Status fail(Instance *in, const char *function);
 fmi2Status call(Instance *in, const char *function, const char *method, PyObject *args, PyObject **out);
+PyObject *vr_list(Instance *in, int direction, const fmi2ValueReference vr[], size_t nvr);
+/* pyfmi2_plans.c: 1 when served without Python, 0 when the checked path must run */
+int plan_get(Instance *in, Kind kind, const fmi2ValueReference vr[], size_t nvr, void *value);
+int plan_set_real(Instance *in, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]);
+void plans_release(Instance *in); /* GIL held */
 
 #define GIL_CALL(function, method, args, out)                     \
     do {                                                          \

@@ -6,7 +6,7 @@
 /* A Python list of the value references; reuses a recent one when the importer passes the same
  * references again (the common case of preallocated arrays), so the slave can cache what it
  * derives from them. direction 0: get, 1: set. New reference. */
-static PyObject *vr_list(Instance *in, int direction, const fmi2ValueReference vr[], size_t nvr)
+PyObject *vr_list(Instance *in, int direction, const fmi2ValueReference vr[], size_t nvr)
 {
     int base = direction * VR_SLOTS;
     for (int s = base; s < base + VR_SLOTS; s++) {
@@ -31,8 +31,6 @@ static PyObject *vr_list(Instance *in, int direction, const fmi2ValueReference v
     }
     return list;
 }
-
-typedef enum { K_REAL, K_INTEGER, K_BOOLEAN } Kind;
 
 /* The slave's get_raw(vrs, kind): raw bytes on the fast path, else a sequence. */
 static fmi2Status get_numbers(Instance *in, const char *function, const char *kind_label,
@@ -99,24 +97,28 @@ static fmi2Status set_numbers(Instance *in, const char *function, const char *me
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetReal");
+    if (plan_get(in, K_REAL, vr, nvr, value)) return fmi2OK;
     return get_numbers(in, "fmi2GetReal", "Real", vr, nvr, value, K_REAL);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetInteger");
+    if (plan_get(in, K_INTEGER, vr, nvr, value)) return fmi2OK;
     return get_numbers(in, "fmi2GetInteger", "Integer", vr, nvr, value, K_INTEGER);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2GetBoolean");
+    if (plan_get(in, K_BOOLEAN, vr, nvr, value)) return fmi2OK;
     return get_numbers(in, "fmi2GetBoolean", "Boolean", vr, nvr, value, K_BOOLEAN);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     INSTANCE(c); CHECK_ARRAYS("fmi2SetReal");
+    if (plan_set_real(in, vr, nvr, value)) return fmi2OK;
     return set_numbers(in, "fmi2SetReal", "set_real", vr, nvr, value, K_REAL);
 }
 
@@ -189,6 +191,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     INSTANCE(c);
     if (!state) { log_msg(in, fmi2Error, "logStatusError", "fmi2SetFMUstate: NULL state"); return fmi2Error; }
+    in->epoch++;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status s = call(in, "fmi2SetFMUstate", "set_fmu_state", PyTuple_Pack(1, (PyObject *)state), NULL);
     PyGILState_Release(gil);

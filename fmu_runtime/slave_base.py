@@ -7,8 +7,10 @@ future depends on). This base class owns the values, the checks and the call seq
 a slave is only the glue between the table and the ``wdpr`` core.
 
 Values live in one numpy array per FMI type, indexed by a dense position; value references are
-the table positions. The C layer (pyfmi2.c) calls the methods below and turns
-:class:`FmiCallError` into fmi2Error.
+the table positions. The arrays are made once per instance (``__init__``, so also by reset) and
+only ever written in place: the C layer's fast path (pyfmi2_plans.c) reads and writes them
+directly. The C layer (pyfmi2.c) calls the methods below and turns :class:`FmiCallError` into
+fmi2Error.
 """
 
 from __future__ import annotations
@@ -247,6 +249,23 @@ class ArraySlave(Fmi2Slave):
 
     def get_string(self, vrs):
         return self._get(vrs, VarType.string)
+
+    def raw_plan(self, vrs, kind: str, direction: int):
+        """For the C layer's fast path (pyfmi2_plans.c): (value array, dense positions as int64
+        bytes, low and high as float64 bytes) for reading (``direction`` 0) or setting (1) these
+        references in the current phase, or None when every such call must run the checks here.
+        The C layer asks again after every life-cycle call, so the answer may depend on the phase;
+        it must not depend on anything a get, a set or a step can change. Sets: Real only."""
+        kind = _BY_VALUE[kind]
+        plan = self._plan(vrs, kind)
+        if plan is None:
+            return None
+        index, low, high, allowed = plan
+        if direction == 0:
+            return None if self.phase == Phase.instantiated else (self.values[kind], index.tobytes(), b"", b"")
+        if kind != VarType.real or self.phase not in allowed:
+            return None
+        return self.values[kind], index.tobytes(), low.tobytes(), high.tobytes()
 
     def set_real(self, vrs, values):
         """``values``: the C layer's raw float64 bytes, or any sequence of numbers."""

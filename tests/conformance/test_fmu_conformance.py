@@ -160,3 +160,45 @@ def test_bad_calls_return_fmi2error_with_a_logged_message(case):
     # after every refusal the instance still works and is unchanged
     assert np.all(np.isfinite(run(inst, c, 5)))
     inst.close()
+
+
+def test_repeated_get_and_set_with_the_same_references_follow_phase_reset_and_state(case):
+    """The C layer serves repeated calls with the same value references without Python (its
+    plans); they must still refuse what the checks refuse, and see resets and restored states."""
+    c, path = case
+    inst = Loaded(path).instantiate()
+    param = next(n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real")
+    an_input = next(n for n, v in inst.variables.items() if v.causality == "input")
+    start = float(inst.variables[param].start)
+    p_vr, i_vr = (ctypes.c_uint * 1)(inst.vr[param]), (ctypes.c_uint * 1)(inst.vr[an_input])
+    real = (ctypes.c_double * 1)
+
+    def got(vr) -> float:
+        out = real()
+        assert inst.status_of("fmi2GetReal", vr, 1, out) == FMI2_OK
+        return out[0]
+
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    for _ in range(3):  # the same references, again and again: planned after the first call
+        assert inst.status_of("fmi2SetReal", p_vr, 1, real(start * 1.5)) == FMI2_OK
+        assert got(p_vr) == start * 1.5
+    inst.fmu.exitInitializationMode()
+    assert inst.status_of("fmi2SetReal", p_vr, 1, real(start)) == FMI2_ERROR  # a plan of the last phase does not hold
+    assert "fixed parameter" in _last_error(inst) and got(p_vr) == start * 1.5
+    for _ in range(3):
+        assert inst.status_of("fmi2SetReal", i_vr, 1, real(0.25)) == FMI2_OK
+    assert inst.status_of("fmi2SetReal", i_vr, 1, real(float("nan"))) == FMI2_ERROR
+    assert "not finite" in _last_error(inst) and got(i_vr) == 0.25  # refused, and nothing changed
+    state = inst.fmu.getFMUstate()
+    assert inst.status_of("fmi2SetReal", i_vr, 1, real(0.5)) == FMI2_OK and got(i_vr) == 0.5
+    inst.fmu.setFMUstate(state)
+    assert got(i_vr) == 0.25
+    inst.fmu.freeFMUstate(state)
+    inst.fmu.reset()
+    assert inst.status_of("fmi2GetReal", p_vr, 1, real()) == FMI2_ERROR  # instantiated again: no reads yet
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    assert got(p_vr) == start  # the reset's fresh values, not the old instance's array
+    inst.fmu.exitInitializationMode()
+    inst.close()
