@@ -108,7 +108,12 @@ class FmuComponent:
         dll, c = self._fmu.dll, self._fmu.component
         self._dll, self._c = dll, c
         getters = {"Real": dll.fmi2GetReal, "Integer": dll.fmi2GetInteger, "Boolean": dll.fmi2GetBoolean}
-        self._reads = [(getters[kind], idx, vrs, len(idx), buf, ptr) for kind, (idx, vrs, buf, ptr) in self._groups.items()]
+        self._reads = []
+        for kind, (idx, vrs, buf, ptr) in self._groups.items():
+            # a contiguous run of outputs is copied by a slice, not by fancy indexing (0.5 us less a call)
+            run = idx[0] + np.arange(len(idx))
+            where = slice(int(idx[0]), int(idx[0]) + len(idx)) if np.array_equal(idx, run) else idx
+            self._reads.append((getters[kind], where, vrs, len(idx), buf, ptr))
         self._check(dll.fmi2SetupExperiment(c, 0, 0.0, start_time_s, 0, 0.0), "fmi2SetupExperiment")
         for name, value in self.parameters.items():
             self._set_parameter(name, value)

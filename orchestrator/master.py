@@ -3,12 +3,13 @@
 Gauss-Seidel (default order trajectory -> controller -> plant): each component, in order, takes
 its inputs from the latest outputs, then advances. Jacobi: every component takes its inputs from
 the outputs of the previous step, then all advance. Connections are compiled once into index
-arrays, so a step is copies between numpy arrays and one advance per component.
+arrays or, where ports are consecutive on both sides, slices, so a step is copies between numpy
+arrays and one advance per component. (Components keep their in_values / out_values arrays for
+their whole life; the master holds on to them.)
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -16,11 +17,25 @@ import numpy as np
 from .scenario import Scenario
 
 
-@dataclass
-class _Link:
-    source: object
-    src_index: np.ndarray
-    dst_index: np.ndarray
+def _runs(pairs: list[tuple[int, int]]) -> list[tuple[slice, slice]]:
+    """(source index, destination index) pairs as runs that are consecutive on both sides."""
+    runs, pairs = [], sorted(pairs, key=lambda p: p[1])
+    for src, dst in pairs:
+        if runs and runs[-1][0][1] == src and runs[-1][1][1] == dst:
+            runs[-1] = ((runs[-1][0][0], src + 1), (runs[-1][1][0], dst + 1))
+        else:
+            runs.append(((src, src + 1), (dst, dst + 1)))
+    return [(slice(*s), slice(*d)) for s, d in runs]
+
+
+def _copies(pairs: list[tuple[int, int]]) -> list[tuple[object, object]]:
+    """How to copy one link: a slice per run when there are few runs (a slice copy costs a
+    third of a fancy-indexed one), else one index array per side."""
+    runs = _runs(pairs)
+    if len(runs) <= 3:
+        return [(d, s) for s, d in runs]
+    src, dst = zip(*pairs)
+    return [(np.array(dst), np.array(src))]
 
 
 class Master:
@@ -32,17 +47,16 @@ class Master:
         for sc, sp, dc, dp in links:
             src, dst = components[sc], components[dc]
             grouped.setdefault((sc, dc), []).append((src.outputs.index(sp), dst.inputs.index(dp)))
-        self.incoming: dict[str, list[_Link]] = {n: [] for n in components}
+        # Jacobi reads the outputs of the previous step: a copy of every output array, kept here
+        self._snapshot = {n: np.zeros(len(c.out_values)) for n, c in components.items()}
+        self._pulls: dict[str, list[tuple]] = {n: [] for n in components}  # name -> [(src name, dst index, src index)]
         for (sc, dc), pairs in grouped.items():
-            s, d = zip(*pairs)
-            self.incoming[dc].append(_Link(components[sc], np.array(s), np.array(d)))
+            self._pulls[dc].extend((sc, d, s) for d, s in _copies(pairs))
+        self._gauss_seidel = [(c.advance, [(c.in_values, d, components[sc].out_values, s) for sc, d, s in self._pulls[c.name]])
+                              for c in self.order]
+        self._jacobi = [(c.advance, [(c.in_values, d, self._snapshot[sc], s) for sc, d, s in self._pulls[c.name]])
+                        for c in self.order]
         self.steps = int(round(scenario.stop_time_s / scenario.step_s))
-
-    def _pull(self, name: str, snapshot: dict | None = None) -> None:
-        comp = self.components[name]
-        for link in self.incoming[name]:
-            values = snapshot[link.source.name] if snapshot is not None else link.source.out_values
-            comp.in_values[link.dst_index] = values[link.src_index]
 
     def initialize(self, start_time_s: float = 0.0) -> None:
         for comp in self.order:
@@ -50,15 +64,18 @@ class Master:
 
     def step(self, t: float, h: float) -> None:
         if self.scenario.algorithm == "jacobi":
-            snapshot = {c.name: c.out_values.copy() for c in self.order}
-            for comp in self.order:
-                self._pull(comp.name, snapshot)
-            for comp in self.order:
-                comp.advance(t, h)
+            for name, snap in self._snapshot.items():
+                snap[:] = self.components[name].out_values
+            for _, pulls in self._jacobi:
+                for dst, d, src, s in pulls:
+                    dst[d] = src[s]
+            for advance, _ in self._jacobi:
+                advance(t, h)
         else:
-            for comp in self.order:
-                self._pull(comp.name)
-                comp.advance(t, h)
+            for advance, pulls in self._gauss_seidel:
+                for dst, d, src, s in pulls:
+                    dst[d] = src[s]
+                advance(t, h)
 
     def run(self, on_step: Callable[[int, float], None] | None = None) -> int:
         """Run to stop time; ``on_step(k, t)`` after each step k (which began at t). Returns steps."""
