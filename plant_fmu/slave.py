@@ -41,7 +41,14 @@ class WDPRPlant(ArraySlave):
         self.plant, self.tau_hold = self._build()
         self._slack = np.zeros(N_WIRES, dtype=bool)
         self.view("tau_hold")[:] = self.tau_hold
+        self._bind()
         self._publish()
+
+    def _bind(self) -> None:
+        """The step's inputs and outputs as views into the value table, looked up once."""
+        self._tau, self._w_ext, self._out = self.view("tau"), self.view("w_ext"), self._outputs
+        kind, i = self._dense[self.position["n_slack"]]
+        self._n_slack = (self.values[kind], i)
 
     def _build(self) -> tuple[Plant, np.ndarray]:
         wire_model = self.value("wire_model")
@@ -74,19 +81,21 @@ class WDPRPlant(ArraySlave):
 
     def step(self, t: float, h: float) -> None:
         try:
-            self.plant.step(h, self.view("tau"), self.view("w_ext"))
+            self.plant.step(h, self._tau, self._w_ext, self._out)
         except np.linalg.LinAlgError:  # the rigid model's mass matrix went non-finite within the step
             self.plant.y[:] = np.nan
         if not math.isfinite(self.plant.y.sum()):  # a sum is NaN or inf when any entry is
             raise FmiCallError(f"fmi2DoStep: the plant diverged: its state became non-finite between t = {t:.6f} s "
-                               f"and {t + h:.6f} s (inputs tau = {np.round(self.view('tau'), 4).tolist()} N.m)")
-        self._publish()
+                               f"and {t + h:.6f} s (inputs tau = {np.round(self._tau, 4).tolist()} N.m)")
+        self._publish(written=True)
 
-    def _publish(self) -> None:
-        self.plant.write_outputs(self._outputs)
+    def _publish(self, written: bool = False) -> None:
+        if not written:
+            self.plant.write_outputs(self._out)
         slack = self.plant.slack_mask()
-        count = int(slack.sum())
-        self.set_output("n_slack", count)
+        count = int(np.count_nonzero(slack))
+        store, i = self._n_slack
+        store[i] = count
         if count and (slack > self._slack).any():  # a wire that was taut went slack (or negative)
             kind = "negative tension (rigid wires push)" if self.plant.rigid else "slack"
             wires = (np.flatnonzero(slack > self._slack) + 1).tolist()
@@ -112,6 +121,7 @@ class WDPRPlant(ArraySlave):
             self.__dict__.pop("plant", None)
             return
         self.plant, _ = self._build()
+        self._bind()
         self.plant.set_state(arrays["plant"])
         self.tau_hold = arrays["tau_hold"]
         self._slack = arrays["slack"].astype(bool)

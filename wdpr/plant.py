@@ -33,6 +33,15 @@ def plant_outputs(y, rest0, model, rigid, T, out) -> None:
     out[12 + 2 * m:12 + 3 * m] = T
     out[12 + 3 * m:12 + 4 * m] = L
 
+
+@kernel
+def step_with_outputs(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T, out) -> None:
+    """integrate_window, then plant_outputs into ``out``: one call from Python instead of two
+    (each call unpacks the model again, about 1.5 us)."""
+    integrate_window(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T)
+    plant_outputs(y, rest0, model, rigid, T, out)
+
+
 STATE_HEADER = 2  # [time_s, rigid flag] in front of the flat state vector
 
 
@@ -64,12 +73,17 @@ class Plant:
         self._w_ext[:] = w_ext
         self.refresh_tensions()
 
-    def step(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray) -> None:
-        """Advance by dt_s with torques and external wrench held constant."""
+    def step(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray, outputs: np.ndarray | None = None) -> None:
+        """Advance by dt_s with torques and external wrench held constant; with ``outputs``,
+        also write them (as :meth:`write_outputs`) in the same kernel call."""
         self._tau[:] = tau_N_m
         self._w_ext[:] = w_ext
-        integrate_window(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
-                         dt_s, self.max_substep_s, self.tension_N)
+        if outputs is None:
+            integrate_window(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
+                             dt_s, self.max_substep_s, self.tension_N)
+        else:
+            step_with_outputs(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
+                              dt_s, self.max_substep_s, self.tension_N, outputs)
         self.time_s += dt_s
 
     # outputs -------------------------------------------------------------------------------
