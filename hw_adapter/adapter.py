@@ -24,6 +24,7 @@ side channel when their time comes.
 from __future__ import annotations
 
 import math
+import os
 import socket
 import subprocess
 import sys
@@ -36,7 +37,7 @@ from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 from orchestrator.components import port_names
 from orchestrator.errors import CosimError, ScenarioError
 from wdpr.equilibrium import static_equilibrium
-from wdpr.forward_kinematics import forward_kinematics
+from wdpr.forward_kinematics import ForwardKinematicsError, forward_kinematics
 from wdpr.geometry import load_geometry
 from wdpr.kinematics import pose_jacobian, wire_lengths
 from wdpr.model import build_model
@@ -56,7 +57,8 @@ FAULT_COMMANDS = {"amplifier": "FAULT AMP {motor}", "encoder_glitch": "FAULT GLI
 AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
 COUNT_RAD = 2 * math.pi / ENCODER_COUNTS_PER_REV
 QUERY = "".join(f"#{i}P" for i in range(1, N + 1)) + "".join(f"#{i}V" for i in range(1, N + 1)) \
-    + "".join(f"#{i}?" for i in range(1, N + 1))  # every encoder's position and speed, every motor's status
+    + "".join(f"#{i}?" for i in range(1, N + 1)) + "M0"  # every encoder's position and speed, every motor's status, the servo counter
+SERVO_CLOCKS = ("auto", "spin", "sleep")
 
 
 class PmacAdapter:
@@ -79,6 +81,9 @@ class PmacAdapter:
         if self.delay_cycles < 0 or (self.delay_cycles and self.mode != "lockstep"):
             raise ScenarioError([f"components.{name}.command_delay_cycles = {self.delay_cycles}: allowed 0 or more, "
                                  "and only in lock-step mode (real time has its own latency)"])
+        self.servo_clock = str(options.get("servo_clock", "auto"))
+        if self.servo_clock not in SERVO_CLOCKS:
+            raise ScenarioError([f"components.{name}.servo_clock = {self.servo_clock!r} is not one of {SERVO_CLOCKS}"])
         self.faults = sorted((dict(f) for f in options.get("faults", [])), key=lambda f: f.get("at_s", 0.0))
         for f in self.faults:
             if f.get("kind") not in FAULT_COMMANDS:
@@ -88,17 +93,29 @@ class PmacAdapter:
         eq = static_equilibrium(self.model, NOMINAL_POSE, False, params.wire.tension_min_N, params.wire.tension_max_N)
         self.tau_hold = eq.tau0_N_m
         self.home_lengths = wire_lengths(self.model.frame_points_m, self.model.platform_points_m, NOMINAL_POSE)
+        # The encoders measure rest lengths; the wires stretch by T L / EA (4 mm at 335 N here), and
+        # no pose fits lengths that stretch unequally. So forward kinematics may miss by up to the
+        # stretch spread of the allowed tensions before the lengths count as inconsistent (a slack
+        # wire, lost counts). (Correcting the lengths by tensions estimated from the commanded
+        # torques would close a loop through the measurement with a gain far above 1.)
+        wire = params.wire
+        self.fk_tolerance_m = (wire.tension_max_N - wire.tension_min_N) * float(self.home_lengths.max()) / wire.axial_stiffness_EA_N
         self._process = None
         self._side = None
+        self._master_cpus: set[int] | None = None
+        self.reserved_cpus: set[int] = set()  # the simulator's own core in real time (run.py keeps the log off it)
         self.time_s = 0.0
 
     # ---- connection -----------------------------------------------------------------------
     def initialize(self, start_time_s: float) -> None:
         port, side = free_port(), free_port()
+        clock = self._servo_clock()
         args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", self.geometry,
-                "--lockstep-port", str(side)] + (["--lockstep"] if self.mode == "lockstep" else [])
+                "--lockstep-port", str(side)] + (["--lockstep"] if self.mode == "lockstep" else ["--servo-clock", clock])
         # stdout carries only the banner; the command log (stderr) is dropped so no pipe can fill
         self._process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        if self.mode == "realtime" and clock == "spin":
+            self._give_the_simulator_a_core()
         banner = self._process.stdout.readline()
         if "simulated Turbo PMAC on" not in banner:
             raise CosimError(self.name, "pmac-sim start", start_time_s, banner or "no output")
@@ -115,12 +132,30 @@ class PmacAdapter:
         self._theta_home = None
         self._last_counts = None
         self._started = False
-        self._tick_s = self.servo_period_s
         self._late = 0
         self._wall0 = None
         self.ticks, self.overruns, self.slip_s, self.worst_late_s = 0, 0, 0.0, 0.0
         self.time_s = start_time_s
         self._read()
+
+    def _servo_clock(self) -> str:
+        """The simulator's real-time clock: "auto" spins when there are two or more cores to run on."""
+        if self.servo_clock != "auto":
+            return self.servo_clock
+        return "spin" if len(os.sched_getaffinity(0)) >= 2 else "sleep"
+
+    def _give_the_simulator_a_core(self) -> None:
+        """A spinning servo loop needs a core of its own, as a controller's servo processor has: on
+        a shared core the master or the log writer preempts it for whole scheduler slices (1-4 ms
+        stalls, measured). So the simulator runs on the last allowed core and this (master)
+        thread on the others, until terminate()."""
+        cpus = sorted(os.sched_getaffinity(0))
+        if len(cpus) < 2:
+            return
+        self._master_cpus = set(cpus)
+        os.sched_setaffinity(self._process.pid, {cpus[-1]})
+        os.sched_setaffinity(0, set(cpus[:-1]))
+        self.reserved_cpus = {cpus[-1]}
 
     def _ask(self, line: str) -> list[str]:
         start = time.perf_counter()
@@ -158,7 +193,7 @@ class PmacAdapter:
     # ---- one tick -------------------------------------------------------------------------
     def advance(self, t: float, h: float) -> None:
         self._inject_due_faults(t)
-        self._started, self._tick_s = True, max(h, self.servo_period_s)
+        self._started = True
         commands = self._torque_commands()
         if self.mode == "lockstep":
             cycles = max(1, round(h / self.servo_period_s))
@@ -219,7 +254,7 @@ class PmacAdapter:
         lines = self._ask(QUERY)
         values = [float(v) for v in lines[:2 * N]]
         counts, per_cycle = np.array(values[:N]), np.array(values[N:])
-        self._check_status(lines[2 * N:], counts)
+        self._check_status(lines[2 * N:3 * N], counts, int(lines[3 * N]))
         theta = counts * COUNT_RAD
         if self._theta_home is None:
             self._theta_home = theta.copy()
@@ -227,13 +262,17 @@ class PmacAdapter:
         mu = self.model.mu_m_per_rad
         lengths = self.home_lengths - mu * (theta - self._theta_home)
         guess = self.out_values[:6] if np.any(self.out_values[:6]) else NOMINAL_POSE
-        pose, _ = forward_kinematics(self.model.frame_points_m, self.model.platform_points_m, lengths, guess,
-                                     residual_tol_m=1e-3)
+        try:
+            pose, _ = forward_kinematics(self.model.frame_points_m, self.model.platform_points_m, lengths, guess,
+                                         residual_tol_m=self.fk_tolerance_m)
+        except ForwardKinematicsError as exc:
+            raise CosimError(self.name, "forward kinematics", self.time_s,
+                             f"{exc}: the encoders' wire lengths fit no pose (a slack wire, or lost counts)") from exc
         J = pose_jacobian(self.model.frame_points_m, self.model.platform_points_m, pose)
         dpose = np.linalg.lstsq(J, -mu * dtheta, rcond=None)[0]
         self.out_values[:] = np.concatenate([pose, dpose, theta, dtheta, np.zeros(N), lengths, self.tau_hold, [0.0]])
 
-    def _check_status(self, words: list[str], counts: np.ndarray) -> None:
+    def _check_status(self, words: list[str], counts: np.ndarray, servo_counter: int) -> None:
         for i, word in enumerate(words):
             w1, w2 = int(word[:6], 16), int(word[6:], 16)
             if w2 & AMP_FAULT_BIT:
@@ -242,15 +281,16 @@ class PmacAdapter:
                 raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1}: fatal following error")
             if self._started and not w1 & AMP_ENABLED_BIT:
                 raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1} was killed (amplifier off)")
-        if self._last_counts is not None:
+        if self._last_counts is not None:  # over the servo cycles that really passed (a late tick is longer)
+            cycles = max(1, (servo_counter - self._last_servo_counter) % 2**24)
             jump = np.abs(counts - self._last_counts)
-            limit = MAX_MOTOR_SPEED_RAD_PER_S * self._tick_s / COUNT_RAD + 1.0
+            limit = MAX_MOTOR_SPEED_RAD_PER_S * cycles * self.servo_period_s / COUNT_RAD + 1.0
             worst = int(np.argmax(jump))
             if jump[worst] > limit:
                 raise CosimError(self.name, "encoder check", self.time_s,
-                                 f"motor {worst + 1}: encoder jumped {jump[worst]:.0f} counts in one tick "
+                                 f"motor {worst + 1}: encoder jumped {jump[worst]:.0f} counts in {cycles} servo cycles "
                                  f"(at most {limit:.0f} at 6000 rpm): glitch or lost counts")
-        self._last_counts = counts
+        self._last_counts, self._last_servo_counter = counts, servo_counter
 
     def terminate(self) -> None:
         """Kill every motor (Ctrl-K), then stop the simulator."""
@@ -266,6 +306,9 @@ class PmacAdapter:
                 self._process.terminate()
                 self._process.wait(10)
                 self._process.stdout.close()
+            if self._master_cpus is not None:
+                os.sched_setaffinity(0, self._master_cpus)
+                self._master_cpus, self.reserved_cpus = None, set()
 
 
 def free_port() -> int:

@@ -10,7 +10,8 @@ Motors start killed with their holding brakes on (a killed motor holds its angle
 carries the wire tension), so the platform hangs at its static equilibrium until torque is
 commanded. Modes: killed, open loop (``#nO{c}``: DAC = c % of Ixx69) and closed loop (``#nJ/``,
 jogs; the PID of the Turbo PMAC User Manual). A following error beyond Ixx11/16 counts, or an
-amplifier fault, kills the motor and sets its status bit.
+amplifier fault, kills the motor and sets its status bit. M0 reads the servo cycle counter (24
+bits), as the Turbo PMAC's suggested M-variable definitions have it.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ MOTOR_VARIABLE_DEFAULTS = {0: 1, 8: 96, 9: 96, 11: 32000 * 16, 12: 16000 * 16, 2
                            30: 1000.0, 31: 0.0, 32: 0.0, 33: 0.0, 35: 0.0, 57: 0, 58: 0, 69: 20480}
 GLOBAL_VARIABLE_DEFAULTS = {3: 1, 6: 3, 10: 3713707, 20: 0x78400, 21: 0, 22: 0, 23: 0}
 HEX_VARIABLES = {20, 21, 22, 23}
+SERVO_COUNTER_M = 0  # M0: the servo cycle counter (defined by default here; on a real card, M0->X:$0,24)
 
 
 @dataclass
@@ -170,6 +172,8 @@ class ServoCore:
             value = self.ivars.get(number, 0)
             return f"${int(value):X}" if number in HEX_VARIABLES else _fmt(value)
         if kind == "M":
+            if number == SERVO_COUNTER_M:  # the Turbo PMAC's suggested M0->X:$0,24: servo cycles, 24 bits
+                return str(self.cycles % 2**24)
             motor, offset = divmod(number, 100)
             if 1 <= motor <= N_MOTORS and offset in (61, 62, 66, 68):
                 i = motor - 1

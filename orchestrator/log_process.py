@@ -8,7 +8,9 @@ runs the same Recorder and RunLogger an in-process log would, so the file is the
 
 Nothing is lost: metadata and the outcome go through the same ordered pipe; if the master dies
 without closing the log, the writer sees the pipe's end, records the outcome "aborted" and
-finishes the file. The writer ignores SIGINT: Ctrl-C reaches the master, which stops the loop and
+finishes the file. The writer runs under SCHED_IDLE: on a small machine it must never delay a
+real-time loop (at normal priority its bursts of a block's work cost that loop 1-4 ms ticks); it
+catches up while the loop waits. The writer ignores SIGINT: Ctrl-C reaches the master, which stops the loop and
 closes the log. If the writer fails (a full disk), the master's next hand-over raises LogError
 with the writer's own message, so a run never continues without its log.
 
@@ -88,6 +90,13 @@ class LogProcess:
         step: it starts while the components initialise)."""
         if self._process.stdout.readline() != b"ready\n":
             raise LogError(f"the log writer for {self.path} did not start: {self._writer_error()}")
+
+    def keep_off(self, cpus: set[int]) -> None:
+        """Keep the writer off these cores (a real-time component's own), where its bursts would
+        stall what runs there."""
+        allowed = os.sched_getaffinity(self._process.pid) - set(cpus)
+        if cpus and allowed:
+            os.sched_setaffinity(self._process.pid, allowed)
 
     def _send(self, message: tuple) -> None:
         try:
@@ -174,4 +183,8 @@ def serve(stream) -> None:
 
 if __name__ == "__main__":
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the master's to handle
+    try:  # runs only when no other task wants the core; a waking master preempts it at once
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        os.nice(19)
     serve(os.fdopen(sys.stdin.fileno(), "rb", buffering=1 << 20))

@@ -6,6 +6,7 @@ import argparse
 import asyncio
 import gc
 import logging
+import selectors
 
 
 def add_parser(sub) -> None:
@@ -45,8 +46,13 @@ def run(args: argparse.Namespace) -> int:
         else:
             await server.run_realtime(spin=args.servo_clock == "spin")
 
+    # select() takes its timeout in microseconds; epoll (asyncio's default) rounds it up to 1 ms,
+    # which would bunch the servo cycles of the sleeping clock. A simulator has a few sockets.
+    loop = asyncio.SelectorEventLoop(selectors.SelectSelector())
     try:
-        asyncio.run(main())
+        loop.run_until_complete(main())
     except KeyboardInterrupt:
         print(f"stopped after {server.core.cycles} servo cycles ({server.overruns} overruns)")
+    finally:
+        loop.close()
     return 0

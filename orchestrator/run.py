@@ -134,6 +134,7 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
     with LogProcess(out_mcap, meta, attachments, components, scenario.step_s, scenario.log_every) as log:
         try:
             master.initialize(0.0)
+            log.keep_off(set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values())))
             log.wait_ready()
             log.record(0, 0.0, initial=True)
             startup = time.perf_counter() - start

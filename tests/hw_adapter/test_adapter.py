@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,40 @@ def test_a_command_delay_in_lockstep_acts_one_servo_cycle_late_and_stays_reprodu
     assert late.metadata["component.plant"] == {"mode": "lockstep"}
 
 
+def test_delay_tolerant_gains_keep_the_delayed_loop_out_of_saturation_where_the_papers_do_not(built_fmus, tmp_path):
+    def saturated_share_after_start(variant: str) -> float:
+        out = _run(built_fmus, tmp_path, variant, variant, 0.3).topics["/controller/output"]
+        return float(np.mean(np.asarray(out["saturated"], dtype=float)[np.asarray(out["t"]) > 0.1]))
+
+    assert saturated_share_after_start("lockstep-latency") > 0.5  # eq. (33)'s gains with one servo cycle of delay
+    assert saturated_share_after_start("lockstep-latency-tolerant") < 0.01
+
+
+def test_the_encoder_check_allows_for_the_servo_cycles_that_really_passed():
+    from hw_adapter.adapter import COUNT_RAD, MAX_MOTOR_SPEED_RAD_PER_S, PmacAdapter
+    from orchestrator.errors import CosimError
+
+    adapter = PmacAdapter("plant", {"mode": "realtime"})
+    adapter.servo_period_s, adapter._started, adapter._last_counts = 0.4427e-3, False, None
+    ok = ["800000" + "000000"] * 8  # amplifier enabled, no fault bits
+    per_cycle = MAX_MOTOR_SPEED_RAD_PER_S * adapter.servo_period_s / COUNT_RAD  # counts a motor at 6000 rpm turns
+    adapter._check_status(ok, np.zeros(8), 1000)
+    late = np.full(8, 9 * per_cycle)  # 9 cycles' worth at full speed: a tick that came 7 cycles late
+    adapter._check_status(ok, late, 1010)  # 10 cycles passed: plausible
+    with pytest.raises(CosimError, match=r"motor 1: encoder jumped \d+ counts in 2 servo cycles"):
+        adapter._check_status(ok, late + 9 * per_cycle, 1012)
+    adapter._last_counts, adapter._last_servo_counter = np.zeros(8), 2**24 - 1  # the 24-bit counter wraps
+    adapter._check_status(ok, np.full(8, 5 * per_cycle), 9)
+
+
+def test_an_unknown_servo_clock_is_refused_with_the_choices():
+    from hw_adapter.adapter import PmacAdapter
+    from orchestrator.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"components.plant.servo_clock = 'fast' is not one of \('auto', 'spin', 'sleep'\)"):
+        PmacAdapter("plant", {"mode": "realtime", "servo_clock": "fast"})
+
+
 def test_a_command_delay_is_refused_in_real_time(built_fmus, tmp_path):
     from hw_adapter.adapter import PmacAdapter
     from orchestrator.errors import ScenarioError
@@ -60,10 +95,11 @@ def test_a_command_delay_longer_than_the_tick_stops_the_run_with_the_allowed_ran
         run_scenario(scenario, tmp_path / "late.mcap", "lockstep")
 
 
-def test_a_real_time_run_reports_its_ticks_and_overruns(built_fmus, tmp_path):
+def test_a_real_time_run_reports_its_ticks_and_overruns_and_gives_the_cores_back(built_fmus, tmp_path):
     from orchestrator.errors import CosimError
 
     scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.05))
+    cores = os.sched_getaffinity(0)
     try:
         run_scenario(scenario, tmp_path / "rt.mcap", "realtime")
     except CosimError as exc:  # a slow machine may not keep the tick; the log must still say how it went
@@ -71,3 +107,4 @@ def test_a_real_time_run_reports_its_ticks_and_overruns(built_fmus, tmp_path):
     report = read_run(tmp_path / "rt.mcap").metadata["component.plant"]
     assert report["mode"] == "realtime" and int(report["ticks"]) > 10
     assert 0 <= int(report["overruns"]) <= int(report["ticks"]) and float(report["worst_late_s"]) >= 0
+    assert os.sched_getaffinity(0) == cores  # the simulator had a core of its own only while it ran

@@ -21,6 +21,8 @@ def test_identity_and_variable_queries_answer_like_a_turbo_pmac(core):
     assert run(core, "i10") == ["3713707"]
     assert run(core, "i169") == ["20480"]
     assert run(core, "P1..3=2.5 p1..3") == ["2.5", "2.5", "2.5"]
+    core.advance(25)
+    assert run(core, "m0") == ["25"]  # M0: the servo cycle counter
 
 
 def test_modal_motor_addressing_and_run_together_commands(core):
