@@ -8,9 +8,9 @@ runs the same Recorder and RunLogger an in-process log would, so the file is the
 
 Nothing is lost: metadata and the outcome go through the same ordered pipe; if the master dies
 without closing the log, the writer sees the pipe's end, records the outcome "aborted" and
-finishes the file. The writer runs under SCHED_IDLE: on a small machine it must never delay a
-real-time loop (at normal priority its bursts of a block's work cost that loop 1-4 ms ticks); it
-catches up while the loop waits. The writer ignores SIGINT: Ctrl-C reaches the master, which stops the loop and
+finishes the file. In a real-time run the writer keeps off the real-time component's core and
+runs under SCHED_IDLE (``keep_off``): at normal priority its bursts of a block's work cost the
+loop 1-4 ms ticks; it catches up while the loop waits. The writer ignores SIGINT: Ctrl-C reaches the master, which stops the loop and
 closes the log. If the writer fails (a full disk), the master's next hand-over raises LogError
 with the writer's own message, so a run never continues without its log.
 
@@ -92,11 +92,19 @@ class LogProcess:
             raise LogError(f"the log writer for {self.path} did not start: {self._writer_error()}")
 
     def keep_off(self, cpus: set[int]) -> None:
-        """Keep the writer off these cores (a real-time component's own), where its bursts would
-        stall what runs there."""
+        """For a real-time run: keep the writer off these cores (a real-time component's own),
+        where its bursts would stall what runs there, and run it under SCHED_IDLE, so that on
+        the cores it shares with the master a waking master preempts it at once. (Not for other
+        runs: an idle-policy writer woken on the master's core waits there for the master
+        instead of moving to the free core; the log then cost 2.2 times the core, not 1.7.)"""
         allowed = os.sched_getaffinity(self._process.pid) - set(cpus)
-        if cpus and allowed:
-            os.sched_setaffinity(self._process.pid, allowed)
+        if not cpus or not allowed:
+            return
+        os.sched_setaffinity(self._process.pid, allowed)
+        try:
+            os.sched_setscheduler(self._process.pid, os.SCHED_IDLE, os.sched_param(0))
+        except (AttributeError, OSError):
+            os.setpriority(os.PRIO_PROCESS, self._process.pid, 19)
 
     def _send(self, message: tuple) -> None:
         try:
@@ -183,8 +191,4 @@ def serve(stream) -> None:
 
 if __name__ == "__main__":
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the master's to handle
-    try:  # runs only when no other task wants the core; a waking master preempts it at once
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-    except (AttributeError, OSError):
-        os.nice(19)
     serve(os.fdopen(sys.stdin.fileno(), "rb", buffering=1 << 20))
