@@ -122,7 +122,8 @@ def main() -> None:
               f"{1e6 * m_core / steps:6.1f} us/step")
         print(f"  log writer process alone    : {1e6 * writer:6.1f} us/row (the pure-Python mcap writer, 7 messages a row)")
         print(f"  ratio co-simulation / core  : {m_loop / m_core:.2f} with log, {m_bare / m_core:.2f} without")
-        print(f"  at 1 kHz (twice the step) the real-time factors would double; eq. (33) is unstable there")
+        print(f"  at 1 kHz ({1e-3 / scenario.step_s:g} times this step) the real-time factors would be {1e-3 / scenario.step_s:g} "
+              f"times higher at the same cost per step; eq. (33)'s gains are unstable above a 0.952 ms step")
 
 
 if __name__ == "__main__":
