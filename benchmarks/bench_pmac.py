@@ -24,12 +24,11 @@ from pathlib import Path
 import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
-from hw_adapter.adapter import free_port
+from hw_adapter.adapter import QUERY, free_port  # the adapter's own per-tick query
 from hw_adapter.clock import wait_until
 
 REPO = Path(__file__).resolve().parents[1]
 TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
-QUERY = "".join(f"#{i}P" for i in range(1, 9)) + "".join(f"#{i}V" for i in range(1, 9)) + "".join(f"#{i}?" for i in range(1, 9))
 
 
 def _start(lockstep: bool):
