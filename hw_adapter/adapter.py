@@ -3,8 +3,8 @@
 
 Per control tick: one line (under 255 characters) carries the torques as open-loop commands
 (``#1O<c1>..#8O<c8>``) as soon as the controller has them; time advances to the tick's end
-(lock-step: the side channel; real-time: the wall clock); one query line reads every encoder
-(``#1P..#8P#1V..#8V#1?..#8?``). In lock-step the torques act from the instant they were measured
+(lock-step: the side channel; real-time: the wall clock); one query line reads every encoder,
+every status word and the servo counter (``#1P..#8P#1V..#8V#1?..#8?M0``). In lock-step the torques act from the instant they were measured
 for, unless ``command_delay_cycles`` delays them by whole servo cycles: how lock-step reproduces
 the measurement-to-actuation latency of a real-time loop. The pose comes from the measured wire
 lengths by the core's forward kinematics, L_i = L_i(X_home) - mu (theta_i - theta_home,i) (wire
@@ -13,12 +13,16 @@ drives. Tensions are not measured: T and n_slack read 0.
 
 Like a careful lab program it checks every tick: each motor's status word (amplifier fault,
 fatal following error, a motor that is no longer in open loop), encoder jumps no motor can make
-(beyond MAX_MOTOR_SPEED_RAD_PER_S), a lost connection and replies slower than
-``max_reply_s``. Any of them raises CosimError, the master stops, and terminate() kills every
+in the servo cycles that passed (beyond MAX_MOTOR_SPEED_RAD_PER_S), wire lengths that fit no
+pose, a lost connection and replies slower than ``max_reply_s``. Any of them raises CosimError, the master stops, and terminate() kills every
 motor (Ctrl-K) before the simulator is stopped; the log stays complete. Faults listed in the
 scenario (``faults = [{ kind = "amplifier", motor = 3, at_s = 0.05 }, ...]``; kinds amplifier,
 encoder_glitch (counts), following_error, slow (ms), drop) are injected through the simulator's
 side channel when their time comes.
+
+Real time (``mode = "realtime"``): ``servo_clock`` ("auto", "spin", "sleep") is the simulator's
+clock. "auto" spins when two or more cores are allowed; the simulator then runs on the last one
+and the master on the others until terminate(), and run.py keeps the log writer off it.
 """
 
 from __future__ import annotations
