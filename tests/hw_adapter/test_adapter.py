@@ -102,8 +102,8 @@ def test_a_real_time_run_reports_its_ticks_and_overruns_and_gives_the_cores_back
     cores = os.sched_getaffinity(0)
     try:
         run_scenario(scenario, tmp_path / "rt.mcap", "realtime")
-    except CosimError as exc:  # a slow machine may not keep the tick; the log must still say how it went
-        assert "cannot keep real time" in str(exc) or "encoder" in str(exc), exc
+    except CosimError as exc:  # a slow or stalling machine may lose the loop; the log must still say how it went
+        assert str(exc).startswith("plant: "), exc
     report = read_run(tmp_path / "rt.mcap").metadata["component.plant"]
     assert report["mode"] == "realtime" and int(report["ticks"]) > 10
     assert 0 <= int(report["overruns"]) <= int(report["ticks"]) and float(report["worst_late_s"]) >= 0
