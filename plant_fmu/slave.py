@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
@@ -40,6 +39,7 @@ class WDPRPlant(ArraySlave):
     def initialize(self) -> None:
         self.plant, self.tau_hold = self._build()
         self._slack = np.zeros(N_WIRES, dtype=bool)
+        self._any_slack = False
         self.view("tau_hold")[:] = self.tau_hold
         self._bind()
         self._publish()
@@ -81,21 +81,26 @@ class WDPRPlant(ArraySlave):
 
     def step(self, t: float, h: float) -> None:
         try:
-            self.plant.step(h, self._tau, self._w_ext, self._out)
+            count = self.plant.step_and_write(h, self._tau, self._w_ext, self._out)
         except np.linalg.LinAlgError:  # the rigid model's mass matrix went non-finite within the step
             self.plant.y[:] = np.nan
-        if not math.isfinite(self.plant.y.sum()):  # a sum is NaN or inf when any entry is
+            count = -1
+        if count < 0:
             raise FmiCallError(f"fmi2DoStep: the plant diverged: its state became non-finite between t = {t:.6f} s "
                                f"and {t + h:.6f} s (inputs tau = {np.round(self._tau, 4).tolist()} N.m)")
-        self._publish(written=True)
+        self._publish_slack(count)
 
-    def _publish(self, written: bool = False) -> None:
-        if not written:
-            self.plant.write_outputs(self._out)
-        slack = self.plant.slack_mask()
-        count = int(np.count_nonzero(slack))
+    def _publish(self) -> None:
+        self.plant.write_outputs(self._out)
+        self._publish_slack(self.plant.n_slack_or_negative())
+
+    def _publish_slack(self, count: int) -> None:
         store, i = self._n_slack
         store[i] = count
+        if not count and not self._any_slack:
+            return  # the usual case: every wire taut, as before
+        slack = self.plant.slack_mask()
+        self._any_slack = bool(count)
         if count and (slack > self._slack).any():  # a wire that was taut went slack (or negative)
             kind = "negative tension (rigid wires push)" if self.plant.rigid else "slack"
             wires = (np.flatnonzero(slack > self._slack) + 1).tolist()
@@ -125,3 +130,4 @@ class WDPRPlant(ArraySlave):
         self.plant.set_state(arrays["plant"])
         self.tau_hold = arrays["tau_hold"]
         self._slack = arrays["slack"].astype(bool)
+        self._any_slack = bool(self._slack.any())

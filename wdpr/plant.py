@@ -35,11 +35,20 @@ def plant_outputs(y, rest0, model, rigid, T, out) -> None:
 
 
 @kernel
-def step_with_outputs(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T, out) -> None:
+def step_with_outputs(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T, out) -> int:
     """integrate_window, then plant_outputs into ``out``: one call from Python instead of two
-    (each call unpacks the model again, about 1.5 us)."""
+    (each call unpacks the model again, about 1.5 us). Returns the number of wires slack
+    (elastic: T <= 0) or pushing (rigid: T < 0), or -1 when the state is no longer finite."""
     integrate_window(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T)
     plant_outputs(y, rest0, model, rigid, T, out)
+    for j in range(y.shape[0]):
+        if not np.isfinite(y[j]):
+            return -1
+    n = 0
+    for i in range(T.shape[0]):
+        if T[i] < 0.0 or (not rigid and T[i] == 0.0):
+            n += 1
+    return n
 
 
 STATE_HEADER = 2  # [time_s, rigid flag] in front of the flat state vector
@@ -73,18 +82,23 @@ class Plant:
         self._w_ext[:] = w_ext
         self.refresh_tensions()
 
-    def step(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray, outputs: np.ndarray | None = None) -> None:
-        """Advance by dt_s with torques and external wrench held constant; with ``outputs``,
-        also write them (as :meth:`write_outputs`) in the same kernel call."""
+    def step(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray) -> None:
+        """Advance by dt_s with torques and external wrench held constant."""
         self._tau[:] = tau_N_m
         self._w_ext[:] = w_ext
-        if outputs is None:
-            integrate_window(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
-                             dt_s, self.max_substep_s, self.tension_N)
-        else:
-            step_with_outputs(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
+        integrate_window(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
+                         dt_s, self.max_substep_s, self.tension_N)
+        self.time_s += dt_s
+
+    def step_and_write(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray, outputs: np.ndarray) -> int:
+        """:meth:`step`, then :meth:`write_outputs` into ``outputs``, in one kernel call. Returns
+        :meth:`n_slack_or_negative`, or -1 when the state is no longer finite."""
+        self._tau[:] = tau_N_m
+        self._w_ext[:] = w_ext
+        n = step_with_outputs(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
                               dt_s, self.max_substep_s, self.tension_N, outputs)
         self.time_s += dt_s
+        return n
 
     # outputs -------------------------------------------------------------------------------
     @property
