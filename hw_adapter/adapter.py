@@ -146,6 +146,8 @@ class PmacAdapter:
         """The simulator's real-time clock: "auto" spins when there are two or more cores to run on."""
         if self.servo_clock != "auto":
             return self.servo_clock
+        if not hasattr(os, "sched_getaffinity"):  # no core placement here (not Linux): a spinning loop would share
+            return "sleep"
         return "spin" if len(os.sched_getaffinity(0)) >= 2 else "sleep"
 
     def _give_the_simulator_a_core(self) -> None:
@@ -153,7 +155,7 @@ class PmacAdapter:
         a shared core the master or the log writer preempts it for whole scheduler slices (1-4 ms
         stalls, measured). So the simulator runs on the last allowed core and this (master)
         thread on the others, until terminate()."""
-        cpus = sorted(os.sched_getaffinity(0))
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
         if len(cpus) < 2:
             return
         self._master_cpus = set(cpus)
