@@ -60,9 +60,10 @@ class PmacServer:
         """Advance the servo core with the wall clock; a cycle that starts over one period late
         is an overrun. ``spin``: between cycles, poll the sockets without blocking, so each cycle
         starts on time and requests are served at once (one core stays busy, as a controller's
-        servo processor is). Otherwise sleep: the event loop's timers resolve to 1 ms (epoll),
-        so cycles come in bunches, and every wake-up from sleep costs its own latency (about
-        60 us on our VM)."""
+        servo processor is). Otherwise sleep until the cycle is due; that needs an event loop with
+        fine timers (``pmac-sim`` runs on select(), whose timeout is in microseconds; with
+        epoll's milliseconds the cycles come in bunches), and every wake-up costs its own
+        latency (about 60 us on our VM)."""
         period = self.core.servo_period_s
         start = time.perf_counter()
         while True:
