@@ -28,6 +28,7 @@ log = logging.getLogger("wdpr.pmac")
 DEFAULT_PORT = 1025
 FLUSH_REPLY = b"\x40"
 RECEIVE_BYTES = 4096
+SLOW = "slow reply"  # a hold on reading while FAULT SLOW delays a reply
 
 
 class PmacServer:
@@ -142,6 +143,7 @@ class _Receiving(asyncio.BufferedProtocol):
     def connection_made(self, transport: asyncio.Transport) -> None:
         self.transport = transport
         self._buffer = memoryview(bytearray(RECEIVE_BYTES))
+        self._holds: set[str] = set()  # why reading is paused; it resumes when none is left
 
     def get_buffer(self, sizehint: int) -> memoryview:
         return self._buffer
@@ -152,12 +154,22 @@ class _Receiving(asyncio.BufferedProtocol):
     def received(self, data: bytes) -> None:
         raise NotImplementedError
 
+    def hold(self, reason: str) -> None:
+        if not self._holds:
+            self.transport.pause_reading()
+        self._holds.add(reason)
+
+    def release(self, reason: str) -> None:
+        self._holds.discard(reason)
+        if not self._holds and not self.transport.is_closing():
+            self.transport.resume_reading()
+
     # back-pressure: a client that stops reading its replies stops being read
     def pause_writing(self) -> None:
-        self.transport.pause_reading()
+        self.hold("writing")
 
     def resume_writing(self) -> None:
-        self.transport.resume_reading()
+        self.release("writing")
 
 
 class _PmacConnection(_Receiving):
@@ -168,7 +180,6 @@ class _PmacConnection(_Receiving):
         self.server = server
         self.decoder, self.session, self.pending = Decoder(), Session(), []
         self._queue: deque = deque()
-        self._waiting = False
 
     def connection_made(self, transport: asyncio.Transport) -> None:
         super().connection_made(transport)
@@ -193,25 +204,23 @@ class _PmacConnection(_Receiving):
         self._serve()
 
     def _serve(self) -> None:
-        while self._queue and not self._waiting and not self.transport.is_closing():
+        while self._queue and SLOW not in self._holds and not self.transport.is_closing():
             packet = self._queue.popleft()
             if log.isEnabledFor(logging.DEBUG):
                 log.debug("%s: %s %r", self.peer, packet.request.name, packet.text)
             reply = self.server.handle(packet, self.session, self.pending)
             delay = self.server.reply_delay_s
             if delay:
-                self._waiting = True
-                self.transport.pause_reading()
-                asyncio.get_running_loop().call_later(delay, self._release, reply)
+                self.hold(SLOW)
+                asyncio.get_running_loop().call_later(delay, self._reply_late, reply)
                 return
             self.transport.write(reply)
 
-    def _release(self, reply: bytes) -> None:
-        self._waiting = False
+    def _reply_late(self, reply: bytes) -> None:
         if self.transport.is_closing():
             return
         self.transport.write(reply)
-        self.transport.resume_reading()
+        self.release(SLOW)
         self._serve()
 
 
