@@ -97,8 +97,10 @@ class LogProcess:
         the cores it shares with the master a waking master preempts it at once. (Not for other
         runs: an idle-policy writer woken on the master's core waits there for the master
         instead of moving to the free core; the log then cost 2.2 times the core, not 1.7.)"""
+        if not cpus:
+            return
         allowed = os.sched_getaffinity(self._process.pid) - set(cpus)
-        if not cpus or not allowed:
+        if not allowed:
             return
         os.sched_setaffinity(self._process.pid, allowed)
         try:
