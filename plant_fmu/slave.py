@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -39,7 +38,6 @@ class WDPRPlant(ArraySlave):
     def initialize(self) -> None:
         self.plant, self.tau_hold = self._build()
         self._slack = np.zeros(N_WIRES, dtype=bool)
-        self._any_slack = False
         self.view("tau_hold")[:] = self.tau_hold
         self._bind()
         self._publish()
@@ -96,11 +94,10 @@ class WDPRPlant(ArraySlave):
 
     def _publish_slack(self, count: int) -> None:
         store, i = self._n_slack
-        store[i] = count
-        if not count and not self._any_slack:
+        before, store[i] = store[i], count
+        if not count and not before:
             return  # the usual case: every wire taut, as before
         slack = self.plant.slack_mask()
-        self._any_slack = bool(count)
         if count and (slack > self._slack).any():  # a wire that was taut went slack (or negative)
             kind = "negative tension (rigid wires push)" if self.plant.rigid else "slack"
             wires = (np.flatnonzero(slack > self._slack) + 1).tolist()
@@ -130,4 +127,3 @@ class WDPRPlant(ArraySlave):
         self.plant.set_state(arrays["plant"])
         self.tau_hold = arrays["tau_hold"]
         self._slack = arrays["slack"].astype(bool)
-        self._any_slack = bool(self._slack.any())
