@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
                    help="side channel port: ADVANCE in lock-step mode, FAULT in both (default 1026)")
     p.add_argument("--servo-clock", choices=("spin", "sleep"), default="spin",
                    help="real-time mode: between servo cycles, spin (poll without blocking; cycles on time, one "
-                        "core busy; default) or sleep (cycles bunched to the event loop's 1 ms timer)")
+                        "core busy; default) or sleep (until each cycle is due; every request then waits for a wake-up)")
     p.add_argument("--geometry", default="feasible", help="geometry variant of the simulated robot")
     p.add_argument("--cid", type=int, default=602413,
                    help="card identity answered to CID (default 602413, Turbo PMAC2; the IMAC-HX's own is unverified)")
