@@ -26,6 +26,7 @@ from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from hw_adapter.adapter import QUERY, free_port  # the adapter's own per-tick query
 from hw_adapter.clock import wait_until
+from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
 
 REPO = Path(__file__).resolve().parents[1]
 TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
@@ -41,6 +42,13 @@ def _start(lockstep: bool):
     pmac.setConnectionParams("127.0.0.1", port)
     assert pmac.connect() is None
     return proc, pmac, side
+
+
+def _stop(proc, pmac) -> None:
+    pmac.disconnect()
+    proc.terminate()
+    proc.wait(10)
+    proc.stdout.close()
 
 
 def main() -> None:
@@ -63,10 +71,7 @@ def main() -> None:
             pmac.sendCommand(line)
             latency.append(time.perf_counter() - a)
     pmac.sendCommand("\x0b")
-    pmac.disconnect()
-    proc.terminate()
-    proc.wait(10)
-    proc.stdout.close()
+    _stop(proc, pmac)
     lat = np.array(latency) * 1e6
     print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({n} ticks):")
     missed = starts > tick
@@ -88,15 +93,12 @@ def main() -> None:
         f.readline()
         pmac.sendCommand(QUERY)
     wall = time.perf_counter() - start
-    simulated = ticks * 2 * 3713707 / 8_388_608e3
+    simulated = ticks * 2 * GLOBAL_VARIABLE_DEFAULTS[10] / I10_UNITS_PER_MS * 1e-3  # the default servo period
     print(f"lock-step mode: {ticks} ticks of 2 servo cycles, {simulated:.2f} s simulated in {wall:.2f} s: "
           f"real-time factor {simulated / wall:.2f}")
     f.close()
     s.close()
-    pmac.disconnect()
-    proc.terminate()
-    proc.wait(10)
-    proc.stdout.close()
+    _stop(proc, pmac)
 
 
 if __name__ == "__main__":

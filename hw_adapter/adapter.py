@@ -49,7 +49,7 @@ from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
 from .clock import wait_until
-from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV
+from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
 
 REPO = Path(__file__).resolve().parents[1]
 N = 8
@@ -131,7 +131,7 @@ class PmacAdapter:
         self._side = socket.create_connection(("127.0.0.1", side), timeout=5.0)
         self._side_file = self._side.makefile("rwb")
         ivars = self._ask("i10 i169")
-        self.servo_period_s = float(ivars[0]) / 8_388_608 * 1e-3
+        self.servo_period_s = float(ivars[0]) / I10_UNITS_PER_MS * 1e-3
         self.dac_limit = float(ivars[1])
         self._theta_home = None
         self._last_counts = None
