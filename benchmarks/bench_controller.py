@@ -3,7 +3,8 @@
     python benchmarks/bench_controller.py [--repeats 7] [--steps 2000]
 
 The FMU figure includes setting its 30 inputs and reading its 28 Real outputs through FMPy
-with preallocated ctypes arrays. Also timed: the worst case of bounded tensions, when no
+with preallocated ctypes arrays. "entry point" is the call as the FMU makes it, without numba's
+type dispatch (wdpr.jit.specialized), which costs about 3 us for the NamedTuple arguments. Also timed: the worst case of bounded tensions, when no
 feasible tensions exist and the max-margin LP runs. Targets (issue 4): in-process <= 30 us,
 FMU <= 50 us.
 """
@@ -19,6 +20,7 @@ from fmu_runtime.build_all import build_all
 from timing import open_initialized_fmu, repeat_medians_us, summary
 from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
 from wdpr.geometry import load_geometry
+from wdpr.jit import specialized
 from wdpr.model import build_model
 from wdpr.params import load_physical_params
 from wdpr.trajectories import paper_6dof
@@ -41,17 +43,20 @@ def main() -> None:
     for handling in ("pseudo_inverse", "bounded"):
         gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
                            handling, 5.0, 500.0)
-        def step():
-            xi[:] = 0.0  # fixed inputs would otherwise make the weights grow without bound
-            control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e)
+        direct = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e)
+        for how, fn in (("", control_step), (" (entry point)", direct)):
+            def step():
+                xi[:] = 0.0  # fixed inputs would otherwise make the weights grow without bound
+                fn(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e)
 
-        print(summary(f"in-process control step, {handling}", repeat_medians_us(step, args.repeats, args.steps), width=40))
+            print(summary(f"in-process control step, {handling}{how}", repeat_medians_us(step, args.repeats, args.steps),
+                          width=52))
 
     gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
                        "bounded", 200.0, 201.0)
     m = repeat_medians_us(lambda: control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e),
                           args.repeats, args.steps)
-    print(summary("in-process, bounded, infeasible", m, width=40))
+    print(summary("in-process, bounded, infeasible", m, width=52))
 
     path = next(p for p in build_all(REPO / "dist") if p.stem == "RBFAdaptivePD")
     # gamma = 0: the same work per step, but fixed inputs cannot grow the weights
@@ -71,7 +76,7 @@ def main() -> None:
         dll.fmi2GetReal(c, out_vr, len(outs), out_val)
         clock["t"] += STEP_S
 
-    print(summary("FMU doStep + I/O (bounded, raw ctypes)", repeat_medians_us(fmu_step, args.repeats, args.steps), width=40))
+    print(summary("FMU doStep + I/O (bounded, raw ctypes)", repeat_medians_us(fmu_step, args.repeats, args.steps), width=52))
     fmu.terminate()
     fmu.freeInstance()
 

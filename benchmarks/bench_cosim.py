@@ -5,13 +5,16 @@ against the same physics stepped directly through the core.
 
 For each scenario: "co-simulation" is `orchestrator.run.run_scenario` (FMUs through FMPy, MCAP
 logging of every step by the log writer process beside the master, the wait for it to finish
-included); "no log" the same master loop without the logger; "direct core" is
-`wdpr.closed_loop.run_closed_loop` with the same plant, controller and disturbance in one Python
-loop; "log writer alone" is the writer process's code fed rows from memory (is the log or the
-master the slower side?). Start-up = instantiating and initialising the FMUs with their compiled
-kernels cached (warm), and with the log also the writer's start, which overlaps it. paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so it is
-timed here with the disturbance at 0.1 (the cost of a step does not depend on it).
-The three are run in turn within each repeat, and the ratio is the median of the repeats' ratios:
+included); "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is
+logged (the writer, at 5 us a message in the mcap library and 7 messages a row, cannot keep up
+with every step of a 0.5 or 0.2 ms loop); "no log" the same master loop without the logger;
+"direct core" is `wdpr.closed_loop.run_closed_loop` with the same plant, controller and
+disturbance in one Python loop; "log writer alone" is the writer process's code fed rows from
+memory (is the log or the master the slower side?). Start-up = instantiating and initialising the
+FMUs with their compiled kernels cached (warm), and with the log also the writer's start, which
+overlaps it. paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so
+it is timed here with the disturbance at 0.1 (the cost of a step does not depend on it).
+The four are run in turn within each repeat, and the ratio is the median of the repeats' ratios:
 the machine's noise changes over minutes, and a ratio of runs minutes apart measures that too.
 Targets (issue 5): >= 30x real time, ratio <= 2, warm start-up <= 3 s.
 """
@@ -47,11 +50,11 @@ SCENARIOS = {"paper-6dof": dict(geometry="table1", rigid=True, handling="pseudo_
 DISTURBANCE_SCALE = 0.1
 
 
-def scenario_for(name: str, seconds: float):
+def scenario_for(name: str, seconds: float, log_every: int = 1):
     s = load_scenario(name)
     spec = s.components["disturbance"]
     spec = dataclasses.replace(spec, options={**spec.options, "scale": DISTURBANCE_SCALE})
-    return dataclasses.replace(s, stop_time_s=seconds, components={**s.components, "disturbance": spec})
+    return dataclasses.replace(s, stop_time_s=seconds, components={**s.components, "disturbance": spec}, log_every=log_every)
 
 
 def direct_core(name: str, scenario) -> float:
@@ -107,28 +110,37 @@ def main() -> None:
     for name in SCENARIOS:
         scenario = scenario_for(name, args.seconds)
         steps = int(round(scenario.stop_time_s / scenario.step_s))
-        loop, bare, core = [], [], []
+        every_ms = max(1, int(round(1e-3 / scenario.step_s)))  # the log at 1 kHz
+        sparse = scenario_for(name, args.seconds, every_ms)
+        loop, loop_1k, bare, core = [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
             run_scenario(scenario, Path(tmp) / "warm.mcap")  # compile / load caches
             for i in range(args.repeats):  # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
                 r = run_scenario(scenario, Path(tmp) / f"r{i}.mcap")
                 loop.append((r.wall_s - r.startup_s, r.startup_s))
+                r = run_scenario(sparse, Path(tmp) / f"s{i}.mcap")
+                loop_1k.append(r.wall_s - r.startup_s)
                 bare.append(master_only(scenario))
                 core.append(direct_core(name, scenario))
         ratio_log = [l[0] / c for l, c in zip(loop, core)]
+        ratio_1k = [l / c for l, c in zip(loop_1k, core)]
         ratio_bare = [b[1] / c for b, c in zip(bare, core)]
         writer = np.median([writer_only(scenario, min(steps, 20000)) for _ in range(args.repeats)]) / min(steps, 20000)
         m_loop, m_bare, m_core = np.median([l[0] for l in loop]), np.median([b[1] for b in bare]), np.median(core)
         print(f"{name}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms ({steps} steps), medians of {args.repeats}")
         print(f"  co-simulation with MCAP log : {m_loop:7.2f} s  real-time factor {scenario.stop_time_s / m_loop:6.2f}  "
               f"{1e6 * m_loop / steps:6.1f} us/step  start-up {np.median([l[1] for l in loop]):.2f} s")
+        m_1k = np.median(loop_1k)
+        print(f"  co-simulation, log at 1 kHz : {m_1k:7.2f} s  real-time factor {scenario.stop_time_s / m_1k:6.2f}  "
+              f"{1e6 * m_1k / steps:6.1f} us/step  (log_every = {every_ms})")
         print(f"  co-simulation, no log       : {m_bare:7.2f} s  real-time factor {scenario.stop_time_s / m_bare:6.2f}  "
               f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s")
         print(f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
               f"{1e6 * m_core / steps:6.1f} us/step")
         print(f"  log writer process alone    : {1e6 * writer:6.1f} us/row (the pure-Python mcap writer, 7 messages a row)")
-        print(f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, {np.median(ratio_bare):.2f} without "
-              f"(median of the repeats' ratios; with log {min(ratio_log):.2f} .. {max(ratio_log):.2f})")
+        print(f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, {np.median(ratio_1k):.2f} with the log at "
+              f"1 kHz, {np.median(ratio_bare):.2f} without (medians of the repeats' ratios; with log "
+              f"{min(ratio_log):.2f} .. {max(ratio_log):.2f})")
         print(f"  at 1 kHz ({1e-3 / scenario.step_s:g} times this step) the real-time factors would be {1e-3 / scenario.step_s:g} "
               f"times higher at the same cost per step; eq. (33)'s gains are unstable above a 0.952 ms step")
 

@@ -3,8 +3,6 @@ wdpr.controller.control_step."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -12,6 +10,7 @@ from fmu_runtime.errors import FmiCallError
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
 from wdpr.controller import MODES, N_NODES, TENSION_HANDLING, control_step, make_gains
+from wdpr.jit import specialized
 from wdpr.model import build_model
 
 from .variables import VARIABLES
@@ -50,6 +49,7 @@ class RBFAdaptivePD(ArraySlave):
         self._scalar_outputs = [(real if self._dense[self.position[n]][0] == VarType.real else boolean,
                                  self._dense[self.position[n]][1])
                                 for n in ("weight_norm", "tension_margin_N", "tensions_feasible", "saturated")]
+        self._control = specialized(control_step, *self._inputs, self.xi, self.gains, self.model, 1e-3, *self._results)
 
     def _build(self):
         problems = []
@@ -76,12 +76,12 @@ class RBFAdaptivePD(ArraySlave):
         return gains, build_model(geometry, params)
 
     def step(self, t: float, h: float) -> None:
-        saturated, feasible, margin = control_step(*self._inputs, self.xi, self.gains, self.model, h, *self._results)
-        if not math.isfinite(self._tau.sum()):  # a sum is NaN or inf when any entry is
+        saturated, feasible, margin, weight_norm, finite = self._control(*self._inputs, self.xi, self.gains, self.model,
+                                                                         h, *self._results)
+        if not finite:
             raise FmiCallError(f"fmi2DoStep: the control law gave non-finite torques at t = {t:.6f} s "
                                f"(pose error {self.view('e').tolist()})")
-        flat = self.xi.ravel()
-        for (store, i), value in zip(self._scalar_outputs, (math.sqrt(flat @ flat), margin, feasible, saturated)):
+        for (store, i), value in zip(self._scalar_outputs, (weight_norm, margin, feasible, saturated)):
             store[i] = value
         if saturated and not self._saturations:
             self.warn(f"t = {t:.6f} s: torque limit {self.value('torque_limit_N_m')} N.m reached "

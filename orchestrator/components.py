@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from wdpr.disturbance import PAPER_COEFFICIENTS, paper_disturbance
+from wdpr.disturbance import PAPER_COEFFICIENTS, disturbance_into
 from wdpr.errors import WdprError
+from wdpr.jit import specialized
 from wdpr.params import load_physical_params
 from wdpr.trajectories import trajectory_by_name
 
@@ -59,8 +60,7 @@ class TrajectoryBlock(Block):
             raise ScenarioError([f"components.{name}: {exc}"]) from exc
 
     def advance(self, t: float, h: float) -> None:
-        X, dX, ddX = self.trajectory.evaluate(t)
-        self.out_values[:6], self.out_values[6:12], self.out_values[12:] = X, dX, ddX
+        self.trajectory.sample_into(t, self.out_values)
 
 
 class DisturbanceBlock(Block):
@@ -78,8 +78,10 @@ class DisturbanceBlock(Block):
         self.scale = float(options.get("scale", 1.0))  # 1: eq. (34) literally, in N and N.m
         if len(self.coefficients) != 3:
             raise ScenarioError([f"components.{name}.coefficients = {self.coefficients} must be 3 numbers (eq. 34)"])
+        v = self.in_values
+        weight_N = self.mass_kg * self.gravity if self.include_weight else 0.0
+        self._args = (v[:6], v[6:12], v[12:18], v[18:24], *self.coefficients, weight_N, self.scale, self.out_values)
+        self._evaluate = specialized(disturbance_into, *self._args)
 
     def advance(self, t: float, h: float) -> None:
-        v = self.in_values
-        self.out_values[:] = self.scale * paper_disturbance(v[12:18] - v[:6], v[18:24] - v[6:12], self.mass_kg,
-                                                            self.gravity, self.coefficients, self.include_weight)
+        self._evaluate(*self._args)

@@ -37,7 +37,7 @@ class WDPRPlant(ArraySlave):
 
     def initialize(self) -> None:
         self.plant, self.tau_hold = self._build()
-        self._slack = np.zeros(N_WIRES, dtype=bool)
+        self._slack_bits = 0
         self.view("tau_hold")[:] = self.tau_hold
         self._bind()
         self._publish()
@@ -78,31 +78,26 @@ class WDPRPlant(ArraySlave):
         return plant, eq.tau0_N_m
 
     def step(self, t: float, h: float) -> None:
-        try:
-            count = self.plant.step_and_write(h, self._tau, self._w_ext, self._out)
-        except np.linalg.LinAlgError:  # the rigid model's mass matrix went non-finite within the step
-            self.plant.y[:] = np.nan
-            count = -1
-        if count < 0:
+        bits = self.plant.step_and_write(h, self._tau, self._w_ext, self._out)
+        if bits < 0:
             raise FmiCallError(f"fmi2DoStep: the plant diverged: its state became non-finite between t = {t:.6f} s "
                                f"and {t + h:.6f} s (inputs tau = {np.round(self._tau, 4).tolist()} N.m)")
-        self._publish_slack(count)
+        self._publish_slack(bits)
 
     def _publish(self) -> None:
         self.plant.write_outputs(self._out)
-        self._publish_slack(self.plant.n_slack_or_negative())
+        self._publish_slack(self.plant.slack_bits())
 
-    def _publish_slack(self, count: int) -> None:
+    def _publish_slack(self, bits: int) -> None:
+        """n_slack, and a warning when a wire that was taut went slack (or, rigid, pushes)."""
         store, i = self._n_slack
-        before, store[i] = store[i], count
-        if not count and not before:
-            return  # the usual case: every wire taut, as before
-        slack = self.plant.slack_mask()
-        if count and (slack > self._slack).any():  # a wire that was taut went slack (or negative)
+        store[i] = bits.bit_count()
+        new = bits & ~self._slack_bits
+        if new:
             kind = "negative tension (rigid wires push)" if self.plant.rigid else "slack"
-            wires = (np.flatnonzero(slack > self._slack) + 1).tolist()
+            wires = [w + 1 for w in range(N_WIRES) if new >> w & 1]
             self.warn(f"t = {self.plant.time_s:.6f} s: wire(s) {wires} {kind}")
-        self._slack = slack
+        self._slack_bits = bits
 
     @property
     def _outputs(self) -> np.ndarray:
@@ -116,7 +111,8 @@ class WDPRPlant(ArraySlave):
     def model_state(self) -> dict[str, np.ndarray]:
         if not hasattr(self, "plant"):
             return {}
-        return {"plant": self.plant.get_state(), "slack": self._slack.astype(float), "tau_hold": self.tau_hold}
+        slack = np.array([self._slack_bits >> w & 1 for w in range(N_WIRES)], dtype=float)
+        return {"plant": self.plant.get_state(), "slack": slack, "tau_hold": self.tau_hold}
 
     def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
         if "plant" not in arrays:
@@ -126,4 +122,4 @@ class WDPRPlant(ArraySlave):
         self._bind()
         self.plant.set_state(arrays["plant"])
         self.tau_hold = arrays["tau_hold"]
-        self._slack = arrays["slack"].astype(bool)
+        self._slack_bits = sum(1 << w for w in range(N_WIRES) if arrays["slack"][w])

@@ -30,10 +30,7 @@ def final_error(model, params, rigid, scale, step_s, kv=0.0):
     plant.y[0] += 2e-3
     gains = make_gains(PAPER_KP * scale**2, PAPER_KD * scale, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 100.0,
                        "pd", "bounded", 5.0, 500.0, motor_damping_N_m_s_per_rad=kv)
-    try:
-        log = run_closed_loop(plant, gains, model, HOLD, step_s, 2.0)
-    except np.linalg.LinAlgError:
-        return np.inf
+    log = run_closed_loop(plant, gains, model, HOLD, step_s, 2.0)  # a state that blew up is NaN
     err = float(np.max(np.abs(log.X[-1] - NOMINAL_POSE)))
     return err if np.isfinite(err) else np.inf
 

@@ -14,6 +14,7 @@ from typing import Callable
 import numpy as np
 
 from .controller import ControllerGains, control_step
+from .jit import specialized
 from .model import PlantModel
 from .plant import Plant
 from .trajectories import SineTrajectory
@@ -41,15 +42,19 @@ def run_closed_loop(plant: Plant, gains: ControllerGains, nominal: PlantModel, t
     log = ClosedLoopLog(np.arange(n) * dt_s, np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, m)),
                         np.zeros((n, m)), np.zeros((n, 6)), np.zeros(n), np.zeros(n, dtype=bool))
     w_ext = np.zeros(6)
+    reference = np.zeros(18)
+    Xd, dXd, ddXd = reference[:6], reference[6:12], reference[12:]
+    control = specialized(control_step, Xd, dXd, ddXd, plant.pose, plant.pose_rate(), plant.motor_speeds_rad_per_s(), xi,
+                          gains, nominal, dt_s, tau, T_cmd, z_hat, e)
     for k in range(n):
         t = k * dt_s
-        Xd, dXd, ddXd = trajectory.evaluate(t)
+        trajectory.sample_into(t, reference)
         X, dX = plant.pose, plant.pose_rate()
-        saturated, _, _ = control_step(Xd, dXd, ddXd, X, dX, plant.motor_speeds_rad_per_s(), xi, gains, nominal, dt_s,
-                                       tau, T_cmd, z_hat, e)
+        saturated, _, _, weight_norm, _ = control(Xd, dXd, ddXd, X, dX, plant.motor_speeds_rad_per_s(), xi, gains, nominal,
+                                                  dt_s, tau, T_cmd, z_hat, e)
         if disturbance is not None:
             w_ext = disturbance(X - Xd, dX - dXd)
         plant.step(dt_s, tau, w_ext)
         log.X[k], log.Xd[k], log.tau[k], log.T[k] = X, Xd, tau, plant.tension_N
-        log.z_hat[k], log.weight_norm[k], log.saturated[k] = z_hat, np.linalg.norm(xi), saturated
+        log.z_hat[k], log.weight_norm[k], log.saturated[k] = z_hat, weight_norm, saturated
     return log

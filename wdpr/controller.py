@@ -63,6 +63,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from .jit import kernel
 from .kinematics import structure_matrix
 from .nominal import nominal_model_and_jacobians
+from .spd_solve import spd_solve_in_place
 from .tension import bounded_tensions
 
 MODES = ("rbf_pd", "pd", "computed_torque")
@@ -154,16 +155,23 @@ def rbf_activation(x: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np
 
 
 @kernel
-def adapt_weights(xi, theta, x, PK2, G, sigma, x_scale, dt) -> None:
-    """xi += dt * (Theta x^T P K2 G - sigma |x / x_scale| xi), in place."""
-    gG = (x @ PK2) @ G  # (6,)
+def adapt_weights(xi, theta, x, P, G, sigma, x_scale, dt) -> None:
+    """xi += dt * (Theta x^T P K2 G - sigma |x / x_scale| xi), in place; P K2 = P[:, 6:]."""
+    n = xi.shape[1]
+    xPK2 = np.zeros(n)
+    for c in range(n):
+        for i in range(x.shape[0]):
+            xPK2[c] += x[i] * P[i, n + c]
     nx = 0.0
     for i in range(x.shape[0]):
         nx += (x[i] / x_scale[i]) ** 2
     leak = sigma * math.sqrt(nx)
-    for j in range(xi.shape[0]):
-        for k in range(xi.shape[1]):
-            xi[j, k] += dt * (theta[j] * gG[k] - leak * xi[j, k])
+    for k in range(n):
+        gG = 0.0
+        for c in range(n):
+            gG += xPK2[c] * G[c, k]
+        for j in range(xi.shape[0]):
+            xi[j, k] += dt * (theta[j] * gG - leak * xi[j, k])
 
 
 @kernel
@@ -172,7 +180,9 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
 
     ``dtheta`` (m,): measured motor speeds, used only by the motor-speed damping.
 
-    Returns (saturated, tension_feasible, tension_margin_N).
+    Returns (saturated, tension_feasible, tension_margin_N, weight_norm, torques_finite):
+    weight_norm is |Xi|_F after the step; torques_finite is False when any torque is NaN or
+    infinite (a state or a Jacobian that is no longer usable), which clipping cannot catch.
     """
     mu = model.mu_m_per_rad
     M0 = model.motor_inertia_kg_m2
@@ -184,15 +194,37 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
         x[6 + i] = dX[i] - dXd[i]
     theta = rbf_activation(x, gains.centres, gains.widths)
     A, B, C, D_g, J, Jd = nominal_model_and_jacobians(X, dX, model)
-    a_hat = xi.T @ theta if gains.learn else np.zeros(6)
-    z_hat[:] = A @ a_hat
-    accel = ddXd - gains.kd * x[6:] - gains.kp * x[:6]
-    u = A @ accel + B @ dX + C - z_hat
-    if gains.compensate_gravity:
-        u -= D_g
-    tau[:] = J @ np.linalg.solve(J.T @ J, u)  # (J^T)^+ u: J has full column rank
-    Ldd = J @ accel + Jd @ dX
-    Ld = J @ dX
+    n = J.shape[1]
+    accel = np.empty(n)
+    a_hat = np.zeros(n)
+    u = np.empty(n)
+    for k in range(n):
+        if gains.learn:
+            for j in range(theta.shape[0]):
+                a_hat[k] += xi[j, k] * theta[j]
+        accel[k] = ddXd[k] - gains.kd[k] * x[6 + k] - gains.kp[k] * x[k]
+    for k in range(n):
+        z, uk = 0.0, C[k]
+        for c in range(n):
+            z += A[k, c] * a_hat[c]
+            uk += A[k, c] * accel[c] + B[k, c] * dX[c]
+        z_hat[k] = z
+        u[k] = uk - z - D_g[k] if gains.compensate_gravity else uk - z
+    JtJ = np.zeros((n, n))
+    for i in range(J.shape[0]):
+        for a in range(n):
+            for b in range(a + 1):
+                JtJ[a, b] += J[i, a] * J[i, b]
+    spd_solve_in_place(JtJ, u)  # (J^T)^+ u = J (J^T J)^-1 u: J has full column rank
+    Ldd = np.empty(J.shape[0])
+    Ld = np.empty(J.shape[0])
+    for i in range(J.shape[0]):
+        t, dd, d = 0.0, 0.0, 0.0
+        for c in range(n):
+            t += J[i, c] * u[c]
+            dd += J[i, c] * accel[c] + Jd[i, c] * dX[c]
+            d += J[i, c] * dX[c]
+        tau[i], Ldd[i], Ld[i] = t, dd, d
     for i in range(tau.shape[0]):
         T_cmd[i] = (tau[i] + M0[i] / mu * Ldd[i] + D0[i] / mu * Ld[i]) / mu
     feasible, margin = True, np.nan
@@ -203,17 +235,25 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
         for i in range(tau.shape[0]):
             tau[i] = mu * T_cmd[i] - M0[i] / mu * Ldd[i] - D0[i] / mu * Ld[i]
     if gains.motor_damping_N_m_s_per_rad > 0.0:
-        dtheta_ref = -(J @ dXd) / mu
         for i in range(tau.shape[0]):
-            tau[i] -= gains.motor_damping_N_m_s_per_rad * (dtheta[i] - dtheta_ref[i])
-    saturated = False
+            dtheta_ref = 0.0
+            for c in range(n):
+                dtheta_ref -= J[i, c] * dXd[c] / mu
+            tau[i] -= gains.motor_damping_N_m_s_per_rad * (dtheta[i] - dtheta_ref)
+    saturated, finite = False, True
     for i in range(tau.shape[0]):
-        if abs(tau[i]) > gains.torque_limit_N_m:
+        if not math.isfinite(tau[i]):
+            finite = False
+        elif abs(tau[i]) > gains.torque_limit_N_m:
             tau[i] = math.copysign(gains.torque_limit_N_m, tau[i])
             saturated = True
     if gains.learn:
-        adapt_weights(xi, theta, x, np.ascontiguousarray(gains.P[:, 6:]), gains.G, gains.sigma, gains.x_scale, dt)
-    return saturated, feasible, margin
+        adapt_weights(xi, theta, x, gains.P, gains.G, gains.sigma, gains.x_scale, dt)
+    norm2 = 0.0
+    for j in range(xi.shape[0]):
+        for k in range(xi.shape[1]):
+            norm2 += xi[j, k] * xi[j, k]
+    return saturated, feasible, margin, math.sqrt(norm2), finite
 
 
 def sampled_spectral_radius(kp: float, kd: float, h: float) -> float:

@@ -12,7 +12,11 @@ plant already has real gravity along -z, so it is left out unless ``include_weig
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from .jit import kernel
 
 PAPER_COEFFICIENTS = (1.0, 2.0, 3.0)
 
@@ -26,8 +30,23 @@ def paper_disturbance(
     include_weight: bool = False,
 ) -> np.ndarray:
     """delta (6,) for pose error e (6,) and its rate de (6,)."""
-    d1, d2, d3 = coefficients
-    delta = np.full(6, d1 + d2 * float(np.linalg.norm(e)) + d3 * float(np.linalg.norm(de)))
-    if include_weight:
-        delta[2] += mass_kg * gravity_m_per_s2
+    delta = np.empty(6)
+    d1, d2, d3 = (float(c) for c in coefficients)
+    weight_N = mass_kg * gravity_m_per_s2 if include_weight else 0.0
+    disturbance_into(np.zeros(6), np.zeros(6), np.asarray(e, dtype=np.float64), np.asarray(de, dtype=np.float64),
+                     d1, d2, d3, weight_N, 1.0, delta)
     return delta
+
+
+@kernel
+def disturbance_into(Xd, dXd, X, dX, d1, d2, d3, weight_N, scale, out) -> None:
+    """out (6,) = scale * delta for e = X - Xd, e' = X' - Xd' (eq. 34-35); weight_N is added to
+    the third axis (the + m g of eq. 35; 0 when the plant has its own gravity)."""
+    ne, nde = 0.0, 0.0
+    for k in range(X.shape[0]):
+        ne += (X[k] - Xd[k]) ** 2
+        nde += (dX[k] - dXd[k]) ** 2
+    level = d1 + d2 * math.sqrt(ne) + d3 * math.sqrt(nde)
+    for k in range(out.shape[0]):
+        out[k] = scale * level
+    out[2] += scale * weight_N

@@ -32,12 +32,14 @@ with w_g = [0, 0, -m g, 0, 0, 0]: see wdpr.nominal.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .attitude import omega_to_rate, rotation_matrix
-from .jit import kernel
-from .kinematics import twist_jacobian
-from .platform import bias_wrench, spatial_inertia
+from .attitude import omega_to_rate, rotation_into
+from .jit import inline_kernel, kernel
+from .platform import gyroscopic_moment, platform_inertia_into
+from .spd_solve import spd_solve_in_place
 
 
 @kernel
@@ -45,43 +47,83 @@ def wire_acceleration_bias(r, u, L, nu) -> np.ndarray:
     """beta (m,): the part of L'' that does not depend on the twist rate nu'."""
     m = r.shape[0]
     beta = np.empty(m)
-    v = nu[:3]
-    w = nu[3:]
     for i in range(m):
-        dl = -(v + np.cross(w, r[i]))
-        ul = np.dot(u[i], dl)
-        beta[i] = (np.dot(dl, dl) - ul * ul) / L[i] - np.dot(u[i], np.cross(w, np.cross(w, r[i])))
+        beta[i] = _wire_bias(r[i, 0], r[i, 1], r[i, 2], u[i, 0], u[i, 1], u[i, 2], L[i], nu)[0]
     return beta
+
+
+@inline_kernel
+def _wire_bias(rx, ry, rz, ux, uy, uz, L, nu):
+    """(beta_i, L_i') of one wire: l' = -(v + omega x r), L' = u . l',
+    beta = (|l'|^2 - (u . l')^2) / L - u . (omega x (omega x r))."""
+    wx, wy, wz = nu[3], nu[4], nu[5]
+    cx = wy * rz - wz * ry  # omega x r
+    cy = wz * rx - wx * rz
+    cz = wx * ry - wy * rx
+    dlx, dly, dlz = -(nu[0] + cx), -(nu[1] + cy), -(nu[2] + cz)
+    ul = ux * dlx + uy * dly + uz * dlz
+    ccx = wy * cz - wz * cy  # omega x (omega x r)
+    ccy = wz * cx - wx * cz
+    ccz = wx * cy - wy * cx
+    beta = (dlx * dlx + dly * dly + dlz * dlz - ul * ul) / L - (ux * ccx + uy * ccy + uz * ccz)
+    return beta, ul
 
 
 @kernel
 def rigid_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
-    """Write y' (12,) into ``dy`` and the algebraic tensions (a) into ``T`` (m,); f, R unused."""
+    """Write y' (12,) into ``dy`` and the algebraic tensions (a) into ``T`` (m,).
+
+    ``f`` (6,) and ``R`` (3, 3) are scratch buffers. (b) is assembled wire by wire and solved by
+    Cholesky (its matrix is positive definite); a state that is no longer finite gives NaN.
+    """
     B = model.frame_points_m
     P = model.platform_points_m
     m = B.shape[0]
     mu = model.mu_m_per_rad
     M0 = model.motor_inertia_kg_m2
     D0 = model.motor_damping_N_m_s_per_rad
-    R = rotation_matrix(y[3], y[4], y[5])
-    r = (R @ P.T).T.copy()
-    u = np.empty((m, 3))
-    L = np.empty(m)
-    for i in range(m):
-        l = B[i] - y[:3] - r[i]
-        L[i] = np.sqrt(np.dot(l, l))
-        u[i] = l / L[i]
+    rotation_into(y[3], y[4], y[5], R)
     nu = y[6:12]
-    Jt = twist_jacobian(r, u)
-    beta = wire_acceleration_bias(r, u, L, nu)
-    dL = Jt @ nu
-    M_eff = spatial_inertia(R, model) + Jt.T @ ((M0 / mu**2)[:, None] * Jt)
-    load = tau / mu + (M0 / mu**2) * beta + (D0 / mu**2) * dL
-    rhs = -(Jt.T @ load) - bias_wrench(R, y[9:12], model) + w_ext
-    dnu = np.linalg.solve(M_eff, rhs)
-    ddL = Jt @ dnu + beta
+    Jt = np.empty((m, 6))
+    beta = np.empty(m)
+    dL = np.empty(m)
+    M = np.zeros((6, 6))
+    platform_inertia_into(R, model, M)
+    bias = gyroscopic_moment(R, nu[3:], model)
+    f[0] = w_ext[0]
+    f[1] = w_ext[1]
+    f[2] = w_ext[2] - model.mass_kg * model.gravity_m_per_s2
+    f[3] = w_ext[3] - bias[0]
+    f[4] = w_ext[4] - bias[1]
+    f[5] = w_ext[5] - bias[2]
     for i in range(m):
-        T[i] = (tau[i] + (M0[i] / mu) * ddL[i] + (D0[i] / mu) * dL[i]) / mu
+        rx = R[0, 0] * P[i, 0] + R[0, 1] * P[i, 1] + R[0, 2] * P[i, 2]
+        ry = R[1, 0] * P[i, 0] + R[1, 1] * P[i, 1] + R[1, 2] * P[i, 2]
+        rz = R[2, 0] * P[i, 0] + R[2, 1] * P[i, 1] + R[2, 2] * P[i, 2]
+        lx = B[i, 0] - y[0] - rx
+        ly = B[i, 1] - y[1] - ry
+        lz = B[i, 2] - y[2] - rz
+        Li = math.sqrt(lx * lx + ly * ly + lz * lz)
+        ux, uy, uz = lx / Li, ly / Li, lz / Li
+        Jt[i, 0] = -ux
+        Jt[i, 1] = -uy
+        Jt[i, 2] = -uz
+        Jt[i, 3] = -(ry * uz - rz * uy)
+        Jt[i, 4] = -(rz * ux - rx * uz)
+        Jt[i, 5] = -(rx * uy - ry * ux)
+        beta[i], dL[i] = _wire_bias(rx, ry, rz, ux, uy, uz, Li, nu)
+        m0 = M0[i] / mu**2
+        load = tau[i] / mu + m0 * beta[i] + (D0[i] / mu**2) * dL[i]
+        for a in range(6):
+            f[a] -= Jt[i, a] * load
+            for b in range(a + 1):
+                M[a, b] += m0 * Jt[i, a] * Jt[i, b]
+    spd_solve_in_place(M, f)  # f <- nu'
+    for i in range(m):
+        ddL = beta[i]
+        for a in range(6):
+            ddL += Jt[i, a] * f[a]
+        T[i] = (tau[i] + (M0[i] / mu) * ddL + (D0[i] / mu) * dL[i]) / mu
     dy[0:3] = nu[:3]
     omega_to_rate(y[4], y[5], y[9:12], dy[3:6])
-    dy[6:12] = dnu
+    dy[6:12] = f

@@ -22,6 +22,8 @@ u_i' = (l_i' - u_i (u_i . l_i')) / L_i with l_i' = -(v + omega x r_i), r_i' = om
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .attitude import pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
@@ -88,21 +90,46 @@ def pose_jacobian(B: np.ndarray, P: np.ndarray, pose: np.ndarray) -> np.ndarray:
 @kernel
 def pose_jacobian_dot(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.ndarray) -> np.ndarray:
     """J' (m, 6) = d/dt (J_tw G) along the motion (pose, dpose)."""
-    r, u, L = wire_vectors(B, P, pose)
-    H = rate_to_omega(pose[4], pose[5])
-    omega = H @ dpose[3:]
-    Gd = np.zeros((6, 6))
-    Gd[3:, 3:] = rate_to_omega_dot(pose[4], pose[5], dpose[4], dpose[5])
     m = B.shape[0]
-    Jt_dot = np.empty((m, 6))
-    for i in range(m):
-        ri = r[i]
-        ui = u[i]
-        wxr = np.cross(omega, ri)
-        dl = -(dpose[:3] + wxr)
-        du = (dl - ui * np.dot(ui, dl)) / L[i]
-        dr_x_u = np.cross(wxr, ui) + np.cross(ri, du)
-        Jt_dot[i, :3] = -du
-        Jt_dot[i, 3:] = -dr_x_u
-    Jt = twist_jacobian(r, u)
-    return Jt_dot @ pose_rate_map(pose) + Jt @ Gd
+    J = np.empty((m, 6))
+    Jd = np.empty((m, 6))
+    jacobians_into(B, P, pose, dpose, J, Jd)
+    return Jd
+
+
+@kernel
+def jacobians_into(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.ndarray, J: np.ndarray,
+                   Jd: np.ndarray) -> None:
+    """Write J = J_tw G and J' = J_tw' G + J_tw G' into ``J`` and ``Jd`` (m, 6), in one pass.
+
+    Row i of J_tw' is [-u_i', -(r_i' x u_i + r_i x u_i')] (module docstring); G' = blockdiag(0, H').
+    """
+    R = rotation_matrix(pose[3], pose[4], pose[5])
+    H = rate_to_omega(pose[4], pose[5])
+    Hd = rate_to_omega_dot(pose[4], pose[5], dpose[4], dpose[5])
+    wx = H[0, 0] * dpose[3] + H[0, 1] * dpose[4]
+    wy = H[1, 0] * dpose[3] + H[1, 1] * dpose[4]
+    wz = H[2, 0] * dpose[3] + dpose[5]
+    for i in range(B.shape[0]):
+        rx = R[0, 0] * P[i, 0] + R[0, 1] * P[i, 1] + R[0, 2] * P[i, 2]
+        ry = R[1, 0] * P[i, 0] + R[1, 1] * P[i, 1] + R[1, 2] * P[i, 2]
+        rz = R[2, 0] * P[i, 0] + R[2, 1] * P[i, 1] + R[2, 2] * P[i, 2]
+        lx = B[i, 0] - pose[0] - rx
+        ly = B[i, 1] - pose[1] - ry
+        lz = B[i, 2] - pose[2] - rz
+        L = math.sqrt(lx * lx + ly * ly + lz * lz)
+        ux, uy, uz = lx / L, ly / L, lz / L
+        cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # r' = omega x r
+        dlx, dly, dlz = -(dpose[0] + cx), -(dpose[1] + cy), -(dpose[2] + cz)
+        ul = ux * dlx + uy * dly + uz * dlz
+        dux, duy, duz = (dlx - ux * ul) / L, (dly - uy * ul) / L, (dlz - uz * ul) / L
+        # r x u, and (r x u)' = r' x u + r x u'
+        qx, qy, qz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+        dqx = cy * uz - cz * uy + ry * duz - rz * duy
+        dqy = cz * ux - cx * uz + rz * dux - rx * duz
+        dqz = cx * uy - cy * ux + rx * duy - ry * dux
+        J[i, 0], J[i, 1], J[i, 2] = -ux, -uy, -uz
+        Jd[i, 0], Jd[i, 1], Jd[i, 2] = -dux, -duy, -duz
+        for c in range(3):
+            J[i, 3 + c] = -(qx * H[0, c] + qy * H[1, c] + qz * H[2, c])
+            Jd[i, 3 + c] = -(dqx * H[0, c] + dqy * H[1, c] + dqz * H[2, c]) - (qx * Hd[0, c] + qy * Hd[1, c] + qz * Hd[2, c])

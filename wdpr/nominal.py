@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .attitude import pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
+from .attitude import rate_to_omega, rate_to_omega_dot, rotation_matrix
 from .jit import kernel
-from .kinematics import pose_jacobian, pose_jacobian_dot
-from .platform import spatial_inertia
+from .kinematics import jacobians_into
+from .platform import gyroscopic_moment, platform_inertia_into
 
 
 @kernel
@@ -30,26 +30,50 @@ def nominal_model(pose: np.ndarray, dpose: np.ndarray, model):
 
 @kernel
 def nominal_model_and_jacobians(pose: np.ndarray, dpose: np.ndarray, model):
-    """(A, B, C, D_g, J, J'): the nominal model and the Jacobians it was built from."""
+    """(A, B, C, D_g, J, J'): the nominal model and the Jacobians it was built from.
+
+    With G = blockdiag(I3, H) and M6 = blockdiag(m I3, I_w), I_w = R I_b R^T, the platform terms
+    are G^T M6 G = blockdiag(m I3, H^T I_w H) and G^T M6 G' = blockdiag(0, H^T I_w H'); the
+    drives add sum_i (M0_i/mu^2) J_i^T J_i and so on, wire by wire.
+    """
     B_pts = model.frame_points_m
-    P_pts = model.platform_points_m
+    m = B_pts.shape[0]
     mu = model.mu_m_per_rad
+    J = np.empty((m, 6))
+    Jd = np.empty((m, 6))
+    jacobians_into(B_pts, model.platform_points_m, pose, dpose, J, Jd)
     R = rotation_matrix(pose[3], pose[4], pose[5])
-    G = pose_rate_map(pose)
-    Gd = np.zeros((6, 6))
-    Gd[3:, 3:] = rate_to_omega_dot(pose[4], pose[5], dpose[4], dpose[5])
-    J = pose_jacobian(B_pts, P_pts, pose)
-    Jd = pose_jacobian_dot(B_pts, P_pts, pose, dpose)
-    M6 = spatial_inertia(R, model)
-    m0 = (model.motor_inertia_kg_m2 / mu**2)[:, None]
-    d0 = (model.motor_damping_N_m_s_per_rad / mu**2)[:, None]
-    GT = np.ascontiguousarray(G.T)
-    JT = np.ascontiguousarray(J.T)
-    M_X = GT @ M6 @ G + JT @ (m0 * J)
-    B_X = GT @ M6 @ Gd + JT @ (m0 * Jd) + JT @ (d0 * J)
-    omega = rate_to_omega(pose[4], pose[5]) @ dpose[3:]
-    n6 = np.zeros(6)
-    n6[3:] = np.cross(omega, np.ascontiguousarray(M6[3:, 3:]) @ omega)
-    w_g = np.zeros(6)
-    w_g[2] = -model.mass_kg * model.gravity_m_per_s2
-    return -mu * M_X, -mu * B_X, -mu * (GT @ n6), -mu * (GT @ w_g), J, Jd
+    H = rate_to_omega(pose[4], pose[5])
+    Hd = rate_to_omega_dot(pose[4], pose[5], dpose[4], dpose[5])
+    M6 = np.zeros((6, 6))
+    platform_inertia_into(R, model, M6)
+    M_X = np.zeros((6, 6))
+    B_X = np.zeros((6, 6))
+    for a in range(3):
+        M_X[a, a] = model.mass_kg
+        for b in range(3):
+            hih, hihd = 0.0, 0.0
+            for k in range(3):
+                for q in range(3):
+                    hih += H[k, a] * M6[3 + k, 3 + q] * H[q, b]
+                    hihd += H[k, a] * M6[3 + k, 3 + q] * Hd[q, b]
+            M_X[3 + a, 3 + b] = hih
+            B_X[3 + a, 3 + b] = hihd
+    for i in range(m):
+        m0 = model.motor_inertia_kg_m2[i] / mu**2
+        d0 = model.motor_damping_N_m_s_per_rad[i] / mu**2
+        for a in range(6):
+            for b in range(6):
+                M_X[a, b] += m0 * J[i, a] * J[i, b]
+                B_X[a, b] += m0 * J[i, a] * Jd[i, b] + d0 * J[i, a] * J[i, b]
+    omega = np.empty(3)
+    omega[0] = H[0, 0] * dpose[3] + H[0, 1] * dpose[4]
+    omega[1] = H[1, 0] * dpose[3] + H[1, 1] * dpose[4]
+    omega[2] = H[2, 0] * dpose[3] + dpose[5]
+    n = gyroscopic_moment(R, omega, model)
+    C = np.zeros(6)
+    for b in range(3):
+        C[3 + b] = -mu * (H[0, b] * n[0] + H[1, b] * n[1] + H[2, b] * n[2])
+    D_g = np.zeros(6)
+    D_g[2] = mu * model.mass_kg * model.gravity_m_per_s2  # -mu G^T w_g, w_g = [0, 0, -m g, 0, 0, 0]
+    return -mu * M_X, -mu * B_X, C, D_g, J, Jd

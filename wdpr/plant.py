@@ -10,7 +10,7 @@ import numpy as np
 
 from .attitude import omega_to_rate
 from .integrate import integrate_window, rhs
-from .jit import kernel
+from .jit import kernel, specialized
 from .kinematics import twist_jacobian, wire_vectors
 from .model import PlantModel
 
@@ -35,20 +35,29 @@ def plant_outputs(y, rest0, model, rigid, T, out) -> None:
 
 
 @kernel
+def slack_bits(T, rigid) -> int:
+    """Bit i set when wire i is slack (elastic: T_i <= 0) or pushes (rigid: T_i < 0)."""
+    bits = 0
+    for i in range(T.shape[0]):
+        if T[i] < 0.0 or (not rigid and T[i] == 0.0):
+            bits |= 1 << i
+    return bits
+
+
+@kernel
 def step_with_outputs(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T, out) -> int:
     """integrate_window, then plant_outputs into ``out``: one call from Python instead of two
-    (each call unpacks the model again, about 1.5 us). Returns the number of wires slack
-    (elastic: T <= 0) or pushing (rigid: T < 0), or -1 when the state is no longer finite."""
+    (each call unpacks the model again, about 1.5 us). Returns :func:`slack_bits` at the end of
+    the step, or -1 when the state or the tensions are no longer finite."""
     integrate_window(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T)
     plant_outputs(y, rest0, model, rigid, T, out)
     for j in range(y.shape[0]):
         if not np.isfinite(y[j]):
             return -1
-    n = 0
     for i in range(T.shape[0]):
-        if T[i] < 0.0 or (not rigid and T[i] == 0.0):
-            n += 1
-    return n
+        if not np.isfinite(T[i]):
+            return -1
+    return slack_bits(T, rigid)
 
 
 STATE_HEADER = 2  # [time_s, rigid flag] in front of the flat state vector
@@ -69,6 +78,11 @@ class Plant:
         self._tau = np.zeros(self.n_wires)
         self._w_ext = np.zeros(6)
         self._dy = np.zeros_like(self.y)
+        # the hot calls, bound to this plant's arrays (which it keeps for its whole life)
+        self._integrate = specialized(integrate_window, self.y, self._tau, self._w_ext, model, self.rest0_m,
+                                      self.rigid, 1e-3, self.max_substep_s, self.tension_N)
+        self._step_and_write = None
+        self._outputs: np.ndarray | None = None
         self.refresh_tensions()
 
     def refresh_tensions(self) -> None:
@@ -86,19 +100,31 @@ class Plant:
         """Advance by dt_s with torques and external wrench held constant."""
         self._tau[:] = tau_N_m
         self._w_ext[:] = w_ext
-        integrate_window(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
-                         dt_s, self.max_substep_s, self.tension_N)
+        self._integrate(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
+                        dt_s, self.max_substep_s, self.tension_N)
         self.time_s += dt_s
 
     def step_and_write(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray, outputs: np.ndarray) -> int:
         """:meth:`step`, then :meth:`write_outputs` into ``outputs``, in one kernel call. Returns
-        :meth:`n_slack_or_negative`, or -1 when the state is no longer finite."""
+        :meth:`slack_bits`, or -1 when the state is no longer finite."""
+        if outputs is not self._outputs:
+            self._bind_outputs(outputs)
         self._tau[:] = tau_N_m
         self._w_ext[:] = w_ext
-        n = step_with_outputs(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
-                              dt_s, self.max_substep_s, self.tension_N, outputs)
+        n = self._step_and_write(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
+                                 dt_s, self.max_substep_s, self.tension_N, outputs)
         self.time_s += dt_s
         return n
+
+    def _bind_outputs(self, outputs: np.ndarray) -> None:
+        size = 12 + 4 * self.n_wires
+        if not (isinstance(outputs, np.ndarray) and outputs.dtype == np.float64 and outputs.shape == (size,)
+                and outputs.flags.c_contiguous and outputs.flags.writeable):
+            raise ValueError(f"plant outputs must be a writeable contiguous float64 array of shape ({size},), "
+                             f"got {type(outputs).__name__} {getattr(outputs, 'dtype', '')} {getattr(outputs, 'shape', '')}")
+        self._step_and_write = specialized(step_with_outputs, self.y, self._tau, self._w_ext, self.model, self.rest0_m,
+                                           self.rigid, 1e-3, self.max_substep_s, self.tension_N, outputs)
+        self._outputs = outputs
 
     # outputs -------------------------------------------------------------------------------
     @property
@@ -125,12 +151,17 @@ class Plant:
             return -(twist_jacobian(r, u) @ self.y[6:12]) / self.model.mu_m_per_rad
         return self.y[12 + self.n_wires:].copy()
 
+    def slack_bits(self) -> int:
+        """Bit i set when wire i is slack (elastic: zero tension) or pushes (rigid: negative tension)."""
+        return slack_bits(self.tension_N, self.rigid)
+
     def slack_mask(self) -> np.ndarray:
-        """Elastic: wires at zero tension (slack). Rigid: wires whose tension is negative."""
-        return self.tension_N < 0.0 if self.rigid else self.tension_N <= 0.0
+        """:meth:`slack_bits` as a boolean array (m,)."""
+        bits = self.slack_bits()
+        return np.array([bool(bits >> i & 1) for i in range(self.n_wires)])
 
     def n_slack_or_negative(self) -> int:
-        return int(self.slack_mask().sum())
+        return self.slack_bits().bit_count()
 
     def write_outputs(self, out: np.ndarray) -> None:
         """All outputs in one call, in the order of :func:`plant_outputs`."""

@@ -19,9 +19,32 @@ from .jit import inline_kernel, kernel
 def spatial_inertia(R: np.ndarray, model) -> np.ndarray:
     """M6 (6, 6) at rotation R."""
     M6 = np.zeros((6, 6))
-    M6[0, 0] = M6[1, 1] = M6[2, 2] = model.mass_kg
-    M6[3:, 3:] = R @ np.diag(model.inertia_diag_kg_m2) @ R.T
+    platform_inertia_into(R, model, M6)
     return M6
+
+
+@inline_kernel
+def platform_inertia_into(R: np.ndarray, model, M6: np.ndarray) -> None:
+    """Write M6 = blockdiag(m I3, R I_b R^T) into the diagonal blocks of ``M6`` (6, 6); the
+    off-diagonal blocks are left as they are (zero in every caller)."""
+    I = model.inertia_diag_kg_m2
+    for a in range(3):
+        M6[a, a] = model.mass_kg
+        for b in range(3):
+            M6[3 + a, 3 + b] = R[a, 0] * I[0] * R[b, 0] + R[a, 1] * I[1] * R[b, 1] + R[a, 2] * I[2] * R[b, 2]
+
+
+@inline_kernel
+def gyroscopic_moment(R: np.ndarray, omega: np.ndarray, model):
+    """omega x (R I_b R^T) omega, as three floats (world axes)."""
+    I = model.inertia_diag_kg_m2
+    wb0 = R[0, 0] * omega[0] + R[1, 0] * omega[1] + R[2, 0] * omega[2]
+    wb1 = R[0, 1] * omega[0] + R[1, 1] * omega[1] + R[2, 1] * omega[2]
+    wb2 = R[0, 2] * omega[0] + R[1, 2] * omega[1] + R[2, 2] * omega[2]
+    h0 = R[0, 0] * I[0] * wb0 + R[0, 1] * I[1] * wb1 + R[0, 2] * I[2] * wb2
+    h1 = R[1, 0] * I[0] * wb0 + R[1, 1] * I[1] * wb1 + R[1, 2] * I[2] * wb2
+    h2 = R[2, 0] * I[0] * wb0 + R[2, 1] * I[1] * wb1 + R[2, 2] * I[2] * wb2
+    return omega[1] * h2 - omega[2] * h1, omega[2] * h0 - omega[0] * h2, omega[0] * h1 - omega[1] * h0
 
 
 @kernel
@@ -29,8 +52,7 @@ def bias_wrench(R: np.ndarray, omega: np.ndarray, model) -> np.ndarray:
     """b6 (6,): weight (m g along +z in this balance) and gyroscopic moment."""
     b6 = np.zeros(6)
     b6[2] = model.mass_kg * model.gravity_m_per_s2
-    Iw = R @ (model.inertia_diag_kg_m2 * (R.T @ omega))
-    b6[3:] = np.cross(omega, Iw)
+    b6[3], b6[4], b6[5] = gyroscopic_moment(R, omega, model)
     return b6
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import kernel
+from .spd_solve import cholesky_in_place, cholesky_solve_in_place
 
 REDUNDANCY = 2
 FEASIBILITY_TOLERANCE_N = 1e-9
@@ -31,28 +32,66 @@ def null_space_split(S: np.ndarray, w: np.ndarray):
 
     N comes from the projector I - S^T (S S^T)^-1 S, whose range is the null space: Gram-Schmidt
     on its largest columns. Needs S of full row rank (checked by the callers' feasibility study
-    through cond(S)); no SVD, so it is cheap enough for every control step.
+    through cond(S)); no SVD, so it is cheap enough for every control step. S S^T is factored
+    once (Cholesky) for w and the m columns of S.
     """
     k, m = S.shape
-    SSt = S @ S.T
-    Tp = S.T @ np.linalg.solve(SSt, w)
-    proj = np.eye(m) - S.T @ np.linalg.solve(SSt, S)
+    F = np.zeros((k, k))
+    for a in range(k):
+        for b in range(a + 1):
+            for i in range(m):
+                F[a, b] += S[a, i] * S[b, i]
+    cholesky_in_place(F)
+    y = w.copy()
+    cholesky_solve_in_place(F, y)
+    X = np.empty((m, k))  # row j: (S S^T)^-1 S[:, j]
+    for j in range(m):
+        for a in range(k):
+            X[j, a] = S[a, j]
+        cholesky_solve_in_place(F, X[j])
+    Tp = np.empty(m)
+    proj = np.empty((m, m))
+    for i in range(m):
+        t = 0.0
+        for a in range(k):
+            t += S[a, i] * y[a]
+        Tp[i] = t
+        for j in range(m):
+            p = 1.0 if i == j else 0.0
+            for a in range(k):
+                p -= S[a, i] * X[j, a]
+            proj[i, j] = p
     r = m - k
     basis = np.zeros((r, m))  # rows: contiguous vectors for the dot products
+    v = np.empty(m)
     for c in range(r):
         best, best_norm = 0, -1.0
         for j in range(m):
-            v = proj[j].copy()  # proj is symmetric: row j is column j
-            for q in range(c):
-                v -= np.dot(basis[q], v) * basis[q]
-            nv = np.sqrt(np.dot(v, v))
+            nv = _orthogonal_part(proj[j], basis, c, v)  # proj is symmetric: row j is column j
             if nv > best_norm:
                 best, best_norm = j, nv
-        v = proj[best].copy()
-        for q in range(c):
-            v -= np.dot(basis[q], v) * basis[q]
-        basis[c] = v / np.sqrt(np.dot(v, v))
+        nv = _orthogonal_part(proj[best], basis, c, v)
+        for i in range(m):
+            basis[c, i] = v[i] / nv
     return Tp, np.ascontiguousarray(basis.T)
+
+
+@kernel
+def _orthogonal_part(p: np.ndarray, basis: np.ndarray, c: int, v: np.ndarray) -> float:
+    """v <- p minus its projections on basis rows 0..c-1 (in turn); returns |v|."""
+    m = p.shape[0]
+    for i in range(m):
+        v[i] = p[i]
+    for q in range(c):
+        d = 0.0
+        for i in range(m):
+            d += basis[q, i] * v[i]
+        for i in range(m):
+            v[i] -= d * basis[q, i]
+    n = 0.0
+    for i in range(m):
+        n += v[i] * v[i]
+    return np.sqrt(n)
 
 
 @kernel

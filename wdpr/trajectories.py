@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .jit import kernel
+
 NOMINAL_POSE = np.array([0.0, 0.0, -0.582, 0.0, 0.0, 0.0])  # paper, eq. (36) and section 6
 PAPER_TRANSLATION_AMPLITUDE_M = 0.2
 PAPER_ATTITUDE_AMPLITUDE_RAD = math.pi / 6
@@ -40,6 +42,22 @@ class SineTrajectory:
         s = np.sin(w * t)[..., None]
         c = np.cos(w * t)[..., None]
         return self.centre + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
+
+    def sample_into(self, t_s: float, out: np.ndarray) -> None:
+        """Write [Xd, Xd', Xd''] at one time t_s into ``out`` (18,): :meth:`evaluate` for a
+        sampled loop, a tenth of its cost."""
+        sine_into(self.centre, self.amplitude, self.omega_rad_per_s, t_s, out)
+
+
+@kernel
+def sine_into(centre: np.ndarray, amplitude: np.ndarray, omega: float, t: float, out: np.ndarray) -> None:
+    """out = [c + a sin(w t), a w cos(w t), -a w^2 sin(w t)] per axis, out of shape (3 n,)."""
+    n = centre.shape[0]
+    s, c = math.sin(omega * t), math.cos(omega * t)
+    for k in range(n):
+        out[k] = centre[k] + amplitude[k] * s
+        out[n + k] = amplitude[k] * omega * c
+        out[2 * n + k] = -amplitude[k] * omega * omega * s
 
 
 def paper_6dof(

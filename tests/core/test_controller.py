@@ -89,7 +89,7 @@ def test_lyapunov_function_does_not_grow_along_a_run():
     for _ in range(20000):
         theta = rbf_activation(x, g.centres, g.widths)
         push = (xi_star - xi).T @ theta
-        adapt_weights(xi, theta, x, np.ascontiguousarray(g.P[:, 6:]), g.G, 0.0, g.x_scale, dt)
+        adapt_weights(xi, theta, x, g.P, g.G, 0.0, g.x_scale, dt)
         x = step @ x + forced @ push
         values.append(V(x, xi))
     values = np.array(values)
@@ -101,7 +101,7 @@ def test_bounded_tensions_respect_their_bounds_and_infeasibility_is_reported(fea
     tau, T, z, e = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6)
     Xd, dXd, ddXd = paper_6dof().evaluate(1.0)
     xi = np.zeros((5, 6))
-    sat, ok, margin = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(handling="bounded"), feasible, 5e-4, tau, T, z, e)
+    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(handling="bounded"), feasible, 5e-4, tau, T, z, e)
     assert ok and margin >= 0
     assert np.all(T >= 5.0 - 1e-6) and np.all(T <= 500.0 + 1e-6)
     tau_pinv, T_pinv = np.zeros(8), np.zeros(8)
@@ -110,7 +110,7 @@ def test_bounded_tensions_respect_their_bounds_and_infeasibility_is_reported(fea
 
     JT = pose_jacobian(feasible.frame_points_m, feasible.platform_points_m, Xd).T
     np.testing.assert_allclose(JT @ tau, JT @ tau_pinv, atol=1e-10)  # same wrench, other tensions
-    sat, ok, margin = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(handling="bounded", t_min=200.0, t_max=201.0),
+    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(handling="bounded", t_min=200.0, t_max=201.0),
                                    feasible, 5e-4, tau, T, z, e)
     assert not ok and margin < 0
 
@@ -118,7 +118,7 @@ def test_bounded_tensions_respect_their_bounds_and_infeasibility_is_reported(fea
 def test_torque_saturation_is_clipped_and_reported(feasible):
     tau, T, z, e = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6)
     Xd, dXd, ddXd = paper_6dof().evaluate(0.0)
-    sat, _, _ = control_step(Xd, dXd, ddXd, Xd + 0.05, dXd, np.zeros(8), np.zeros((5, 6)), gains(limit=0.02), feasible, 5e-4,
+    sat, _, _, _, _ = control_step(Xd, dXd, ddXd, Xd + 0.05, dXd, np.zeros(8), np.zeros((5, 6)), gains(limit=0.02), feasible, 5e-4,
                              tau, T, z, e)
     assert sat and np.max(np.abs(tau)) == pytest.approx(0.02)
 
@@ -140,10 +140,7 @@ def test_motor_speed_damping_holds_the_elastic_plant_that_the_paper_law_cannot(f
         eq = static_equilibrium(feasible, NOMINAL_POSE, False, 5.0, 500.0)
         plant = Plant(feasible, eq.y0, eq.rest0_m, False, params.integration.elastic_substep_s)
         plant.y[0] += 2e-3
-        try:
-            log = run_closed_loop(plant, gains("pd", "bounded", motor_damping_N_m_s_per_rad=kv), feasible, HOLD, 2e-4, 1.0)
-            results[kv] = float(np.max(np.abs(log.X[-1] - NOMINAL_POSE)))
-        except np.linalg.LinAlgError:  # the state blew up
-            results[kv] = np.inf
-    assert not results[0.0] < 2e-3  # diverged (or left the workspace)
+        log = run_closed_loop(plant, gains("pd", "bounded", motor_damping_N_m_s_per_rad=kv), feasible, HOLD, 2e-4, 1.0)
+        results[kv] = float(np.max(np.abs(log.X[-1] - NOMINAL_POSE)))
+    assert not results[0.0] < 2e-3  # diverged (NaN once the state blew up) or left the workspace
     assert results[0.1] < 2e-4  # 2 mm offset reduced tenfold within 1 s

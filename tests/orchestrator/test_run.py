@@ -162,7 +162,7 @@ def test_a_diverging_run_exits_3_and_still_writes_its_log_and_report(built_fmus,
     result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
                              "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert result.returncode == 3, result.stdout + result.stderr
-    assert "STOPPED: plant: fmi2DoStep failed at t = 0.073000 s" in result.stdout
+    assert "STOPPED: controller: fmi2DoStep failed at t = 0.073500 s" in result.stdout  # non-finite torques
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["outcome"]["status"] == "failed" and metrics["stopped_early"]
     assert read_run(tmp_path / "out" / "run.mcap").complete  # closed properly despite the failure
