@@ -160,10 +160,15 @@ class LogProcess:
 
 
 def _read_frame(stream) -> tuple | None:
+    """The next message, or None at the pipe's end, also inside a frame: a master killed while
+    writing one leaves it cut short (its rows are lost; at most one block)."""
     head = stream.read(_LEN.size)
     if len(head) < _LEN.size:
         return None
-    data = stream.read(_LEN.unpack(head)[0])
+    size = _LEN.unpack(head)[0]
+    data = stream.read(size)
+    if len(data) < size:
+        return None
     return pickle.loads(data)
 
 

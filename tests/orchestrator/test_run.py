@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import signal
@@ -14,9 +16,10 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from orchestrator.log_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
 from orchestrator.log_reader import read_run
 from orchestrator.report import export_csv, write_report
-from orchestrator.run import run_scenario
+from orchestrator.run import make_components, run_scenario
 from orchestrator.scenario import load_scenario
 from wdpr.closed_loop import run_closed_loop
 from wdpr.controller import PAPER_KD, PAPER_KP, make_gains
@@ -144,6 +147,22 @@ def test_a_killed_master_leaves_a_closed_log_marked_aborted(built_fmus, tmp_path
     assert run.complete and run.metadata["outcome"]["status"] == "aborted"
     t = run.topics["/plant/state"]["t"]
     assert len(t) > 100 and np.all(np.diff(t) > 0)
+
+
+def test_a_frame_cut_short_by_a_killed_master_still_ends_the_log_as_aborted(built_fmus, tmp_path):
+    """The master can die inside a frame; the writer keeps the blocks before it and closes the file."""
+    scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=1.0))
+    log = LogProcess(tmp_path / "cut.mcap", {}, {}, make_components(scenario, None, None), scenario.step_s, 1)
+    rows = np.zeros((2 * ROWS_PER_BLOCK, log.width))
+    rows[:, 0] = np.arange(2 * ROWS_PER_BLOCK)
+    rows[:, 1] = rows[:, 0] * scenario.step_s
+    blocks = [encode_frame(("rows", rows[i:i + ROWS_PER_BLOCK].tobytes())) for i in (0, ROWS_PER_BLOCK)]
+    stream = io.BytesIO(encode_frame(log.opening) + blocks[0] + blocks[1][:len(blocks[1]) // 2])
+    with contextlib.redirect_stdout(io.StringIO()):  # the writer's "ready" line
+        serve(stream)
+    run = read_run(tmp_path / "cut.mcap")
+    assert run.complete and run.metadata["outcome"]["status"] == "aborted"
+    assert len(run.topics["/plant/state"]["t"]) == ROWS_PER_BLOCK
 
 
 @pytest.mark.slow
