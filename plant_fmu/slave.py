@@ -45,6 +45,7 @@ class WDPRPlant(ArraySlave):
     def _bind(self) -> None:
         """The step's inputs and outputs as views into the value table, looked up once."""
         self._tau, self._w_ext, self._out = self.view("tau"), self.view("w_ext"), self._outputs
+        self.plant.bind_outputs(self._out)
         kind, i = self._dense[self.position["n_slack"]]
         self._n_slack = (self.values[kind], i)
 

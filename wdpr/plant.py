@@ -108,7 +108,7 @@ class Plant:
         """:meth:`step`, then :meth:`write_outputs` into ``outputs``, in one kernel call. Returns
         :meth:`slack_bits`, or -1 when the state is no longer finite."""
         if outputs is not self._outputs:
-            self._bind_outputs(outputs)
+            self.bind_outputs(outputs)
         self._tau[:] = tau_N_m
         self._w_ext[:] = w_ext
         n = self._step_and_write(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
@@ -116,7 +116,9 @@ class Plant:
         self.time_s += dt_s
         return n
 
-    def _bind_outputs(self, outputs: np.ndarray) -> None:
+    def bind_outputs(self, outputs: np.ndarray) -> None:
+        """Compile (or load) :meth:`step_and_write` for this ``outputs`` array now, not in the
+        first step (18 ms from numba's cache). A later call with another array binds again."""
         size = 12 + 4 * self.n_wires
         if not (isinstance(outputs, np.ndarray) and outputs.dtype == np.float64 and outputs.shape == (size,)
                 and outputs.flags.c_contiguous and outputs.flags.writeable):
