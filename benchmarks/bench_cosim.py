@@ -141,8 +141,13 @@ def main() -> None:
         print(f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, {np.median(ratio_1k):.2f} with the log at "
               f"1 kHz, {np.median(ratio_bare):.2f} without (medians of the repeats' ratios; with log "
               f"{min(ratio_log):.2f} .. {max(ratio_log):.2f})")
-        print(f"  at 1 kHz ({1e-3 / scenario.step_s:g} times this step) the real-time factors would be {1e-3 / scenario.step_s:g} "
-              f"times higher at the same cost per step; eq. (33)'s gains are unstable above a 0.952 ms step")
+        if SCENARIOS[name]["rigid"]:  # one RK4 step per window of up to 1 ms: a 1 ms step would cost what this one does
+            print(f"  at 1 kHz (the issue's rate) the steps would cost about the same and the real-time factors be "
+                  f"{1e-3 / scenario.step_s:g} times higher, but eq. (33)'s gains are unstable above a 0.952 ms step")
+        else:
+            h_max = 2.0 * load_physical_params().drive.motor_inertia_kg_m2 / SCENARIOS[name]["kv"]
+            print(f"  not at 1 kHz (the issue's rate): the motor-speed damping needs Kv h / M0 < 2, h < {h_max * 1e3:.2f} ms; "
+                  f"the scenario runs at {scenario.step_s * 1e3:g} ms")
 
 
 if __name__ == "__main__":
