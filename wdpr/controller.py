@@ -198,12 +198,12 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
     accel = np.empty(n)
     a_hat = np.zeros(n)
     u = np.empty(n)
-    for k in range(n):
+    for k in range(n):  # a_hat = Xi^T Theta, accel = Xd'' - Kd e' - Kp e
         if gains.learn:
             for j in range(theta.shape[0]):
                 a_hat[k] += xi[j, k] * theta[j]
         accel[k] = ddXd[k] - gains.kd[k] * x[6 + k] - gains.kp[k] * x[k]
-    for k in range(n):
+    for k in range(n):  # z_hat = A a_hat, u = A accel + B X' + C - z_hat [- D_g]   (eq. 15)
         z, uk = 0.0, C[k]
         for c in range(n):
             z += A[k, c] * a_hat[c]
@@ -211,14 +211,14 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
         z_hat[k] = z
         u[k] = uk - z - D_g[k] if gains.compensate_gravity else uk - z
     JtJ = np.zeros((n, n))
-    for i in range(J.shape[0]):
+    for i in range(J.shape[0]):  # J^T J, lower triangle (all the Cholesky factorisation reads)
         for a in range(n):
             for b in range(a + 1):
                 JtJ[a, b] += J[i, a] * J[i, b]
     spd_solve_in_place(JtJ, u)  # (J^T)^+ u = J (J^T J)^-1 u: J has full column rank
     Ldd = np.empty(J.shape[0])
     Ld = np.empty(J.shape[0])
-    for i in range(J.shape[0]):
+    for i in range(J.shape[0]):  # tau = J (J^T J)^-1 u, L'' = J accel + J' X', L' = J X'
         t, dd, d = 0.0, 0.0, 0.0
         for c in range(n):
             t += J[i, c] * u[c]

@@ -42,16 +42,6 @@ from .platform import gyroscopic_moment, platform_inertia_into
 from .spd_solve import spd_solve_in_place
 
 
-@kernel
-def wire_acceleration_bias(r, u, L, nu) -> np.ndarray:
-    """beta (m,): the part of L'' that does not depend on the twist rate nu'."""
-    m = r.shape[0]
-    beta = np.empty(m)
-    for i in range(m):
-        beta[i] = _wire_bias(r[i, 0], r[i, 1], r[i, 2], u[i, 0], u[i, 1], u[i, 2], L[i], nu)[0]
-    return beta
-
-
 @inline_kernel
 def _wire_bias(rx, ry, rz, ux, uy, uz, L, nu):
     """(beta_i, L_i') of one wire: l' = -(v + omega x r), L' = u . l',
