@@ -86,6 +86,7 @@ def rigid_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
     f[3] = w_ext[3] - bias[0]
     f[4] = w_ext[4] - bias[1]
     f[5] = w_ext[5] - bias[2]
+    # (b), wire by wire: M = M6 + J_tw^T (M0/mu^2) J_tw (lower triangle), f = w_ext - b6 - J_tw^T load
     for i in range(m):
         rx = R[0, 0] * P[i, 0] + R[0, 1] * P[i, 1] + R[0, 2] * P[i, 2]
         ry = R[1, 0] * P[i, 0] + R[1, 1] * P[i, 1] + R[1, 2] * P[i, 2]
@@ -109,7 +110,7 @@ def rigid_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
             for b in range(a + 1):
                 M[a, b] += m0 * Jt[i, a] * Jt[i, b]
     spd_solve_in_place(M, f)  # f <- nu'
-    for i in range(m):
+    for i in range(m):  # (a): T from L'' = J_tw nu' + beta
         ddL = beta[i]
         for a in range(6):
             ddL += Jt[i, a] * f[a]
