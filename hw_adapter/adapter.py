@@ -14,8 +14,9 @@ drives. Tensions are not measured: T and n_slack read 0.
 Like a careful lab program it checks every tick: each motor's status word (amplifier fault,
 fatal following error, a motor that is no longer in open loop), encoder jumps no motor can make
 in the servo cycles that passed (beyond MAX_MOTOR_SPEED_RAD_PER_S), wire lengths that fit no
-pose, a lost connection and replies slower than ``max_reply_s``. Any of them raises CosimError, the master stops, and terminate() kills every
-motor (Ctrl-K) before the simulator is stopped; the log stays complete. Faults listed in the
+pose, a lost connection and replies slower than ``max_reply_s`` (default MAX_REPLY_S of the
+mode). Any of them raises CosimError, the master stops, and terminate() kills every motor
+(Ctrl-K) before the simulator is stopped; the log stays complete. Faults listed in the
 scenario (``faults = [{ kind = "amplifier", motor = 3, at_s = 0.05 }, ...]``; kinds amplifier,
 encoder_glitch (counts), following_error, slow (ms), drop) are injected through the simulator's
 side channel when their time comes.
@@ -54,6 +55,10 @@ from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10
 REPO = Path(__file__).resolve().parents[1]
 N = 8
 MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm
+# Default reply limits. In real time a reply later than 50 ms has missed dozens of ticks; in
+# lock-step, simulated time waits for the reply, so only a controller that hangs should stop the
+# run, not a busy host (a loaded test machine was seen taking 60 ms for one lock-step reply).
+MAX_REPLY_S = {"realtime": 0.05, "lockstep": 0.5}
 MAX_LATE_TICKS_IN_A_ROW = 20  # real-time mode: this many overruns in a row -> the loop cannot keep real time
 OVERRUN_FRACTION = 0.1  # real-time mode: a tick that starts later than this share of a tick is an overrun
 FAULT_COMMANDS = {"amplifier": "FAULT AMP {motor}", "encoder_glitch": "FAULT GLITCH {motor} {counts}",
@@ -80,7 +85,9 @@ class PmacAdapter:
             raise ScenarioError([f"components.{name}.mode = {self.mode!r} is not 'lockstep' or 'realtime'"])
         self.geometry = str(options.get("geometry", "feasible"))
         self.amp_gain = float(options.get("amp_gain_N_m_per_V", 0.127))
-        self.max_reply_s = float(options.get("max_reply_s", 0.05))
+        self.max_reply_s = float(options.get("max_reply_s", MAX_REPLY_S[self.mode]))
+        if not (math.isfinite(self.max_reply_s) and self.max_reply_s > 0.0):
+            raise ScenarioError([f"components.{name}.max_reply_s = {self.max_reply_s!r} must be a finite number of seconds > 0"])
         self.delay_cycles = int(options.get("command_delay_cycles", 0))
         if self.delay_cycles < 0 or (self.delay_cycles and self.mode != "lockstep"):
             raise ScenarioError([f"components.{name}.command_delay_cycles = {self.delay_cycles}: allowed 0 or more, "

@@ -53,6 +53,18 @@ def test_delay_tolerant_gains_keep_the_delayed_loop_out_of_saturation_where_the_
     assert saturated_share_after_start("lockstep-latency-tolerant") < 0.01
 
 
+def test_the_reply_limit_is_tight_in_real_time_loose_in_lock_step_and_must_be_positive():
+    from hw_adapter.adapter import PmacAdapter
+    from orchestrator.errors import ScenarioError
+
+    assert PmacAdapter("plant", {"mode": "realtime"}).max_reply_s == 0.05
+    assert PmacAdapter("plant", {"mode": "lockstep"}).max_reply_s == 0.5  # a busy host is not a hung controller
+    assert PmacAdapter("plant", {"mode": "lockstep", "max_reply_s": 0.02}).max_reply_s == 0.02
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ScenarioError, match=r"components\.plant\.max_reply_s = .* must be a finite number of seconds > 0"):
+            PmacAdapter("plant", {"max_reply_s": bad})
+
+
 def test_the_encoder_check_allows_for_the_servo_cycles_that_really_passed():
     from hw_adapter.adapter import COUNT_RAD, MAX_MOTOR_SPEED_RAD_PER_S, PmacAdapter
     from orchestrator.errors import CosimError

@@ -19,7 +19,7 @@ FAULTS = {
     # bit 23 of a 24-bit encoder flips: more counts than 6000 rpm can turn in one tick
     "encoder_glitch": ('{ kind = "encoder_glitch", motor = 2, counts = 8388608, at_s = 0.02 }', "motor 2: encoder jumped"),  # the glitch plus the tick's own motion
     "following_error": ('{ kind = "following_error", motor = 5, at_s = 0.02 }', "motor 5: fatal following error"),
-    "slow": ('{ kind = "slow", ms = 120, at_s = 0.02 }', "reply took"),
+    "slow": ('{ kind = "slow", ms = 800, at_s = 0.02 }', "reply took"),  # lock-step's limit is 0.5 s
     "drop": ('{ kind = "drop", at_s = 0.02 }', "connection lost or unusable"),
 }
 
