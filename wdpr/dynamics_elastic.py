@@ -29,12 +29,11 @@ depends on the free length). tests/core/test_dynamics_elastic.py checks this bal
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .attitude import omega_to_rate, rotation_into, rotation_matrix
 from .jit import kernel
+from .kinematics import wire_geometry
 from .platform import platform_acceleration
 
 MIN_REST_LENGTH_M = 1e-3  # k = EA / ell is capped here; a wire reeled in further is an error upstream
@@ -60,14 +59,7 @@ def elastic_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
     for a in range(6):
         f[a] = w_ext[a]
     for i in range(m):
-        rx = R[0, 0] * P[i, 0] + R[0, 1] * P[i, 1] + R[0, 2] * P[i, 2]
-        ry = R[1, 0] * P[i, 0] + R[1, 1] * P[i, 1] + R[1, 2] * P[i, 2]
-        rz = R[2, 0] * P[i, 0] + R[2, 1] * P[i, 1] + R[2, 2] * P[i, 2]
-        lx = B[i, 0] - y[0] - rx
-        ly = B[i, 1] - y[1] - ry
-        lz = B[i, 2] - y[2] - rz
-        L = math.sqrt(lx * lx + ly * ly + lz * lz)
-        ux, uy, uz = lx / L, ly / L, lz / L
+        rx, ry, rz, ux, uy, uz, L = wire_geometry(B, P, R, y, i)
         dL = -(ux * (vx + wy * rz - wz * ry) + uy * (vy + wz * rx - wx * rz) + uz * (vz + wx * ry - wy * rx))
         th = y[12 + i]
         dth = y[12 + m + i]
@@ -108,9 +100,8 @@ def elastic_energy_J(y, model, rest0) -> float:
     E += model.mass_kg * model.gravity_m_per_s2 * y[2]
     for i in range(m):
         E += 0.5 * model.motor_inertia_kg_m2[i] * y[12 + m + i] ** 2
-        l = B[i] - y[:3] - R @ P[i]
         rest = rest0[i] - mu * y[12 + i]
-        s = math.sqrt(np.sum(l * l)) - rest
+        s = wire_geometry(B, P, R, y, i)[6] - rest
         if s > 0.0:
             E += 0.5 * model.wire_EA_N / rest * s * s
     return E

@@ -32,12 +32,11 @@ with w_g = [0, 0, -m g, 0, 0, 0]: see wdpr.nominal.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .attitude import omega_to_rate, rotation_into
 from .jit import inline_kernel, kernel
+from .kinematics import wire_geometry
 from .platform import gyroscopic_moment, platform_inertia_into
 from .spd_solve import spd_solve_in_place
 
@@ -88,14 +87,7 @@ def rigid_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
     f[5] = w_ext[5] - bias[2]
     # (b), wire by wire: M = M6 + J_tw^T (M0/mu^2) J_tw (lower triangle), f = w_ext - b6 - J_tw^T load
     for i in range(m):
-        rx = R[0, 0] * P[i, 0] + R[0, 1] * P[i, 1] + R[0, 2] * P[i, 2]
-        ry = R[1, 0] * P[i, 0] + R[1, 1] * P[i, 1] + R[1, 2] * P[i, 2]
-        rz = R[2, 0] * P[i, 0] + R[2, 1] * P[i, 1] + R[2, 2] * P[i, 2]
-        lx = B[i, 0] - y[0] - rx
-        ly = B[i, 1] - y[1] - ry
-        lz = B[i, 2] - y[2] - rz
-        Li = math.sqrt(lx * lx + ly * ly + lz * lz)
-        ux, uy, uz = lx / Li, ly / Li, lz / Li
+        rx, ry, rz, ux, uy, uz, Li = wire_geometry(B, P, R, y, i)
         Jt[i, 0] = -ux
         Jt[i, 1] = -uy
         Jt[i, 2] = -uz

@@ -27,7 +27,24 @@ import math
 import numpy as np
 
 from .attitude import pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
-from .jit import kernel
+from .jit import inline_kernel, kernel
+
+
+@inline_kernel
+def wire_geometry(B: np.ndarray, P: np.ndarray, R: np.ndarray, p: np.ndarray, i: int):
+    """Wire i with the platform at position p[:3] and rotation R, as seven floats
+    (r_x, r_y, r_z, u_x, u_y, u_z, L): r_i = R P_i, l_i = B_i - p - r_i, L_i = |l_i|, u_i = l_i / L_i.
+
+    The one place the wire vectors are computed; the hot kernels call it wire by wire (inlined).
+    """
+    rx = R[0, 0] * P[i, 0] + R[0, 1] * P[i, 1] + R[0, 2] * P[i, 2]
+    ry = R[1, 0] * P[i, 0] + R[1, 1] * P[i, 1] + R[1, 2] * P[i, 2]
+    rz = R[2, 0] * P[i, 0] + R[2, 1] * P[i, 1] + R[2, 2] * P[i, 2]
+    lx = B[i, 0] - p[0] - rx
+    ly = B[i, 1] - p[1] - ry
+    lz = B[i, 2] - p[2] - rz
+    L = math.sqrt(lx * lx + ly * ly + lz * lz)
+    return rx, ry, rz, lx / L, ly / L, lz / L, L
 
 
 @kernel
@@ -39,16 +56,7 @@ def wire_vectors(B: np.ndarray, P: np.ndarray, pose: np.ndarray):
     u = np.empty((m, 3))
     L = np.empty(m)
     for i in range(m):
-        for a in range(3):
-            r[i, a] = R[a, 0] * P[i, 0] + R[a, 1] * P[i, 1] + R[a, 2] * P[i, 2]
-        l0 = B[i, 0] - pose[0] - r[i, 0]
-        l1 = B[i, 1] - pose[1] - r[i, 1]
-        l2 = B[i, 2] - pose[2] - r[i, 2]
-        Li = np.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
-        L[i] = Li
-        u[i, 0] = l0 / Li
-        u[i, 1] = l1 / Li
-        u[i, 2] = l2 / Li
+        r[i, 0], r[i, 1], r[i, 2], u[i, 0], u[i, 1], u[i, 2], L[i] = wire_geometry(B, P, R, pose, i)
     return r, u, L
 
 
@@ -93,32 +101,26 @@ def pose_jacobian_dot(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.
     m = B.shape[0]
     J = np.empty((m, 6))
     Jd = np.empty((m, 6))
-    jacobians_into(B, P, pose, dpose, J, Jd)
+    R = rotation_matrix(pose[3], pose[4], pose[5])
+    H = rate_to_omega(pose[4], pose[5])
+    Hd = rate_to_omega_dot(pose[4], pose[5], dpose[4], dpose[5])
+    jacobians_into(B, P, pose, dpose, R, H, Hd, J, Jd)
     return Jd
 
 
 @kernel
-def jacobians_into(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.ndarray, J: np.ndarray,
-                   Jd: np.ndarray) -> None:
+def jacobians_into(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.ndarray, R: np.ndarray, H: np.ndarray,
+                   Hd: np.ndarray, J: np.ndarray, Jd: np.ndarray) -> None:
     """Write J = J_tw G and J' = J_tw' G + J_tw G' into ``J`` and ``Jd`` (m, 6), in one pass.
 
-    Row i of J_tw' is [-u_i', -(r_i' x u_i + r_i x u_i')] (module docstring); G' = blockdiag(0, H').
+    R, H and H' are those of ``pose`` (the caller has them already). Row i of J_tw' is
+    [-u_i', -(r_i' x u_i + r_i x u_i')] (module docstring); G' = blockdiag(0, H').
     """
-    R = rotation_matrix(pose[3], pose[4], pose[5])
-    H = rate_to_omega(pose[4], pose[5])
-    Hd = rate_to_omega_dot(pose[4], pose[5], dpose[4], dpose[5])
     wx = H[0, 0] * dpose[3] + H[0, 1] * dpose[4]
     wy = H[1, 0] * dpose[3] + H[1, 1] * dpose[4]
     wz = H[2, 0] * dpose[3] + dpose[5]
     for i in range(B.shape[0]):
-        rx = R[0, 0] * P[i, 0] + R[0, 1] * P[i, 1] + R[0, 2] * P[i, 2]
-        ry = R[1, 0] * P[i, 0] + R[1, 1] * P[i, 1] + R[1, 2] * P[i, 2]
-        rz = R[2, 0] * P[i, 0] + R[2, 1] * P[i, 1] + R[2, 2] * P[i, 2]
-        lx = B[i, 0] - pose[0] - rx
-        ly = B[i, 1] - pose[1] - ry
-        lz = B[i, 2] - pose[2] - rz
-        L = math.sqrt(lx * lx + ly * ly + lz * lz)
-        ux, uy, uz = lx / L, ly / L, lz / L
+        rx, ry, rz, ux, uy, uz, L = wire_geometry(B, P, R, pose, i)
         cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # r' = omega x r
         dlx, dly, dlz = -(dpose[0] + cx), -(dpose[1] + cy), -(dpose[2] + cz)
         ul = ux * dlx + uy * dly + uz * dlz

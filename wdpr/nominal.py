@@ -39,12 +39,12 @@ def nominal_model_and_jacobians(pose: np.ndarray, dpose: np.ndarray, model):
     B_pts = model.frame_points_m
     m = B_pts.shape[0]
     mu = model.mu_m_per_rad
-    J = np.empty((m, 6))
-    Jd = np.empty((m, 6))
-    jacobians_into(B_pts, model.platform_points_m, pose, dpose, J, Jd)
     R = rotation_matrix(pose[3], pose[4], pose[5])
     H = rate_to_omega(pose[4], pose[5])
     Hd = rate_to_omega_dot(pose[4], pose[5], dpose[4], dpose[5])
+    J = np.empty((m, 6))
+    Jd = np.empty((m, 6))
+    jacobians_into(B_pts, model.platform_points_m, pose, dpose, R, H, Hd, J, Jd)
     M6 = np.zeros((6, 6))
     platform_inertia_into(R, model, M6)
     M_X = np.zeros((6, 6))

@@ -106,7 +106,7 @@ class Plant:
 
     def step_and_write(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray, outputs: np.ndarray) -> int:
         """:meth:`step`, then :meth:`write_outputs` into ``outputs``, in one kernel call. Returns
-        :meth:`slack_bits`, or -1 when the state is no longer finite."""
+        :meth:`slack_bits`, or -1 when the state or the tensions are no longer finite."""
         if outputs is not self._outputs:
             self.bind_outputs(outputs)
         self._tau[:] = tau_N_m
