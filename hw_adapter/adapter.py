@@ -4,9 +4,10 @@
 Per control tick: one line (under 255 characters) carries the torques as open-loop commands
 (``#1O<c1>..#8O<c8>``) as soon as the controller has them; time advances to the tick's end
 (lock-step: the side channel; real-time: the wall clock); one query line reads every encoder,
-every status word and the servo counter (``#1P..#8P#1V..#8V#1?..#8?M0``). In lock-step the torques act from the instant they were measured
-for, unless ``command_delay_cycles`` delays them by whole servo cycles: how lock-step reproduces
-the measurement-to-actuation latency of a real-time loop. The pose comes from the measured wire
+every status word and the servo counter (``#1P..#8P#1V..#8V#1?..#8?M0``). In lock-step the
+torques act from the instant they were measured for, unless ``command_delay_cycles`` delays them
+by whole servo cycles: how lock-step reproduces the measurement-to-actuation latency of a
+real-time loop. The pose comes from the measured wire
 lengths by the core's forward kinematics, L_i = L_i(X_home) - mu (theta_i - theta_home,i) (wire
 stretch is not measured, as on the prototype), so the controller cannot tell which plant it
 drives. Tensions are not measured: T and n_slack read 0.
@@ -66,7 +67,7 @@ FAULT_COMMANDS = {"amplifier": "FAULT AMP {motor}", "encoder_glitch": "FAULT GLI
 AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
 COUNT_RAD = 2 * math.pi / ENCODER_COUNTS_PER_REV
 QUERY = "".join(f"#{i}P" for i in range(1, N + 1)) + "".join(f"#{i}V" for i in range(1, N + 1)) \
-    + "".join(f"#{i}?" for i in range(1, N + 1)) + "M0"  # every encoder's position and speed, every motor's status, the servo counter
+    + "".join(f"#{i}?" for i in range(1, N + 1)) + "M0"  # positions, speeds, status words, servo counter
 SERVO_CLOCKS = ("auto", "spin", "sleep")
 
 

@@ -81,8 +81,8 @@ class WDPRPlant(ArraySlave):
     def step(self, t: float, h: float) -> None:
         bits = self.plant.step_and_write(h, self._tau, self._w_ext, self._out)
         if bits < 0:
-            raise FmiCallError(f"fmi2DoStep: the plant diverged: its state became non-finite between t = {t:.6f} s "
-                               f"and {t + h:.6f} s (inputs tau = {np.round(self._tau, 4).tolist()} N.m)")
+            raise FmiCallError(f"fmi2DoStep: the plant diverged: its state or tensions became non-finite between "
+                               f"t = {t:.6f} s and {t + h:.6f} s (inputs tau = {np.round(self._tau, 4).tolist()} N.m)")
         self._publish_slack(bits)
 
     def _publish(self) -> None:
