@@ -8,6 +8,7 @@ order, ``initialize(t0)``, ``advance(t, h)`` and ``terminate()``. A block's outp
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -71,13 +72,14 @@ class DisturbanceBlock(Block):
     def __init__(self, name: str, options: dict[str, Any]) -> None:
         super().__init__(name, port_names("Xd") + port_names("dXd") + port_names("X") + port_names("dX"), port_names("w"))
         params = load_physical_params()
-        self.coefficients = tuple(float(c) for c in options.get("coefficients", PAPER_COEFFICIENTS))
+        coefficients = options.get("coefficients", PAPER_COEFFICIENTS)
+        if not isinstance(coefficients, (list, tuple)) or len(coefficients) != 3:
+            raise ScenarioError([f"components.{name}.coefficients = {coefficients!r} must be 3 numbers (eq. 34)"])
+        self.coefficients = tuple(_number(name, "coefficients", c) for c in coefficients)
         self.include_weight = bool(options.get("include_weight", False))
-        self.mass_kg = float(options.get("mass_kg", params.end_effector.mass_kg))
-        self.gravity = float(options.get("gravity_m_per_s2", params.environment.gravity_m_per_s2))
-        self.scale = float(options.get("scale", 1.0))  # 1: eq. (34) literally, in N and N.m
-        if len(self.coefficients) != 3:
-            raise ScenarioError([f"components.{name}.coefficients = {self.coefficients} must be 3 numbers (eq. 34)"])
+        self.mass_kg = _number(name, "mass_kg", options.get("mass_kg", params.end_effector.mass_kg))
+        self.gravity = _number(name, "gravity_m_per_s2", options.get("gravity_m_per_s2", params.environment.gravity_m_per_s2))
+        self.scale = _number(name, "scale", options.get("scale", 1.0))  # 1: eq. (34) literally, in N and N.m
         v = self.in_values
         weight_N = self.mass_kg * self.gravity if self.include_weight else 0.0
         self._args = (v[:6], v[6:12], v[12:18], v[18:24], *self.coefficients, weight_N, self.scale, self.out_values)
@@ -85,3 +87,14 @@ class DisturbanceBlock(Block):
 
     def advance(self, t: float, h: float) -> None:
         self._evaluate(*self._args)
+
+
+def _number(component: str, key: str, value: Any) -> float:
+    """``value`` as a float, or a ScenarioError naming the option: a finite number is allowed."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if isinstance(value, bool) or not math.isfinite(number):
+        raise ScenarioError([f"components.{component}.{key} = {value!r} must be a finite number"])
+    return number

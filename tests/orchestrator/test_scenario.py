@@ -64,3 +64,15 @@ def test_a_variant_with_an_unknown_option_of_a_block_is_named_with_a_suggestion(
                                         'plant = { mode = "lockstep", command_delay_cycle = 1 }'}))
     assert ("variants.lockstep-latency.plant: unknown key 'command_delay_cycle' (did you mean 'command_delay_cycles'?)"
             in str(info.value))
+
+
+def test_disturbance_options_that_are_not_finite_numbers_are_named():
+    from orchestrator.components import DisturbanceBlock
+
+    for options, named in (({"scale": "big"}, r"components\.disturbance\.scale = 'big' must be a finite number"),
+                           ({"coefficients": [1.0, "x", 3.0]}, r"components\.disturbance\.coefficients = 'x' must be a finite"),
+                           ({"coefficients": [1.0, 2.0]}, r"components\.disturbance\.coefficients = \[1\.0, 2\.0\] must be 3"),
+                           ({"mass_kg": float("nan")}, r"components\.disturbance\.mass_kg = nan must be a finite number")):
+        with pytest.raises(ScenarioError, match=named):
+            DisturbanceBlock("disturbance", options)
+    assert DisturbanceBlock("disturbance", {"scale": 0.1}).scale == 0.1
