@@ -3,8 +3,8 @@ loop instead of inside it.
 
 The master copies every component's outputs into one float64 row per step (a few numpy slice
 copies) and hands blocks of ROWS_PER_BLOCK rows to the writer process through a pipe. The writer
-(``python -m orchestrator.log_process``) rebuilds the components' output arrays from each row and
-runs the same Recorder and RunLogger an in-process log would, so the file is the same.
+(``python -m orchestrator.log_process``) turns each block into its messages (Recorder) and writes
+them (RunLogger).
 
 Nothing is lost: metadata and the outcome go through the same ordered pipe; if the master dies
 without closing the log, the writer sees the pipe's end, records the outcome "aborted" and
@@ -52,12 +52,12 @@ class LogError(WdprError, RuntimeError):
 
 @dataclass
 class LoggedComponent:
-    """What the Recorder reads of a component, rebuilt in the writer from the master's rows."""
+    """What the Recorder needs of a component: its outputs are columns column.. of each row."""
 
     name: str
     outputs: list[str]
     geometry: str | None
-    out_values: np.ndarray
+    column: int
 
 
 class LogProcess:
@@ -178,17 +178,14 @@ def serve(stream) -> None:
     from .recorder import Recorder
 
     _, path, metadata, attachments, layout, width, step_s, log_every = _read_frame(stream)
-    row = np.zeros(width)
-    components = {name: LoggedComponent(name, outputs, geometry, row[a:b]) for name, outputs, geometry, a, b in layout}
+    components = {name: LoggedComponent(name, outputs, geometry, a) for name, outputs, geometry, a, _ in layout}
     with RunLogger(Path(path), metadata, attachments) as log:
         recorder = Recorder(log, components, step_s, log_every)
         sys.stdout.write("ready\n")
         sys.stdout.flush()
         while (message := _read_frame(stream)) is not None:
             if message[0] == "rows":
-                for values in np.frombuffer(message[1]).reshape(-1, width):
-                    row[:] = values
-                    recorder.record(int(values[0]), float(values[1]), bool(values[2]))
+                recorder.record_block(np.frombuffer(message[1]).reshape(-1, width))
             elif message[0] == "metadata":
                 log.metadata(message[1], message[2])
             elif message[0] == "close":

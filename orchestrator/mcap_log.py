@@ -2,20 +2,34 @@
 killed, leaves every completed chunk readable (chunks are small and flushed as they fill).
 
 JSON messages with JSON schemas; log time = simulation time in integer nanoseconds.
+
+Messages go into the `mcap` library's Writer, which writes everything else (header, schemas,
+channels, chunks, their indexes, metadata, attachments, summary). Its ``add_message`` costs
+about 5 us a message in Python, most of it building a record object and writing each field
+through a small call; a logged run writes seven messages a step. ``write_encoded`` appends the
+same Message record bytes (opcode, length, channel id, sequence 0, log and publish time, data) to
+the Writer's open chunk in one write, with the same message index entry and statistics, in
+about a quarter of the time; the file is byte for byte the one ``add_message`` writes (tested).
+It needs two attributes of the Writer that are not public API: with an mcap release without
+them, messages take the public ``add_message``.
 """
 
 from __future__ import annotations
 
 import json
+import struct
 from pathlib import Path
 from typing import Any
 
 import orjson
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 CHUNK_SIZE_BYTES = 256 * 1024
-FLUSH_EVERY_MESSAGES = 2000
 OPTIONS = orjson.OPT_SERIALIZE_NUMPY
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
+_MESSAGE_FIXED_BYTES = 22  # the record length's share of the head: channel id, sequence, two times
 
 
 def number_array_schema(title: str, fields: dict[str, int]) -> bytes:
@@ -32,12 +46,14 @@ class RunLogger:
     def __init__(self, path: Path, metadata: dict[str, dict[str, str]], attachments: dict[str, tuple[str, bytes]]):
         self.path = Path(path)
         self._metadata, self._attachments = metadata, attachments
-        self._messages = 0
 
     def __enter__(self) -> "RunLogger":
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb")
         self._writer = Writer(self._file, chunk_size=CHUNK_SIZE_BYTES, compression=CompressionType.ZSTD)
+        self._chunk = getattr(self._writer, "_Writer__chunk_builder", None)
+        self._stats = getattr(self._writer, "_Writer__statistics", None)
+        self.fast = self._chunk is not None and self._stats is not None
         self._writer.start(profile="", library="wdpr-cosim")
         for name, (media_type, data) in self._attachments.items():
             self._writer.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
@@ -51,12 +67,34 @@ class RunLogger:
         return self._writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
 
     def write(self, channel_id: int, t_s: float, message: dict) -> None:
-        t_ns = int(round(t_s * 1e9))
-        self._writer.add_message(channel_id=channel_id, log_time=t_ns, publish_time=t_ns,
-                                 data=orjson.dumps(message, option=OPTIONS))
-        self._messages += 1
-        if self._messages % FLUSH_EVERY_MESSAGES == 0:
-            self._file.flush()  # what the writer has chunked reaches the OS: a kill loses one chunk at most
+        self.write_encoded(channel_id, int(round(t_s * 1e9)), orjson.dumps(message, option=OPTIONS))
+
+    def write_encoded(self, channel_id: int, t_ns: int, data: bytes) -> None:
+        """One message, already JSON; publish time = log time = ``t_ns``."""
+        if not self.fast:
+            self._writer.add_message(channel_id=channel_id, log_time=t_ns, publish_time=t_ns, data=data)
+            return
+        stats, chunk = self._stats, self._chunk
+        if stats.message_count == 0 or t_ns < stats.message_start_time:
+            stats.message_start_time = t_ns
+        if t_ns > stats.message_end_time:
+            stats.message_end_time = t_ns
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
+            chunk.message_start_time = t_ns
+        if t_ns > chunk.message_end_time:
+            chunk.message_end_time = t_ns
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+        records = chunk.record_writer
+        offset = records.count
+        index.records.append((t_ns, offset))
+        chunk.num_messages += 1
+        records.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), channel_id, 0, t_ns, t_ns) + data)
+        if offset + _MESSAGE_HEAD.size + len(data) > CHUNK_SIZE_BYTES:
+            self._writer.flush()  # the Writer's own rule for a full chunk; the file is flushed with it
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self._writer.add_metadata(name, values)

@@ -10,13 +10,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import orjson
 
 from wdpr.attitude import rotation_matrix
 from wdpr.geometry import load_geometry
 from wdpr.kinematics import wire_vectors
 
 from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, frame_transform, scene_update
-from .mcap_log import RunLogger, number_array_schema
+from .mcap_log import OPTIONS, RunLogger, number_array_schema
 
 FOXGLOVE_PERIOD_S = 0.02  # 50 Hz is plenty for a 3D view
 
@@ -47,10 +48,30 @@ def _indices(outputs: list[str], field: str) -> tuple[np.ndarray, bool]:
     return np.array(idx), False
 
 
+def _numbers(values: np.ndarray) -> list[bytes]:
+    """orjson's text of each number of a 1-D array (NaN and infinities as null)."""
+    return orjson.dumps(np.ascontiguousarray(values), option=OPTIONS)[1:-1].split(b",")
+
+
+def _rows(values: np.ndarray) -> list[bytes]:
+    """orjson's text of each row of a 2-D array, without its brackets: "a,b,c"."""
+    return orjson.dumps(np.ascontiguousarray(values), option=OPTIONS)[2:-2].split(b"],[")
+
+
 class Recorder:
+    """Writes blocks of the master's rows ([k, t, initial] + every component's outputs, each
+    component's from its ``column``) as the messages of docs/log-format.md.
+
+    A block's messages are made a group at a time: orjson writes each field's column of the
+    block as one array, which is cut into the rows' texts and put into the group's message
+    template. The text is what ``orjson.dumps({"t": t, field: values, ..})`` writes for each
+    message on its own (tested), in a fifth of the time. Messages go to the log in the order
+    of the rows, a row's groups in the order of GROUPS, then the row's Foxglove messages.
+    """
+
     def __init__(self, log: RunLogger, components: dict, step_s: float, log_every: int):
         self.log, self.step_s, self.log_every = log, step_s, log_every
-        self._plans = []
+        self._plans = []  # (group, channel, message template, [(columns in a row, scalar)])
         for g in GROUPS:
             comp = components.get(g.component)
             if comp is None:
@@ -59,42 +80,58 @@ class Recorder:
             for f in g.fields:
                 idx, scalar = _indices(comp.outputs, f)
                 if len(idx):
-                    fields[f] = (idx, scalar)
+                    fields[f] = (comp.column + idx, scalar)
             if fields:
                 schema = number_array_schema(g.topic, {f: 0 if s else len(i) for f, (i, s) in fields.items()})
                 channel = log.channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema)
-                self._plans.append((g, comp, fields, channel))
+                template = b'{"t":%s' + b"".join(b"," + orjson.dumps(f).replace(b"%", b"%%") + (b":%s" if s else b":[%s]")
+                                                 for f, (_, s) in fields.items()) + b"}"
+                self._plans.append((g, channel, template, list(fields.values())))
         self._plant = components.get("plant")
         self._fox_every = max(1, int(round(FOXGLOVE_PERIOD_S / step_s)))
         plant_geometry = getattr(self._plant, "geometry", None)  # the variant name a plant component reports
         self._geometry = load_geometry(plant_geometry) if plant_geometry else None
         if self._geometry is not None:
-            self._pose_idx, _ = _indices(self._plant.outputs, "X")
-            self._tension_idx, _ = _indices(self._plant.outputs, "T")
+            self._pose_cols = self._plant.column + _indices(self._plant.outputs, "X")[0]
+            self._tension_cols = self._plant.column + _indices(self._plant.outputs, "T")[0]
             self._tf = log.channel("/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
             self._scene = log.channel("/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)
             # load the compiled kernels now, not inside the first step
             wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, np.zeros(6))
             rotation_matrix(0.0, 0.0, 0.0)
 
-    def record(self, k: int, t: float, initial: bool = False) -> None:
-        """After step k (which began at t); ``initial`` logs the plant's state at t before any step."""
-        if not initial and k % self.log_every:
+    def record_block(self, block: np.ndarray) -> None:
+        """Rows [k, t, initial, outputs..]: row k after step k (which began at t), or, ``initial``
+        (k = 0), the plant's state at t before any step (only the groups that hold at a step's end)."""
+        k, t, initial = block[:, 0].astype(np.int64), block[:, 1], block[:, 2] != 0
+        logged = initial | (k % self.log_every == 0)
+        rows = np.flatnonzero(logged)
+        if len(rows) == 0:
             return
-        for g, comp, fields, channel in self._plans:
-            if initial and not g.at_end:
-                continue
-            stamp = t if initial else (t + self.step_s if g.at_end else t)
-            msg = {"t": stamp}
-            for f, (idx, scalar) in fields.items():
-                msg[f] = float(comp.out_values[idx[0]]) if scalar else comp.out_values[idx]
-            self.log.write(channel, stamp, msg)
-        if self._geometry is not None and (initial or k % self._fox_every == 0):
-            stamp = t if initial else t + self.step_s
-            pose = self._plant.out_values[self._pose_idx]
-            if np.all(np.isfinite(pose)):
-                self.log.write(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:])))
-                r, _, _ = wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, pose)
-                self.log.write(self._scene, stamp, scene_update(stamp, self._geometry.frame_points_m, pose[:3] + r,
-                                                                self._plant.out_values[self._tension_idx]))
+        block, k, t, initial = block[rows], k[rows], t[rows], initial[rows]
+        end = np.where(initial, t, t + self.step_s)  # the stamp of the values that hold at a step's end
+        streams = []  # per group: (channel, times in ns, message texts), one entry per row (None: not logged)
+        for g, channel, template, fields in self._plans:
+            stamps = end if g.at_end else t
+            parts = [_numbers(stamps)] + [_numbers(block[:, cols[0]]) if scalar else _rows(block[:, cols])
+                                          for cols, scalar in fields]
+            texts = [template % p for p in zip(*parts)]
+            if not g.at_end and initial.any():
+                texts = [None if first else text for text, first in zip(texts, initial)]
+            streams.append((channel, np.rint(stamps * 1e9).astype(np.int64).tolist(), texts))
+        foxglove = set(np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()) if self._geometry is not None else ()
+        write = self.log.write_encoded
+        for i in range(len(rows)):
+            for channel, times, texts in streams:
+                if texts[i] is not None:
+                    write(channel, times[i], texts[i])
+            if i in foxglove:
+                self._foxglove(float(end[i]), block[i])
 
+    def _foxglove(self, stamp: float, row: np.ndarray) -> None:
+        pose = row[self._pose_cols]
+        if np.all(np.isfinite(pose)):
+            self.log.write(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:])))
+            r, _, _ = wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, pose)
+            self.log.write(self._scene, stamp, scene_update(stamp, self._geometry.frame_points_m, pose[:3] + r,
+                                                            row[self._tension_cols]))

@@ -1,0 +1,110 @@
+"""The log writer's fast paths write what the plain ones would: the same MCAP bytes as the mcap
+library's add_message, the same JSON text as orjson of each message on its own."""
+
+from __future__ import annotations
+
+import numpy as np
+import orjson
+import pytest
+from mcap.reader import make_reader
+
+from orchestrator.log_process import LoggedComponent
+from orchestrator.mcap_log import CHUNK_SIZE_BYTES, OPTIONS, RunLogger
+from orchestrator.recorder import GROUPS, Recorder
+
+
+def _write(path, fast: bool, messages) -> bytes:
+    with RunLogger(path, {"run": {"scenario": "x"}}, {"x.toml": ("application/toml", b"a = 1")}) as log:
+        assert log.fast, "the installed mcap Writer lacks what write_encoded needs: messages take add_message"
+        log.fast = fast
+        channels = [log.channel(f"/topic{i}", f"schema{i}", b"{}") for i in range(3)]
+        for i, (channel, t_ns, data) in enumerate(messages):
+            log.write_encoded(channels[channel], t_ns, data)
+            if i == len(messages) // 2:
+                log.metadata("middle", {"i": str(i)})
+    return path.read_bytes()
+
+
+def test_write_encoded_writes_the_bytes_of_the_mcap_writers_add_message(tmp_path):
+    rng = np.random.default_rng(3)
+    # several chunks, times out of order within a chunk, messages of many sizes, one larger than a chunk
+    messages = [(int(rng.integers(3)), int(rng.integers(0, 10**12)), bytes(rng.integers(32, 127, int(rng.integers(0, 3000)), dtype=np.uint8)))
+                for _ in range(1500)]
+    messages.insert(700, (1, 5, b"x" * (CHUNK_SIZE_BYTES + 10)))
+    fast, plain = _write(tmp_path / "fast.mcap", True, messages), _write(tmp_path / "plain.mcap", False, messages)
+    assert fast == plain
+    with open(tmp_path / "fast.mcap", "rb") as f:
+        reader = make_reader(f)
+        assert len(reader.get_summary().chunk_indexes) > 3
+        read = [(m.log_time, m.publish_time, m.data) for _, _, m in reader.iter_messages(log_time_order=False)]
+    assert read == [(t, t, d) for _, t, d in messages]
+
+
+class _Captured:
+    """A RunLogger stand-in that keeps what it is given."""
+
+    def __init__(self):
+        self.messages, self.topics = [], {}
+
+    def channel(self, topic, schema_name, schema):
+        self.topics[len(self.topics)] = topic
+        return len(self.topics) - 1
+
+    def write_encoded(self, channel, t_ns, data):
+        self.messages.append((self.topics[channel], t_ns, data))
+
+    def write(self, channel, t_s, message):
+        self.messages.append((self.topics[channel], int(round(t_s * 1e9)), orjson.dumps(message, option=OPTIONS)))
+
+
+def _components():
+    names = {"trajectory": [f"{f}[{i}]" for f in ("Xd", "dXd", "ddXd") for i in range(1, 7)],
+             "controller": [f"tau[{i}]" for i in range(1, 9)] + [f"e[{i}]" for i in range(1, 7)] + ["saturated", "weight_norm"],
+             "plant": [f"{f}[{i}]" for f in ("X", "dX") for i in range(1, 7)] + [f"T[{i}]" for i in range(1, 9)] + ["n_slack"]}
+    comps, column = {}, 3
+    for name, outputs in names.items():
+        comps[name] = LoggedComponent(name, outputs, None, column)
+        column += len(outputs)
+    return comps, column
+
+
+def _expected(comps, block, step_s, log_every):
+    """Each message built on its own, as a dict, written by orjson."""
+    out = []
+    for row in block:
+        k, t, initial = int(row[0]), float(row[1]), bool(row[2])
+        if not initial and k % log_every:
+            continue
+        for g in GROUPS:
+            comp = comps.get(g.component)
+            if comp is None or (initial and not g.at_end):
+                continue
+            stamp = t if initial or not g.at_end else t + step_s
+            message = {"t": stamp}
+            for f in g.fields:
+                if f in comp.outputs:
+                    message[f] = float(row[comp.column + comp.outputs.index(f)])
+                else:
+                    cols = [comp.column + i for i, n in enumerate(comp.outputs) if n.startswith(f + "[")]
+                    if cols:
+                        message[f] = row[cols]
+            if len(message) > 1:
+                out.append((g.topic, int(round(stamp * 1e9)), orjson.dumps(message, option=OPTIONS)))
+    return out
+
+
+@pytest.mark.parametrize("log_every", [1, 3])
+def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every):
+    comps, width = _components()
+    rng = np.random.default_rng(7)
+    block = rng.normal(size=(200, width)) * 10.0 ** rng.integers(-300, 300, size=(200, width))
+    block.flat[rng.integers(0, block.size, 40)] = [np.nan, np.inf, -np.inf, 0.0, -0.0, 5e-324, 1e308, -1.5] * 5
+    k = np.arange(200)
+    block[:, 0], block[:, 1], block[:, 2] = k, k * 5e-4, 0.0
+    block[0, 2] = 1.0  # the state before the first step, then step 0 at the same t
+    block = np.vstack([block[:1], block])
+    log = _Captured()
+    Recorder(log, comps, 5e-4, log_every).record_block(block)
+    expected = _expected(comps, block, 5e-4, log_every)
+    assert len(log.messages) == len(expected) > 0
+    assert log.messages == expected
