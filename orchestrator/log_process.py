@@ -196,3 +196,8 @@ def serve(stream) -> None:
 if __name__ == "__main__":
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the master's to handle
     serve(os.fdopen(sys.stdin.fileno(), "rb", buffering=1 << 20))
+    # The file is closed and complete. Skip the interpreter's teardown (unloading numpy, numba,
+    # llvmlite: 0.1-0.2 s), which the master would otherwise wait for at the end of every run.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
