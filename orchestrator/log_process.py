@@ -20,6 +20,8 @@ in the same environment).
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import pickle
 import signal
@@ -36,6 +38,8 @@ from fmu_runtime.build import REPO
 from wdpr.errors import WdprError
 
 ROWS_PER_BLOCK = 128  # a killed master loses at most this many steps (0.06 s at 0.5 ms)
+PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux's default 64 KiB holds less than a block): the master
+# can run ahead of the writer by several blocks while the writer is briefly slower
 HEAD = 3  # row = [k, t, initial] + every component's outputs
 _LEN = struct.Struct("<I")
 
@@ -81,6 +85,8 @@ class LogProcess:
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen([sys.executable, "-m", "orchestrator.log_process"], cwd=REPO,
                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr)
+        with contextlib.suppress(AttributeError, OSError):  # Linux: room for ten blocks, not half of one
+            fcntl.fcntl(self._process.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
         self._send(self.opening)
         self._process.stdin.flush()
         return self
