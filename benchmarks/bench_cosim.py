@@ -6,11 +6,10 @@ against the same physics stepped directly through the core.
 For each scenario: "co-simulation" is `orchestrator.run.run_scenario` (FMUs through FMPy, MCAP
 logging of every step by the log writer process beside the master, the wait for it to finish
 included); "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is
-logged (the writer, at 5 us a message in the mcap library and 7 messages a row, cannot keep up
-with every step of a 0.5 or 0.2 ms loop); "no log" the same master loop without the logger;
-"direct core" is `wdpr.closed_loop.run_closed_loop` with the same plant, controller and
-disturbance in one Python loop; "log writer alone" is the writer process's code fed rows from
-memory (is the log or the master the slower side?). Start-up = instantiating and initialising the
+logged; "no log" the same master loop without the logger; "direct core" is
+`wdpr.closed_loop.run_closed_loop` with the same plant, controller and disturbance in one Python
+loop; "log writer alone" is the writer process's code fed a run's rows from memory (is the log
+or the master the slower side?). Start-up = instantiating and initialising the
 FMUs with their compiled kernels cached (warm), and with the log also the writer's start, which
 overlaps it. paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so
 it is timed here with the disturbance at 0.1 (the cost of a step does not depend on it).
@@ -87,14 +86,27 @@ def master_only(scenario) -> tuple[float, float]:
     return startup, wall
 
 
-def writer_only(scenario, steps: int) -> float:
-    """Seconds the log writer alone needs for ``steps`` rows (fed from memory, no master)."""
+def run_rows(scenario, steps: int) -> tuple[LogProcess, np.ndarray]:
+    """The rows the master hands the log writer in the first ``steps`` steps of a run."""
     comps = make_components(scenario, None, None)
+    master = Master(scenario, comps, check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()}))
+    log = LogProcess(Path("unused.mcap"), {}, {}, comps, scenario.step_s, 1)
+    rows, order = np.zeros((steps, log.width)), [c for c in comps.values() if len(c.outputs)]
+    master.initialize(0.0)
+    h = scenario.step_s
+    for k in range(steps):
+        master.step(k * h, h)
+        rows[k, :3] = k, k * h, 0.0
+        rows[k, 3:] = np.concatenate([c.out_values for c in order])
+    master.terminate()
+    return log, rows
+
+
+def writer_only(log: LogProcess, rows: np.ndarray) -> float:
+    """Seconds the log writer alone needs for these rows (fed from memory, no master)."""
     with tempfile.TemporaryDirectory() as tmp:
-        log = LogProcess(Path(tmp) / "w.mcap", {}, {}, comps, scenario.step_s, 1)
-        rows = np.random.default_rng(0).random((steps, log.width))
-        rows[:, 0], rows[:, 1], rows[:, 2] = np.arange(steps), np.arange(steps) * scenario.step_s, 0.0
-        frames = [log.opening] + [("rows", rows[i:i + ROWS_PER_BLOCK].tobytes()) for i in range(0, steps, ROWS_PER_BLOCK)]
+        opening = ("open", str(Path(tmp) / "w.mcap"), *log.opening[2:])
+        frames = [opening] + [("rows", rows[i:i + ROWS_PER_BLOCK].tobytes()) for i in range(0, len(rows), ROWS_PER_BLOCK)]
         data = b"".join(encode_frame(m) for m in frames + [("close",)])
         with contextlib.redirect_stdout(io.StringIO()):  # the writer's "ready" line
             start = time.perf_counter()
@@ -125,7 +137,8 @@ def main() -> None:
         ratio_log = [l[0] / c for l, c in zip(loop, core)]
         ratio_1k = [l / c for l, c in zip(loop_1k, core)]
         ratio_bare = [b[1] / c for b, c in zip(bare, core)]
-        writer = np.median([writer_only(scenario, min(steps, 20000)) for _ in range(args.repeats)]) / min(steps, 20000)
+        log, rows = run_rows(scenario, min(steps, 20000))
+        writer = np.median([writer_only(log, rows) for _ in range(args.repeats)]) / len(rows)
         m_loop, m_bare, m_core = np.median([l[0] for l in loop]), np.median([b[1] for b in bare]), np.median(core)
         print(f"{name}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms ({steps} steps), medians of {args.repeats}")
         print(f"  co-simulation with MCAP log : {m_loop:7.2f} s  real-time factor {scenario.stop_time_s / m_loop:6.2f}  "
@@ -137,7 +150,7 @@ def main() -> None:
               f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s")
         print(f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
               f"{1e6 * m_core / steps:6.1f} us/step")
-        print(f"  log writer process alone    : {1e6 * writer:6.1f} us/row (the pure-Python mcap writer, 7 messages a row)")
+        print(f"  log writer process alone    : {1e6 * writer:6.1f} us/row (7 messages a row; a run's first {len(rows)} rows)")
         print(f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, {np.median(ratio_1k):.2f} with the log at "
               f"1 kHz, {np.median(ratio_bare):.2f} without (medians of the repeats' ratios; with log "
               f"{min(ratio_log):.2f} .. {max(ratio_log):.2f})")
