@@ -17,7 +17,9 @@ fatal following error, a motor that is no longer in open loop), encoder jumps no
 in the servo cycles that passed (beyond MAX_MOTOR_SPEED_RAD_PER_S), wire lengths that fit no
 pose, a lost connection and replies slower than ``max_reply_s`` (default MAX_REPLY_S of the
 mode). Any of them raises CosimError, the master stops, and terminate() kills every motor
-(Ctrl-K) before the simulator is stopped; the log stays complete. Faults listed in the
+(Ctrl-K, over a new connection if the old one was lost) and reads every status word back
+before the simulator is stopped; the log's metadata says whether every amplifier was off
+(``motors``), and the log stays complete. Faults listed in the
 scenario (``faults = [{ kind = "amplifier", motor = 3, at_s = 0.05 }, ...]``; kinds amplifier,
 encoder_glitch (counts), following_error, slow (ms), drop) are injected through the simulator's
 side channel when their time comes.
@@ -66,8 +68,9 @@ FAULT_COMMANDS = {"amplifier": "FAULT AMP {motor}", "encoder_glitch": "FAULT GLI
                   "following_error": "FAULT FOLLOWING {motor}", "slow": "FAULT SLOW {ms}", "drop": "FAULT DROP"}
 AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
 COUNT_RAD = 2 * math.pi / ENCODER_COUNTS_PER_REV
+STATUS_QUERY = "".join(f"#{i}?" for i in range(1, N + 1))
 QUERY = "".join(f"#{i}P" for i in range(1, N + 1)) + "".join(f"#{i}V" for i in range(1, N + 1)) \
-    + "".join(f"#{i}?" for i in range(1, N + 1)) + "M0"  # positions, speeds, status words, servo counter
+    + STATUS_QUERY + "M0"  # positions, speeds, status words, servo counter
 SERVO_CLOCKS = ("auto", "spin", "sleep")
 
 
@@ -133,7 +136,7 @@ class PmacAdapter:
             raise CosimError(self.name, "pmac-sim start", start_time_s, banner or "no output")
         self.pmac = PmacEthernetInterface(timeout=5.0)
         self.pmac.setConnectionParams("127.0.0.1", port)
-        error = self.pmac.connect()
+        error = self._connect()
         if error:
             raise CosimError(self.name, "connect", start_time_s, error)
         self._side = socket.create_connection(("127.0.0.1", side), timeout=5.0)
@@ -170,6 +173,14 @@ class PmacAdapter:
         os.sched_setaffinity(self._process.pid, {cpus[-1]})
         os.sched_setaffinity(0, set(cpus[:-1]))
         self.reserved_cpus = {cpus[-1]}
+
+    def _connect(self) -> str | None:
+        """Connect the client; the error text, or None. (dls-pmaclib leaves the socket of a
+        refused connection open.)"""
+        error = self.pmac.connect()
+        if error and not self.pmac.isConnectionOpen and getattr(self.pmac, "sock", None) is not None:
+            self.pmac.sock.close()
+        return error
 
     def _ask(self, line: str) -> list[str]:
         start = time.perf_counter()
@@ -248,11 +259,38 @@ class PmacAdapter:
                              f"starting over {OVERRUN_FRACTION:.0%} of a tick late): this loop cannot keep real time; "
                              "use lock-step or a longer step")
 
+    def _kill_all(self) -> str:
+        """Ctrl-K, then every motor's status word read back: what the run reports of its motors.
+        A lost connection is opened again first, once: stopping the motors is the one duty a lab
+        program keeps after any failure."""
+        for attempt in range(2):
+            try:
+                if attempt or not self.pmac.isConnectionOpen:
+                    self.pmac.disconnect()
+                    error = self._connect()
+                    if error:
+                        return f"NOT CONFIRMED killed: reconnecting to kill them failed ({error})"
+                self.pmac.sendCommand("\x0b")
+                reply, ok = self.pmac.sendCommand(STATUS_QUERY)
+            except (OSError, IndexError, ValueError) as exc:  # dls-pmaclib indexes an empty reply when the peer closes
+                reply, ok = f"{type(exc).__name__}: {exc}", False
+            words = reply.split("\r")[:-1] if ok else []
+            if len(words) == N and all(len(w) == 12 for w in words):
+                break
+        else:
+            return f"NOT CONFIRMED killed: no status words after Ctrl-K (reply {reply!r})"
+        self.pmac.disconnect()
+        on = [i + 1 for i, w in enumerate(words) if int(w[:6], 16) & AMP_ENABLED_BIT]
+        if on:
+            return f"NOT CONFIRMED killed: amplifiers of motors {on} still enabled after Ctrl-K"
+        return f"killed: all {N} amplifiers off after Ctrl-K (status words read back)"
+
     def run_report(self) -> dict[str, str]:
-        """Timing of the run, for the log's metadata."""
+        """How the motors were left, and the timing of the run, for the log's metadata."""
+        motors = getattr(self, "motors_report", "not stopped by the adapter (terminate did not run)")
         if self.mode == "lockstep":
-            return {"mode": "lockstep"}
-        return {"mode": "realtime", "ticks": str(self.ticks), "overruns": str(self.overruns),
+            return {"mode": "lockstep", "motors": motors}
+        return {"mode": "realtime", "motors": motors, "ticks": str(self.ticks), "overruns": str(self.overruns),
                 "overrun_share": f"{self.overruns / max(1, self.ticks):.4%}", "slip_s": f"{self.slip_s:.6f}",
                 "worst_late_s": f"{self.worst_late_s:.6f}"}
 
@@ -307,11 +345,10 @@ class PmacAdapter:
         self._last_counts, self._last_servo_counter = counts, servo_counter
 
     def terminate(self) -> None:
-        """Kill every motor (Ctrl-K), then stop the simulator."""
+        """Kill every motor (Ctrl-K) and confirm it, then stop the simulator."""
         try:
-            if getattr(self, "pmac", None) is not None and self.pmac.isConnectionOpen:
-                self.pmac.sendCommand("\x0b")
-                self.pmac.disconnect()
+            if getattr(self, "pmac", None) is not None:
+                self.motors_report = self._kill_all()
         finally:
             if self._side is not None:
                 self._side_file.close()

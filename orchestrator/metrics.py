@@ -113,7 +113,8 @@ def _range(a: np.ndarray) -> list[float] | None:
 def compute_metrics(run: RunData) -> dict:
     outcome = run.metadata.get("outcome", {"status": "unknown (log cut short)", "detail": ""})
     out: dict = {"definitions": __doc__.split("Definitions (also written into metrics.json):")[1].strip(),
-                 "log_complete": run.complete, "outcome": outcome}
+                 "log_complete": run.complete, "outcome": outcome,
+                 "components": {k.removeprefix("component."): v for k, v in run.metadata.items() if k.startswith("component.")}}
     ref, state = run.topics.get("/reference"), run.topics.get("/plant/state")
     if ref is not None and state is not None:
         i_r, i_s, t = aligned(run, "/reference", "/plant/state")

@@ -57,6 +57,9 @@ def _summary(name: str, metrics: dict) -> list[str]:
         tq = metrics["torque"]
         lines.append(f"  torque peak {1e3 * tq['peak_N_m']:.1f} N.mm (limit {1e3 * tq['limit_N_m']:.0f}), "
                      f"saturated {100 * tq['saturated_share']:.1f} % of steps")
+    for component, report in metrics.get("components", {}).items():  # the PMAC adapter: how it left the motors
+        if "motors" in report:
+            lines.append(f"  {component}: motors {report['motors']}")
     if "tension" in metrics:
         tn = metrics["tension"]
         lines.append(f"  tensions {tn['min_N']:.1f} .. {tn['max_N']:.1f} N, "

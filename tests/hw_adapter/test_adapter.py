@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from hw_adapter.adapter import PmacAdapter
 from orchestrator.log_reader import read_run
 from orchestrator.run import run_scenario
 from orchestrator.scenario import load_scenario
@@ -41,7 +42,7 @@ def test_a_command_delay_in_lockstep_acts_one_servo_cycle_late_and_stays_reprodu
     assert np.array_equal(late.topics["/plant/motors"]["theta"], again.topics["/plant/motors"]["theta"])
     assert not np.array_equal(late.topics["/plant/motors"]["theta"], plain.topics["/plant/motors"]["theta"])
     assert plain.topics["/plant/motors"]["theta"][0].tolist() == late.topics["/plant/motors"]["theta"][0].tolist()
-    assert late.metadata["component.plant"] == {"mode": "lockstep"}
+    assert late.metadata["component.plant"]["mode"] == "lockstep"
 
 
 def test_delay_tolerant_gains_keep_the_delayed_loop_out_of_saturation_where_the_papers_do_not(built_fmus, tmp_path):
@@ -54,7 +55,6 @@ def test_delay_tolerant_gains_keep_the_delayed_loop_out_of_saturation_where_the_
 
 
 def test_the_reply_limit_is_tight_in_real_time_loose_in_lock_step_and_must_be_positive():
-    from hw_adapter.adapter import PmacAdapter
     from orchestrator.errors import ScenarioError
 
     assert PmacAdapter("plant", {"mode": "realtime"}).max_reply_s == 0.05
@@ -83,7 +83,6 @@ def test_the_encoder_check_allows_for_the_servo_cycles_that_really_passed():
 
 
 def test_an_unknown_servo_clock_is_refused_with_the_choices():
-    from hw_adapter.adapter import PmacAdapter
     from orchestrator.errors import ScenarioError
 
     with pytest.raises(ScenarioError, match=r"components.plant.servo_clock = 'fast' is not one of \('auto', 'spin', 'sleep'\)"):
@@ -91,7 +90,6 @@ def test_an_unknown_servo_clock_is_refused_with_the_choices():
 
 
 def test_a_command_delay_is_refused_in_real_time(built_fmus, tmp_path):
-    from hw_adapter.adapter import PmacAdapter
     from orchestrator.errors import ScenarioError
 
     with pytest.raises(ScenarioError, match="command_delay_cycles = 1: allowed 0 or more, and only in lock-step"):
@@ -120,3 +118,18 @@ def test_a_real_time_run_reports_its_ticks_and_overruns_and_gives_the_cores_back
     assert report["mode"] == "realtime" and int(report["ticks"]) > 10
     assert 0 <= int(report["overruns"]) <= int(report["ticks"]) and float(report["worst_late_s"]) >= 0
     assert os.sched_getaffinity(0) == cores  # the simulator had a core of its own only while it ran
+
+
+def test_a_completed_run_reports_its_motors_killed_and_read_back(built_fmus, tmp_path):
+    run = _run(built_fmus, tmp_path, "done", "lockstep", 0.02)
+    assert run.metadata["outcome"]["status"] == "completed"
+    assert run.metadata["component.plant"]["motors"] == "killed: all 8 amplifiers off after Ctrl-K (status words read back)"
+
+
+def test_motors_that_cannot_be_reached_to_kill_are_reported_not_confirmed():
+    adapter = PmacAdapter("plant", {"mode": "lockstep"})
+    adapter.initialize(0.0)
+    adapter._process.kill()  # the controller is gone: nobody can confirm the motors stopped
+    adapter._process.wait(10)
+    adapter.terminate()
+    assert adapter.run_report()["motors"].startswith("NOT CONFIRMED killed: "), adapter.run_report()

@@ -35,6 +35,9 @@ def test_injected_fault_stops_the_run_cleanly(built_fmus, tmp_path, kind):
     assert "STOPPED: plant:" in result.stdout and expected in result.stdout, result.stdout
     run = read_run(tmp_path / "out" / "run.mcap")
     assert run.complete and run.metadata["outcome"]["status"] == "failed"
+    # the motors were killed and that was read back, over a new connection after a drop
+    assert run.metadata["component.plant"]["motors"].startswith("killed: all 8 amplifiers off"), run.metadata
+    assert "plant: motors killed: all 8 amplifiers off" in result.stdout
     t = run.topics["/plant/state"]["t"]
     assert 0.015 < t[-1] < 0.03  # stopped at the fault, not before and not much after
     assert json.loads((tmp_path / "out" / "metrics.json").read_text())["stopped_early"]
