@@ -9,6 +9,11 @@ tick that starts more than one tick late) and in how many stalls they came, tick
 time minus schedule) p50/p99, and the command round-trip latency p50/p99. Lock-step
 mode: the real-time factor of the same traffic with two servo cycles advanced per tick.
 Targets (issue 6): missed <= 0.1 %, jitter p99 <= 200 us.
+
+First, as a baseline for the real-time figures, how much the machine itself stalls: one process
+reading the clock in a loop, nothing else running, for as long as the real-time test. On a
+shared VM it loses whole milliseconds, at times 100 ms and more, to the host; a tick loop cannot
+miss fewer ticks than the time the machine takes away.
 """
 
 from __future__ import annotations
@@ -51,6 +56,18 @@ def _stop(proc, pmac) -> None:
     proc.stdout.close()
 
 
+def machine_stalls(seconds: float, gap_s: float = 1e-3) -> tuple[float, float, int]:
+    """(share of the time in clock gaps over ``gap_s``, the longest gap in s, how many) seen by a
+    lone loop reading time.perf_counter for ``seconds``."""
+    clock = time.perf_counter
+    end, last, gaps = clock() + seconds, clock(), []
+    while (now := clock()) < end:
+        if now - last > gap_s:
+            gaps.append(now - last)
+        last = now
+    return sum(gaps) / seconds, max(gaps, default=0.0), len(gaps)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=10.0)
@@ -59,6 +76,9 @@ def main() -> None:
     tick = args.tick_ms * 1e-3
     n = int(args.seconds / tick)
 
+    share, longest, count = machine_stalls(args.seconds)
+    print(f"machine baseline, one process reading the clock for {args.seconds:g} s: {100 * share:.3f} % of the time in "
+          f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms")
     proc, pmac, _ = _start(lockstep=False)
     gc.freeze()  # as the simulator does: a full collection of the start-up heap stalls for ms
     starts, latency = np.empty(n), []
