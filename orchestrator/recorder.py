@@ -65,7 +65,7 @@ class Recorder:
     A block's messages are made a group at a time: orjson writes each field's column of the
     block as one array, which is cut into the rows' texts and put into the group's message
     template. The text is what ``orjson.dumps({"t": t, field: values, ..})`` writes for each
-    message on its own (tested), in a fifth of the time. Messages go to the log in the order
+    message on its own (tested), in 60 % of the time. Messages go to the log in the order
     of the rows, a row's groups in the order of GROUPS, then the row's Foxglove messages.
     """
 

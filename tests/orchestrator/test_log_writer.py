@@ -108,3 +108,19 @@ def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every):
     expected = _expected(comps, block, 5e-4, log_every)
     assert len(log.messages) == len(expected) > 0
     assert log.messages == expected
+
+
+def test_the_wire_scene_draws_each_wire_from_frame_to_platform_coloured_by_tension():
+    from orchestrator.foxglove import TENSION_FULL_SCALE_N, scene_update
+
+    frame = np.arange(24, dtype=float).reshape(8, 3)
+    platform = -frame
+    tensions = np.array([0.0, 25.0, 50.0, 100.0, 250.0, -3.0, np.nan, 75.0])
+    entity = orjson.loads(orjson.dumps(scene_update(1.25, frame, platform, tensions), option=OPTIONS))["entities"][0]
+    assert entity["timestamp"] == {"sec": 1, "nsec": 250_000_000}
+    assert [line["points"] for line in entity["lines"]] == [[dict(zip("xyz", b)), dict(zip("xyz", a))]
+                                                            for b, a in zip(frame.tolist(), platform.tolist())]
+    red = [line["color"]["r"] for line in entity["lines"]]
+    assert red[:6] == [0.0, 0.25, 0.5, 1.0, 1.0, 0.0] and red[6] is None and red[7] == 75.0 / TENSION_FULL_SCALE_N
+    assert all(line["color"]["b"] == (None if r is None else 1.0 - r) for line, r in zip(entity["lines"], red))
+    assert [s["pose"]["position"] for s in entity["spheres"]] == [dict(zip("xyz", b)) for b in frame.tolist()]
