@@ -347,7 +347,9 @@ class PmacAdapter:
     def terminate(self) -> None:
         """Kill every motor (Ctrl-K) and confirm it, then stop the simulator."""
         try:
-            if getattr(self, "pmac", None) is not None:
+            if getattr(self, "pmac", None) is None:
+                self.motors_report = "never connected: no command reached the motors (they start killed)"
+            else:
                 self.motors_report = self._kill_all()
         finally:
             if self._side is not None:
