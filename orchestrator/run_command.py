@@ -44,6 +44,11 @@ def _progress(fraction: float) -> None:
         sys.stderr.write("\n")
 
 
+def _newtons(value: float) -> str:
+    """A tension for the summary: 0.1 N resolution, or 4 digits when a diverged run made it huge."""
+    return f"{value:.1f}" if abs(value) < 1e6 else f"{value:.4g}"
+
+
 def _summary(name: str, metrics: dict) -> list[str]:
     outcome = metrics.get("outcome", {})
     lines = [f"{name}: {outcome.get('status')} after {metrics.get('duration_s', 0):.4f} s"
@@ -62,7 +67,7 @@ def _summary(name: str, metrics: dict) -> list[str]:
             lines.append(f"  {component}: motors {report['motors']}")
     if "tension" in metrics:
         tn = metrics["tension"]
-        lines.append(f"  tensions {tn['min_N']:.1f} .. {tn['max_N']:.1f} N, "
+        lines.append(f"  tensions {_newtons(tn['min_N'])} .. {_newtons(tn['max_N'])} N, "
                      f"{tn['meaning']} {100 * tn['share_of_time_slack_or_negative']:.1f} % of the time")
     return lines
 

@@ -182,6 +182,8 @@ def test_a_diverging_run_exits_3_and_still_writes_its_log_and_report(built_fmus,
                              "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert result.returncode == 3, result.stdout + result.stderr
     assert "STOPPED: controller: fmi2DoStep failed at t = 0.073500 s" in result.stdout  # non-finite torques
+    tensions = next(line for line in result.stdout.splitlines() if line.strip().startswith("tensions"))
+    assert len(tensions) < 120 and "e+" in tensions, tensions  # the diverged tensions in 4 digits, not 260
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["outcome"]["status"] == "failed" and metrics["stopped_early"]
     assert read_run(tmp_path / "out" / "run.mcap").complete  # closed properly despite the failure
