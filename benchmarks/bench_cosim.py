@@ -90,7 +90,7 @@ def run_rows(scenario, steps: int) -> tuple[LogProcess, np.ndarray]:
     """The rows the master hands the log writer in the first ``steps`` steps of a run."""
     comps = make_components(scenario, None, None)
     master = Master(scenario, comps, check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()}))
-    log = LogProcess(Path("unused.mcap"), {}, {}, comps, scenario.step_s, 1)
+    log = LogProcess(Path("unused.mcap"), {}, {}, comps, scenario.step_s, 1)  # not entered: its row layout only
     rows, order = np.zeros((steps, log.width)), [c for c in comps.values() if len(c.outputs)]
     master.initialize(0.0)
     h = scenario.step_s
