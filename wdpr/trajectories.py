@@ -36,16 +36,18 @@ class SineTrajectory:
         return 2.0 * math.pi / self.omega_rad_per_s
 
     def evaluate(self, t_s: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Xd, Xd', Xd''), each of shape (6,) for scalar t or (n, 6) for an array of n times."""
+        """(Xd, Xd', Xd''), each of shape (6,) for scalar t or (n, 6) for an array of n times
+        (t.shape + (6,) in general); the same kernel as :meth:`sample_into`."""
         t = np.asarray(t_s, dtype=np.float64)
-        w = self.omega_rad_per_s
-        s = np.sin(w * t)[..., None]
-        c = np.cos(w * t)[..., None]
-        return self.centre + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
+        n = self.centre.shape[0]
+        out = np.empty((t.size, 3 * n))
+        sine_many(self.centre, self.amplitude, self.omega_rad_per_s, t.ravel(), out)
+        out = out.reshape(t.shape + (3 * n,))
+        return out[..., :n].copy(), out[..., n:2 * n].copy(), out[..., 2 * n:].copy()  # contiguous, as numba wants
 
     def sample_into(self, t_s: float, out: np.ndarray) -> None:
         """Write [Xd, Xd', Xd''] at one time t_s into ``out`` (18,): :meth:`evaluate` for a
-        sampled loop, a tenth of its cost."""
+        sampled loop, without its arrays (0.4 us against 2 us)."""
         sine_into(self.centre, self.amplitude, self.omega_rad_per_s, t_s, out)
 
 
@@ -58,6 +60,13 @@ def sine_into(centre: np.ndarray, amplitude: np.ndarray, omega: float, t: float,
         out[k] = centre[k] + amplitude[k] * s
         out[n + k] = amplitude[k] * omega * c
         out[2 * n + k] = -amplitude[k] * omega * omega * s
+
+
+@kernel
+def sine_many(centre: np.ndarray, amplitude: np.ndarray, omega: float, times: np.ndarray, out: np.ndarray) -> None:
+    """Row i of ``out`` (len(times), 3 n) = :func:`sine_into` at times[i]."""
+    for i in range(times.shape[0]):
+        sine_into(centre, amplitude, omega, times[i], out[i])
 
 
 def paper_6dof(
