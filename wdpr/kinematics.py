@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from .attitude import pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
+from .attitude import omega_from_rates, pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
 from .jit import inline_kernel, kernel
 
 
@@ -116,9 +116,7 @@ def jacobians_into(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.nda
     R, H and H' are those of ``pose`` (the caller has them already). Row i of J_tw' is
     [-u_i', -(r_i' x u_i + r_i x u_i')] (module docstring); G' = blockdiag(0, H').
     """
-    wx = H[0, 0] * dpose[3] + H[0, 1] * dpose[4]
-    wy = H[1, 0] * dpose[3] + H[1, 1] * dpose[4]
-    wz = H[2, 0] * dpose[3] + dpose[5]
+    wx, wy, wz = omega_from_rates(H, dpose[3:])
     for i in range(B.shape[0]):
         rx, ry, rz, ux, uy, uz, L = wire_geometry(B, P, R, pose, i)
         cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # r' = omega x r

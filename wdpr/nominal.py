@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .attitude import rate_to_omega, rate_to_omega_dot, rotation_matrix
+from .attitude import omega_from_rates, rate_to_omega, rate_to_omega_dot, rotation_matrix
 from .jit import kernel
 from .kinematics import jacobians_into
 from .platform import gyroscopic_moment, platform_inertia_into
@@ -67,9 +67,7 @@ def nominal_model_and_jacobians(pose: np.ndarray, dpose: np.ndarray, model):
                 M_X[a, b] += m0 * J[i, a] * J[i, b]
                 B_X[a, b] += m0 * J[i, a] * Jd[i, b] + d0 * J[i, a] * J[i, b]
     omega = np.empty(3)
-    omega[0] = H[0, 0] * dpose[3] + H[0, 1] * dpose[4]
-    omega[1] = H[1, 0] * dpose[3] + H[1, 1] * dpose[4]
-    omega[2] = H[2, 0] * dpose[3] + dpose[5]
+    omega[0], omega[1], omega[2] = omega_from_rates(H, dpose[3:])
     n = gyroscopic_moment(R, omega, model)
     C = np.zeros(6)
     for b in range(3):
