@@ -157,11 +157,6 @@ class Plant:
         """Bit i set when wire i is slack (elastic: zero tension) or pushes (rigid: negative tension)."""
         return slack_bits(self.tension_N, self.rigid)
 
-    def slack_mask(self) -> np.ndarray:
-        """:meth:`slack_bits` as a boolean array (m,)."""
-        bits = self.slack_bits()
-        return np.array([bool(bits >> i & 1) for i in range(self.n_wires)])
-
     def n_slack_or_negative(self) -> int:
         return self.slack_bits().bit_count()
 
