@@ -4,9 +4,9 @@
 
 The FMU figure includes setting its 30 inputs and reading its 28 Real outputs through FMPy
 with preallocated ctypes arrays. "entry point" is the call as the FMU makes it, without numba's
-type dispatch (wdpr.jit.specialized), which costs about 3 us for the NamedTuple arguments. Also timed: the worst case of bounded tensions, when no
-feasible tensions exist and the max-margin LP runs. Targets (issue 4): in-process <= 30 us,
-FMU <= 50 us.
+type dispatch (wdpr.jit.specialized), which costs about 3 us for the NamedTuple arguments. Also
+timed: the worst case of bounded tensions, when no feasible tensions exist and the max-margin
+LP runs. Targets (issue 4): in-process <= 30 us, FMU <= 50 us.
 """
 
 from __future__ import annotations

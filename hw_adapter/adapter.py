@@ -7,10 +7,9 @@ Per control tick: one line (under 255 characters) carries the torques as open-lo
 every status word and the servo counter (``#1P..#8P#1V..#8V#1?..#8?M0``). In lock-step the
 torques act from the instant they were measured for, unless ``command_delay_cycles`` delays them
 by whole servo cycles: how lock-step reproduces the measurement-to-actuation latency of a
-real-time loop. The pose comes from the measured wire
-lengths by the core's forward kinematics, L_i = L_i(X_home) - mu (theta_i - theta_home,i) (wire
-stretch is not measured, as on the prototype), so the controller cannot tell which plant it
-drives. Tensions are not measured: T and n_slack read 0.
+real-time loop. The pose comes from the measured wire lengths by the core's forward kinematics,
+L_i = L_i(X_home) - mu (theta_i - theta_home,i) (wire stretch is not measured, as on the
+prototype), so the controller cannot tell which plant it drives. Tensions are not measured: T and n_slack read 0.
 
 Like a careful lab program it checks every tick: each motor's status word (amplifier fault,
 fatal following error, a motor that is no longer in open loop), encoder jumps no motor can make
@@ -19,10 +18,10 @@ pose, a lost connection and replies slower than ``max_reply_s`` (default MAX_REP
 mode). Any of them raises CosimError, the master stops, and terminate() kills every motor
 (Ctrl-K, over a new connection if the old one was lost) and reads every status word back
 before the simulator is stopped; the log's metadata says whether every amplifier was off
-(``motors``), and the log stays complete. Faults listed in the
-scenario (``faults = [{ kind = "amplifier", motor = 3, at_s = 0.05 }, ...]``; kinds amplifier,
-encoder_glitch (counts), following_error, slow (ms), drop) are injected through the simulator's
-side channel when their time comes.
+(``motors``), and the log stays complete. Faults listed in the scenario (``faults = [{ kind =
+"amplifier", motor = 3, at_s = 0.05 }, ...]``; kinds amplifier, encoder_glitch (counts),
+following_error, slow (ms), drop) are injected through the simulator's side channel when their
+time comes.
 
 Real time (``mode = "realtime"``): ``servo_clock`` ("auto", "spin", "sleep") is the simulator's
 clock. "auto" spins when two or more cores are allowed; the simulator then runs on the last one
@@ -280,7 +279,7 @@ class PmacAdapter:
         else:
             return f"NOT CONFIRMED killed: no status words after Ctrl-K (reply {reply!r})"
         self.pmac.disconnect()
-        on = [i + 1 for i, w in enumerate(words) if int(w[:6], 16) & AMP_ENABLED_BIT]
+        on = [i + 1 for i, w in enumerate(words) if status_words(w)[0] & AMP_ENABLED_BIT]
         if on:
             return f"NOT CONFIRMED killed: amplifiers of motors {on} still enabled after Ctrl-K"
         return f"killed: all {N} amplifiers off after Ctrl-K (status words read back)"
@@ -326,7 +325,7 @@ class PmacAdapter:
 
     def _check_status(self, words: list[str], counts: np.ndarray, servo_counter: int) -> None:
         for i, word in enumerate(words):
-            w1, w2 = int(word[:6], 16), int(word[6:], 16)
+            w1, w2 = status_words(word)
             if w2 & AMP_FAULT_BIT:
                 raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1}: amplifier fault")
             if w2 & FATAL_FE_BIT:
@@ -362,6 +361,11 @@ class PmacAdapter:
             if self._master_cpus is not None:
                 os.sched_setaffinity(0, self._master_cpus)
                 self._master_cpus, self.reserved_cpus = None, set()
+
+
+def status_words(word: str) -> tuple[int, int]:
+    """A motor's ``#n?`` reply (12 hex digits) as its two 24-bit status words."""
+    return int(word[:6], 16), int(word[6:], 16)
 
 
 def free_port() -> int:

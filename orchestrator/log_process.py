@@ -11,8 +11,9 @@ without closing the log, the writer sees the pipe's end, records the outcome "ab
 finishes the file. In a real-time run the writer keeps off the real-time component's core and
 runs under SCHED_IDLE (``keep_off``): at normal priority its bursts of a block's work cost the
 loop 1-4 ms ticks; it catches up while the loop waits. The writer ignores SIGINT: Ctrl-C
-reaches the master, which stops the loop and closes the log. If the writer fails (a full disk), the master's next hand-over raises LogError
-with the writer's own message, so a run never continues without its log.
+reaches the master, which stops the loop and closes the log. If the writer fails (a full disk),
+the master's next hand-over raises LogError with the writer's own message, so a run never
+continues without its log.
 
 Frames on the pipe: a 4-byte little-endian length, then a pickled tuple (both ends are this file,
 in the same environment).

@@ -36,8 +36,8 @@ def test_controller_fmu_outputs_equal_a_direct_core_call(fmu_paths, mode, handli
         inst.fmu.doStep(t, h)
         vec = {k: np.array([values[f"{k}[{i}]"] for i in range(1, 7)]) for k in ("Xd", "dXd", "ddXd", "X", "dX")}
         vec["dtheta"] = np.array([values[f"dtheta[{i}]"] for i in range(1, 9)])
-        saturated, feasible, _, _, _ = control_step(vec["Xd"], vec["dXd"], vec["ddXd"], vec["X"], vec["dX"], vec["dtheta"], xi,
-                                              gains, model, h, out["tau"], out["T_cmd"], out["z_hat"], out["e"])
+        saturated, feasible, _, _, _ = control_step(vec["Xd"], vec["dXd"], vec["ddXd"], vec["X"], vec["dX"], vec["dtheta"],
+                                                    xi, gains, model, h, out["tau"], out["T_cmd"], out["z_hat"], out["e"])
         np.testing.assert_allclose(inst.get(names), np.concatenate([out[g] for g in OUTPUT_GROUPS]), rtol=0, atol=1e-12)
         flags = inst.fmu.getBoolean(inst.refs(["saturated", "tensions_feasible"]))  # the same references every step
         assert [bool(f) for f in flags] == [saturated, feasible]

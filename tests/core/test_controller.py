@@ -101,7 +101,8 @@ def test_bounded_tensions_respect_their_bounds_and_infeasibility_is_reported(fea
     tau, T, z, e = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6)
     Xd, dXd, ddXd = paper_6dof().evaluate(1.0)
     xi = np.zeros((5, 6))
-    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(handling="bounded"), feasible, 5e-4, tau, T, z, e)
+    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(handling="bounded"), feasible,
+                                         5e-4, tau, T, z, e)
     assert ok and margin >= 0
     assert np.all(T >= 5.0 - 1e-6) and np.all(T <= 500.0 + 1e-6)
     tau_pinv, T_pinv = np.zeros(8), np.zeros(8)
@@ -110,16 +111,16 @@ def test_bounded_tensions_respect_their_bounds_and_infeasibility_is_reported(fea
 
     JT = pose_jacobian(feasible.frame_points_m, feasible.platform_points_m, Xd).T
     np.testing.assert_allclose(JT @ tau, JT @ tau_pinv, atol=1e-10)  # same wrench, other tensions
-    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(handling="bounded", t_min=200.0, t_max=201.0),
-                                   feasible, 5e-4, tau, T, z, e)
+    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi,
+                                         gains(handling="bounded", t_min=200.0, t_max=201.0), feasible, 5e-4, tau, T, z, e)
     assert not ok and margin < 0
 
 
 def test_torque_saturation_is_clipped_and_reported(feasible):
     tau, T, z, e = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6)
     Xd, dXd, ddXd = paper_6dof().evaluate(0.0)
-    sat, _, _, _, _ = control_step(Xd, dXd, ddXd, Xd + 0.05, dXd, np.zeros(8), np.zeros((5, 6)), gains(limit=0.02), feasible, 5e-4,
-                             tau, T, z, e)
+    sat, _, _, _, _ = control_step(Xd, dXd, ddXd, Xd + 0.05, dXd, np.zeros(8), np.zeros((5, 6)), gains(limit=0.02),
+                                   feasible, 5e-4, tau, T, z, e)
     assert sat and np.max(np.abs(tau)) == pytest.approx(0.02)
 
 
