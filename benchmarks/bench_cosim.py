@@ -91,13 +91,12 @@ def run_rows(scenario, steps: int) -> tuple[LogProcess, np.ndarray]:
     comps = make_components(scenario, None, None)
     master = Master(scenario, comps, check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()}))
     log = LogProcess(Path("unused.mcap"), {}, {}, comps, scenario.step_s, 1)  # not entered: its row layout only
-    rows, order = np.zeros((steps, log.width)), [c for c in comps.values() if len(c.outputs)]
+    rows = np.zeros((steps, log.width))
     master.initialize(0.0)
     h = scenario.step_s
     for k in range(steps):
         master.step(k * h, h)
-        rows[k, :3] = k, k * h, 0.0
-        rows[k, 3:] = np.concatenate([c.out_values for c in order])
+        log.fill_row(rows[k], k, k * h)
     master.terminate()
     return log, rows
 

@@ -134,13 +134,17 @@ class LogProcess:
         """After step k (which began at t), or the state at t before any step when ``initial``."""
         if k % self._log_every and not initial:
             return
-        row = self._block[self._rows]
-        row[0], row[1], row[2] = k, t, initial
-        for comp, (a, b) in zip(self._order, self._spans):
-            row[a:b] = comp.out_values
+        self.fill_row(self._block[self._rows], k, t, initial)
         self._rows += 1
         if self._rows == ROWS_PER_BLOCK:
             self.flush()
+
+    def fill_row(self, row: np.ndarray, k: int, t: float, initial: bool = False) -> None:
+        """Write the writer's row (``width`` floats) for step k into ``row``: [k, t, initial] and
+        every component's current outputs."""
+        row[0], row[1], row[2] = k, t, initial
+        for comp, (a, b) in zip(self._order, self._spans):
+            row[a:b] = comp.out_values
 
     def flush(self) -> None:
         if self._rows:
