@@ -7,6 +7,7 @@ import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_runtime.errors import FmiCallError
+from fmu_runtime.native import ArgumentTable, native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
 from wdpr.controller import MODES, N_NODES, TENSION_HANDLING, control_step, make_gains
@@ -36,20 +37,28 @@ class RBFAdaptivePD(ArraySlave):
     def initialize(self) -> None:
         self.gains, self.model = self._build()
         self.xi = np.zeros((N_NODES, 6))
-        self._saturations = 0
-        self._infeasible = False
+        self._counters = np.zeros(2)  # [saturated steps, 1 while the tensions are infeasible]
         self._bind()
 
     def _bind(self) -> None:
-        """The law's arguments as views into the value table, looked up once."""
+        """The law's arguments as views into the value table, looked up once; and the compiled
+        step's argument table over the same arrays."""
         self._inputs = tuple(self.view(n) for n in ("Xd", "dXd", "ddXd", "X", "dX", "dtheta"))
         self._results = tuple(self.view(n) for n in ("tau", "T_cmd", "z_hat", "e"))
         self._tau = self._results[0]
         real, boolean = self.values[VarType.real], self.values[VarType.boolean]
-        self._scalar_outputs = [(real if self._dense[self.position[n]][0] == VarType.real else boolean,
-                                 self._dense[self.position[n]][1])
-                                for n in ("weight_norm", "tension_margin_N", "tensions_feasible", "saturated")]
+        kinds = [self._dense[self.position[n]] for n in ("weight_norm", "tension_margin_N", "tensions_feasible", "saturated")]
+        assert [k for k, _ in kinds] == [VarType.real, VarType.real, VarType.boolean, VarType.boolean], kinds
+        self._scalar_outputs = [(real, kinds[0][1]), (real, kinds[1][1]), (boolean, kinds[2][1]), (boolean, kinds[3][1])]
         self._control = specialized(control_step, *self._inputs, self.xi, self.gains, self.model, 1e-3, *self._results)
+        self._last = np.zeros(5)  # the law's results when a compiled step leaves the rest to finish_step
+        self._native: tuple[int, ArgumentTable] | None = None
+        if native_steps_enabled():
+            from .native_step import argument_table, controller_step
+
+            at = np.array([i for _, i in kinds], dtype=np.float64)
+            self._native = (controller_step.address, argument_table(self._inputs, self.xi, self._results, real, boolean, at,
+                                                                    self._counters, self._last, self.gains, self.model))
 
     def _build(self):
         problems = []
@@ -76,29 +85,39 @@ class RBFAdaptivePD(ArraySlave):
         return gains, build_model(geometry, params)
 
     def step(self, t: float, h: float) -> None:
-        saturated, feasible, margin, weight_norm, finite = self._control(*self._inputs, self.xi, self.gains, self.model,
-                                                                         h, *self._results)
+        self._finish(t, *self._control(*self._inputs, self.xi, self.gains, self.model, h, *self._results))
+
+    def native_step(self) -> tuple[int, ArgumentTable] | None:
+        return self._native
+
+    def finish_step(self, t: float, h: float) -> None:
+        saturated, feasible, margin, weight_norm, finite = self._last
+        self._finish(t, bool(saturated), bool(feasible), float(margin), float(weight_norm), bool(finite))
+
+    def _finish(self, t: float, saturated: bool, feasible: bool, margin: float, weight_norm: float, finite: bool) -> None:
+        """The law's results: outputs, counters, and the messages they call for."""
         if not finite:
             raise FmiCallError(f"fmi2DoStep: the control law gave non-finite torques at t = {t:.6f} s "
                                f"(pose error {self.view('e').tolist()})")
         for (store, i), value in zip(self._scalar_outputs, (weight_norm, margin, feasible, saturated)):
             store[i] = value
-        if saturated and not self._saturations:
+        saturations, infeasible = self._counters
+        if saturated and not saturations:
             self.warn(f"t = {t:.6f} s: torque limit {self.value('torque_limit_N_m')} N.m reached "
                       f"(further saturations are counted, not logged)")
-        self._saturations += int(saturated)
-        if not feasible and not self._infeasible:
+        self._counters[0] += int(saturated)
+        if not feasible and not infeasible:
             self.warn(f"t = {t:.6f} s: no tensions within [{self.value('tension_min_N')}, "
                       f"{self.value('tension_max_N')}] N give the commanded wrench (margin {margin:.3f} N); "
                       f"the max-margin tensions are used until a feasible step")
-        elif feasible and self._infeasible:
+        elif feasible and infeasible:
             self.warn(f"t = {t:.6f} s: commanded tensions feasible again")
-        self._infeasible = not feasible
+        self._counters[1] = float(not feasible)
 
     def model_state(self) -> dict[str, np.ndarray]:
         if not hasattr(self, "xi"):
             return {}
-        return {"xi": self.xi, "counters": np.array([self._saturations, self._infeasible], dtype=float)}
+        return {"xi": self.xi, "counters": self._counters.copy()}
 
     def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
         if "xi" not in arrays:
@@ -106,6 +125,6 @@ class RBFAdaptivePD(ArraySlave):
             return
         self.gains, self.model = self._build()
         self.xi = arrays["xi"].reshape(N_NODES, 6).copy()
+        self._counters = arrays["counters"].astype(np.float64).copy()
         self._bind()
-        self._saturations, self._infeasible = int(arrays["counters"][0]), bool(arrays["counters"][1])
 

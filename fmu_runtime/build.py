@@ -1,7 +1,8 @@
 """Build an FMU from a slave script: pythonfmu packs the Python side, we add the C layer.
 
-1. compile ``pyfmi2.c``, ``pyfmi2_values.c`` and ``pyfmi2_plans.c`` against the FMI 2.0 headers that FMPy ships and the libpython of the
-   running interpreter (linked by path, with a RUNPATH, so no LD_PRELOAD is ever needed);
+1. compile ``pyfmi2.c``, ``pyfmi2_values.c``, ``pyfmi2_plans.c`` and ``pyfmi2_step.c`` against the
+   FMI 2.0 headers that FMPy ships and the libpython of the running interpreter (linked by path,
+   with a RUNPATH, so no LD_PRELOAD is ever needed);
 2. ``pythonfmu.FmuBuilder`` writes the FMU with the slave, the ``wdpr`` core and this runtime
    as resources;
 3. the archive is rewritten: our binary replaces pythonfmu's (the Windows one is dropped, as the
@@ -30,7 +31,7 @@ from .variables import Causality, Var
 
 HERE = Path(__file__).parent
 REPO = HERE.parent
-C_SOURCES = [HERE / "pyfmi2.c", HERE / "pyfmi2_values.c", HERE / "pyfmi2_plans.c"]
+C_SOURCES = [HERE / "pyfmi2.c", HERE / "pyfmi2_values.c", HERE / "pyfmi2_plans.c", HERE / "pyfmi2_step.c"]
 PLATFORM = "linux64"
 
 
@@ -55,7 +56,7 @@ def compile_c_layer(out: Path) -> Path:
     headers = Path(fmpy.__file__).parent / "c-code"
     cmd = ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(out), *map(str, C_SOURCES),
            f"-I{headers}", f"-I{sysconfig.get_paths()['include']}", f"-L{libdir}", f"-l:{name}",
-           f"-Wl,-rpath,{libdir}", "-Wl,--no-undefined", "-lpthread", "-ldl",
+           f"-Wl,-rpath,{libdir}", "-Wl,--no-undefined", "-lpthread", "-ldl", "-lm",
            f'-DWDPR_LIBPYTHON="{libdir / name}"']
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:

@@ -236,6 +236,7 @@ void fmi2FreeInstance(fmi2Component c)
     if (!in) return;
     PyGILState_STATE gil = PyGILState_Ensure();
     plans_release(in);
+    step_plan_release(in);
     Py_XDECREF(in->slave);
     Py_XDECREF(in->strings);
     for (int s = 0; s < 2 * VR_SLOTS; s++) Py_XDECREF(in->last_vr_list[s]);
@@ -308,6 +309,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
 {
     INSTANCE(c);
     (void)noSetFMUStatePriorToCurrentPoint;
+    fmi2Status s;
+    if (native_do_step(in, currentCommunicationPoint, communicationStepSize, &s)) return s;
     GIL_CALL("fmi2DoStep", "do_step", Py_BuildValue("(dd)", currentCommunicationPoint, communicationStepSize), NULL);
 }
 

@@ -18,7 +18,8 @@
  *    other messages when debug logging is on for their category);
  *  - serves repeated fmi2Get{Real,Integer,Boolean} and fmi2SetReal calls with the same value
  *    references from a plan the slave gave, without Python (pyfmi2_plans.c); anything a plan
- *    cannot take goes to the slave's checks.
+ *    cannot take goes to the slave's checks;
+ *  - serves fmi2DoStep with the slave's compiled step when it gives one (pyfmi2_step.c).
  */
 #ifndef WDPR_PYFMI2_H
 #define WDPR_PYFMI2_H
@@ -27,6 +28,7 @@
 #include <Python.h>
 #include <dlfcn.h>
 #include <pthread.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -57,6 +59,18 @@ typedef struct {
     Py_buffer view;     /* the slave's value array, held while the plan lives */
 } Plan;
 
+typedef int64_t (*NativeStep)(int64_t *table, double t, double h);
+
+typedef struct {
+    unsigned epoch; /* the instance's epoch it was asked in; 0: not yet */
+    int usable;     /* 0: the slave gave none; its do_step serves every doStep */
+    NativeStep fn;
+    int64_t *table;
+    double tolerance; /* |t - clock| allowed, relative to max(1, |clock|) */
+    Py_buffer clock;  /* the slave's time, float64[1] */
+    PyObject *owner;  /* the plan tuple, holding the table and its arrays */
+} StepPlan;
+
 typedef struct {
     PyObject *slave;
     fmi2CallbackFunctions cb;
@@ -73,6 +87,7 @@ typedef struct {
     Plan plans[PLAN_SLOTS];
     unsigned epoch; /* starts at 1; every life-cycle call adds one, so older plans are made again */
     int next_plan;
+    StepPlan step; /* pyfmi2_step.c */
 } Instance;
 
 /* shared by pyfmi2.c (life cycle, logging, interpreter) and pyfmi2_values.c (values, state) */
@@ -84,6 +99,10 @@ PyObject *vr_list(Instance *in, int direction, const fmi2ValueReference vr[], si
 int plan_get(Instance *in, Kind kind, const fmi2ValueReference vr[], size_t nvr, void *value);
 int plan_set_real(Instance *in, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]);
 void plans_release(Instance *in); /* GIL held */
+/* pyfmi2_step.c: 1 when doStep was served by the slave's compiled step (status set), 0 when the
+ * slave's do_step must run */
+int native_do_step(Instance *in, double t, double h, fmi2Status *status);
+void step_plan_release(Instance *in); /* GIL held */
 
 #define GIL_CALL(function, method, args, out)                     \
     do {                                                          \

@@ -3,7 +3,8 @@
 Subclasses give ``VARIABLES`` (a list of :class:`Var`) and implement four hooks:
 ``initialize()`` (parameters are final: build the model), ``step(t, h)`` (advance),
 ``model_state()`` / ``load_model_state(arrays)`` (everything beyond the variable values that the
-future depends on). This base class owns the values, the checks and the call sequence, so that
+future depends on), and optionally ``native_step()`` / ``finish_step(t, h)``: the same step as
+compiled code that the C layer runs without Python (fmu_runtime.native). This base class owns the values, the checks and the call sequence, so that
 a slave is only the glue between the table and the ``wdpr`` core.
 
 Values live in one numpy array per FMI type, indexed by a dense position; value references are
@@ -26,6 +27,7 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .errors import FmiCallError
+from .native import ArgumentTable, native_steps_enabled
 from .variables import Causality, Var, VarType
 
 TIME_TOLERANCE_S = 1e-9  # currentCommunicationPoint may differ from the FMU's time by this much
@@ -61,7 +63,7 @@ class ArraySlave(Fmi2Slave):
             t: (np.zeros(counts[t], dtype=_NUMPY[t]) if t in _NUMPY else [""] * counts[t]) for t in VarType}
         self._start_values()
         self.phase = Phase.instantiated
-        self.time_s = 0.0
+        self._clock = np.zeros(1)  # [the FMU's time, s]: an array, so that compiled steps advance it too
         self._plans: dict[tuple[int, VarType], tuple] = {}
         self._views: dict[str, np.ndarray] = {}
         for vr, v in enumerate(self.table):
@@ -121,12 +123,28 @@ class ArraySlave(Fmi2Slave):
         if problems:
             raise FmiCallError("fmi2ExitInitializationMode: " + "; ".join(problems))
 
+    @property
+    def time_s(self) -> float:
+        return float(self._clock[0])
+
+    @time_s.setter
+    def time_s(self, value: float) -> None:
+        self._clock[0] = value
+
     # ---- hooks ----------------------------------------------------------------------------
     def initialize(self) -> None:
         raise NotImplementedError
 
     def step(self, t: float, h: float) -> None:
         raise NotImplementedError
+
+    def native_step(self) -> tuple[int, ArgumentTable] | None:
+        """(address of the compiled step, its argument table), or None: every step in Python.
+        The step must do what ``step`` does, and leave to ``finish_step`` what needs Python."""
+        return None
+
+    def finish_step(self, t: float, h: float) -> None:
+        """Complete a compiled step that returned FINISH_IN_PYTHON (log, or raise)."""
 
     def model_state(self) -> dict[str, np.ndarray]:
         return {}
@@ -160,6 +178,27 @@ class ArraySlave(Fmi2Slave):
         self.step(self.time_s, float(step_size))
         self.time_s += float(step_size)
         return True
+
+    def step_plan(self):
+        """For the C layer (pyfmi2_step.c): (address of the compiled step, the table object to
+        hold, the table's address, the clock array, the time tolerance), or None when doStep
+        must come here. Asked again after every life-cycle call, like the value plans."""
+        if self.phase != Phase.stepping or not native_steps_enabled():
+            return None
+        native = self.native_step()
+        if native is None:
+            return None
+        address, table = native
+        return address, table, table.address, self._clock, TIME_TOLERANCE_S
+
+    def finish_native_step(self, current_time: float, step_size: float, code: int) -> None:
+        """For the C layer: the compiled step at ``current_time`` returned ``code`` (see
+        fmu_runtime.native); finish it here, then advance the clock."""
+        if code == 0:
+            raise FmiCallError(f"fmi2DoStep: the compiled step raised an exception at t = {current_time:.6f} s "
+                               f"(printed on standard error); the state may be partly advanced")
+        self.finish_step(current_time, step_size)
+        self.time_s = current_time + step_size
 
     def terminate(self):
         self._require((Phase.stepping, Phase.initialization), "fmi2Terminate")

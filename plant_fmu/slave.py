@@ -6,6 +6,7 @@ import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_runtime.errors import FmiCallError
+from fmu_runtime.native import ArgumentTable, native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
@@ -37,17 +38,24 @@ class WDPRPlant(ArraySlave):
 
     def initialize(self) -> None:
         self.plant, self.tau_hold = self._build()
-        self._slack_bits = 0
+        self._slack = np.zeros(2, dtype=np.int64)  # [published slack bits, bits of the last step]
         self.view("tau_hold")[:] = self.tau_hold
         self._bind()
         self._publish()
 
     def _bind(self) -> None:
-        """The step's inputs and outputs as views into the value table, looked up once."""
+        """The step's inputs and outputs as views into the value table, looked up once; and the
+        compiled step's argument table over the same arrays."""
         self._tau, self._w_ext, self._out = self.view("tau"), self.view("w_ext"), self._outputs
         self.plant.bind_outputs(self._out)
         kind, i = self._dense[self.position["n_slack"]]
         self._n_slack = (self.values[kind], i)
+        self._native: tuple[int, ArgumentTable] | None = None
+        if native_steps_enabled():
+            from .native_step import argument_table, plant_step
+
+            self._native = (plant_step.address, argument_table(self.plant, self._tau, self._w_ext, self._out,
+                                                               self._slack, self.values[kind], i))
 
     def _build(self) -> tuple[Plant, np.ndarray]:
         wire_model = self.value("wire_model")
@@ -79,7 +87,15 @@ class WDPRPlant(ArraySlave):
         return plant, eq.tau0_N_m
 
     def step(self, t: float, h: float) -> None:
-        bits = self.plant.step_and_write(h, self._tau, self._w_ext, self._out)
+        self._finish(t, h, self.plant.step_and_write(h, self._tau, self._w_ext, self._out))
+
+    def native_step(self) -> tuple[int, ArgumentTable] | None:
+        return self._native
+
+    def finish_step(self, t: float, h: float) -> None:
+        self._finish(t, h, int(self._slack[1]))
+
+    def _finish(self, t: float, h: float, bits: int) -> None:
         if bits < 0:
             raise FmiCallError(f"fmi2DoStep: the plant diverged: its state or tensions became non-finite between "
                                f"t = {t:.6f} s and {t + h:.6f} s (inputs tau = {np.round(self._tau, 4).tolist()} N.m)")
@@ -93,12 +109,12 @@ class WDPRPlant(ArraySlave):
         """n_slack, and a warning when a wire that was taut went slack (or, rigid, pushes)."""
         store, i = self._n_slack
         store[i] = bits.bit_count()
-        new = bits & ~self._slack_bits
+        new = bits & ~int(self._slack[0])
         if new:
             kind = "negative tension (rigid wires push)" if self.plant.rigid else "slack"
             wires = [w + 1 for w in range(N_WIRES) if new >> w & 1]
             self.warn(f"t = {self.plant.time_s:.6f} s: wire(s) {wires} {kind}")
-        self._slack_bits = bits
+        self._slack[0] = bits
 
     @property
     def _outputs(self) -> np.ndarray:
@@ -112,7 +128,7 @@ class WDPRPlant(ArraySlave):
     def model_state(self) -> dict[str, np.ndarray]:
         if not hasattr(self, "plant"):
             return {}
-        slack = np.array([self._slack_bits >> w & 1 for w in range(N_WIRES)], dtype=float)
+        slack = np.array([int(self._slack[0]) >> w & 1 for w in range(N_WIRES)], dtype=float)
         return {"plant": self.plant.get_state(), "slack": slack, "tau_hold": self.tau_hold}
 
     def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
@@ -120,7 +136,7 @@ class WDPRPlant(ArraySlave):
             self.__dict__.pop("plant", None)
             return
         self.plant, _ = self._build()
+        self._slack = np.array([sum(1 << w for w in range(N_WIRES) if arrays["slack"][w]), 0], dtype=np.int64)
         self._bind()
         self.plant.set_state(arrays["plant"])
         self.tau_hold = arrays["tau_hold"]
-        self._slack_bits = sum(1 << w for w in range(N_WIRES) if arrays["slack"][w])

@@ -8,30 +8,38 @@ from __future__ import annotations
 
 import numpy as np
 
-from .attitude import omega_to_rate
+from .attitude import omega_to_rate, rotation_into
 from .integrate import integrate_window, rhs
 from .jit import kernel, specialized
-from .kinematics import twist_jacobian, wire_vectors
+from .kinematics import twist_jacobian, wire_geometry, wire_vectors
 from .model import PlantModel
 
 
 
 @kernel
 def plant_outputs(y, rest0, model, rigid, T, out) -> None:
-    """Fill ``out`` = [X (6), X' (6), theta (m), theta' (m), T (m), L (m)] from the state."""
+    """Fill ``out`` = [X (6), X' (6), theta (m), theta' (m), T (m), L (m)] from the state.
+
+    Rigid wires: theta = (L0 - L) / mu and theta' = -L' / mu with L' = J_tw [v; omega]
+    (wdpr.kinematics), wire by wire."""
     m = rest0.shape[0]
-    r, u, L = wire_vectors(model.frame_points_m, model.platform_points_m, y[:6])
+    mu = model.mu_m_per_rad
+    R = np.empty((3, 3))
+    rotation_into(y[3], y[4], y[5], R)
     out[:6] = y[:6]
     out[6:9] = y[6:9]
     omega_to_rate(y[4], y[5], y[9:12], out[9:12])
-    if rigid:
-        dL = twist_jacobian(r, u) @ y[6:12]
-        out[12:12 + m] = (rest0 - L) / model.mu_m_per_rad
-        out[12 + m:12 + 2 * m] = -dL / model.mu_m_per_rad
-    else:
+    for i in range(m):
+        rx, ry, rz, ux, uy, uz, L = wire_geometry(model.frame_points_m, model.platform_points_m, R, y, i)
+        if rigid:
+            dL = -(ux * y[6] + uy * y[7] + uz * y[8]) - ((ry * uz - rz * uy) * y[9] + (rz * ux - rx * uz) * y[10]
+                                                         + (rx * uy - ry * ux) * y[11])
+            out[12 + i] = (rest0[i] - L) / mu
+            out[12 + m + i] = -dL / mu
+        out[12 + 3 * m + i] = L
+    if not rigid:
         out[12:12 + 2 * m] = y[12:12 + 2 * m]
     out[12 + 2 * m:12 + 3 * m] = T
-    out[12 + 3 * m:12 + 4 * m] = L
 
 
 @kernel
@@ -73,7 +81,7 @@ class Plant:
         self.n_wires = model.frame_points_m.shape[0]
         self.y = np.array(y0, dtype=np.float64)
         self.rest0_m = np.array(rest0_m, dtype=np.float64)
-        self.time_s = 0.0
+        self.clock_s = np.zeros(1)  # [time, s]: an array, so that compiled callers advance it too
         self.tension_N = np.zeros(self.n_wires)
         self._tau = np.zeros(self.n_wires)
         self._w_ext = np.zeros(6)
@@ -90,6 +98,11 @@ class Plant:
         rhs(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid, self._dy, self.tension_N,
             np.zeros(6), np.zeros((3, 3)))
 
+    def held_inputs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arrays the next step reads its torques (m,) and wrench (6,) from (the plant keeps
+        them for its whole life; write into them in place)."""
+        return self._tau, self._w_ext
+
     def set_inputs(self, tau_N_m: np.ndarray, w_ext: np.ndarray) -> None:
         """Hold these torques and wrench; tensions are refreshed (for the rigid model they depend on tau)."""
         self._tau[:] = tau_N_m
@@ -102,7 +115,7 @@ class Plant:
         self._w_ext[:] = w_ext
         self._integrate(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
                         dt_s, self.max_substep_s, self.tension_N)
-        self.time_s += dt_s
+        self.clock_s[0] += dt_s
 
     def step_and_write(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray, outputs: np.ndarray) -> int:
         """:meth:`step`, then :meth:`write_outputs` into ``outputs``, in one kernel call. Returns
@@ -113,7 +126,7 @@ class Plant:
         self._w_ext[:] = w_ext
         n = self._step_and_write(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
                                  dt_s, self.max_substep_s, self.tension_N, outputs)
-        self.time_s += dt_s
+        self.clock_s[0] += dt_s
         return n
 
     def bind_outputs(self, outputs: np.ndarray) -> None:
@@ -127,6 +140,10 @@ class Plant:
         self._step_and_write = specialized(step_with_outputs, self.y, self._tau, self._w_ext, self.model, self.rest0_m,
                                            self.rigid, 1e-3, self.max_substep_s, self.tension_N, outputs)
         self._outputs = outputs
+
+    @property
+    def time_s(self) -> float:
+        return float(self.clock_s[0])
 
     # outputs -------------------------------------------------------------------------------
     @property
@@ -176,6 +193,6 @@ class Plant:
         if state.shape != (expected,) or bool(state[1]) != self.rigid:
             raise ValueError(f"state of shape {state.shape} (rigid={bool(state[1]) if state.size > 1 else '?'}) "
                              f"does not fit this plant: expected ({expected},), rigid={self.rigid}")
-        self.time_s = float(state[0])
+        self.clock_s[0] = state[0]
         parts = np.split(state[STATE_HEADER:], np.cumsum([self.y.size, self.n_wires, self.n_wires, self.n_wires]))
         self.y[:], self.rest0_m[:], self.tension_N[:], self._tau[:], self._w_ext[:] = parts
