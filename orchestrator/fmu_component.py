@@ -1,7 +1,9 @@
 """An FMU as a co-simulation component, through FMPy's FMI 2.0 bindings.
 
 Value references are resolved once by name; every step passes preallocated arrays straight to
-fmi2SetReal / fmi2DoStep / fmi2Get*. Each FMI status goes through one check that turns a
+fmi2SetReal / fmi2DoStep / fmi2Get*, Real outputs straight into ``out_values``. FMPy loads the
+binary and makes the life-cycle calls; the per-step get and set calls go to the same C functions
+through prototypes that take ready-made ctypes objects (see :func:`_lean`). Each FMI status goes through one check that turns a
 failure into a CosimError naming the component, the function and the time, with the messages
 the FMU logged. The FMU's log messages also reach the user (``on_message``).
 """
@@ -30,6 +32,12 @@ _libc.free.argtypes = [ctypes.c_void_p]
 _STATUS_NAMES = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
 Messenger = Callable[[str, int, str], None]  # (component, status, text)
+
+
+def _lean(function) -> Callable:
+    """``function`` (a ctypes function of FMPy's) without its argument prototype: called with
+    ctypes objects only, nothing is converted, and a call costs 0.35 us instead of 0.73."""
+    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
 
 
 class FmuComponent:
@@ -107,13 +115,19 @@ class FmuComponent:
             raise CosimError(self.name, "fmi2Instantiate", start_time_s, " | ".join(m for _, m in self.messages) or str(exc)) from exc
         dll, c = self._fmu.dll, self._fmu.component
         self._dll, self._c = dll, c
+        self._c_object = ctypes.c_void_p(c)  # the lean calls convert nothing, so not a Python int
+        self._set_inputs = _lean(dll.fmi2SetReal)
+        self._n_inputs = ctypes.c_size_t(len(self.inputs))
         getters = {"Real": dll.fmi2GetReal, "Integer": dll.fmi2GetInteger, "Boolean": dll.fmi2GetBoolean}
-        self._reads = []
+        self._reads = []  # (getter, count, value references, where it writes, then (out_values positions, buffer) or None)
         for kind, (idx, vrs, buf, ptr) in self._groups.items():
-            # a contiguous run of outputs is copied by a slice, not by fancy indexing (0.5 us less a call)
-            run = idx[0] + np.arange(len(idx))
-            where = slice(int(idx[0]), int(idx[0]) + len(idx)) if np.array_equal(idx, run) else idx
-            self._reads.append((getters[kind], where, vrs, len(idx), buf, ptr))
+            consecutive = np.array_equal(idx, idx[0] + np.arange(len(idx)))
+            if kind == "Real" and consecutive:  # read straight into out_values
+                target = ctypes.cast(self.out_values.ctypes.data + 8 * int(idx[0]), ctypes.POINTER(ctypes.c_double))
+                self._reads.append((_lean(getters[kind]), ctypes.c_size_t(len(idx)), vrs, target, None))
+            else:  # a slice copies a run of positions for less than fancy indexing does
+                where = slice(int(idx[0]), int(idx[0]) + len(idx)) if consecutive else idx
+                self._reads.append((_lean(getters[kind]), ctypes.c_size_t(len(idx)), vrs, ptr, (where, buf)))
         self._check(dll.fmi2SetupExperiment(c, 0, 0.0, start_time_s, 0, 0.0), "fmi2SetupExperiment")
         for name, value in self.parameters.items():
             self._set_parameter(name, value)
@@ -135,20 +149,20 @@ class FmuComponent:
         self._check(status, f"fmi2Set{var.type}({name} = {value!r})")
 
     def _read_outputs(self, function: str) -> None:
-        c, out = self._c, self.out_values
-        for getter, idx, vrs, n, buf, ptr in self._reads:
-            status = getter(c, vrs, n, ptr)
+        c = self._c_object
+        for getter, n, vrs, target, copy in self._reads:
+            status = getter(c, vrs, n, target)
             if status:
                 self._check(status, function)
-            out[idx] = buf
+            if copy is not None:
+                self.out_values[copy[0]] = copy[1]
 
     def advance(self, t: float, h: float) -> None:
-        dll, c = self._dll, self._c
         if len(self.inputs):
-            status = dll.fmi2SetReal(c, self._in_vr, len(self.inputs), self._in_ptr)
+            status = self._set_inputs(self._c_object, self._in_vr, self._n_inputs, self._in_ptr)
             if status:
                 self._check(status, "fmi2SetReal")
-        status = dll.fmi2DoStep(c, t, h, 1)
+        status = self._dll.fmi2DoStep(self._c, t, h, 1)
         if status:
             self._check(status, "fmi2DoStep")
         self.time_s = t + h
