@@ -2,7 +2,9 @@
 
 The reference the co-simulation must reproduce (and the baseline of its speed benchmark).
 Each step of length h: sample the trajectory and the measured state at t, compute the torques
-(wdpr.controller.control_step), hold them over [t, t + h] on the plant. The disturbance, if
+(wdpr.controller.control_step), hold them over [t, t + h] on the plant. The kernels are called
+through their compiled entry points, as the FMUs call them, and the measured state is the
+plant's own output array, so that the loop costs what the physics costs plus one Python step. The disturbance, if
 given, is evaluated from the same sample and held too.
 """
 
@@ -44,17 +46,19 @@ def run_closed_loop(plant: Plant, gains: ControllerGains, nominal: PlantModel, t
     w_ext = np.zeros(6)
     reference = np.zeros(18)
     Xd, dXd, ddXd = reference[:6], reference[6:12], reference[12:]
-    control = specialized(control_step, Xd, dXd, ddXd, plant.pose, plant.pose_rate(), plant.motor_speeds_rad_per_s(), xi,
-                          gains, nominal, dt_s, tau, T_cmd, z_hat, e)
+    out = np.zeros(12 + 4 * m)  # the plant's outputs (Plant.write_outputs), updated by every step
+    plant.write_outputs(out)
+    X, dX, dtheta = out[:6], out[6:12], out[12 + m:12 + 2 * m]
+    control = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, dt_s, tau, T_cmd, z_hat, e)
+    plant.bind_outputs(out)
     for k in range(n):
         t = k * dt_s
         trajectory.sample_into(t, reference)
-        X, dX = plant.pose, plant.pose_rate()
-        saturated, _, _, weight_norm, _ = control(Xd, dXd, ddXd, X, dX, plant.motor_speeds_rad_per_s(), xi, gains, nominal,
-                                                  dt_s, tau, T_cmd, z_hat, e)
+        log.X[k] = X
+        saturated, _, _, weight_norm, _ = control(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, dt_s, tau, T_cmd, z_hat, e)
         if disturbance is not None:
             w_ext = disturbance(X - Xd, dX - dXd)
-        plant.step(dt_s, tau, w_ext)
-        log.X[k], log.Xd[k], log.tau[k], log.T[k] = X, Xd, tau, plant.tension_N
+        plant.step_and_write(dt_s, tau, w_ext, out)
+        log.Xd[k], log.tau[k], log.T[k] = Xd, tau, plant.tension_N
         log.z_hat[k], log.weight_norm[k], log.saturated[k] = z_hat, weight_norm, saturated
     return log
