@@ -6,10 +6,11 @@ JSON messages with JSON schemas; log time = simulation time in integer nanosecon
 Messages go into the `mcap` library's Writer, which writes everything else (header, schemas,
 channels, chunks, their indexes, metadata, attachments, summary). Its ``add_message`` costs
 about 5 us a message in Python, most of it building a record object and writing each field
-through a small call; a logged run writes seven messages a step. ``write_encoded`` appends the
+through a small call; a logged run writes seven messages a step. ``write_many`` appends the
 same Message record bytes (opcode, length, channel id, sequence 0, log and publish time, data) to
-the Writer's open chunk in one write, with the same message index entry and statistics, in
-about a quarter of the time; the file is byte for byte the one ``add_message`` writes (tested).
+the Writer's open chunk, a block of messages in one write, with the same message index entries
+and statistics, for about a quarter of the cost; the file is byte for byte the one
+``add_message`` writes (tested).
 It needs two attributes of the Writer that are not public API: with an mcap release without
 them, messages take the public ``add_message``.
 """
@@ -42,6 +43,11 @@ def number_array_schema(title: str, fields: dict[str, int]) -> bytes:
                        "required": ["t", *fields]}).encode()
 
 
+def encoded(channel_id: int, t_s: float, message: dict) -> tuple[int, int, bytes]:
+    """A message as :meth:`RunLogger.write_many` takes it: log time in integer ns, JSON text."""
+    return channel_id, int(round(t_s * 1e9)), orjson.dumps(message, option=OPTIONS)
+
+
 class RunLogger:
     def __init__(self, path: Path, metadata: dict[str, dict[str, str]], attachments: dict[str, tuple[str, bytes]]):
         self.path = Path(path)
@@ -67,34 +73,44 @@ class RunLogger:
         return self._writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
 
     def write(self, channel_id: int, t_s: float, message: dict) -> None:
-        self.write_encoded(channel_id, int(round(t_s * 1e9)), orjson.dumps(message, option=OPTIONS))
+        self.write_many([encoded(channel_id, t_s, message)])
 
-    def write_encoded(self, channel_id: int, t_ns: int, data: bytes) -> None:
-        """One message, already JSON; publish time = log time = ``t_ns``."""
+    def write_many(self, messages: list[tuple[int, int, bytes]]) -> None:
+        """(channel, log time in ns, JSON) messages in this order, publish time = log time: the
+        records, index entries, statistics and chunk boundaries of the mcap Writer's
+        ``add_message`` of each (tested), appended to its open chunk in one write per chunk."""
         if not self.fast:
-            self._writer.add_message(channel_id=channel_id, log_time=t_ns, publish_time=t_ns, data=data)
+            for channel_id, t_ns, data in messages:
+                self._writer.add_message(channel_id=channel_id, log_time=t_ns, publish_time=t_ns, data=data)
             return
-        stats, chunk = self._stats, self._chunk
-        if stats.message_count == 0 or t_ns < stats.message_start_time:
-            stats.message_start_time = t_ns
-        if t_ns > stats.message_end_time:
-            stats.message_end_time = t_ns
-        stats.channel_message_counts[channel_id] += 1
-        stats.message_count += 1
-        if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
-            chunk.message_start_time = t_ns
-        if t_ns > chunk.message_end_time:
-            chunk.message_end_time = t_ns
-        index = chunk.message_indices.get(channel_id)
-        if index is None:
-            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
-        records = chunk.record_writer
-        offset = records.count
-        index.records.append((t_ns, offset))
-        chunk.num_messages += 1
-        records.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), channel_id, 0, t_ns, t_ns) + data)
-        if offset + _MESSAGE_HEAD.size + len(data) > CHUNK_SIZE_BYTES:
-            self._writer.flush()  # the Writer's own rule for a full chunk; the file is flushed with it
+        stats, chunk, head, fixed = self._stats, self._chunk, _MESSAGE_HEAD, _MESSAGE_FIXED_BYTES
+        counts, indices, records = stats.channel_message_counts, chunk.message_indices, chunk.record_writer
+        offset, parts = records.count, []
+        for channel_id, t_ns, data in messages:
+            if stats.message_count == 0 or t_ns < stats.message_start_time:
+                stats.message_start_time = t_ns
+            if t_ns > stats.message_end_time:
+                stats.message_end_time = t_ns
+            if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
+                chunk.message_start_time = t_ns
+            if t_ns > chunk.message_end_time:
+                chunk.message_end_time = t_ns
+            counts[channel_id] += 1
+            stats.message_count += 1
+            chunk.num_messages += 1
+            index = indices.get(channel_id)
+            if index is None:
+                index = indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+            index.records.append((t_ns, offset))
+            parts.append(head.pack(_MESSAGE_OPCODE, fixed + len(data), channel_id, 0, t_ns, t_ns))
+            parts.append(data)
+            offset += head.size + len(data)
+            if offset > CHUNK_SIZE_BYTES:  # the Writer's own rule for a full chunk; the file is flushed with it
+                records.write(b"".join(parts))
+                self._writer.flush()
+                offset, parts = records.count, []
+        if parts:
+            records.write(b"".join(parts))
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self._writer.add_metadata(name, values)

@@ -17,7 +17,7 @@ from wdpr.geometry import load_geometry
 from wdpr.kinematics import wire_vectors
 
 from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, frame_transform, scene_update
-from .mcap_log import OPTIONS, RunLogger, number_array_schema
+from .mcap_log import OPTIONS, RunLogger, encoded, number_array_schema
 
 FOXGLOVE_PERIOD_S = 0.02  # 50 Hz is plenty for a 3D view
 
@@ -120,18 +120,18 @@ class Recorder:
                 texts = [None if first else text for text, first in zip(texts, initial)]
             streams.append((channel, np.rint(stamps * 1e9).astype(np.int64).tolist(), texts))
         foxglove = set(np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()) if self._geometry is not None else ()
-        write = self.log.write_encoded
+        messages = []
         for i in range(len(rows)):
-            for channel, times, texts in streams:
-                if texts[i] is not None:
-                    write(channel, times[i], texts[i])
+            messages.extend((channel, times[i], texts[i]) for channel, times, texts in streams if texts[i] is not None)
             if i in foxglove:
-                self._foxglove(float(end[i]), block[i])
+                messages.extend(self._foxglove(float(end[i]), block[i]))
+        self.log.write_many(messages)
 
-    def _foxglove(self, stamp: float, row: np.ndarray) -> None:
+    def _foxglove(self, stamp: float, row: np.ndarray) -> list[tuple[int, int, bytes]]:
         pose = row[self._pose_cols]
-        if np.all(np.isfinite(pose)):
-            self.log.write(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:])))
-            r, _, _ = wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, pose)
-            self.log.write(self._scene, stamp, scene_update(stamp, self._geometry.frame_points_m, pose[:3] + r,
-                                                            row[self._tension_cols]))
+        if not np.all(np.isfinite(pose)):
+            return []
+        r, _, _ = wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, pose)
+        return [encoded(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:]))),
+                encoded(self._scene, stamp, scene_update(stamp, self._geometry.frame_points_m, pose[:3] + r,
+                                                         row[self._tension_cols]))]

@@ -13,26 +13,30 @@ from orchestrator.mcap_log import CHUNK_SIZE_BYTES, OPTIONS, RunLogger
 from orchestrator.recorder import GROUPS, Recorder
 
 
-def _write(path, fast: bool, messages) -> bytes:
+def _write(path, fast: bool, messages, batches) -> bytes:
     with RunLogger(path, {"run": {"scenario": "x"}}, {"x.toml": ("application/toml", b"a = 1")}) as log:
-        assert log.fast, "the installed mcap Writer lacks what write_encoded needs: messages take add_message"
+        assert log.fast, "the installed mcap Writer lacks what write_many needs: messages take add_message"
         log.fast = fast
         channels = [log.channel(f"/topic{i}", f"schema{i}", b"{}") for i in range(3)]
-        for i, (channel, t_ns, data) in enumerate(messages):
-            log.write_encoded(channels[channel], t_ns, data)
-            if i == len(messages) // 2:
+        start = 0
+        for i, n in enumerate(batches):
+            log.write_many([(channels[c], t_ns, data) for c, t_ns, data in messages[start:start + n]])
+            start += n
+            if i == len(batches) // 2:
                 log.metadata("middle", {"i": str(i)})
     return path.read_bytes()
 
 
-def test_write_encoded_writes_the_bytes_of_the_mcap_writers_add_message(tmp_path):
+def test_write_many_writes_the_bytes_of_the_mcap_writers_add_message(tmp_path):
     rng = np.random.default_rng(3)
     # several chunks, times out of order within a chunk, messages of many sizes, one larger than a chunk
     messages = [(int(rng.integers(3)), int(rng.integers(0, 10**12)), bytes(rng.integers(32, 127, int(rng.integers(0, 3000)), dtype=np.uint8)))
                 for _ in range(1500)]
     messages.insert(700, (1, 5, b"x" * (CHUNK_SIZE_BYTES + 10)))
-    fast, plain = _write(tmp_path / "fast.mcap", True, messages), _write(tmp_path / "plain.mcap", False, messages)
-    assert fast == plain
+    batches = [1] * 20 + [400, 7, 0, 300, 1] + [50] * 14 + [len(messages) - 1428]  # batches that cross chunk boundaries
+    assert sum(batches) == len(messages)
+    fast = _write(tmp_path / "fast.mcap", True, messages, batches)
+    assert fast == _write(tmp_path / "plain.mcap", False, messages, batches)
     with open(tmp_path / "fast.mcap", "rb") as f:
         reader = make_reader(f)
         assert len(reader.get_summary().chunk_indexes) > 3
@@ -50,8 +54,8 @@ class _Captured:
         self.topics[len(self.topics)] = topic
         return len(self.topics) - 1
 
-    def write_encoded(self, channel, t_ns, data):
-        self.messages.append((self.topics[channel], t_ns, data))
+    def write_many(self, messages):
+        self.messages.extend((self.topics[channel], t_ns, data) for channel, t_ns, data in messages)
 
     def write(self, channel, t_s, message):
         self.messages.append((self.topics[channel], int(round(t_s * 1e9)), orjson.dumps(message, option=OPTIONS)))
