@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
-from hw_adapter.adapter import QUERY, free_port  # the adapter's own per-tick query
+from hw_adapter.adapter import QUERY, free_ports  # the adapter's own per-tick query
 from hw_adapter.clock import wait_until
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
 
@@ -38,7 +38,7 @@ TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
 
 
 def _start(lockstep: bool):
-    port, side = free_port(), free_port()
+    port, side = free_ports(2)
     args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--lockstep-port", str(side)]
     proc = subprocess.Popen(args + (["--lockstep"] if lockstep else []), cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True)

@@ -35,6 +35,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -122,17 +123,23 @@ class PmacAdapter:
 
     # ---- connection -----------------------------------------------------------------------
     def initialize(self, start_time_s: float) -> None:
-        port, side = free_port(), free_port()
+        port, side = free_ports(2)
         clock = self._servo_clock()
         args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", self.geometry,
                 "--lockstep-port", str(side)] + (["--lockstep"] if self.mode == "lockstep" else ["--servo-clock", clock])
-        # stdout carries only the banner; the command log (stderr) is dropped so no pipe can fill
-        self._process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        # stdout carries only the banner; the command log (stderr) goes to a file, which no reader
+        # has to drain (a pipe could fill) and which says why, should the simulator not start
+        self._stderr = tempfile.TemporaryFile()
+        self._process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
         if self.mode == "realtime" and clock == "spin":
             self._give_the_simulator_a_core()
         banner = self._process.stdout.readline()
         if "simulated Turbo PMAC on" not in banner:
-            raise CosimError(self.name, "pmac-sim start", start_time_s, banner or "no output")
+            code = self._process.poll()
+            self._stderr.seek(0)
+            said = self._stderr.read().decode(errors="replace").strip().splitlines()[-5:]
+            raise CosimError(self.name, "pmac-sim start", start_time_s,
+                             f"{banner.strip() or 'no banner'}; exit status {code}; its last words: {' | '.join(said) or '(none)'}")
         self.pmac = PmacEthernetInterface(timeout=5.0)
         self.pmac.setConnectionParams("127.0.0.1", port)
         error = self._connect()
@@ -358,6 +365,7 @@ class PmacAdapter:
                 self._process.terminate()
                 self._process.wait(10)
                 self._process.stdout.close()
+                self._stderr.close()
             if self._master_cpus is not None:
                 os.sched_setaffinity(0, self._master_cpus)
                 self._master_cpus, self.reserved_cpus = None, set()
@@ -368,8 +376,14 @@ def status_words(word: str) -> tuple[int, int]:
     return int(word[:6], 16), int(word[6:], 16)
 
 
-def free_port() -> int:
-    """A loopback TCP port nobody listens on now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def free_ports(n: int) -> list[int]:
+    """``n`` different loopback TCP ports nobody listens on now (all held open while chosen, so
+    that the kernel cannot hand out one twice)."""
+    sockets = [socket.socket() for _ in range(n)]
+    try:
+        for s in sockets:
+            s.bind(("127.0.0.1", 0))
+        return [s.getsockname()[1] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
