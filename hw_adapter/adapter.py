@@ -135,7 +135,10 @@ class PmacAdapter:
             self._give_the_simulator_a_core()
         banner = self._process.stdout.readline()
         if "simulated Turbo PMAC on" not in banner:
-            code = self._process.poll()
+            try:
+                code = self._process.wait(2.0)  # its stdout closed: it is exiting, or it said something else
+            except subprocess.TimeoutExpired:
+                code = "none (still running)"
             self._stderr.seek(0)
             said = self._stderr.read().decode(errors="replace").strip().splitlines()[-5:]
             raise CosimError(self.name, "pmac-sim start", start_time_s,

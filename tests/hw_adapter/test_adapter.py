@@ -10,6 +10,7 @@ import pytest
 from mcap.reader import make_reader
 
 from hw_adapter.adapter import PmacAdapter
+from orchestrator.errors import CosimError
 from orchestrator.log_reader import read_run
 from orchestrator.run import run_scenario
 from orchestrator.scenario import load_scenario
@@ -133,3 +134,18 @@ def test_motors_that_cannot_be_reached_to_kill_are_reported_not_confirmed():
     adapter._process.wait(10)
     adapter.terminate()
     assert adapter.run_report()["motors"].startswith("NOT CONFIRMED killed: "), adapter.run_report()
+
+
+def test_a_simulator_that_does_not_start_is_reported_with_its_exit_status_and_last_words(monkeypatch, tmp_path):
+    import hw_adapter.adapter as adapter_module
+
+    fake = tmp_path / "python"
+    fake.write_text("#!/bin/sh\necho 'starting' >&2\necho 'cannot bind 127.0.0.1: address in use' >&2\nexit 7\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(adapter_module.sys, "executable", str(fake))
+    adapter = PmacAdapter("plant", {"mode": "lockstep"})
+    with pytest.raises(CosimError, match=r"pmac-sim start failed .*no banner; exit status 7; its last words: starting \| "
+                                         r"cannot bind 127\.0\.0\.1: address in use"):
+        adapter.initialize(0.0)
+    adapter.terminate()  # closes what the failed start opened
+    assert adapter.motors_report.startswith("never connected")
