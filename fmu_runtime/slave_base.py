@@ -3,9 +3,10 @@
 Subclasses give ``VARIABLES`` (a list of :class:`Var`) and implement four hooks:
 ``initialize()`` (parameters are final: build the model), ``step(t, h)`` (advance),
 ``model_state()`` / ``load_model_state(arrays)`` (everything beyond the variable values that the
-future depends on), and optionally ``native_step()`` / ``finish_step(t, h)``: the same step as
-compiled code that the C layer runs without Python (fmu_runtime.native). This base class owns the values, the checks and the call sequence, so that
-a slave is only the glue between the table and the ``wdpr`` core.
+future depends on); optionally two more, ``native_step()`` / ``finish_step(t, h)``: the same step
+as compiled code that the C layer runs without Python (fmu_runtime.native). This base class owns
+the values, the checks and the call sequence, so that a slave is only the glue between the table
+and the ``wdpr`` core.
 
 Values live in one numpy array per FMI type, indexed by a dense position; value references are
 the table positions. The arrays are made once per instance (``__init__``, so also by reset) and

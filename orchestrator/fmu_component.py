@@ -1,11 +1,12 @@
 """An FMU as a co-simulation component, through FMPy's FMI 2.0 bindings.
 
 Value references are resolved once by name; every step passes preallocated arrays straight to
-fmi2SetReal / fmi2DoStep / fmi2Get*, Real outputs straight into ``out_values``. FMPy loads the
-binary and makes the life-cycle calls; the per-step get and set calls go to the same C functions
-through prototypes that take ready-made ctypes objects (see :func:`_lean`). Each FMI status goes through one check that turns a
-failure into a CosimError naming the component, the function and the time, with the messages
-the FMU logged. The FMU's log messages also reach the user (``on_message``).
+fmi2SetReal / fmi2DoStep / fmi2Get*, Real outputs straight into ``out_values`` (which the master
+holds for the component's whole life). FMPy loads the binary and makes the life-cycle calls; the
+per-step get and set calls go to the same C functions through prototypes that take ready-made
+ctypes objects (see :func:`_lean`). Each FMI status goes through one check that turns a failure
+into a CosimError naming the component, the function and the time, with the messages the FMU
+logged. The FMU's log messages also reach the user (``on_message``).
 """
 
 from __future__ import annotations
@@ -119,7 +120,7 @@ class FmuComponent:
         self._set_inputs = _lean(dll.fmi2SetReal)
         self._n_inputs = ctypes.c_size_t(len(self.inputs))
         getters = {"Real": dll.fmi2GetReal, "Integer": dll.fmi2GetInteger, "Boolean": dll.fmi2GetBoolean}
-        self._reads = []  # (getter, count, value references, where it writes, then (out_values positions, buffer) or None)
+        self._reads = []  # (getter, count, references, where it writes, None or (out_values positions, that buffer))
         for kind, (idx, vrs, buf, ptr) in self._groups.items():
             consecutive = np.array_equal(idx, idx[0] + np.arange(len(idx)))
             if kind == "Real" and consecutive:  # read straight into out_values
