@@ -5,8 +5,8 @@ against the same physics stepped directly through the core.
 
 For each scenario: "co-simulation" is `orchestrator.run.run_scenario` (FMUs through FMPy, MCAP
 logging of every step by the log writer process beside the master, the wait for it to finish
-included); "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is
-logged; "no log" the same master loop without the logger; "direct core" is
+included); "lz4" the same with the log's chunks in lz4 (faster, larger); "log at 1 kHz" the
+same with the scenario's log_every set so that every 1 ms is logged; "no log" the same master loop without the logger; "direct core" is
 `wdpr.closed_loop.run_closed_loop` with the same plant, controller and disturbance in one Python
 loop; "log writer alone" is the writer process's code fed a run's rows from memory (is the log
 or the master the slower side?). Start-up = instantiating and initialising the
@@ -123,18 +123,22 @@ def main() -> None:
         steps = int(round(scenario.stop_time_s / scenario.step_s))
         every_ms = max(1, int(round(1e-3 / scenario.step_s)))  # the log at 1 kHz
         sparse = scenario_for(name, args.seconds, every_ms)
-        loop, loop_1k, bare, core = [], [], [], []
+        lz4 = dataclasses.replace(scenario, log_compression="lz4")
+        loop, loop_lz4, loop_1k, bare, core = [], [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
             run_scenario(scenario, Path(tmp) / "warm.mcap")  # compile / load caches
             for i in range(args.repeats):  # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
                 r = run_scenario(scenario, Path(tmp) / f"r{i}.mcap")
                 loop.append((r.wall_s - r.startup_s, r.startup_s))
+                r = run_scenario(lz4, Path(tmp) / f"z{i}.mcap")
+                loop_lz4.append(r.wall_s - r.startup_s)
                 r = run_scenario(sparse, Path(tmp) / f"s{i}.mcap")
                 loop_1k.append(r.wall_s - r.startup_s)
                 bare.append(master_only(scenario))
                 core.append(direct_core(name, scenario))
         ratio_log = [l[0] / c for l, c in zip(loop, core)]
         ratio_1k = [l / c for l, c in zip(loop_1k, core)]
+        ratio_lz4 = [l / c for l, c in zip(loop_lz4, core)]
         ratio_bare = [b[1] / c for b, c in zip(bare, core)]
         log, rows = run_rows(scenario, min(steps, 20000))
         writer = np.median([writer_only(log, rows) for _ in range(args.repeats)]) / len(rows)
@@ -142,6 +146,9 @@ def main() -> None:
         print(f"{name}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms ({steps} steps), medians of {args.repeats}")
         print(f"  co-simulation with MCAP log : {m_loop:7.2f} s  real-time factor {scenario.stop_time_s / m_loop:6.2f}  "
               f"{1e6 * m_loop / steps:6.1f} us/step  start-up {np.median([l[1] for l in loop]):.2f} s")
+        m_lz4 = np.median(loop_lz4)
+        print(f"  co-simulation, log in lz4   : {m_lz4:7.2f} s  real-time factor {scenario.stop_time_s / m_lz4:6.2f}  "
+              f"{1e6 * m_lz4 / steps:6.1f} us/step  (log_compression = \"lz4\")")
         m_1k = np.median(loop_1k)
         print(f"  co-simulation, log at 1 kHz : {m_1k:7.2f} s  real-time factor {scenario.stop_time_s / m_1k:6.2f}  "
               f"{1e6 * m_1k / steps:6.1f} us/step  (log_every = {every_ms})")
@@ -150,8 +157,8 @@ def main() -> None:
         print(f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
               f"{1e6 * m_core / steps:6.1f} us/step")
         print(f"  log writer process alone    : {1e6 * writer:6.1f} us/row (7 messages a row; a run's first {len(rows)} rows)")
-        print(f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, {np.median(ratio_1k):.2f} with the log at "
-              f"1 kHz, {np.median(ratio_bare):.2f} without (medians of the repeats' ratios; with log "
+        print(f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, {np.median(ratio_lz4):.2f} with it in lz4, "
+              f"{np.median(ratio_1k):.2f} with the log at 1 kHz, {np.median(ratio_bare):.2f} without (medians of the repeats' ratios; with log "
               f"{min(ratio_log):.2f} .. {max(ratio_log):.2f})")
         if SCENARIOS[name]["rigid"]:  # one RK4 step per window of up to 1 ms: a 1 ms step would cost what this one does
             print(f"  at 1 kHz (the issue's rate) the steps would cost about the same and the real-time factors be "

@@ -68,7 +68,8 @@ class LoggedComponent:
 class LogProcess:
     """Master side: ``with LogProcess(...) as log: log.record(k, t); log.metadata(name, values)``."""
 
-    def __init__(self, path: Path, metadata: dict, attachments: dict, components: dict, step_s: float, log_every: int):
+    def __init__(self, path: Path, metadata: dict, attachments: dict, components: dict, step_s: float, log_every: int,
+                 compression: str = "zstd"):
         self.path = Path(path)
         self._order = [c for c in components.values() if len(c.outputs)]
         self._spans, offset = [], HEAD
@@ -77,7 +78,8 @@ class LogProcess:
             offset += len(comp.outputs)
         layout = [(c.name, list(c.outputs), getattr(c, "geometry", None), a, b) for c, (a, b) in zip(self._order, self._spans)]
         self.width = offset  # floats in a row
-        self.opening = ("open", str(self.path), metadata, attachments, layout, offset, step_s, log_every)  # the first frame
+        self.opening = ("open", str(self.path), metadata, attachments, layout, offset, step_s, log_every,
+                        compression)  # the first frame
         self._block = np.zeros((ROWS_PER_BLOCK, offset))
         self._rows, self._log_every = 0, log_every
         self._process: subprocess.Popen | None = None
@@ -188,9 +190,9 @@ def serve(stream) -> None:
     from .mcap_log import RunLogger
     from .recorder import Recorder
 
-    _, path, metadata, attachments, layout, width, step_s, log_every = _read_frame(stream)
+    _, path, metadata, attachments, layout, width, step_s, log_every, compression = _read_frame(stream)
     components = {name: LoggedComponent(name, outputs, geometry, a) for name, outputs, geometry, a, _ in layout}
-    with RunLogger(Path(path), metadata, attachments) as log:
+    with RunLogger(Path(path), metadata, attachments, compression) as log:
         recorder = Recorder(log, components, step_s, log_every)
         sys.stdout.write("ready\n")
         sys.stdout.flush()

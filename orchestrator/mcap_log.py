@@ -48,15 +48,21 @@ def encoded(channel_id: int, t_s: float, message: dict) -> tuple[int, int, bytes
     return channel_id, int(round(t_s * 1e9)), orjson.dumps(message, option=OPTIONS)
 
 
+COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}  # of the chunks; see docs/log-format.md
+
+
 class RunLogger:
-    def __init__(self, path: Path, metadata: dict[str, dict[str, str]], attachments: dict[str, tuple[str, bytes]]):
+    def __init__(self, path: Path, metadata: dict[str, dict[str, str]], attachments: dict[str, tuple[str, bytes]],
+                 compression: str = "zstd"):
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}")
         self.path = Path(path)
-        self._metadata, self._attachments = metadata, attachments
+        self._metadata, self._attachments, self._compression = metadata, attachments, COMPRESSIONS[compression]
 
     def __enter__(self) -> "RunLogger":
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb")
-        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE_BYTES, compression=CompressionType.ZSTD)
+        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE_BYTES, compression=self._compression)
         self._chunk = getattr(self._writer, "_Writer__chunk_builder", None)
         self._stats = getattr(self._writer, "_Writer__statistics", None)
         self.fast = self._chunk is not None and self._stats is not None

@@ -131,7 +131,8 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
             "parameters": {n: json.dumps(p) for n, p in params.items()},
             "versions": _versions()}
     attachments = {scenario.path.name: ("application/toml", scenario.text.encode())}
-    with LogProcess(out_mcap, meta, attachments, components, scenario.step_s, scenario.log_every) as log:
+    with LogProcess(out_mcap, meta, attachments, components, scenario.step_s, scenario.log_every,
+                    scenario.log_compression) as log:
         try:
             master.initialize(0.0)
             log.keep_off(set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values())))

@@ -28,12 +28,13 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ScenarioError
+from .mcap_log import COMPRESSIONS
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 ALGORITHMS = ("gauss-seidel", "jacobi")
 COMPONENT_TYPES = ("fmu", "trajectory", "disturbance", "pmac")
 TOP_KEYS = {"name", "description", "stop_time_s", "step_s", "algorithm", "order", "connections", "unconnected",
-            "components", "variants", "log_every"}
+            "components", "variants", "log_every", "log_compression"}
 COMPONENT_KEYS = {"type", "fmu", "parameters", "trajectory", "amplitudes", "coefficients", "include_weight",
                   "mass_kg", "gravity_m_per_s2", "scale", "mode", "geometry", "amp_gain_N_m_per_V",
                   "max_reply_s", "faults", "command_delay_cycles", "servo_clock"}
@@ -68,6 +69,7 @@ class Scenario:
     unconnected: list[str]
     variants: dict[str, dict[str, dict[str, Any]]]  # variant -> component -> parameter overrides
     log_every: int = 1
+    log_compression: str = "zstd"  # of the MCAP chunks: "zstd" (smaller) or "lz4" (faster to write)
 
 
 def _suggest(word: str, options) -> str:
@@ -151,11 +153,14 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     log_every = raw.get("log_every", 1)
     if not isinstance(log_every, int) or log_every < 1:
         problems.append(f"{where}: log_every = {log_every!r} must be an integer >= 1")
+    log_compression = raw.get("log_compression", "zstd")
+    if log_compression not in COMPRESSIONS:
+        problems.append(f"{where}: log_compression = {log_compression!r} must be one of {list(COMPRESSIONS)}")
     if problems:
         raise ScenarioError(problems)
     return Scenario(str(raw.get("name", path.stem)), str(raw.get("description", "")), path, text, float(stop),
                     float(step), algorithm, order, components, connections, list(raw.get("unconnected", [])),
-                    variants, log_every)
+                    variants, log_every, log_compression)
 
 
 def check_wiring(scenario: Scenario, ports: dict[str, tuple[list[str], list[str]]]) -> list[tuple[str, str, str, str]]:

@@ -88,6 +88,23 @@ def test_mcap_log_round_trips_with_schemas_metadata_and_the_scenario_attached(pr
     np.testing.assert_allclose(np.diff(t), scenario.step_s, atol=1e-12)
 
 
+def test_an_lz4_log_holds_the_messages_of_the_zstd_log(prototype_run, tmp_path):
+    scenario, result = prototype_run
+    text = scenario.path.read_text().replace('algorithm = "gauss-seidel"', 'algorithm = "gauss-seidel"\nlog_compression = "lz4"')
+    (tmp_path / "lz4.toml").write_text(text)
+    lz4 = run_scenario(load_scenario(tmp_path / "lz4.toml"), tmp_path / "lz4.mcap")
+
+    def messages(path):
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            compressions = {c.compression for c in reader.get_summary().chunk_indexes}
+            return compressions, [(c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
+
+    (zstd_kind, zstd_messages), (lz4_kind, lz4_messages) = messages(result.mcap_path), messages(lz4.mcap_path)
+    assert zstd_kind == {"zstd"} and lz4_kind == {"lz4"}
+    assert lz4_messages == zstd_messages and len(lz4_messages) > 1000
+
+
 def test_report_and_csv_come_from_the_log_alone(prototype_run, tmp_path):
     _, result = prototype_run
     metrics, figures = write_report(result.mcap_path, tmp_path / "report")

@@ -55,6 +55,8 @@ def test_bad_values_are_refused(built_fmus, tmp_path):
         make_components(_load(tmp_path, built_fmus, **{'geometry = "feasible", wire_model = "rigid"': 'mass = 2.0, wire_model = "rigid"'}), None, None)
     with pytest.raises(ScenarioError, match="scenario 'paper-6doff' is neither a file nor a packaged scenario"):
         load_scenario("paper-6doff")
+    with pytest.raises(ScenarioError, match=r"prototype-1dof-short.toml: log_compression = 'gzip' must be one of \['zstd', 'lz4'\]"):
+        _load(tmp_path, built_fmus, **{'algorithm = "gauss-seidel"': 'algorithm = "gauss-seidel"\nlog_compression = "gzip"'})
 
 
 def test_a_variant_with_an_unknown_option_of_a_block_is_named_with_a_suggestion(built_fmus, tmp_path):
