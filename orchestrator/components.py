@@ -59,9 +59,10 @@ class TrajectoryBlock(Block):
                                                  **dict(options.get("amplitudes", {})))
         except (WdprError, TypeError) as exc:
             raise ScenarioError([f"components.{name}: {exc}"]) from exc
+        self._sample = self.trajectory.sampler(self.out_values)
 
     def advance(self, t: float, h: float) -> None:
-        self.trajectory.sample_into(t, self.out_values)
+        self._sample(t)
 
 
 class DisturbanceBlock(Block):

@@ -51,9 +51,10 @@ def run_closed_loop(plant: Plant, gains: ControllerGains, nominal: PlantModel, t
     X, dX, dtheta = out[:6], out[6:12], out[12 + m:12 + 2 * m]
     control = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, dt_s, tau, T_cmd, z_hat, e)
     plant.bind_outputs(out)
+    sample = trajectory.sampler(reference)
     for k in range(n):
         t = k * dt_s
-        trajectory.sample_into(t, reference)
+        sample(t)
         log.X[k] = X
         saturated, _, _, weight_norm, _ = control(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, dt_s, tau, T_cmd, z_hat, e)
         if disturbance is not None:

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from .jit import kernel
+from .jit import kernel, specialized
 
 NOMINAL_POSE = np.array([0.0, 0.0, -0.582, 0.0, 0.0, 0.0])  # paper, eq. (36) and section 6
 PAPER_TRANSLATION_AMPLITUDE_M = 0.2
@@ -49,6 +50,13 @@ class SineTrajectory:
         """Write [Xd, Xd', Xd''] at one time t_s into ``out`` (18,): :meth:`evaluate` for a
         sampled loop, without its arrays (0.4 us against 2 us)."""
         sine_into(self.centre, self.amplitude, self.omega_rad_per_s, t_s, out)
+
+    def sampler(self, out: np.ndarray) -> Callable[[float], None]:
+        """``f(t)`` = :meth:`sample_into` (t, out) for this one ``out`` (contiguous float64, 3 n),
+        through the kernel's compiled entry point (half the cost of numba's dispatch)."""
+        centre, amplitude, omega = self.centre, self.amplitude, float(self.omega_rad_per_s)
+        entry = specialized(sine_into, centre, amplitude, omega, 0.0, out)
+        return lambda t_s: entry(centre, amplitude, omega, t_s, out)
 
 
 @kernel
