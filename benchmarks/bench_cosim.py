@@ -3,18 +3,24 @@ against the same physics stepped directly through the core.
 
     python benchmarks/bench_cosim.py [--repeats 3] [--seconds 10]
 
-For each scenario: "co-simulation" is `orchestrator.run.run_scenario` (FMUs through FMPy, MCAP
-logging of every step by the log writer process beside the master, the wait for it to finish
-included); "lz4" the same with the log's chunks in lz4 (faster, larger); "log at 1 kHz" the
-same with the scenario's log_every set so that every 1 ms is logged; "no log" the same master loop without the logger; "direct core" is
-`wdpr.closed_loop.run_closed_loop` with the same plant, controller and disturbance in one Python
-loop; "log writer alone" is the writer process's code fed a run's rows from memory (is the log
-or the master the slower side?). Start-up = instantiating and initialising the
-FMUs with their compiled kernels cached (warm), and with the log also the writer's start, which
-overlaps it. paper-6dof diverges after 73 ms with the disturbance of eq. (34) read literally, so
-it is timed here with the disturbance at 0.1 (the cost of a step does not depend on it).
-The four are run in turn within each repeat, and the ratio is the median of the repeats' ratios:
-the machine's noise changes over minutes, and a ratio of runs minutes apart measures that too.
+For each scenario:
+- "co-simulation" is `orchestrator.run.run_scenario` (FMUs through FMPy, MCAP logging of every
+  step by the log writer process beside the master, the wait for it to finish included);
+- "lz4" the same with the log's chunks in lz4 (faster, larger files);
+- "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is logged;
+- "no log" the same master loop without the logger;
+- "direct core" is `wdpr.closed_loop.run_closed_loop` with the same plant, controller and
+  disturbance in one Python loop (the issue's baseline of the ratio);
+- "compiled core loop" the same physics in one numba loop with no Python per step: the floor,
+  which shows what the Python around the kernels costs;
+- "log writer alone" is the writer process's code fed a run's rows from memory (is the log or
+  the master the slower side?).
+Start-up = instantiating and initialising the FMUs with their compiled kernels cached (warm),
+and with the log also the writer's start, which overlaps it. paper-6dof diverges after 73 ms
+with the disturbance of eq. (34) read literally, so it is timed here with the disturbance at 0.1
+(the cost of a step does not depend on it). The runs take turns within each repeat, and a ratio
+is the median of the repeats' ratios: the machine's noise changes over minutes, and a ratio of
+runs minutes apart measures that too.
 Targets (issue 5): >= 30x real time, ratio <= 2, warm start-up <= 3 s.
 """
 
@@ -29,20 +35,21 @@ import time
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from orchestrator.log_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
 from orchestrator.run import make_components, run_scenario
 from orchestrator.master import Master
 from orchestrator.scenario import check_wiring, load_scenario
 from wdpr.closed_loop import run_closed_loop
-from wdpr.controller import PAPER_KD, PAPER_KP, make_gains
-from wdpr.disturbance import paper_disturbance
+from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
+from wdpr.disturbance import disturbance_into, paper_disturbance
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
 from wdpr.params import load_physical_params
-from wdpr.plant import Plant
-from wdpr.trajectories import paper_6dof
+from wdpr.plant import Plant, step_with_outputs
+from wdpr.trajectories import paper_6dof, sine_into
 
 SCENARIOS = {"paper-6dof": dict(geometry="table1", rigid=True, handling="pseudo_inverse", limit=100.0, kv=0.0, sigma=0.0),
              "paper-6dof-honest": dict(geometry="feasible", rigid=False, handling="bounded", limit=0.64, kv=0.1, sigma=10.0)}
@@ -56,7 +63,8 @@ def scenario_for(name: str, seconds: float, log_every: int = 1):
     return dataclasses.replace(s, stop_time_s=seconds, components={**s.components, "disturbance": spec}, log_every=log_every)
 
 
-def direct_core(name: str, scenario) -> float:
+def _core(name: str):
+    """The plant, controller gains and model of the scenario, for the direct loops."""
     cfg = SCENARIOS[name]
     params = load_physical_params()
     model = build_model(load_geometry(cfg["geometry"]), params)
@@ -67,10 +75,58 @@ def direct_core(name: str, scenario) -> float:
     plant = Plant(model, y0, eq.rest0_m, cfg["rigid"], substep)
     gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, cfg["sigma"], cfg["limit"], "rbf_pd",
                        cfg["handling"], 5.0, 500.0, motor_damping_N_m_s_per_rad=cfg["kv"])
+    return plant, gains, model
+
+
+def direct_core(name: str, scenario) -> float:
+    plant, gains, model = _core(name)
     start = time.perf_counter()
     run_closed_loop(plant, gains, model, paper_6dof(), scenario.step_s, scenario.stop_time_s,
                     disturbance=lambda e, de: DISTURBANCE_SCALE * paper_disturbance(e, de, 1.5, 9.81))
     return time.perf_counter() - start
+
+
+@njit(cache=True)
+def _compiled_loop(steps, h, centre, amplitude, omega, reference, xi, gains, nominal, tau, T_cmd, z_hat, e,
+                   y, held_tau, held_w, model, rest0, rigid, max_substep, T, out, scale) -> int:
+    """The direct loop's physics with no Python at all: trajectory, disturbance, control law and
+    plant step, each step; returns the steps done (fewer if the plant diverged)."""
+    m = rest0.shape[0]
+    for k in range(steps):
+        sine_into(centre, amplitude, omega, k * h, reference)
+        Xd, dXd, ddXd = reference[:6], reference[6:12], reference[12:]
+        X, dX, dtheta = out[:6], out[6:12], out[12 + m:12 + 2 * m]
+        disturbance_into(Xd, dXd, X, dX, 1.0, 2.0, 3.0, 0.0, scale, held_w)
+        control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, h, tau, T_cmd, z_hat, e)
+        held_tau[:] = tau
+        if step_with_outputs(y, held_tau, held_w, model, rest0, rigid, h, max_substep, T, out) < 0:
+            return k
+    return steps
+
+
+def compiled_core(name: str, scenario) -> float:
+    """Seconds of :func:`_compiled_loop` over the scenario (compiled before the clock starts)."""
+    plant, gains, model = _core(name)
+    out = np.zeros(12 + 4 * plant.n_wires)
+    plant.write_outputs(out)
+    tau, T_cmd = np.zeros(plant.n_wires), np.zeros(plant.n_wires)
+    held_tau, held_w = plant.held_inputs()
+    trajectory = paper_6dof()
+
+    def run(steps: int) -> int:
+        return _compiled_loop(steps, scenario.step_s, trajectory.centre, trajectory.amplitude, trajectory.omega_rad_per_s,
+                              np.zeros(18), np.zeros((5, 6)), gains, model, tau, T_cmd, np.zeros(6), np.zeros(6), plant.y,
+                              held_tau, held_w, plant.model, plant.rest0_m, plant.rigid, plant.max_substep_s,
+                              plant.tension_N, out, DISTURBANCE_SCALE)
+
+    run(0)
+    steps = int(round(scenario.stop_time_s / scenario.step_s))
+    start = time.perf_counter()
+    done = run(steps)
+    elapsed = time.perf_counter() - start
+    if done != steps:
+        raise RuntimeError(f"{name}: the compiled loop's plant diverged after {done} of {steps} steps")
+    return elapsed
 
 
 def master_only(scenario) -> tuple[float, float]:
@@ -124,7 +180,7 @@ def main() -> None:
         every_ms = max(1, int(round(1e-3 / scenario.step_s)))  # the log at 1 kHz
         sparse = scenario_for(name, args.seconds, every_ms)
         lz4 = dataclasses.replace(scenario, log_compression="lz4")
-        loop, loop_lz4, loop_1k, bare, core = [], [], [], [], []
+        loop, loop_lz4, loop_1k, bare, core, floor = [], [], [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
             run_scenario(scenario, Path(tmp) / "warm.mcap")  # compile / load caches
             for i in range(args.repeats):  # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
@@ -136,6 +192,7 @@ def main() -> None:
                 loop_1k.append(r.wall_s - r.startup_s)
                 bare.append(master_only(scenario))
                 core.append(direct_core(name, scenario))
+                floor.append(compiled_core(name, scenario))
         ratio_log = [l[0] / c for l, c in zip(loop, core)]
         ratio_1k = [l / c for l, c in zip(loop_1k, core)]
         ratio_lz4 = [l / c for l, c in zip(loop_lz4, core)]
@@ -156,10 +213,16 @@ def main() -> None:
               f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s")
         print(f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
               f"{1e6 * m_core / steps:6.1f} us/step")
+        m_floor = np.median(floor)
+        print(f"  compiled core loop          : {m_floor:7.2f} s  real-time factor {scenario.stop_time_s / m_floor:6.2f}  "
+              f"{1e6 * m_floor / steps:6.1f} us/step  (the same physics with no Python in the loop: the floor)")
         print(f"  log writer process alone    : {1e6 * writer:6.1f} us/row (7 messages a row; a run's first {len(rows)} rows)")
         print(f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, {np.median(ratio_lz4):.2f} with it in lz4, "
               f"{np.median(ratio_1k):.2f} with the log at 1 kHz, {np.median(ratio_bare):.2f} without (medians of the repeats' ratios; with log "
               f"{min(ratio_log):.2f} .. {max(ratio_log):.2f})")
+        floor_ratios = [np.median([a / f for a, f in zip(x, floor)]) for x in ([l[0] for l in loop], [b[1] for b in bare], core)]
+        print(f"  ratio to the compiled loop  : {floor_ratios[0]:.2f} with log, {floor_ratios[1]:.2f} without, "
+              f"{floor_ratios[2]:.2f} for the direct core loop")
         if SCENARIOS[name]["rigid"]:  # one RK4 step per window of up to 1 ms: a 1 ms step would cost what this one does
             print(f"  at 1 kHz (the issue's rate) the steps would cost about the same and the real-time factors be "
                   f"{1e-3 / scenario.step_s:g} times higher, but eq. (33)'s gains are unstable above a 0.952 ms step")
