@@ -38,7 +38,7 @@ class SineTrajectory:
 
     def evaluate(self, t_s: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(Xd, Xd', Xd''), each of shape (6,) for scalar t or (n, 6) for an array of n times
-        (t.shape + (6,) in general); the same kernel as :meth:`sample_into`."""
+        (t.shape + (6,) in general); the same kernel as :meth:`sampler`."""
         t = np.asarray(t_s, dtype=np.float64)
         n = self.centre.shape[0]
         out = np.empty((t.size, 3 * n))
@@ -46,14 +46,10 @@ class SineTrajectory:
         out = out.reshape(t.shape + (3 * n,))
         return out[..., :n].copy(), out[..., n:2 * n].copy(), out[..., 2 * n:].copy()  # contiguous, as numba wants
 
-    def sample_into(self, t_s: float, out: np.ndarray) -> None:
-        """Write [Xd, Xd', Xd''] at one time t_s into ``out`` (18,): :meth:`evaluate` for a
-        sampled loop, without its arrays (0.4 us against 2 us)."""
-        sine_into(self.centre, self.amplitude, self.omega_rad_per_s, t_s, out)
-
     def sampler(self, out: np.ndarray) -> Callable[[float], None]:
-        """``f(t)`` = :meth:`sample_into` (t, out) for this one ``out`` (contiguous float64, 3 n),
-        through the kernel's compiled entry point (half the cost of numba's dispatch)."""
+        """``f(t)`` writes [Xd, Xd', Xd''] at time t into this one ``out`` (contiguous float64,
+        3 n): :meth:`evaluate` for a sampled loop, without its arrays, through the kernel's
+        compiled entry point (0.3 us a sample)."""
         centre, amplitude, omega = self.centre, self.amplitude, float(self.omega_rad_per_s)
         entry = specialized(sine_into, centre, amplitude, omega, 0.0, out)
         return lambda t_s: entry(centre, amplitude, omega, t_s, out)

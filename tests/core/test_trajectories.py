@@ -15,6 +15,14 @@ def test_trajectory_derivatives_match_finite_differences(trajectory):
     np.testing.assert_allclose(ddX, (trajectory.evaluate(t + h)[1] - trajectory.evaluate(t - h)[1]) / (2 * h), atol=1e-9)
 
 
+def test_a_sampled_loop_sees_what_evaluate_gives(trajectory=paper_6dof()):
+    out = np.zeros(18)
+    sample = trajectory.sampler(out)
+    for t in (0.0, 0.3, 7.25):
+        sample(t)
+        np.testing.assert_array_equal(out, np.concatenate(trajectory.evaluate(t)))
+
+
 def test_paper_trajectory_reads_eq36_as_errata_states():
     X, _, _ = paper_6dof().evaluate(np.pi / 2)
     np.testing.assert_allclose(X, [0.2, 0.2, 0.2 - 0.582, np.pi / 6, np.pi / 6, np.pi / 6])
