@@ -33,7 +33,7 @@ import numpy as np
 
 from .attitude import omega_to_rate, rotation_into, rotation_matrix
 from .jit import kernel
-from .kinematics import wire_geometry
+from .kinematics import wire_geometry, wire_length_rate
 from .platform import platform_acceleration
 
 MIN_REST_LENGTH_M = 1e-3  # k = EA / ell is capped here; a wire reeled in further is an error upstream
@@ -54,13 +54,12 @@ def elastic_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
     M0 = model.motor_inertia_kg_m2
     D0 = model.motor_damping_N_m_s_per_rad
     rotation_into(y[3], y[4], y[5], R)
-    vx, vy, vz = y[6], y[7], y[8]
-    wx, wy, wz = y[9], y[10], y[11]
+    twist = y[6:12]
     for a in range(6):
         f[a] = w_ext[a]
     for i in range(m):
         rx, ry, rz, ux, uy, uz, L = wire_geometry(B, P, R, y, i)
-        dL = -(ux * (vx + wy * rz - wz * ry) + uy * (vy + wz * rx - wx * rz) + uz * (vz + wx * ry - wy * rx))
+        dL = wire_length_rate(rx, ry, rz, ux, uy, uz, twist)
         th = y[12 + i]
         dth = y[12 + m + i]
         rest = rest0[i] - mu * th
@@ -79,9 +78,9 @@ def elastic_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
         f[5] += t * (rx * uy - ry * ux)
         dy[12 + i] = dth
         dy[12 + m + i] = (tau[i] - D0[i] * dth - mu * t) / M0[i]
-    dy[0] = vx
-    dy[1] = vy
-    dy[2] = vz
+    dy[0] = twist[0]
+    dy[1] = twist[1]
+    dy[2] = twist[2]
     omega_to_rate(y[4], y[5], y[9:12], dy[3:6])
     platform_acceleration(R, y[9:12], f, model, dy[6:12])
 

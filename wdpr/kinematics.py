@@ -47,6 +47,14 @@ def wire_geometry(B: np.ndarray, P: np.ndarray, R: np.ndarray, p: np.ndarray, i:
     return rx, ry, rz, lx / L, ly / L, lz / L, L
 
 
+@inline_kernel
+def wire_length_rate(rx, ry, rz, ux, uy, uz, twist) -> float:
+    """L_i' = J_tw[i] [v; omega] = -u_i . v - (r_i x u_i) . omega for one wire (``twist`` (6,)),
+    from the lever arm and unit vector of :func:`wire_geometry`."""
+    return -(ux * twist[0] + uy * twist[1] + uz * twist[2]) - ((ry * uz - rz * uy) * twist[3] + (rz * ux - rx * uz) * twist[4]
+                                                               + (rx * uy - ry * ux) * twist[5])
+
+
 @kernel
 def wire_vectors(B: np.ndarray, P: np.ndarray, pose: np.ndarray):
     """(r, u, L): lever arms (m,3), unit vectors (m,3) and lengths (m,) at ``pose``."""

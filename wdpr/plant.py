@@ -11,7 +11,7 @@ import numpy as np
 from .attitude import omega_to_rate, rotation_into
 from .integrate import integrate_window, rhs
 from .jit import kernel, specialized
-from .kinematics import twist_jacobian, wire_geometry, wire_vectors
+from .kinematics import twist_jacobian, wire_geometry, wire_length_rate, wire_vectors
 from .model import PlantModel
 
 
@@ -20,8 +20,7 @@ from .model import PlantModel
 def plant_outputs(y, rest0, model, rigid, T, out) -> None:
     """Fill ``out`` = [X (6), X' (6), theta (m), theta' (m), T (m), L (m)] from the state.
 
-    Rigid wires: theta = (L0 - L) / mu and theta' = -L' / mu with L' = J_tw [v; omega]
-    (wdpr.kinematics), wire by wire."""
+    Rigid wires: theta = (L0 - L) / mu and theta' = -L' / mu, wire by wire."""
     m = rest0.shape[0]
     mu = model.mu_m_per_rad
     R = np.empty((3, 3))
@@ -32,10 +31,8 @@ def plant_outputs(y, rest0, model, rigid, T, out) -> None:
     for i in range(m):
         rx, ry, rz, ux, uy, uz, L = wire_geometry(model.frame_points_m, model.platform_points_m, R, y, i)
         if rigid:
-            dL = -(ux * y[6] + uy * y[7] + uz * y[8]) - ((ry * uz - rz * uy) * y[9] + (rz * ux - rx * uz) * y[10]
-                                                         + (rx * uy - ry * ux) * y[11])
             out[12 + i] = (rest0[i] - L) / mu
-            out[12 + m + i] = -dL / mu
+            out[12 + m + i] = -wire_length_rate(rx, ry, rz, ux, uy, uz, y[6:12]) / mu
         out[12 + 3 * m + i] = L
     if not rigid:
         out[12:12 + 2 * m] = y[12:12 + 2 * m]
