@@ -43,7 +43,7 @@ import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from orchestrator.components import port_names
-from orchestrator.errors import CosimError, ScenarioError
+from orchestrator.errors import CosimError, ScenarioError, option_number
 from wdpr.equilibrium import static_equilibrium
 from wdpr.forward_kinematics import ForwardKinematicsError, forward_kinematics
 from wdpr.geometry import load_geometry
@@ -89,9 +89,8 @@ class PmacAdapter:
             raise ScenarioError([f"components.{name}.mode = {self.mode!r} is not 'lockstep' or 'realtime'"])
         self.geometry = str(options.get("geometry", "feasible"))
         self.amp_gain = float(options.get("amp_gain_N_m_per_V", 0.127))
-        self.max_reply_s = float(options.get("max_reply_s", MAX_REPLY_S[self.mode]))
-        if not (math.isfinite(self.max_reply_s) and self.max_reply_s > 0.0):
-            raise ScenarioError([f"components.{name}.max_reply_s = {self.max_reply_s!r} must be a finite number of seconds > 0"])
+        self.max_reply_s = option_number(name, "max_reply_s", options.get("max_reply_s", MAX_REPLY_S[self.mode]),
+                                         "seconds", 0.0)
         self.delay_cycles = int(options.get("command_delay_cycles", 0))
         if self.delay_cycles < 0 or (self.delay_cycles and self.mode != "lockstep"):
             raise ScenarioError([f"components.{name}.command_delay_cycles = {self.delay_cycles}: allowed 0 or more, "

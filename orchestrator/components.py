@@ -8,7 +8,6 @@ order, ``initialize(t0)``, ``advance(t, h)`` and ``terminate()``. A block's outp
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -19,7 +18,7 @@ from wdpr.jit import specialized
 from wdpr.params import load_physical_params
 from wdpr.trajectories import trajectory_by_name
 
-from .errors import ScenarioError
+from .errors import ScenarioError, option_number
 
 AXES = 6
 
@@ -76,11 +75,11 @@ class DisturbanceBlock(Block):
         coefficients = options.get("coefficients", PAPER_COEFFICIENTS)
         if not isinstance(coefficients, (list, tuple)) or len(coefficients) != 3:
             raise ScenarioError([f"components.{name}.coefficients = {coefficients!r} must be 3 numbers (eq. 34)"])
-        self.coefficients = tuple(_number(name, "coefficients", c) for c in coefficients)
+        self.coefficients = tuple(option_number(name, "coefficients", c) for c in coefficients)
         self.include_weight = bool(options.get("include_weight", False))
-        self.mass_kg = _number(name, "mass_kg", options.get("mass_kg", params.end_effector.mass_kg))
-        self.gravity = _number(name, "gravity_m_per_s2", options.get("gravity_m_per_s2", params.environment.gravity_m_per_s2))
-        self.scale = _number(name, "scale", options.get("scale", 1.0))  # 1: eq. (34) literally, in N and N.m
+        self.mass_kg = option_number(name, "mass_kg", options.get("mass_kg", params.end_effector.mass_kg))
+        self.gravity = option_number(name, "gravity_m_per_s2", options.get("gravity_m_per_s2", params.environment.gravity_m_per_s2))
+        self.scale = option_number(name, "scale", options.get("scale", 1.0))  # 1: eq. (34) literally, in N and N.m
         v = self.in_values
         weight_N = self.mass_kg * self.gravity if self.include_weight else 0.0
         self._args = (v[:6], v[6:12], v[12:18], v[18:24], *self.coefficients, weight_N, self.scale, self.out_values)
@@ -89,13 +88,3 @@ class DisturbanceBlock(Block):
     def advance(self, t: float, h: float) -> None:
         self._evaluate(*self._args)
 
-
-def _number(component: str, key: str, value: Any) -> float:
-    """``value`` as a float, or a ScenarioError naming the option: a finite number is allowed."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        number = math.nan
-    if isinstance(value, bool) or not math.isfinite(number):
-        raise ScenarioError([f"components.{component}.{key} = {value!r} must be a finite number"])
-    return number

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 from wdpr.errors import WdprError
 
 
@@ -19,3 +22,16 @@ class CosimError(WdprError, RuntimeError):
     def __init__(self, component: str, function: str, time_s: float, detail: str) -> None:
         self.component, self.function, self.time_s = component, function, time_s
         super().__init__(f"{component}: {function} failed at t = {time_s:.6f} s: {detail}")
+
+
+def option_number(component: str, key: str, value: Any, unit: str = "", above: float | None = None) -> float:
+    """A component option ``value`` as a float, or a ScenarioError naming the option, its value
+    and what is allowed: a finite number (of ``unit``), above ``above`` when given."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if isinstance(value, bool) or not math.isfinite(number) or (above is not None and not number > above):
+        allowed = "a finite number" + (f" of {unit}" if unit else "") + (f" > {above:g}" if above is not None else "")
+        raise ScenarioError([f"components.{component}.{key} = {value!r} must be {allowed}"])
+    return number

@@ -61,7 +61,7 @@ def test_the_reply_limit_is_tight_in_real_time_loose_in_lock_step_and_must_be_po
     assert PmacAdapter("plant", {"mode": "realtime"}).max_reply_s == 0.05
     assert PmacAdapter("plant", {"mode": "lockstep"}).max_reply_s == 0.5  # a busy host is not a hung controller
     assert PmacAdapter("plant", {"mode": "lockstep", "max_reply_s": 0.02}).max_reply_s == 0.02
-    for bad in (0.0, -1.0, float("nan")):
+    for bad in (0.0, -1.0, float("nan"), "fast", [0.1], True):
         with pytest.raises(ScenarioError, match=r"components\.plant\.max_reply_s = .* must be a finite number of seconds > 0"):
             PmacAdapter("plant", {"max_reply_s": bad})
 
