@@ -154,7 +154,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if not isinstance(log_every, int) or log_every < 1:
         problems.append(f"{where}: log_every = {log_every!r} must be an integer >= 1")
     log_compression = raw.get("log_compression", "zstd")
-    if log_compression not in COMPRESSIONS:
+    if not isinstance(log_compression, str) or log_compression not in COMPRESSIONS:
         problems.append(f"{where}: log_compression = {log_compression!r} must be one of {list(COMPRESSIONS)}")
     if problems:
         raise ScenarioError(problems)

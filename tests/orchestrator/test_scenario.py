@@ -57,6 +57,8 @@ def test_bad_values_are_refused(built_fmus, tmp_path):
         load_scenario("paper-6doff")
     with pytest.raises(ScenarioError, match=r"prototype-1dof-short.toml: log_compression = 'gzip' must be one of \['zstd', 'lz4'\]"):
         _load(tmp_path, built_fmus, **{'algorithm = "gauss-seidel"': 'algorithm = "gauss-seidel"\nlog_compression = "gzip"'})
+    with pytest.raises(ScenarioError, match=r"log_compression = \['lz4'\] must be one of \['zstd', 'lz4'\]"):
+        _load(tmp_path, built_fmus, **{'algorithm = "gauss-seidel"': 'algorithm = "gauss-seidel"\nlog_compression = ["lz4"]'})
 
 
 def test_a_variant_with_an_unknown_option_of_a_block_is_named_with_a_suggestion(built_fmus, tmp_path):
