@@ -38,6 +38,8 @@ import numpy as np
 from fmu_runtime.build import REPO
 from wdpr.errors import WdprError
 
+from .mcap_log import DEFAULT_COMPRESSION
+
 ROWS_PER_BLOCK = 128  # a killed master loses at most this many steps (0.06 s at 0.5 ms)
 PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux's default 64 KiB holds less than a block): the master
 # can run ahead of the writer by several blocks while the writer is briefly slower
@@ -69,7 +71,7 @@ class LogProcess:
     """Master side: ``with LogProcess(...) as log: log.record(k, t); log.metadata(name, values)``."""
 
     def __init__(self, path: Path, metadata: dict, attachments: dict, components: dict, step_s: float, log_every: int,
-                 compression: str = "zstd"):
+                 compression: str = DEFAULT_COMPRESSION):
         self.path = Path(path)
         self._order = [c for c in components.values() if len(c.outputs)]
         self._spans, offset = [], HEAD

@@ -49,11 +49,12 @@ def encoded(channel_id: int, t_s: float, message: dict) -> tuple[int, int, bytes
 
 
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}  # of the chunks; see docs/log-format.md
+DEFAULT_COMPRESSION = "zstd"  # the smaller files; lz4 writes faster
 
 
 class RunLogger:
     def __init__(self, path: Path, metadata: dict[str, dict[str, str]], attachments: dict[str, tuple[str, bytes]],
-                 compression: str = "zstd"):
+                 compression: str = DEFAULT_COMPRESSION):
         if compression not in COMPRESSIONS:
             raise ValueError(f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}")
         self.path = Path(path)

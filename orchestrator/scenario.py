@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ScenarioError
-from .mcap_log import COMPRESSIONS
+from .mcap_log import COMPRESSIONS, DEFAULT_COMPRESSION
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -69,7 +69,7 @@ class Scenario:
     unconnected: list[str]
     variants: dict[str, dict[str, dict[str, Any]]]  # variant -> component -> parameter overrides
     log_every: int = 1
-    log_compression: str = "zstd"  # of the MCAP chunks: "zstd" (smaller) or "lz4" (faster to write)
+    log_compression: str = DEFAULT_COMPRESSION  # of the MCAP chunks (orchestrator.mcap_log.COMPRESSIONS)
 
 
 def _suggest(word: str, options) -> str:
@@ -153,7 +153,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     log_every = raw.get("log_every", 1)
     if not isinstance(log_every, int) or log_every < 1:
         problems.append(f"{where}: log_every = {log_every!r} must be an integer >= 1")
-    log_compression = raw.get("log_compression", "zstd")
+    log_compression = raw.get("log_compression", DEFAULT_COMPRESSION)
     if not isinstance(log_compression, str) or log_compression not in COMPRESSIONS:
         problems.append(f"{where}: log_compression = {log_compression!r} must be one of {list(COMPRESSIONS)}")
     if problems:
