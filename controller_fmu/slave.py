@@ -7,7 +7,7 @@ import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_runtime.errors import FmiCallError
-from fmu_runtime.native import ArgumentTable, native_steps_enabled
+from fmu_runtime.native import native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
 from wdpr.controller import MODES, N_NODES, TENSION_HANDLING, control_step, make_gains
@@ -52,12 +52,12 @@ class RBFAdaptivePD(ArraySlave):
         self._scalar_outputs = [(real, kinds[0][1]), (real, kinds[1][1]), (boolean, kinds[2][1]), (boolean, kinds[3][1])]
         self._control = specialized(control_step, *self._inputs, self.xi, self.gains, self.model, 1e-3, *self._results)
         self._last = np.zeros(5)  # the law's results when a compiled step leaves the rest to finish_step
-        self._native: tuple[int, ArgumentTable] | None = None
+        self.native = None
         if native_steps_enabled():
             from .native_step import argument_table, controller_step
 
             at = np.array([i for _, i in kinds], dtype=np.float64)
-            self._native = (controller_step.address, argument_table(self._inputs, self.xi, self._results, real, boolean, at,
+            self.native = (controller_step.address, argument_table(self._inputs, self.xi, self._results, real, boolean, at,
                                                                     self._counters, self._last, self.gains, self.model))
 
     def _build(self):
@@ -86,9 +86,6 @@ class RBFAdaptivePD(ArraySlave):
 
     def step(self, t: float, h: float) -> None:
         self._finish(t, *self._control(*self._inputs, self.xi, self.gains, self.model, h, *self._results))
-
-    def native_step(self) -> tuple[int, ArgumentTable] | None:
-        return self._native
 
     def finish_step(self, t: float, h: float) -> None:
         saturated, feasible, margin, weight_norm, finite = self._last

@@ -3,7 +3,7 @@
 Subclasses give ``VARIABLES`` (a list of :class:`Var`) and implement four hooks:
 ``initialize()`` (parameters are final: build the model), ``step(t, h)`` (advance),
 ``model_state()`` / ``load_model_state(arrays)`` (everything beyond the variable values that the
-future depends on); optionally two more, ``native_step()`` / ``finish_step(t, h)``: the same step
+future depends on); optionally ``native`` (an attribute) and ``finish_step(t, h)``: the same step
 as compiled code that the C layer runs without Python (fmu_runtime.native). This base class owns
 the values, the checks and the call sequence, so that a slave is only the glue between the table
 and the ``wdpr`` core.
@@ -50,6 +50,10 @@ _BY_VALUE = {t.value: t for t in VarType}  # "Real" -> VarType.real, without Enu
 
 class ArraySlave(Fmi2Slave):
     VARIABLES: ClassVar[list[Var]] = []
+    # (address of the compiled step, its argument table), set by a subclass once its arrays are
+    # bound, or None: every step in Python. The step must do what ``step`` does, and leave to
+    # ``finish_step`` what needs Python.
+    native: tuple[int, ArgumentTable] | None = None
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -139,11 +143,6 @@ class ArraySlave(Fmi2Slave):
     def step(self, t: float, h: float) -> None:
         raise NotImplementedError
 
-    def native_step(self) -> tuple[int, ArgumentTable] | None:
-        """(address of the compiled step, its argument table), or None: every step in Python.
-        The step must do what ``step`` does, and leave to ``finish_step`` what needs Python."""
-        return None
-
     def finish_step(self, t: float, h: float) -> None:
         """Complete a compiled step that returned FINISH_IN_PYTHON (log, or raise)."""
 
@@ -186,10 +185,9 @@ class ArraySlave(Fmi2Slave):
         must come here. Asked again after every life-cycle call, like the value plans."""
         if self.phase != Phase.stepping or not native_steps_enabled():
             return None
-        native = self.native_step()
-        if native is None:
+        if self.native is None:
             return None
-        address, table = native
+        address, table = self.native
         return address, table, table.address, self._clock, TIME_TOLERANCE_S
 
     def finish_native_step(self, current_time: float, step_size: float, code: int) -> None:

@@ -6,7 +6,7 @@ import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_runtime.errors import FmiCallError
-from fmu_runtime.native import ArgumentTable, native_steps_enabled
+from fmu_runtime.native import native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
@@ -50,11 +50,11 @@ class WDPRPlant(ArraySlave):
         self.plant.bind_outputs(self._out)
         kind, i = self._dense[self.position["n_slack"]]
         self._n_slack = (self.values[kind], i)
-        self._native: tuple[int, ArgumentTable] | None = None
+        self.native = None
         if native_steps_enabled():
             from .native_step import argument_table, plant_step
 
-            self._native = (plant_step.address, argument_table(self.plant, self._tau, self._w_ext, self._out,
+            self.native = (plant_step.address, argument_table(self.plant, self._tau, self._w_ext, self._out,
                                                                self._slack, self.values[kind], i))
 
     def _build(self) -> tuple[Plant, np.ndarray]:
@@ -88,9 +88,6 @@ class WDPRPlant(ArraySlave):
 
     def step(self, t: float, h: float) -> None:
         self._finish(t, h, self.plant.step_and_write(h, self._tau, self._w_ext, self._out))
-
-    def native_step(self) -> tuple[int, ArgumentTable] | None:
-        return self._native
 
     def finish_step(self, t: float, h: float) -> None:
         self._finish(t, h, int(self._slack[1]))
