@@ -9,7 +9,8 @@ torques act from the instant they were measured for, unless ``command_delay_cycl
 by whole servo cycles: how lock-step reproduces the measurement-to-actuation latency of a
 real-time loop. The pose comes from the measured wire lengths by the core's forward kinematics,
 L_i = L_i(X_home) - mu (theta_i - theta_home,i) (wire stretch is not measured, as on the
-prototype), so the controller cannot tell which plant it drives. Tensions are not measured: T and n_slack read 0.
+prototype), so the controller cannot tell which plant it drives. Tensions are not measured: T
+and n_slack read 0.
 
 Like a careful lab program it checks every tick: each motor's status word (amplifier fault,
 fatal following error, a motor that is no longer in open loop), encoder jumps no motor can make

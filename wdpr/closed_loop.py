@@ -2,10 +2,10 @@
 
 The reference the co-simulation must reproduce (and the baseline of its speed benchmark).
 Each step of length h: sample the trajectory and the measured state at t, compute the torques
-(wdpr.controller.control_step), hold them over [t, t + h] on the plant. The kernels are called
-through their compiled entry points, as the FMUs call them, and the measured state is the
-plant's own output array, so that the loop costs what the physics costs plus one Python step. The disturbance, if
-given, is evaluated from the same sample and held too.
+(wdpr.controller.control_step), hold them over [t, t + h] on the plant. The disturbance, if
+given, is evaluated from the same sample and held too. The kernels are called through their
+compiled entry points, as the FMUs call them, and the measured state is the plant's own output
+array, so that the loop costs what the physics costs plus one Python step.
 """
 
 from __future__ import annotations
