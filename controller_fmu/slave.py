@@ -42,7 +42,7 @@ class RBFAdaptivePD(ArraySlave):
 
     def _bind(self) -> None:
         """The law's arguments as views into the value table, looked up once; and the compiled
-        step's argument table over the same arrays."""
+        step's argument table over the same arrays, or else the Python step's entry point."""
         self._inputs = tuple(self.view(n) for n in ("Xd", "dXd", "ddXd", "X", "dX", "dtheta"))
         self._results = tuple(self.view(n) for n in ("tau", "T_cmd", "z_hat", "e"))
         self._tau = self._results[0]
@@ -50,15 +50,20 @@ class RBFAdaptivePD(ArraySlave):
         kinds = [self._dense[self.position[n]] for n in ("weight_norm", "tension_margin_N", "tensions_feasible", "saturated")]
         assert [k for k, _ in kinds] == [VarType.real, VarType.real, VarType.boolean, VarType.boolean], kinds
         self._scalar_outputs = [(real, kinds[0][1]), (real, kinds[1][1]), (boolean, kinds[2][1]), (boolean, kinds[3][1])]
-        self._control = specialized(control_step, *self._inputs, self.xi, self.gains, self.model, 1e-3, *self._results)
         self._last = np.zeros(5)  # the law's results when a compiled step leaves the rest to finish_step
-        self.native = None
+        self.native, self._control = None, None
         if native_steps_enabled():
             from .native_step import argument_table, controller_step
 
             at = np.array([i for _, i in kinds], dtype=np.float64)
             self.native = (controller_step.address, argument_table(self._inputs, self.xi, self._results, real, boolean, at,
                                                                     self._counters, self._last, self.gains, self.model))
+        else:
+            self._control = self._python_entry()
+
+    def _python_entry(self):
+        """The law's compiled entry point for the Python step (20 ms from numba's cache)."""
+        return specialized(control_step, *self._inputs, self.xi, self.gains, self.model, 1e-3, *self._results)
 
     def _build(self):
         problems = []
@@ -85,6 +90,8 @@ class RBFAdaptivePD(ArraySlave):
         return gains, build_model(geometry, params)
 
     def step(self, t: float, h: float) -> None:
+        if self._control is None:  # the compiled step serves doStep; the C layer came here anyway
+            self._control = self._python_entry()
         self._finish(t, *self._control(*self._inputs, self.xi, self.gains, self.model, h, *self._results))
 
     def finish_step(self, t: float, h: float) -> None:

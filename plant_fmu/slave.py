@@ -45,9 +45,9 @@ class WDPRPlant(ArraySlave):
 
     def _bind(self) -> None:
         """The step's inputs and outputs as views into the value table, looked up once; and the
-        compiled step's argument table over the same arrays."""
+        compiled step's argument table over the same arrays, or else the Python step's entry
+        point bound now rather than in the first step (18 ms from numba's cache)."""
         self._tau, self._w_ext, self._out = self.view("tau"), self.view("w_ext"), self._outputs
-        self.plant.bind_outputs(self._out)
         kind, i = self._dense[self.position["n_slack"]]
         self._n_slack = (self.values[kind], i)
         self.native = None
@@ -56,6 +56,8 @@ class WDPRPlant(ArraySlave):
 
             self.native = (plant_step.address, argument_table(self.plant, self._tau, self._w_ext, self._out,
                                                                self._slack, self.values[kind], i))
+        else:
+            self.plant.bind_outputs(self._out)
 
     def _build(self) -> tuple[Plant, np.ndarray]:
         wire_model = self.value("wire_model")

@@ -135,3 +135,27 @@ def test_argument_table_refuses_what_compiled_code_cannot_read():
     assert table.add(np.zeros(3)) == 0 and table.add(2.5) == 1
     words = table.finish()
     assert words[0] == 2 and list(words[2:4]) == [3, 1] and list(words[5:7]) == [1, 1]
+
+
+@pytest.mark.parametrize("fmu", ["WDPRPlant", "RBFAdaptivePD"])
+def test_a_python_step_after_compiled_ones_binds_its_entry_point_and_agrees(fmu, fmu_paths, monkeypatch):
+    monkeypatch.delenv(PYTHON_STEP_ENV, raising=False)
+    path, h = fmu_paths[fmu], 5e-4
+    inputs = {"WDPRPlant": _slack_torques, "RBFAdaptivePD": controller_inputs}[fmu]
+    pair = [Loaded(path, f"native-{next(_names)}").instantiate().init() for _ in range(2)]
+    memo, t = {}, 0.0
+    for k in range(4):
+        values = inputs(pair[0], t, memo)
+        for inst in pair:
+            inst.fmu.setReal(inst.refs(values), list(values.values()))
+        pair[0].fmu.doStep(t, h)
+        if k < 3:
+            pair[1].fmu.doStep(t, h)
+        else:  # the slave's own do_step, as the C layer calls it when it has no plan
+            assert _slave(pair[1].name).native is not None
+            _slave(pair[1].name).do_step(t, h)
+        t += h
+    outputs = pair[0].refs(pair[0].outputs())
+    np.testing.assert_array_equal(pair[1].fmu.getReal(outputs), pair[0].fmu.getReal(outputs))
+    for inst in pair:
+        inst.close()
