@@ -146,6 +146,7 @@ def scalar_at(table, k):
 
 @inline_kernel
 def flag_at(table, k):
+    """Slot k (a one-element float64 array, from a bool) as a bool."""
     return _float64_at(table[1 + 3 * k])[0] != 0.0
 
 
