@@ -7,6 +7,7 @@ samples taken there), the plant's outputs at its end.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,21 +111,23 @@ class Recorder:
             return
         block, k, t, initial = block[rows], k[rows], t[rows], initial[rows]
         end = np.where(initial, t, t + self.step_s)  # the stamp of the values that hold at a step's end
-        streams = []  # per group: (channel, times in ns, message texts), one entry per row (None: not logged)
+        stamps = {False: (_numbers(t), np.rint(t * 1e9).astype(np.int64).tolist()),
+                  True: (_numbers(end), np.rint(end * 1e9).astype(np.int64).tolist())}
+        streams = []  # per group: its (channel, time in ns, text) of each row; text None: not logged
         for g, channel, template, fields in self._plans:
-            stamps = end if g.at_end else t
-            parts = [_numbers(stamps)] + [_numbers(block[:, cols[0]]) if scalar else _rows(block[:, cols])
-                                          for cols, scalar in fields]
-            texts = [template % p for p in zip(*parts)]
+            texts, times = stamps[g.at_end]
+            parts = [texts] + [_numbers(block[:, cols[0]]) if scalar else _rows(block[:, cols]) for cols, scalar in fields]
+            texts = list(map(template.__mod__, zip(*parts)))
             if not g.at_end and initial.any():
                 texts = [None if first else text for text, first in zip(texts, initial)]
-            streams.append((channel, np.rint(stamps * 1e9).astype(np.int64).tolist(), texts))
-        foxglove = set(np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()) if self._geometry is not None else ()
-        messages = []
-        for i in range(len(rows)):
-            messages.extend((channel, times[i], texts[i]) for channel, times, texts in streams if texts[i] is not None)
-            if i in foxglove:
-                messages.extend(self._foxglove(float(end[i]), block[i]))
+            streams.append(zip(itertools.repeat(channel), times, texts))
+        messages = list(itertools.chain.from_iterable(zip(*streams)))  # row by row, a row's groups in order
+        if self._geometry is not None:
+            per_row = len(streams)
+            for i in reversed(np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()):
+                messages[(i + 1) * per_row:(i + 1) * per_row] = self._foxglove(float(end[i]), block[i])
+        if initial.any():
+            messages = [m for m in messages if m[2] is not None]
         self.log.write_many(messages)
 
     def _foxglove(self, stamp: float, row: np.ndarray) -> list[tuple[int, int, bytes]]:

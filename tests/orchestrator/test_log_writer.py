@@ -1,5 +1,6 @@
 """The log writer's fast paths write what the plain ones would: the same MCAP bytes as the mcap
-library's add_message, the same JSON text as orjson of each message on its own."""
+library's add_message and chunk finalisation, the same JSON text as orjson of each message on
+its own."""
 
 from __future__ import annotations
 
@@ -7,14 +8,16 @@ import numpy as np
 import orjson
 import pytest
 from mcap.reader import make_reader
+from mcap.records import MessageIndex
+from mcap.stream_reader import StreamReader
 
 from orchestrator.log_process import LoggedComponent
-from orchestrator.mcap_log import CHUNK_SIZE_BYTES, OPTIONS, RunLogger
+from orchestrator.mcap_log import CHUNK_SIZE_BYTES, OPTIONS, ZSTD_LEVEL, RunLogger
 from orchestrator.recorder import GROUPS, Recorder
 
 
-def _write(path, fast: bool, messages, batches) -> bytes:
-    with RunLogger(path, {"run": {"scenario": "x"}}, {"x.toml": ("application/toml", b"a = 1")}) as log:
+def _write(path, fast: bool, messages, batches, compression="zstd", zstd_level=3) -> bytes:
+    with RunLogger(path, {"run": {"scenario": "x"}}, {"x.toml": ("application/toml", b"a = 1")}, compression, zstd_level) as log:
         assert log.fast, "the installed mcap Writer lacks what write_many needs: messages take add_message"
         log.fast = fast
         channels = [log.channel(f"/topic{i}", f"schema{i}", b"{}") for i in range(3)]
@@ -27,7 +30,7 @@ def _write(path, fast: bool, messages, batches) -> bytes:
     return path.read_bytes()
 
 
-def test_write_many_writes_the_bytes_of_the_mcap_writers_add_message(tmp_path):
+def _messages():
     rng = np.random.default_rng(3)
     # several chunks, times out of order within a chunk, messages of many sizes, one larger than a chunk
     messages = [(int(rng.integers(3)), int(rng.integers(0, 10**12)), bytes(rng.integers(32, 127, int(rng.integers(0, 3000)), dtype=np.uint8)))
@@ -35,13 +38,49 @@ def test_write_many_writes_the_bytes_of_the_mcap_writers_add_message(tmp_path):
     messages.insert(700, (1, 5, b"x" * (CHUNK_SIZE_BYTES + 10)))
     batches = [1] * 20 + [400, 7, 0, 300, 1] + [50] * 14 + [len(messages) - 1428]  # batches that cross chunk boundaries
     assert sum(batches) == len(messages)
-    fast = _write(tmp_path / "fast.mcap", True, messages, batches)
-    assert fast == _write(tmp_path / "plain.mcap", False, messages, batches)
-    with open(tmp_path / "fast.mcap", "rb") as f:
+    return messages, batches
+
+
+def _read_back(path):
+    with open(path, "rb") as f:
         reader = make_reader(f)
-        assert len(reader.get_summary().chunk_indexes) > 3
+        summary = reader.get_summary()
         read = [(m.log_time, m.publish_time, m.data) for _, _, m in reader.iter_messages(log_time_order=False)]
+    return summary, read
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_write_many_and_close_chunk_write_the_bytes_of_the_mcap_writers_add_message(tmp_path, compression):
+    messages, batches = _messages()
+    fast = _write(tmp_path / "fast.mcap", True, messages, batches, compression)  # zstd at the Writer's own level, 3
+    assert fast == _write(tmp_path / "plain.mcap", False, messages, batches, compression)
+    summary, read = _read_back(tmp_path / "fast.mcap")
+    assert len(summary.chunk_indexes) > 3
+    assert {c.compression for c in summary.chunk_indexes} == {compression}
     assert read == [(t, t, d) for _, t, d in messages]
+
+
+def _message_indexes(path):
+    with open(path, "rb") as f:
+        return [r for r in StreamReader(f, validate_crcs=True).records if isinstance(r, MessageIndex)]
+
+
+def test_chunks_at_our_zstd_level_hold_the_same_messages_and_indexes(tmp_path):
+    assert ZSTD_LEVEL != 3
+    messages, batches = _messages()
+    ours = _write(tmp_path / "ours.mcap", True, messages, batches, zstd_level=ZSTD_LEVEL)
+    library = _write(tmp_path / "library.mcap", False, messages, batches)
+    assert ours != library  # the level is applied
+    summary, read = _read_back(tmp_path / "ours.mcap")
+    assert read == [(t, t, d) for _, t, d in messages]
+    assert _message_indexes(tmp_path / "ours.mcap") == _message_indexes(tmp_path / "library.mcap")  # CRCs checked too
+    with open(tmp_path / "ours.mcap", "rb") as f:  # each chunk index points at its MessageIndex records
+        for chunk in summary.chunk_indexes:
+            for channel_id, offset in chunk.message_index_offsets.items():
+                f.seek(offset)
+                assert f.read(1) == b"\x07"
+                f.seek(offset + 9)
+                assert int.from_bytes(f.read(2), "little") == channel_id
 
 
 class _Captured:
