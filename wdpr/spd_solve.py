@@ -44,19 +44,32 @@ def cholesky_in_place(A: np.ndarray) -> bool:
 
 
 @kernel
-def cholesky_solve_in_place(L: np.ndarray, b: np.ndarray) -> None:
-    """Overwrite b (n,) with x solving L L^T x = b, L from :func:`cholesky_in_place`."""
+def forward_substitute_in_place(L: np.ndarray, b: np.ndarray) -> None:
+    """Overwrite b (n,) with L^-1 b, L from :func:`cholesky_in_place`."""
     n = L.shape[0]
     for i in range(n):
         s = b[i]
         for k in range(i):
             s -= L[i, k] * b[k]
         b[i] = s / L[i, i]
+
+
+@kernel
+def back_substitute_in_place(L: np.ndarray, b: np.ndarray) -> None:
+    """Overwrite b (n,) with L^-T b, L from :func:`cholesky_in_place`."""
+    n = L.shape[0]
     for i in range(n - 1, -1, -1):
         s = b[i]
         for k in range(i + 1, n):
             s -= L[k, i] * b[k]
         b[i] = s / L[i, i]
+
+
+@kernel
+def cholesky_solve_in_place(L: np.ndarray, b: np.ndarray) -> None:
+    """Overwrite b (n,) with x solving L L^T x = b, L from :func:`cholesky_in_place`."""
+    forward_substitute_in_place(L, b)
+    back_substitute_in_place(L, b)
 
 
 @kernel

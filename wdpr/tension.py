@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import kernel
-from .spd_solve import cholesky_in_place, cholesky_solve_in_place
+from .spd_solve import back_substitute_in_place, cholesky_in_place, cholesky_solve_in_place, forward_substitute_in_place
 
 REDUNDANCY = 2
 FEASIBILITY_TOLERANCE_N = 1e-9
@@ -30,10 +30,12 @@ FEASIBILITY_TOLERANCE_N = 1e-9
 def null_space_split(S: np.ndarray, w: np.ndarray):
     """(T_p, N): minimum-norm solution S^T (S S^T)^-1 w and an orthonormal null-space basis (m, m-6).
 
-    N comes from the projector I - S^T (S S^T)^-1 S, whose range is the null space: Gram-Schmidt
-    on its largest columns. Needs S of full row rank (checked by the callers' feasibility study
-    through cond(S)); no SVD, so it is cheap enough for every control step. S S^T is factored
-    once (Cholesky) for w and the m columns of S.
+    N spans the range of the projector P = I - S^T (S S^T)^-1 S: greedy Gram-Schmidt on its
+    columns, each time the column with the largest part not yet in the basis. That part's squared
+    norm is known without forming P (P is symmetric and idempotent): P_jj minus the squares of
+    row j of the basis found so far, and P_jj = 1 - |L^-1 S[:, j]|^2 with S S^T = L L^T. So only
+    the m - 6 chosen columns are built. Needs S of full row rank (checked by the callers'
+    feasibility study through cond(S)); no SVD, so it is cheap enough for every control step.
     """
     k, m = S.shape
     F = np.zeros((k, k))
@@ -44,54 +46,49 @@ def null_space_split(S: np.ndarray, w: np.ndarray):
     cholesky_in_place(F)
     y = w.copy()
     cholesky_solve_in_place(F, y)
-    X = np.empty((m, k))  # row j: (S S^T)^-1 S[:, j]
-    for j in range(m):
-        for a in range(k):
-            X[j, a] = S[a, j]
-        cholesky_solve_in_place(F, X[j])
     Tp = np.empty(m)
-    proj = np.empty((m, m))
-    for i in range(m):
-        t = 0.0
+    Z = np.empty((m, k))  # row j: L^-1 S[:, j]
+    rest = np.empty(m)  # squared norm of the part of P's column j that the basis does not hold yet
+    for j in range(m):
+        t, z2 = 0.0, 0.0
         for a in range(k):
-            t += S[a, i] * y[a]
-        Tp[i] = t
-        for j in range(m):
-            p = 1.0 if i == j else 0.0
-            for a in range(k):
-                p -= S[a, i] * X[j, a]
-            proj[i, j] = p
+            t += S[a, j] * y[a]
+            Z[j, a] = S[a, j]
+        Tp[j] = t
+        forward_substitute_in_place(F, Z[j])
+        for a in range(k):
+            z2 += Z[j, a] * Z[j, a]
+        rest[j] = 1.0 - z2
     r = m - k
-    basis = np.zeros((r, m))  # rows: contiguous vectors for the dot products
+    N = np.empty((m, r))
     v = np.empty(m)
     for c in range(r):
-        best, best_norm = 0, -1.0
-        for j in range(m):
-            nv = _orthogonal_part(proj[j], basis, c, v)  # proj is symmetric: row j is column j
-            if nv > best_norm:
-                best, best_norm = j, nv
-        nv = _orthogonal_part(proj[best], basis, c, v)
+        best = 0
+        for j in range(1, m):
+            if rest[j] > rest[best]:
+                best = j
+        x = Z[best]  # becomes (S S^T)^-1 S[:, best]; Z[best] is not needed again
+        back_substitute_in_place(F, x)
+        for i in range(m):  # v = P e_best
+            p = 1.0 if i == best else 0.0
+            for a in range(k):
+                p -= S[a, i] * x[a]
+            v[i] = p
+        for q in range(c):
+            d = 0.0
+            for i in range(m):
+                d += N[i, q] * v[i]
+            for i in range(m):
+                v[i] -= d * N[i, q]
+        nv = 0.0
         for i in range(m):
-            basis[c, i] = v[i] / nv
-    return Tp, np.ascontiguousarray(basis.T)
-
-
-@kernel
-def _orthogonal_part(p: np.ndarray, basis: np.ndarray, c: int, v: np.ndarray) -> float:
-    """v <- p minus its projections on basis rows 0..c-1 (in turn); returns |v|."""
-    m = p.shape[0]
-    for i in range(m):
-        v[i] = p[i]
-    for q in range(c):
-        d = 0.0
+            nv += v[i] * v[i]
+        nv = np.sqrt(nv)
         for i in range(m):
-            d += basis[q, i] * v[i]
-        for i in range(m):
-            v[i] -= d * basis[q, i]
-    n = 0.0
-    for i in range(m):
-        n += v[i] * v[i]
-    return np.sqrt(n)
+            N[i, c] = v[i] / nv
+            rest[i] -= N[i, c] * N[i, c]
+        rest[best] = -np.inf  # taken (round-off could leave it the largest)
+    return Tp, N
 
 
 @kernel
@@ -189,20 +186,28 @@ def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t
     if _is_feasible(Tp, N, lam_star[0], lam_star[1], t_min, t_max, tol):
         T = Tp + N @ lam_star
         return T, True, _solution_margin(T, t_min, t_max)
-    # Edge lines: N_i . lam = bound - Tp_i for each wire and each bound.
+    # Edge lines: N_i . lam = bound - Tp_i for each wire and each bound, written as
+    # sign (N_i . lam) <= sign (bound - Tp_i) (sign -1 for the lower bound, +1 for the upper).
+    # At the optimum x (lam* infeasible), lam* - x = sum mu_a sign_a N_a over the active lines,
+    # mu_a >= 0, so sum mu_a viol_a = |lam* - x|^2 > 0 with viol_a = sign_a (N_a . lam* - off_a):
+    # some active line is violated at lam*. Edges and vertices without one are not candidates.
     n_lines = 2 * m
     nrm = np.empty((n_lines, 2))
     off = np.empty(n_lines)
+    candidate = np.empty(n_lines, dtype=np.bool_)
     for i in range(m):
         for j in range(2):
-            nrm[2 * i + j, 0] = N[i, 0]
-            nrm[2 * i + j, 1] = N[i, 1]
-            off[2 * i + j] = (t_min if j == 0 else t_max) - Tp[i]
+            a = 2 * i + j
+            nrm[a, 0] = N[i, 0]
+            nrm[a, 1] = N[i, 1]
+            off[a] = (t_min if j == 0 else t_max) - Tp[i]
+            viol = N[i, 0] * lam_star[0] + N[i, 1] * lam_star[1] - off[a]
+            candidate[a] = (viol if j == 1 else -viol) > -tol
     best_d = np.inf
     best = np.zeros(2)
     for a in range(n_lines):
         nn = nrm[a, 0] ** 2 + nrm[a, 1] ** 2
-        if nn < 1e-24:
+        if nn < 1e-24 or not candidate[a]:
             continue
         step = (off[a] - nrm[a, 0] * lam_star[0] - nrm[a, 1] * lam_star[1]) / nn
         l0 = lam_star[0] + step * nrm[a, 0]
@@ -214,6 +219,8 @@ def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t
             best[1] = l1
     for a in range(n_lines):
         for b in range(a + 1, n_lines):
+            if not (candidate[a] or candidate[b]):
+                continue
             det = nrm[a, 0] * nrm[b, 1] - nrm[a, 1] * nrm[b, 0]
             if abs(det) < 1e-14:
                 continue

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
-from scipy.optimize import linprog
+from scipy.optimize import linprog, nnls
 
 from wdpr.kinematics import structure_matrix
-from wdpr.tension import bounded_tensions, min_norm_tensions, tension_margin
+from wdpr.tension import bounded_tensions, min_norm_tensions, null_space_split, tension_margin
 
 from .conftest import random_pose
 
@@ -30,6 +30,19 @@ def test_min_norm_distribution_is_the_pseudo_inverse(model, rng):
     S = structure_matrix(model.frame_points_m, model.platform_points_m, random_pose(rng))
     w = rng.normal(size=6)
     np.testing.assert_allclose(min_norm_tensions(S, w), np.linalg.pinv(S) @ w, atol=1e-9)
+
+
+def test_null_space_basis_is_orthonormal_and_spans_the_null_space_of_s(model, rng):
+    for _ in range(50):
+        S = structure_matrix(model.frame_points_m, model.platform_points_m, random_pose(rng, 0.15, 0.4))
+        w = rng.normal(size=6)
+        Tp, N = null_space_split(S, w)
+        assert N.shape == (8, 2) and N.flags.c_contiguous
+        np.testing.assert_allclose(N.T @ N, np.eye(2), atol=1e-12)
+        np.testing.assert_allclose(S @ N, 0.0, atol=1e-12)
+        svd_null = np.linalg.svd(S)[2][6:].T
+        np.testing.assert_allclose(N @ N.T, svd_null @ svd_null.T, atol=1e-10)  # the same projector
+        np.testing.assert_allclose(Tp, np.linalg.pinv(S) @ w, atol=1e-10)
 
 
 def test_bounded_distribution_meets_wrench_and_bounds_exactly_when_lp_says_feasible(model, rng):
@@ -64,6 +77,39 @@ def test_bounded_distribution_is_the_qp_optimum(model, rng):
     ok = np.all((candidates >= 5.0) & (candidates <= 100.0), axis=1)
     best_grid = np.min(np.sum((candidates[ok] - 5.0) ** 2, axis=1))
     assert np.sum((T - 5.0) ** 2) <= best_grid + 1e-9
+
+
+def kkt_residual(S, T, t_min, t_max, t_ref, active_tol=1e-7):
+    """Independent certificate that T minimises |T - t_ref|^2 over S T = w within the bounds:
+    the gradient's null-space part must be a non-negative combination of the active bounds'
+    outward normals (N from the SVD, multipliers by NNLS). Returns the residual (0: optimal)."""
+    N = np.linalg.svd(S)[2][6:].T
+    g = N.T @ (T - t_ref)
+    lower, upper = T < t_min + active_tol, T > t_max - active_tol
+    normals = np.hstack([-N[lower].T, N[upper].T])  # d(T_i)/d(lam), pointing out of the bounds
+    if normals.shape[1] == 0:
+        return float(np.linalg.norm(g))
+    return float(nnls(normals, -g)[1])
+
+
+def test_bounded_distribution_is_the_qp_optimum_on_edges_and_vertices(model, rng):
+    """Where the unbounded optimum violates one bound, several, or both ends (the optimum on an
+    edge or a vertex of the null-space polygon, at lower or upper bounds): feasible and
+    optimal by the KKT conditions."""
+    actives = set()
+    for _ in range(300):
+        S = structure_matrix(model.frame_points_m, model.platform_points_m, random_pose(rng, 0.15, 0.4))
+        w = S @ rng.uniform(-10.0, 110.0, 8)
+        t_ref = float(rng.choice([5.0, 50.0, 100.0]))
+        T, feasible, _ = bounded_tensions(S, w, 5.0, 100.0, t_ref)
+        if not feasible:
+            continue
+        np.testing.assert_allclose(S @ T, w, atol=1e-8)
+        assert np.all(T >= 5.0 - 1e-7) and np.all(T <= 100.0 + 1e-7)
+        assert kkt_residual(S, T, 5.0, 100.0, t_ref) < 1e-6 * max(1.0, np.linalg.norm(T - t_ref))
+        actives.add((int(np.sum(T < 5.0 + 1e-7)), int(np.sum(T > 100.0 - 1e-7))))
+    assert {n_low + n_up for n_low, n_up in actives} >= {0, 1, 2}  # interior, edges and vertices
+    assert any(n_up for _, n_up in actives) and any(n_low for n_low, _ in actives)
 
 
 def test_margin_reports_how_far_bounds_are_from_feasible(model):
