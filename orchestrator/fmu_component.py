@@ -61,14 +61,12 @@ class FmuComponent:
             raise ScenarioError([f"components.{name}: inputs {bad} are not Real; only Real inputs can be connected"])
         self._in_vr = (ctypes.c_uint * len(self.inputs))(*[self.variables[n].valueReference for n in self.inputs])
         self._in_ptr = self.in_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        self._groups = {}  # kind -> (output positions, value references, numpy buffer, its C pointer)
+        self._groups = {}  # kind -> (output positions, value references)
         for kind in ("Real", "Integer", "Boolean"):
             idx = np.array([i for i, n in enumerate(self.outputs) if self.variables[n].type == kind], dtype=np.int64)
             if len(idx):
                 vrs = (ctypes.c_uint * len(idx))(*[self.variables[self.outputs[i]].valueReference for i in idx])
-                buf = np.zeros(len(idx), dtype=np.float64 if kind == "Real" else np.int32)
-                pointer = ctypes.POINTER(ctypes.c_double if kind == "Real" else ctypes.c_int)
-                self._groups[kind] = (idx, vrs, buf, buf.ctypes.data_as(pointer))
+                self._groups[kind] = (idx, vrs)
         self._fmu: FMU2Slave | None = None
         self.time_s = 0.0
 
@@ -117,18 +115,22 @@ class FmuComponent:
         dll, c = self._fmu.dll, self._fmu.component
         self._dll, self._c = dll, c
         self._c_object = ctypes.c_void_p(c)  # the lean calls convert nothing, so not a Python int
-        self._set_inputs = _lean(dll.fmi2SetReal)
+        self._set_inputs = _lean(dll.fmi2SetReal) if self.inputs else None
         self._n_inputs = ctypes.c_size_t(len(self.inputs))
+        self._do_step = _lean(dll.fmi2DoStep)
+        self._step_s = (0.0, ctypes.c_double(0.0))  # the last step size and its ctypes double
+        self._new_step = ctypes.c_int(1)  # fmi2True: noSetFMUStatePriorToCurrentPoint
         getters = {"Real": dll.fmi2GetReal, "Integer": dll.fmi2GetInteger, "Boolean": dll.fmi2GetBoolean}
-        self._reads = []  # (getter, count, references, where it writes, None or (out_values positions, that buffer))
-        for kind, (idx, vrs, buf, ptr) in self._groups.items():
+        self._reads = []  # (getter, count, references, where it writes, None or its (index, out_values position)s)
+        for kind, (idx, vrs) in self._groups.items():
             consecutive = np.array_equal(idx, idx[0] + np.arange(len(idx)))
             if kind == "Real" and consecutive:  # read straight into out_values
                 target = ctypes.cast(self.out_values.ctypes.data + 8 * int(idx[0]), ctypes.POINTER(ctypes.c_double))
                 self._reads.append((_lean(getters[kind]), ctypes.c_size_t(len(idx)), vrs, target, None))
-            else:  # a slice copies a run of positions for less than fancy indexing does
-                where = slice(int(idx[0]), int(idx[0]) + len(idx)) if consecutive else idx
-                self._reads.append((_lean(getters[kind]), ctypes.c_size_t(len(idx)), vrs, ptr, (where, buf)))
+            else:  # Integer and Boolean values (few), or Reals out of order: copied one by one
+                values = ((ctypes.c_double if kind == "Real" else ctypes.c_int) * len(idx))()
+                self._reads.append((_lean(getters[kind]), ctypes.c_size_t(len(idx)), vrs, values,
+                                    tuple(enumerate(idx.tolist()))))
         self._check(dll.fmi2SetupExperiment(c, 0, 0.0, start_time_s, 0, 0.0), "fmi2SetupExperiment")
         for name, value in self.parameters.items():
             self._set_parameter(name, value)
@@ -150,20 +152,24 @@ class FmuComponent:
         self._check(status, f"fmi2Set{var.type}({name} = {value!r})")
 
     def _read_outputs(self, function: str) -> None:
-        c = self._c_object
-        for getter, n, vrs, target, copy in self._reads:
+        c, out = self._c_object, self.out_values
+        for getter, n, vrs, target, copies in self._reads:
             status = getter(c, vrs, n, target)
             if status:
                 self._check(status, function)
-            if copy is not None:
-                self.out_values[copy[0]] = copy[1]
+            if copies is not None:
+                for i, position in copies:
+                    out[position] = target[i]
 
     def advance(self, t: float, h: float) -> None:
-        if len(self.inputs):
-            status = self._set_inputs(self._c_object, self._in_vr, self._n_inputs, self._in_ptr)
+        c = self._c_object
+        if self._set_inputs is not None:
+            status = self._set_inputs(c, self._in_vr, self._n_inputs, self._in_ptr)
             if status:
                 self._check(status, "fmi2SetReal")
-        status = self._dll.fmi2DoStep(self._c, t, h, 1)
+        if h != self._step_s[0]:
+            self._step_s = (h, ctypes.c_double(h))
+        status = self._do_step(c, ctypes.c_double(t), self._step_s[1], self._new_step)
         if status:
             self._check(status, "fmi2DoStep")
         self.time_s = t + h

@@ -64,25 +64,32 @@ class Master:
 
     def step(self, t: float, h: float) -> None:
         if self.scenario.algorithm == "jacobi":
-            for name, snap in self._snapshot.items():
-                snap[:] = self.components[name].out_values
-            for _, pulls in self._jacobi:
-                for dst, d, src, s in pulls:
-                    dst[d] = src[s]
-            for advance, _ in self._jacobi:
-                advance(t, h)
+            self._step_jacobi(t, h)
         else:
-            for advance, pulls in self._gauss_seidel:
-                for dst, d, src, s in pulls:
-                    dst[d] = src[s]
-                advance(t, h)
+            self._step_gauss_seidel(t, h)
+
+    def _step_gauss_seidel(self, t: float, h: float) -> None:
+        for advance, pulls in self._gauss_seidel:
+            for dst, d, src, s in pulls:
+                dst[d] = src[s]
+            advance(t, h)
+
+    def _step_jacobi(self, t: float, h: float) -> None:
+        for name, snap in self._snapshot.items():
+            snap[:] = self.components[name].out_values
+        for _, pulls in self._jacobi:
+            for dst, d, src, s in pulls:
+                dst[d] = src[s]
+        for advance, _ in self._jacobi:
+            advance(t, h)
 
     def run(self, on_step: Callable[[int, float], None] | None = None) -> int:
         """Run to stop time; ``on_step(k, t)`` after each step k (which began at t). Returns steps."""
         h = self.scenario.step_s
+        step = self._step_jacobi if self.scenario.algorithm == "jacobi" else self._step_gauss_seidel
         for k in range(self.steps):
             t = k * h
-            self.step(t, h)
+            step(t, h)
             if on_step is not None:
                 on_step(k, t)
         return self.steps
