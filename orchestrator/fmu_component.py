@@ -3,7 +3,7 @@
 Value references are resolved once by name; every step passes preallocated arrays straight to
 fmi2SetReal / fmi2DoStep / fmi2Get*, Real outputs straight into ``out_values`` (which the master
 holds for the component's whole life). FMPy loads the binary and makes the life-cycle calls; the
-per-step get and set calls go to the same C functions through prototypes that take ready-made
+per-step set, doStep and get calls go to the same C functions through prototypes that take ready-made
 ctypes objects (see :func:`_lean`). Each FMI status goes through one check that turns a failure
 into a CosimError naming the component, the function and the time, with the messages the FMU
 logged. The FMU's log messages also reach the user (``on_message``).
