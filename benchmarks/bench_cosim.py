@@ -9,6 +9,9 @@ For each scenario:
 - "lz4" the same with the log's chunks in lz4 (faster, larger files);
 - "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is logged;
 - "no log" the same master loop without the logger;
+- "no log, beside a busy core" the same while another process spins on the other core: what
+  this machine takes from a loop when both of its cores are busy, as they are in a logged run
+  (on the shared 2-core VM of 2026-12-14: 15-25 %);
 - "direct core" is `wdpr.closed_loop.run_closed_loop` with the same plant, controller and
   disturbance in one Python loop (the issue's baseline of the ratio);
 - "compiled core loop" the same physics in one numba loop with no Python per step: the floor,
@@ -30,6 +33,8 @@ import argparse
 import contextlib
 import dataclasses
 import io
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -142,6 +147,17 @@ def master_only(scenario) -> tuple[float, float]:
     return startup, wall
 
 
+def master_beside_busy_core(scenario) -> float:
+    """Seconds of the no-log master loop while a second process spins (keeping the other core busy)."""
+    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.2)
+        return master_only(scenario)[1]
+    finally:
+        spinner.kill()
+        spinner.wait()
+
+
 def run_rows(scenario, steps: int) -> tuple[LogProcess, np.ndarray]:
     """The rows the master hands the log writer in the first ``steps`` steps of a run."""
     comps = make_components(scenario, None, None)
@@ -180,7 +196,7 @@ def main() -> None:
         every_ms = max(1, int(round(1e-3 / scenario.step_s)))  # the log at 1 kHz
         sparse = scenario_for(name, args.seconds, every_ms)
         lz4 = dataclasses.replace(scenario, log_compression="lz4")
-        loop, loop_lz4, loop_1k, bare, core, floor = [], [], [], [], [], []
+        loop, loop_lz4, loop_1k, bare, busy, core, floor = [], [], [], [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
             run_scenario(scenario, Path(tmp) / "warm.mcap")  # compile / load caches
             for i in range(args.repeats):  # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
@@ -191,6 +207,7 @@ def main() -> None:
                 r = run_scenario(sparse, Path(tmp) / f"s{i}.mcap")
                 loop_1k.append(r.wall_s - r.startup_s)
                 bare.append(master_only(scenario))
+                busy.append(master_beside_busy_core(scenario))
                 core.append(direct_core(name, scenario))
                 floor.append(compiled_core(name, scenario))
         ratio_log = [l[0] / c for l, c in zip(loop, core)]
@@ -211,6 +228,9 @@ def main() -> None:
               f"{1e6 * m_1k / steps:6.1f} us/step  (log_every = {every_ms})")
         print(f"  co-simulation, no log       : {m_bare:7.2f} s  real-time factor {scenario.stop_time_s / m_bare:6.2f}  "
               f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s")
+        m_busy = np.median(busy)
+        print(f"  no log, beside a busy core  : {m_busy:7.2f} s  real-time factor {scenario.stop_time_s / m_busy:6.2f}  "
+              f"{1e6 * m_busy / steps:6.1f} us/step  (another process spinning on the other core)")
         print(f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
               f"{1e6 * m_core / steps:6.1f} us/step")
         m_floor = np.median(floor)
