@@ -14,7 +14,7 @@ seven messages a step, so two of the Writer's per-message costs are done here in
   small call; this costs about a quarter of that.
 - ``close_chunk`` closes a full chunk as the Writer does (the Chunk record, then one MessageIndex
   record per channel, then a ChunkIndex for the summary), with each MessageIndex packed in one
-  call instead of two calls per entry (3 us a row of the writer's 29), and zstd at level
+  call instead of two calls per entry (3 us a row less), and zstd at level
   ZSTD_LEVEL instead of the Writer's fixed level 3.
 
 With the zstd level set to 3, the file is byte for byte the one the Writer's ``add_message``
