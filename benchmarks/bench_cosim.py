@@ -11,7 +11,7 @@ For each scenario:
 - "no log" the same master loop without the logger;
 - "no log, beside a busy core" the same while another process spins on the other core: what
   this machine takes from a loop when both of its cores are busy, as they are in a logged run
-  (on the shared 2-core VM of 2026-12-14: 15-25 %);
+  (on the shared 2-core VM of 2026-12-14: 0-25 %, depending on the hour);
 - "direct core" is `wdpr.closed_loop.run_closed_loop` with the same plant, controller and
   disturbance in one Python loop (the issue's baseline of the ratio);
 - "compiled core loop" the same physics in one numba loop with no Python per step: the floor,
