@@ -21,39 +21,30 @@ from __future__ import annotations
 import argparse
 import gc
 import socket
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
-from hw_adapter.adapter import QUERY, free_ports  # the adapter's own per-tick query
+from hw_adapter.adapter import QUERY  # the adapter's own per-tick query
 from hw_adapter.clock import wait_until
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
+from hw_adapter.simulator_process import start_simulator
 
-REPO = Path(__file__).resolve().parents[1]
 TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
 
 
 def _start(lockstep: bool):
-    port, side = free_ports(2)
-    args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--lockstep-port", str(side)]
-    proc = subprocess.Popen(args + (["--lockstep"] if lockstep else []), cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.DEVNULL, text=True)
-    proc.stdout.readline()
+    simulator = start_simulator(lockstep=lockstep)
     pmac = PmacEthernetInterface(timeout=5.0)
-    pmac.setConnectionParams("127.0.0.1", port)
+    pmac.setConnectionParams("127.0.0.1", simulator.port)
     assert pmac.connect() is None
-    return proc, pmac, side
+    return simulator, pmac
 
 
-def _stop(proc, pmac) -> None:
+def _stop(simulator, pmac) -> None:
     pmac.disconnect()
-    proc.terminate()
-    proc.wait(10)
-    proc.stdout.close()
+    simulator.stop()
 
 
 def machine_stalls(seconds: float, gap_s: float = 1e-3) -> tuple[float, float, int]:
@@ -79,7 +70,7 @@ def main() -> None:
     share, longest, count = machine_stalls(args.seconds)
     print(f"machine baseline, one process reading the clock for {args.seconds:g} s: {100 * share:.3f} % of the time in "
           f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms")
-    proc, pmac, _ = _start(lockstep=False)
+    simulator, pmac = _start(lockstep=False)
     gc.freeze()  # as the simulator does: a full collection of the start-up heap stalls for ms
     starts, latency = np.empty(n), []
     t0 = time.perf_counter() + 0.1
@@ -91,7 +82,7 @@ def main() -> None:
             pmac.sendCommand(line)
             latency.append(time.perf_counter() - a)
     pmac.sendCommand("\x0b")
-    _stop(proc, pmac)
+    _stop(simulator, pmac)
     lat = np.array(latency) * 1e6
     print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({n} ticks):")
     missed = starts > tick
@@ -101,8 +92,8 @@ def main() -> None:
           f"p99 {np.percentile(starts, 99) * 1e6:.1f} us")
     print(f"  command round trip p50 {np.percentile(lat, 50):.1f} us  p99 {np.percentile(lat, 99):.1f} us")
 
-    proc, pmac, side = _start(lockstep=True)
-    s = socket.create_connection(("127.0.0.1", side))
+    simulator, pmac = _start(lockstep=True)
+    s = socket.create_connection(("127.0.0.1", simulator.side_port))
     f = s.makefile("rwb")
     start = time.perf_counter()
     ticks = int(2.0 / tick)
@@ -118,7 +109,7 @@ def main() -> None:
           f"real-time factor {simulated / wall:.2f}")
     f.close()
     s.close()
-    _stop(proc, pmac)
+    _stop(simulator, pmac)
 
 
 if __name__ == "__main__":

@@ -35,10 +35,7 @@ import math
 import os
 import socket
 import subprocess
-import sys
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
@@ -55,8 +52,8 @@ from wdpr.trajectories import NOMINAL_POSE
 
 from .clock import wait_until
 from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
+from .simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
 
-REPO = Path(__file__).resolve().parents[1]
 N = 8
 MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm
 # Default reply limits. In real time a reply later than 50 ms has missed dozens of ticks; in
@@ -115,7 +112,7 @@ class PmacAdapter:
         # torques would close a loop through the measurement with a gain far above 1.)
         wire = params.wire
         self.fk_tolerance_m = (wire.tension_max_N - wire.tension_min_N) * float(self.home_lengths.max()) / wire.axial_stiffness_EA_N
-        self._process = None
+        self._simulator: SimulatorProcess | None = None
         self._side = None
         self._master_cpus: set[int] | None = None
         self.reserved_cpus: set[int] = set()  # the simulator's own core in real time (run.py keeps the log off it)
@@ -123,26 +120,14 @@ class PmacAdapter:
 
     # ---- connection -----------------------------------------------------------------------
     def initialize(self, start_time_s: float) -> None:
-        port, side = free_ports(2)
         clock = self._servo_clock()
-        args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", self.geometry,
-                "--lockstep-port", str(side)] + (["--lockstep"] if self.mode == "lockstep" else ["--servo-clock", clock])
-        # stdout carries only the banner; the command log (stderr) goes to a file, which no reader
-        # has to drain (a pipe could fill) and which says why, should the simulator not start
-        self._stderr = tempfile.TemporaryFile()
-        self._process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
-        if self.mode == "realtime" and clock == "spin":
-            self._give_the_simulator_a_core()
-        banner = self._process.stdout.readline()
-        if "simulated Turbo PMAC on" not in banner:
-            try:
-                code = self._process.wait(2.0)  # its stdout closed: it is exiting, or it said something else
-            except subprocess.TimeoutExpired:
-                code = "none (still running)"
-            self._stderr.seek(0)
-            said = self._stderr.read().decode(errors="replace").strip().splitlines()[-5:]
-            raise CosimError(self.name, "pmac-sim start", start_time_s,
-                             f"{banner.strip() or 'no banner'}; exit status {code}; its last words: {' | '.join(said) or '(none)'}")
+        place = self._give_the_simulator_a_core if self.mode == "realtime" and clock == "spin" else None
+        try:
+            simulator = start_simulator(self.geometry, self.mode == "lockstep", clock, place)
+        except SimulatorStartError as exc:
+            raise CosimError(self.name, "pmac-sim start", start_time_s, str(exc)) from exc
+        self._simulator = simulator
+        port, side = simulator.port, simulator.side_port
         self.pmac = PmacEthernetInterface(timeout=5.0)
         self.pmac.setConnectionParams("127.0.0.1", port)
         error = self._connect()
@@ -170,7 +155,7 @@ class PmacAdapter:
             return "sleep"
         return "spin" if len(os.sched_getaffinity(0)) >= 2 else "sleep"
 
-    def _give_the_simulator_a_core(self) -> None:
+    def _give_the_simulator_a_core(self, process: subprocess.Popen) -> None:
         """A spinning servo loop needs a core of its own, as a controller's servo processor has: on
         a shared core the master or the log writer preempts it for whole scheduler slices (1-4 ms
         stalls, measured). So the simulator runs on the last allowed core and this (master)
@@ -179,7 +164,7 @@ class PmacAdapter:
         if len(cpus) < 2:
             return
         self._master_cpus = set(cpus)
-        os.sched_setaffinity(self._process.pid, {cpus[-1]})
+        os.sched_setaffinity(process.pid, {cpus[-1]})
         os.sched_setaffinity(0, set(cpus[:-1]))
         self.reserved_cpus = {cpus[-1]}
 
@@ -364,11 +349,9 @@ class PmacAdapter:
             if self._side is not None:
                 self._side_file.close()
                 self._side.close()
-            if self._process is not None:
-                self._process.terminate()
-                self._process.wait(10)
-                self._process.stdout.close()
-                self._stderr.close()
+            if self._simulator is not None:
+                self._simulator.stop()
+                self._simulator = None
             if self._master_cpus is not None:
                 os.sched_setaffinity(0, self._master_cpus)
                 self._master_cpus, self.reserved_cpus = None, set()
@@ -377,16 +360,3 @@ class PmacAdapter:
 def status_words(word: str) -> tuple[int, int]:
     """A motor's ``#n?`` reply (12 hex digits) as its two 24-bit status words."""
     return int(word[:6], 16), int(word[6:], 16)
-
-
-def free_ports(n: int) -> list[int]:
-    """``n`` different loopback TCP ports nobody listens on now (all held open while chosen, so
-    that the kernel cannot hand out one twice)."""
-    sockets = [socket.socket() for _ in range(n)]
-    try:
-        for s in sockets:
-            s.bind(("127.0.0.1", 0))
-        return [s.getsockname()[1] for s in sockets]
-    finally:
-        for s in sockets:
-            s.close()

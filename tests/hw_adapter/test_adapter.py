@@ -130,19 +130,19 @@ def test_a_completed_run_reports_its_motors_killed_and_read_back(built_fmus, tmp
 def test_motors_that_cannot_be_reached_to_kill_are_reported_not_confirmed():
     adapter = PmacAdapter("plant", {"mode": "lockstep"})
     adapter.initialize(0.0)
-    adapter._process.kill()  # the controller is gone: nobody can confirm the motors stopped
-    adapter._process.wait(10)
+    adapter._simulator.process.kill()  # the controller is gone: nobody can confirm the motors stopped
+    adapter._simulator.process.wait(10)
     adapter.terminate()
     assert adapter.run_report()["motors"].startswith("NOT CONFIRMED killed: "), adapter.run_report()
 
 
 def test_a_simulator_that_does_not_start_is_reported_with_its_exit_status_and_last_words(monkeypatch, tmp_path):
-    import hw_adapter.adapter as adapter_module
+    import hw_adapter.simulator_process as simulator_module
 
     fake = tmp_path / "python"
     fake.write_text("#!/bin/sh\necho 'starting' >&2\necho 'cannot bind 127.0.0.1: address in use' >&2\nexit 7\n")
     fake.chmod(0o755)
-    monkeypatch.setattr(adapter_module.sys, "executable", str(fake))
+    monkeypatch.setattr(simulator_module.sys, "executable", str(fake))
     adapter = PmacAdapter("plant", {"mode": "lockstep"})
     with pytest.raises(CosimError, match=r"pmac-sim start failed .*no banner; exit status 7; its last words: starting \| "
                                          r"cannot bind 127\.0\.0\.1: address in use"):

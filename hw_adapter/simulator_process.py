@@ -1,0 +1,78 @@
+"""The simulated Turbo PMAC (``wdpr-cosim pmac-sim``) in a process of its own, on two free
+loopback ports: the PMAC Ethernet port and the side channel (lock-step ADVANCE, FAULT).
+
+Used by the adapter and by benchmarks/bench_pmac.py, so both start it the same way.
+"""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from typing import IO, Callable
+
+from fmu_runtime.build import REPO
+
+BANNER = "simulated Turbo PMAC on"  # the first line pmac-sim prints once it listens
+
+
+class SimulatorStartError(RuntimeError):
+    """pmac-sim did not print its banner; the message says what it printed and how it ended."""
+
+
+@dataclass
+class SimulatorProcess:
+    process: subprocess.Popen
+    port: int
+    side_port: int
+    stderr: IO[bytes]  # its command log: a file, which no reader has to drain (a pipe could fill)
+
+    def stop(self, timeout_s: float = 10.0) -> None:
+        self.process.terminate()
+        self.process.wait(timeout_s)
+        self.process.stdout.close()
+        self.stderr.close()
+
+
+def free_ports(n: int) -> list[int]:
+    """``n`` different loopback TCP ports nobody listens on now (all held open while chosen, so
+    that the kernel cannot hand out one twice)."""
+    sockets = [socket.socket() for _ in range(n)]
+    try:
+        for s in sockets:
+            s.bind(("127.0.0.1", 0))
+        return [s.getsockname()[1] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
+
+
+def start_simulator(geometry: str = "feasible", lockstep: bool = False, servo_clock: str = "spin",
+                    on_spawn: Callable[[subprocess.Popen], None] | None = None) -> SimulatorProcess:
+    """Start pmac-sim and wait for its banner. ``on_spawn(process)`` runs before the wait (to
+    place the process on a core while it starts). Raises SimulatorStartError with the banner it
+    got instead, its exit status and its last lines on stderr."""
+    port, side = free_ports(2)
+    args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", geometry,
+            "--lockstep-port", str(side)] + (["--lockstep"] if lockstep else ["--servo-clock", servo_clock])
+    stderr = tempfile.TemporaryFile()
+    process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=stderr, text=True)
+    if on_spawn is not None:
+        on_spawn(process)
+    banner = process.stdout.readline()
+    if BANNER not in banner:
+        try:
+            code = process.wait(2.0)  # its stdout closed: it is exiting, or it said something else
+        except subprocess.TimeoutExpired:
+            code = "none (still running)"
+        stderr.seek(0)
+        said = stderr.read().decode(errors="replace").strip().splitlines()[-5:]
+        process.kill()
+        process.wait()
+        process.stdout.close()
+        stderr.close()
+        raise SimulatorStartError(f"{banner.strip() or 'no banner'}; exit status {code}; "
+                                  f"its last words: {' | '.join(said) or '(none)'}")
+    return SimulatorProcess(process, port, side, stderr)
