@@ -1,7 +1,7 @@
 """Unpack an FMU once into a folder named by its content, and reuse it.
 
-FMPy extracts to a new temporary folder each time, so the numba cache that the FMU's kernels
-write beside their sources is lost and every process compiles again (10-20 s). Extracting to
+FMPy extracts to a new temporary folder each time, and the numba cache of the FMU's kernels is
+named by their source files' paths, so every process would compile again (10-20 s). Extracting to
 ``$XDG_CACHE_HOME/wdpr-cosim/fmus/<name>-<content digest>/`` keeps it: the first process
 compiles, the rest load the cache. An FMU with other content gets another folder; a rebuild of
 the same sources (same GUID, same entry CRCs) reuses the folder.

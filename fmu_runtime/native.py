@@ -30,8 +30,10 @@ import numpy as np
 from numba import carray, config, types
 from numba.extending import intrinsic
 
-from wdpr.jit import inline_kernel
+from wdpr.jit import inline_kernel, key_kernel_cache_on
 from wdpr.model import PlantModel
+
+key_kernel_cache_on(__file__)  # its helpers are compiled into the FMUs' cached step functions
 
 DONE = 1
 FINISH_IN_PYTHON = 2

@@ -1,15 +1,60 @@
-"""The one switch between compiled and plain-Python kernels, and direct calls into them.
+"""The one switch between compiled and plain-Python kernels, where their compiled code is
+cached, and direct calls into them.
 
 Kernels are written once in the subset of Python and numpy that numba compiles. Setting the
 environment variable ``NUMBA_DISABLE_JIT=1`` runs the very same code uncompiled (slow, but easy
 to step through in a debugger).
+
+The cache. numba checks a cached function against its own source file only, not against the
+kernels it calls: after an edit of ``dynamics_elastic.py``, a cached caller in another file
+would keep running the old right-hand side. So the compiled code of every kernel is cached in
+a folder named by a digest of all the kernel sources (this package's, and those that other
+packages add with :func:`key_kernel_cache_on` before defining theirs), under
+``$XDG_CACHE_HOME/wdpr-cosim/numba/`` or, if set, under ``$NUMBA_CACHE_DIR``. An edit of any
+of them starts a fresh cache; the first run after it compiles again. (This is numba's one
+cache setting, so kernels of other packages compiled later in the same process go there too.)
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
 from typing import Callable
 
-from numba import njit, typeof
+from numba import config, njit, typeof
+
+_KEY_SOURCES: list[Path] = sorted(Path(__file__).resolve().parent.glob("*.py"))
+_USER_CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "")
+
+
+def sources_digest(paths: list[Path]) -> str:
+    """Digest of the files' names and contents (16 hex digits)."""
+    digest = hashlib.sha256()
+    for path in paths:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+def kernel_cache_dir() -> Path:
+    """Where the kernels compiled from now on are cached (see the module docstring)."""
+    if _USER_CACHE_DIR:
+        return Path(_USER_CACHE_DIR) / f"wdpr-{sources_digest(_KEY_SOURCES)}"
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "wdpr-cosim" / "numba" / sources_digest(_KEY_SOURCES)
+
+
+def key_kernel_cache_on(*paths: str | Path) -> None:
+    """Make the cache of every kernel compiled from now on depend on these source files too: a
+    module whose helpers are compiled into cached functions of other files calls this before
+    defining them."""
+    for path in map(lambda p: Path(p).resolve(), paths):
+        if path not in _KEY_SOURCES:
+            _KEY_SOURCES.append(path)
+    config.CACHE_DIR = str(kernel_cache_dir())
+
+
+key_kernel_cache_on()
 
 kernel = njit(cache=True, fastmath=False, nogil=True)
 # Small helpers called from the hot right-hand sides: inlined at numba IR level, which lets LLVM
