@@ -230,7 +230,11 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
     feasible, margin = True, np.nan
     if gains.bounded:
         S = structure_matrix(model.frame_points_m, model.platform_points_m, X)
-        T_new, feasible, margin = bounded_tensions(S, S @ T_cmd, gains.t_min_N, gains.t_max_N, gains.t_min_N)
+        w = np.zeros(n)  # S T_cmd, the wrench the tensions must keep
+        for a in range(n):
+            for i in range(T_cmd.shape[0]):
+                w[a] += S[a, i] * T_cmd[i]
+        T_new, feasible, margin = bounded_tensions(S, w, gains.t_min_N, gains.t_max_N, gains.t_min_N)
         T_cmd[:] = T_new
         for i in range(tau.shape[0]):
             tau[i] = mu * T_cmd[i] - M0[i] / mu * Ldd[i] - D0[i] / mu * Ld[i]

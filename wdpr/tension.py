@@ -181,10 +181,13 @@ def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t
     """
     Tp, N = null_space_split(S, w)
     m = Tp.shape[0]
-    lam_star = N.T @ (np.full(m, t_ref) - Tp)
+    lam_star = np.zeros(2)  # N^T (t_ref - T_p): the unbounded optimum
+    for i in range(m):
+        lam_star[0] += N[i, 0] * (t_ref - Tp[i])
+        lam_star[1] += N[i, 1] * (t_ref - Tp[i])
     tol = FEASIBILITY_TOLERANCE_N * max(1.0, abs(t_max))
     if _is_feasible(Tp, N, lam_star[0], lam_star[1], t_min, t_max, tol):
-        T = Tp + N @ lam_star
+        T = _tensions_at(Tp, N, lam_star)
         return T, True, _solution_margin(T, t_min, t_max)
     # Edge lines: N_i . lam = bound - Tp_i for each wire and each bound, written as
     # sign (N_i . lam) <= sign (bound - Tp_i) (sign -1 for the lower bound, +1 for the upper).
@@ -234,8 +237,17 @@ def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t
     if best_d == np.inf:  # no feasible point (or round-off at a degenerate polygon)
         margin, T_margin = _margin_from_split(Tp, N, t_min, t_max)
         return T_margin, margin >= -tol, margin
-    T = Tp + N @ best
+    T = _tensions_at(Tp, N, best)
     return T, True, _solution_margin(T, t_min, t_max)
+
+
+@kernel
+def _tensions_at(Tp, N, lam) -> np.ndarray:
+    """T_p + N lam (a loop: numba's matrix product calls BLAS, which costs more at this size)."""
+    T = np.empty(Tp.shape[0])
+    for i in range(Tp.shape[0]):
+        T[i] = Tp[i] + N[i, 0] * lam[0] + N[i, 1] * lam[1]
+    return T
 
 
 @kernel
