@@ -36,22 +36,29 @@ def sources_digest(paths: list[Path]) -> str:
     return digest.hexdigest()[:16]
 
 
-def kernel_cache_dir() -> Path:
-    """Where the kernels compiled from now on are cached (see the module docstring)."""
+def kernel_cache_dir() -> Path | None:
+    """Where the kernels compiled from now on are cached (see the module docstring); None when
+    this process has no home folder to put it in (numba then caches beside the sources)."""
     if _USER_CACHE_DIR:
         return Path(_USER_CACHE_DIR) / f"wdpr-{sources_digest(_KEY_SOURCES)}"
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "wdpr-cosim" / "numba" / sources_digest(_KEY_SOURCES)
+    try:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    except (KeyError, RuntimeError):  # no HOME and no password entry, as in some FMU importers
+        return None
+    return base / "wdpr-cosim" / "numba" / sources_digest(_KEY_SOURCES)
 
 
 def key_kernel_cache_on(*paths: str | Path) -> None:
     """Make the cache of every kernel compiled from now on depend on these source files too: a
     module whose helpers are compiled into cached functions of other files calls this before
-    defining them."""
+    defining them. (numba falls back to caching beside the sources if the folder cannot be
+    written.)"""
     for path in map(lambda p: Path(p).resolve(), paths):
         if path not in _KEY_SOURCES:
             _KEY_SOURCES.append(path)
-    config.CACHE_DIR = str(kernel_cache_dir())
+    folder = kernel_cache_dir()
+    if folder is not None:
+        config.CACHE_DIR = str(folder)
 
 
 key_kernel_cache_on()
