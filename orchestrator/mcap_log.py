@@ -99,9 +99,6 @@ class RunLogger:
         schema_id = self._writer.register_schema(name=schema_name, encoding="jsonschema", data=schema)
         return self._writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
 
-    def write(self, channel_id: int, t_s: float, message: dict) -> None:
-        self.write_many([encoded(channel_id, t_s, message)])
-
     def write_many(self, messages: list[tuple[int, int, bytes]]) -> None:
         """(channel, log time in ns, JSON) messages in this order, publish time = log time: the
         records, index entries, statistics and chunk boundaries of the mcap Writer's

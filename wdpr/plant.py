@@ -11,7 +11,7 @@ import numpy as np
 from .attitude import omega_to_rate, rotation_into
 from .integrate import integrate_window, rhs
 from .jit import kernel, specialized
-from .kinematics import twist_jacobian, wire_geometry, wire_length_rate, wire_vectors
+from .kinematics import wire_geometry, wire_length_rate
 from .model import PlantModel
 
 
@@ -146,26 +146,6 @@ class Plant:
     @property
     def pose(self) -> np.ndarray:
         return self.y[:6].copy()
-
-    def pose_rate(self) -> np.ndarray:
-        dX = np.empty(6)
-        dX[:3] = self.y[6:9]
-        omega_to_rate(self.y[4], self.y[5], self.y[9:12], dX[3:])
-        return dX
-
-    def wire_lengths_m(self) -> np.ndarray:
-        return wire_vectors(self.model.frame_points_m, self.model.platform_points_m, self.y[:6])[2]
-
-    def motor_angles_rad(self) -> np.ndarray:
-        if self.rigid:
-            return (self.rest0_m - self.wire_lengths_m()) / self.model.mu_m_per_rad
-        return self.y[12:12 + self.n_wires].copy()
-
-    def motor_speeds_rad_per_s(self) -> np.ndarray:
-        if self.rigid:
-            r, u, _ = wire_vectors(self.model.frame_points_m, self.model.platform_points_m, self.y[:6])
-            return -(twist_jacobian(r, u) @ self.y[6:12]) / self.model.mu_m_per_rad
-        return self.y[12 + self.n_wires:].copy()
 
     def slack_bits(self) -> int:
         """Bit i set when wire i is slack (elastic: zero tension) or pushes (rigid: negative tension)."""

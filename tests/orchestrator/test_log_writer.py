@@ -96,8 +96,6 @@ class _Captured:
     def write_many(self, messages):
         self.messages.extend((self.topics[channel], t_ns, data) for channel, t_ns, data in messages)
 
-    def write(self, channel, t_s, message):
-        self.messages.append((self.topics[channel], int(round(t_s * 1e9)), orjson.dumps(message, option=OPTIONS)))
 
 
 def _components():
