@@ -83,6 +83,9 @@ class LogProcess:
         self.opening = ("open", str(self.path), metadata, attachments, layout, offset, step_s, log_every,
                         compression)  # the first frame
         self._block = np.zeros((ROWS_PER_BLOCK, offset))
+        # each row of the block as views, made once: (its [k, t, initial], its (slice, outputs) pairs)
+        self._row_views = [(row[:HEAD], tuple((row[a:b], c.out_values) for c, (a, b) in zip(self._order, self._spans)))
+                           for row in self._block]
         self._rows, self._log_every = 0, log_every
         self._process: subprocess.Popen | None = None
 
@@ -138,7 +141,10 @@ class LogProcess:
         """After step k (which began at t), or the state at t before any step when ``initial``."""
         if k % self._log_every and not initial:
             return
-        self.fill_row(self._block[self._rows], k, t, initial)
+        head, copies = self._row_views[self._rows]
+        head[0], head[1], head[2] = k, t, initial
+        for view, values in copies:
+            view[...] = values
         self._rows += 1
         if self._rows == ROWS_PER_BLOCK:
             self.flush()

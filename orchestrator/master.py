@@ -4,8 +4,9 @@ Gauss-Seidel (default order trajectory -> controller -> plant): each component, 
 its inputs from the latest outputs, then advances. Jacobi: every component takes its inputs from
 the outputs of the previous step, then all advance. Connections are compiled once into index
 arrays or, where ports are consecutive on both sides, slices, so a step is copies between numpy
-arrays and one advance per component. (Components keep their in_values / out_values arrays for
-their whole life; the master holds on to them.)
+arrays and one advance per component. Components keep their in_values / out_values arrays for
+their whole life, so a slice link is compiled once more, into a pair of views of those arrays:
+copying a view into a view costs a third of slicing both each step.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ def _runs(pairs: list[tuple[int, int]]) -> list[tuple[slice, slice]]:
     return [(slice(*s), slice(*d)) for s, d in runs]
 
 
-def _copies(pairs: list[tuple[int, int]]) -> list[tuple[object, object]]:
+def _copies(pairs: list[tuple[int, int]]) -> list[tuple[slice | np.ndarray, slice | np.ndarray]]:
     """How to copy one link: a slice per run when there are few runs (a slice copy costs a
     third of a fancy-indexed one), else one index array per side."""
     runs = _runs(pairs)
@@ -52,11 +53,19 @@ class Master:
         self._pulls: dict[str, list[tuple]] = {n: [] for n in components}  # name -> [(src name, dst index, src index)]
         for (sc, dc), pairs in grouped.items():
             self._pulls[dc].extend((sc, d, s) for d, s in _copies(pairs))
-        self._gauss_seidel = [(c.advance, [(c.in_values, d, components[sc].out_values, s) for sc, d, s in self._pulls[c.name]])
-                              for c in self.order]
-        self._jacobi = [(c.advance, [(c.in_values, d, self._snapshot[sc], s) for sc, d, s in self._pulls[c.name]])
-                        for c in self.order]
+        self._gauss_seidel = [self._plan(c, {n: o.out_values for n, o in components.items()}) for c in self.order]
+        self._jacobi = [self._plan(c, self._snapshot) for c in self.order]
         self.steps = int(round(scenario.stop_time_s / scenario.step_s))
+
+    def _plan(self, comp, sources: dict[str, np.ndarray]) -> tuple[Callable, tuple, tuple]:
+        """(advance, (input view, source view) pairs, (inputs, indices, source, indices) gathers)."""
+        views, gathers = [], []
+        for sc, d, s in self._pulls[comp.name]:
+            if isinstance(d, slice):
+                views.append((comp.in_values[d], sources[sc][s]))
+            else:
+                gathers.append((comp.in_values, d, sources[sc], s))
+        return comp.advance, tuple(views), tuple(gathers)
 
     def initialize(self, start_time_s: float = 0.0) -> None:
         for comp in self.order:
@@ -69,18 +78,22 @@ class Master:
             self._step_gauss_seidel(t, h)
 
     def _step_gauss_seidel(self, t: float, h: float) -> None:
-        for advance, pulls in self._gauss_seidel:
-            for dst, d, src, s in pulls:
+        for advance, views, gathers in self._gauss_seidel:
+            for dst, src in views:
+                dst[...] = src
+            for dst, d, src, s in gathers:
                 dst[d] = src[s]
             advance(t, h)
 
     def _step_jacobi(self, t: float, h: float) -> None:
         for name, snap in self._snapshot.items():
-            snap[:] = self.components[name].out_values
-        for _, pulls in self._jacobi:
-            for dst, d, src, s in pulls:
+            snap[...] = self.components[name].out_values
+        for _, views, gathers in self._jacobi:
+            for dst, src in views:
+                dst[...] = src
+            for dst, d, src, s in gathers:
                 dst[d] = src[s]
-        for advance, _ in self._jacobi:
+        for advance, _, _ in self._jacobi:
             advance(t, h)
 
     def run(self, on_step: Callable[[int, float], None] | None = None) -> int:
