@@ -7,15 +7,15 @@ Messages go into the `mcap` library's Writer, which writes everything else (head
 channels, metadata, attachments, the summary with its chunk indexes). A logged run writes
 seven messages a step, so two of the Writer's per-message costs are done here instead:
 
-- ``write_many`` appends the Message record bytes (opcode, length, channel id, sequence 0, log
-  and publish time, data) to the Writer's open chunk, a block of messages in one write, with the
-  same message index entries and statistics. The Writer's ``add_message`` costs about 5 us a
-  message in Python, most of it building a record object and writing each field through a
-  small call; this costs about a quarter of that.
+- ``write_records`` appends Message records, already encoded (opcode, length, channel id,
+  sequence 0, log and publish time, data; the Recorder assembles a block's in compiled code),
+  to the Writer's open chunk in a few writes per chunk, with the same statistics and chunk
+  boundaries, and keeps the chunk's message index as arrays. The Writer's ``add_message``
+  costs about 5 us a message in Python, most of it building a record object and writing each
+  field through a small call. ``write_many`` encodes (channel, time, data) messages for it.
 - ``close_chunk`` closes a full chunk as the Writer does (the Chunk record, then one MessageIndex
-  record per channel, then a ChunkIndex for the summary), with each MessageIndex packed in one
-  call instead of two calls per entry (3 us a row less), and zstd at level
-  ZSTD_LEVEL instead of the Writer's fixed level 3.
+  record per channel, then a ChunkIndex for the summary), each MessageIndex packed from those
+  arrays, and zstd at level ZSTD_LEVEL instead of the Writer's fixed level 3.
 
 With the zstd level set to 3, the file is byte for byte the one the Writer's ``add_message``
 writes (tested). This needs three attributes of the Writer that are not public API (its chunk
@@ -25,7 +25,6 @@ public ``add_message`` and chunks the Writer's own compression.
 
 from __future__ import annotations
 
-import itertools
 import json
 import struct
 import zlib
@@ -33,17 +32,19 @@ from pathlib import Path
 from typing import Any
 
 import lz4.frame
+import numpy as np
 import orjson
 import zstandard
 from mcap.data_stream import RecordBuilder
-from mcap.records import Chunk, ChunkIndex, MessageIndex
+from mcap.records import Chunk, ChunkIndex
 from mcap.writer import CompressionType, Writer
+
+from .message_records import MESSAGE_FIXED_BYTES, MESSAGE_HEAD_BYTES, MESSAGE_OPCODE
 
 CHUNK_SIZE_BYTES = 256 * 1024
 OPTIONS = orjson.OPT_SERIALIZE_NUMPY
-_MESSAGE_OPCODE = 0x05
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
-_MESSAGE_FIXED_BYTES = 22  # the record length's share of the head: channel id, sequence, two times
+assert _MESSAGE_HEAD.size == MESSAGE_HEAD_BYTES
 _MESSAGE_INDEX_OPCODE = 0x07
 _MESSAGE_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel id, byte length of the entries
 ZSTD_LEVEL = 1  # on these logs 45 % faster than the Writer's level 3, and the files 9 % smaller (docs/log-format.md)
@@ -87,6 +88,7 @@ class RunLogger:
         self._stats = getattr(self._writer, "_Writer__statistics", None)
         self._chunk_indexes = getattr(self._writer, "_Writer__chunk_indices", None)
         self.fast = self._chunk is not None and self._stats is not None and self._chunk_indexes is not None
+        self._index: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # the open chunk's (channels, times, offsets)
         self._writer.start(profile="", library="wdpr-cosim")
         for name, (media_type, data) in self._attachments.items():
             self._writer.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
@@ -102,39 +104,74 @@ class RunLogger:
     def write_many(self, messages: list[tuple[int, int, bytes]]) -> None:
         """(channel, log time in ns, JSON) messages in this order, publish time = log time: the
         records, index entries, statistics and chunk boundaries of the mcap Writer's
-        ``add_message`` of each (tested), appended to its open chunk in one write per chunk."""
+        ``add_message`` of each (tested)."""
         if not self.fast:
             for channel_id, t_ns, data in messages:
                 self._writer.add_message(channel_id=channel_id, log_time=t_ns, publish_time=t_ns, data=data)
             return
-        stats, chunk, head, fixed = self._stats, self._chunk, _MESSAGE_HEAD, _MESSAGE_FIXED_BYTES
-        counts, indices, records = stats.channel_message_counts, chunk.message_indices, chunk.record_writer
-        offset, parts = records.count, []
-        for channel_id, t_ns, data in messages:
-            if stats.message_count == 0 or t_ns < stats.message_start_time:
-                stats.message_start_time = t_ns
-            if t_ns > stats.message_end_time:
-                stats.message_end_time = t_ns
-            if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
-                chunk.message_start_time = t_ns
-            if t_ns > chunk.message_end_time:
-                chunk.message_end_time = t_ns
-            counts[channel_id] += 1
-            stats.message_count += 1
-            chunk.num_messages += 1
-            index = indices.get(channel_id)
-            if index is None:
-                index = indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
-            index.records.append((t_ns, offset))
-            parts.append(head.pack(_MESSAGE_OPCODE, fixed + len(data), channel_id, 0, t_ns, t_ns))
-            parts.append(data)
-            offset += head.size + len(data)
-            if offset > CHUNK_SIZE_BYTES:  # the Writer's own rule for a full chunk; the file is flushed with it
-                records.write(b"".join(parts))
+        if not messages:
+            return
+        head, fixed = _MESSAGE_HEAD, MESSAGE_FIXED_BYTES
+        parts = [b for channel_id, t_ns, data in messages
+                 for b in (head.pack(MESSAGE_OPCODE, fixed + len(data), channel_id, 0, t_ns, t_ns), data)]
+        channels, times, sizes = (np.array(c, dtype=np.int64) for c in zip(*[(c, t, head.size + len(d)) for c, t, d in messages]))
+        self.write_records(np.frombuffer(b"".join(parts), dtype=np.uint8), channels, times, np.cumsum(sizes))
+
+    def write_records(self, records: np.ndarray, channels: np.ndarray, times_ns: np.ndarray, ends: np.ndarray) -> None:
+        """Message records already encoded, one after another in ``records`` (uint8; record i
+        ends at ends[i]), of these channels and log times: appended to the open chunk, a few
+        writes per chunk, with the index entries, statistics and chunk boundaries of the mcap
+        Writer's ``add_message`` of each (a chunk closes after the message that takes it past
+        CHUNK_SIZE_BYTES)."""
+        n = len(ends)
+        if n == 0:
+            return
+        if not self.fast:
+            starts = np.concatenate(([0], ends[:-1]))
+            for c, t, a, b in zip(channels.tolist(), times_ns.tolist(), starts.tolist(), ends.tolist()):
+                self._writer.add_message(channel_id=c, log_time=t, publish_time=t, data=records[a + _MESSAGE_HEAD.size:b].tobytes())
+            return
+        stats, chunk = self._stats, self._chunk
+        t_min, t_max = int(times_ns.min()), int(times_ns.max())
+        stats.message_start_time = t_min if stats.message_count == 0 else min(stats.message_start_time, t_min)
+        stats.message_end_time = max(stats.message_end_time, t_max)
+        for channel_id, count in zip(*np.unique(channels, return_counts=True)):
+            stats.channel_message_counts[int(channel_id)] += int(count)
+        stats.message_count += n
+        lo, start = 0, 0  # the first message of this chunk's share, and where its record starts
+        while lo < n:
+            room = CHUNK_SIZE_BYTES - chunk.count + start  # in positions of ``records``
+            hi = max(lo, min(int(np.searchsorted(ends, room, side="right")), n - 1))  # the last message this chunk takes
+            times = times_ns[lo:hi + 1]
+            t_min, t_max = int(times.min()), int(times.max())
+            chunk.message_start_time = t_min if chunk.num_messages == 0 else min(chunk.message_start_time, t_min)
+            chunk.message_end_time = max(chunk.message_end_time, t_max)
+            chunk.num_messages += hi + 1 - lo
+            offsets = chunk.count - start + np.concatenate(([start], ends[lo:hi]))
+            self._index.append((channels[lo:hi + 1], times, offsets))
+            chunk.record_writer.write(memoryview(records[start:ends[hi]]))
+            if chunk.count > CHUNK_SIZE_BYTES:
                 self.close_chunk()
-                offset, parts = records.count, []
-        if parts:
-            records.write(b"".join(parts))
+            lo, start = hi + 1, int(ends[hi])
+
+    def _message_indexes(self, index_start: int) -> tuple[bytes, dict[int, int]]:
+        """The open chunk's MessageIndex records, a channel's in the order of its first message
+        in the chunk (as the Writer's), and where each begins in the file."""
+        channels, times, offsets = (np.concatenate(a) for a in zip(*self._index))
+        order = np.argsort(channels, kind="stable")  # each channel's entries together, in chunk order
+        entries = np.empty((len(order), 2), dtype="<u8")
+        entries[:, 0], entries[:, 1] = times[order], offsets[order]
+        ids, first, counts = np.unique(channels, return_index=True, return_counts=True)
+        bounds = dict(zip(ids.tolist(), zip((np.cumsum(counts) - counts).tolist(), counts.tolist())))
+        parts, where, length = [], {}, 0
+        for channel_id in ids[np.argsort(first)].tolist():
+            a, count = bounds[channel_id]
+            n = 16 * count
+            parts.append(_MESSAGE_INDEX_HEAD.pack(_MESSAGE_INDEX_OPCODE, 6 + n, channel_id, n))
+            parts.append(entries[a:a + count].tobytes())
+            where[channel_id] = index_start + length
+            length += _MESSAGE_INDEX_HEAD.size + n
+        return b"".join(parts), where
 
     def close_chunk(self) -> None:
         """Write the open chunk, if it holds a message, as the Writer's own chunk finalisation
@@ -154,20 +191,15 @@ class RunLogger:
             record = builder.end()
             chunk_start = self._file.tell()
             self._file.write(record)
-            index_start, parts, offsets, length = chunk_start + len(record), [], {}, 0
-            for channel_id, index in chunk.message_indices.items():
-                n = 16 * len(index.records)
-                parts.append(_MESSAGE_INDEX_HEAD.pack(_MESSAGE_INDEX_OPCODE, 6 + n, channel_id, n))
-                parts.append(struct.pack(f"<{n // 8}Q", *itertools.chain.from_iterable(index.records)))
-                offsets[channel_id] = index_start + length
-                length += _MESSAGE_INDEX_HEAD.size + n
-            self._file.write(b"".join(parts))
+            indexes, offsets = self._message_indexes(chunk_start + len(record))
+            self._file.write(indexes)
             self._chunk_indexes.append(ChunkIndex(
                 message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
                 chunk_start_offset=chunk_start, chunk_length=len(record), message_index_offsets=offsets,
-                message_index_length=length, compression=self._compression_name, compressed_size=len(compressed),
+                message_index_length=len(indexes), compression=self._compression_name, compressed_size=len(compressed),
                 uncompressed_size=len(data)))
             chunk.reset()
+            self._index = []
         self._file.flush()
 
     def metadata(self, name: str, values: dict[str, str]) -> None:

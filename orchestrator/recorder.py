@@ -7,7 +7,6 @@ samples taken there), the plant's outputs at its end.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +18,7 @@ from wdpr.kinematics import wire_vectors
 
 from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, frame_transform, scene_update
 from .mcap_log import OPTIONS, RunLogger, encoded, number_array_schema
+from .message_records import MESSAGE_HEAD_BYTES, Templates, assemble_records, number_spans
 
 FOXGLOVE_PERIOD_S = 0.02  # 50 Hz is plenty for a 3D view
 
@@ -49,30 +49,23 @@ def _indices(outputs: list[str], field: str) -> tuple[np.ndarray, bool]:
     return np.array(idx), False
 
 
-def _numbers(values: np.ndarray) -> list[bytes]:
-    """orjson's text of each number of a 1-D array (NaN and infinities as null)."""
-    return orjson.dumps(np.ascontiguousarray(values), option=OPTIONS)[1:-1].split(b",")
-
-
-def _rows(values: np.ndarray) -> list[bytes]:
-    """orjson's text of each row of a 2-D array, without its brackets: "a,b,c"."""
-    return orjson.dumps(np.ascontiguousarray(values), option=OPTIONS)[2:-2].split(b"],[")
+END_STAMP, START_STAMP = 0, 1  # the columns of a block's numbers that hold a message's "t" (see record_block)
 
 
 class Recorder:
     """Writes blocks of the master's rows ([k, t, initial] + every component's outputs, each
     component's from its ``column``) as the messages of docs/log-format.md.
 
-    A block's messages are made a group at a time: orjson writes each field's column of the
-    block as one array, which is cut into the rows' texts and put into the group's message
-    template. The text is what ``orjson.dumps({"t": t, field: values, ..})`` writes for each
-    message on its own (tested), in 60 % of the time. Messages go to the log in the order
-    of the rows, a row's groups in the order of GROUPS, then the row's Foxglove messages.
+    Each group's message is a template (``orchestrator.message_records``) over the row's
+    numbers: orjson writes a block's numbers in one call, and compiled code cuts them into the
+    templates' Message records. The text is what ``orjson.dumps({"t": t, field: values, ..})``
+    writes for each message on its own (tested). Messages go to the log in the order of the
+    rows, a row's groups in the order of GROUPS, then the row's Foxglove messages.
     """
 
     def __init__(self, log: RunLogger, components: dict, step_s: float, log_every: int):
         self.log, self.step_s, self.log_every = log, step_s, log_every
-        self._plans = []  # (group, channel, message template, [(columns in a row, scalar)])
+        templates, channels, at_end = Templates(), [], []
         for g in GROUPS:
             comp = components.get(g.component)
             if comp is None:
@@ -82,12 +75,23 @@ class Recorder:
                 idx, scalar = _indices(comp.outputs, f)
                 if len(idx):
                     fields[f] = (comp.column + idx, scalar)
-            if fields:
-                schema = number_array_schema(g.topic, {f: 0 if s else len(i) for f, (i, s) in fields.items()})
-                channel = log.channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema)
-                template = b'{"t":%s' + b"".join(b"," + orjson.dumps(f).replace(b"%", b"%%") + (b":%s" if s else b":[%s]")
-                                                 for f, (_, s) in fields.items()) + b"}"
-                self._plans.append((g, channel, template, list(fields.values())))
+            if not fields:
+                continue
+            schema = number_array_schema(g.topic, {f: 0 if s else len(i) for f, (i, s) in fields.items()})
+            channels.append(log.channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema))
+            at_end.append(g.at_end)
+            parts: list[bytes | int] = [b'{"t":', END_STAMP if g.at_end else START_STAMP]
+            for f, (cols, scalar) in fields.items():
+                name = b"," + orjson.dumps(f) + b":"
+                if scalar:
+                    parts += [name, int(cols[0])]
+                else:
+                    parts += [name + b"[", int(cols[0])] + [p for c in cols[1:] for p in (b",", int(c))] + [b"]"]
+            templates.add(parts + [b"}"])
+        self._channels = np.array(channels, dtype=np.int64)
+        self._at_end = np.array(at_end, dtype=bool)
+        self._ops, self._op_bounds, self._literals, self._literal_bounds, self._most_bytes = templates.arrays()
+        self._out = np.zeros(0, dtype=np.uint8)
         self._plant = components.get("plant")
         self._fox_every = max(1, int(round(FOXGLOVE_PERIOD_S / step_s)))
         plant_geometry = getattr(self._plant, "geometry", None)  # the variant name a plant component reports
@@ -100,35 +104,41 @@ class Recorder:
             # load the compiled kernels now, not inside the first step
             wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, np.zeros(6))
             rotation_matrix(0.0, 0.0, 0.0)
+        self.record_block(np.zeros((0, 3)))  # compiles (or loads) the record kernels before the first block
 
     def record_block(self, block: np.ndarray) -> None:
         """Rows [k, t, initial, outputs..]: row k after step k (which began at t), or, ``initial``
         (k = 0), the plant's state at t before any step (only the groups that hold at a step's end)."""
-        k, t, initial = block[:, 0].astype(np.int64), block[:, 1], block[:, 2] != 0
-        logged = initial | (k % self.log_every == 0)
-        rows = np.flatnonzero(logged)
-        if len(rows) == 0:
-            return
-        block, k, t, initial = block[rows], k[rows], t[rows], initial[rows]
+        k, initial = block[:, 0].astype(np.int64), block[:, 2] != 0
+        numbers = block[initial | (k % self.log_every == 0)]  # the logged rows (a copy)
+        k, t, initial = numbers[:, 0].astype(np.int64), numbers[:, 1].copy(), numbers[:, 2] != 0
         end = np.where(initial, t, t + self.step_s)  # the stamp of the values that hold at a step's end
-        stamps = {False: (_numbers(t), np.rint(t * 1e9).astype(np.int64).tolist()),
-                  True: (_numbers(end), np.rint(end * 1e9).astype(np.int64).tolist())}
-        streams = []  # per group: its (channel, time in ns, text) of each row; text None: not logged
-        for g, channel, template, fields in self._plans:
-            texts, times = stamps[g.at_end]
-            parts = [texts] + [_numbers(block[:, cols[0]]) if scalar else _rows(block[:, cols]) for cols, scalar in fields]
-            texts = list(map(template.__mod__, zip(*parts)))
-            if not g.at_end and initial.any():
-                texts = [None if first else text for text, first in zip(texts, initial)]
-            streams.append(zip(itertools.repeat(channel), times, texts))
-        messages = list(itertools.chain.from_iterable(zip(*streams)))  # row by row, a row's groups in order
-        if self._geometry is not None:
-            per_row = len(streams)
-            for i in reversed(np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()):
-                messages[(i + 1) * per_row:(i + 1) * per_row] = self._foxglove(float(end[i]), block[i])
-        if initial.any():
-            messages = [m for m in messages if m[2] is not None]
-        self.log.write_many(messages)
+        numbers[:, END_STAMP], numbers[:, START_STAMP] = end, t
+        n_rows = len(numbers)
+        present = np.ones((n_rows, len(self._channels)), dtype=bool)
+        present[initial] = self._at_end  # the state before any step: only the values that hold at a step's end
+        times_ns = np.where(self._at_end, np.rint(end * 1e9).astype(np.int64)[:, None], np.rint(t * 1e9).astype(np.int64)[:, None])
+        extra = [] if self._geometry is None else [
+            (i, *m) for i in np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()
+            for m in self._foxglove(float(end[i]), numbers[i])]
+        extra_data = b"".join(m[3] for m in extra)
+        extra_bounds = np.cumsum([0] + [len(m[3]) for m in extra]).astype(np.int64)
+        room = n_rows * int(self._most_bytes.sum()) + len(extra_data) + MESSAGE_HEAD_BYTES * len(extra)
+        if len(self._out) < room:
+            self._out = np.zeros(2 * room, dtype=np.uint8)
+        text = np.frombuffer(orjson.dumps(numbers, option=OPTIONS), dtype=np.uint8)
+        starts, ends = np.empty(numbers.size + 1, dtype=np.int64), np.empty(numbers.size + 1, dtype=np.int64)
+        if number_spans(text, starts, ends) != numbers.size:
+            raise ValueError(f"orjson's text of a {numbers.shape} block does not hold {numbers.size} numbers")
+        n_messages = n_rows * len(self._channels) + len(extra)
+        channels, message_times, message_ends = (np.empty(n_messages, dtype=np.int64) for _ in range(3))
+        m = assemble_records(text, starts, ends, numbers.shape[1], present, times_ns, self._channels,
+                             self._ops, self._op_bounds, self._literals, self._literal_bounds,
+                             np.array([e[0] for e in extra], dtype=np.int64), np.frombuffer(extra_data or b"\0", dtype=np.uint8),
+                             extra_bounds, np.array([e[1] for e in extra], dtype=np.int64),
+                             np.array([e[2] for e in extra], dtype=np.int64), self._out, channels, message_times, message_ends)
+        if m:
+            self.log.write_records(self._out[:message_ends[m - 1]], channels[:m], message_times[:m], message_ends[:m])
 
     def _foxglove(self, stamp: float, row: np.ndarray) -> list[tuple[int, int, bytes]]:
         pose = row[self._pose_cols]

@@ -4,6 +4,8 @@ its own."""
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 import orjson
 import pytest
@@ -13,7 +15,7 @@ from mcap.stream_reader import StreamReader
 
 from orchestrator.log_process import LoggedComponent
 from orchestrator.mcap_log import CHUNK_SIZE_BYTES, OPTIONS, ZSTD_LEVEL, RunLogger
-from orchestrator.recorder import GROUPS, Recorder
+from orchestrator.recorder import FOXGLOVE_PERIOD_S, GROUPS, Recorder
 
 
 def _write(path, fast: bool, messages, batches, compression="zstd", zstd_level=3) -> bytes:
@@ -93,20 +95,46 @@ class _Captured:
         self.topics[len(self.topics)] = topic
         return len(self.topics) - 1
 
-    def write_many(self, messages):
-        self.messages.extend((self.topics[channel], t_ns, data) for channel, t_ns, data in messages)
+    def write_records(self, records, channels, times_ns, ends):
+        """Decodes each Message record on its own, and checks it against the arrays beside it."""
+        data, start = records.tobytes(), 0
+        for channel, t_ns, end in zip(channels.tolist(), times_ns.tolist(), ends.tolist()):
+            opcode, length, channel_id, sequence, log_time, publish_time = struct.unpack_from("<BQHIQQ", data, start)
+            assert (opcode, length, sequence, channel_id, log_time, publish_time) == (5, end - start - 9, 0, channel, t_ns, t_ns)
+            self.messages.append((self.topics[channel], t_ns, data[start + 31:end]))
+            start = end
+        assert start == len(data)
 
 
 
-def _components():
+def _components(plant_geometry=None):
     names = {"trajectory": [f"{f}[{i}]" for f in ("Xd", "dXd", "ddXd") for i in range(1, 7)],
              "controller": [f"tau[{i}]" for i in range(1, 9)] + [f"e[{i}]" for i in range(1, 7)] + ["saturated", "weight_norm"],
              "plant": [f"{f}[{i}]" for f in ("X", "dX") for i in range(1, 7)] + [f"T[{i}]" for i in range(1, 9)] + ["n_slack"]}
     comps, column = {}, 3
     for name, outputs in names.items():
-        comps[name] = LoggedComponent(name, outputs, None, column)
+        comps[name] = LoggedComponent(name, outputs, plant_geometry if name == "plant" else None, column)
         column += len(outputs)
     return comps, column
+
+
+def _foxglove_messages(plant, row, stamp):
+    """The 3D view's two messages of a row, each built on its own."""
+    from orchestrator.foxglove import frame_transform, scene_update
+    from wdpr.attitude import rotation_matrix
+    from wdpr.geometry import load_geometry
+    from wdpr.kinematics import wire_vectors
+
+    geometry = load_geometry(plant.geometry)
+    pose = row[[plant.column + plant.outputs.index(f"X[{i}]") for i in range(1, 7)]]
+    tensions = row[[plant.column + plant.outputs.index(f"T[{i}]") for i in range(1, 9)]]
+    if not np.all(np.isfinite(pose)):
+        return []
+    rotation = rotation_matrix(*pose[3:])
+    ends = pose[:3] + wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)[0]
+    return [("/foxglove/end_effector", int(round(stamp * 1e9)), orjson.dumps(frame_transform(stamp, pose, rotation), option=OPTIONS)),
+            ("/foxglove/wires", int(round(stamp * 1e9)), orjson.dumps(scene_update(stamp, geometry.frame_points_m, ends, tensions),
+                                                                       option=OPTIONS))]
 
 
 def _expected(comps, block, step_s, log_every):
@@ -131,14 +159,19 @@ def _expected(comps, block, step_s, log_every):
                         message[f] = row[cols]
             if len(message) > 1:
                 out.append((g.topic, int(round(stamp * 1e9)), orjson.dumps(message, option=OPTIONS)))
+        if comps["plant"].geometry and (initial or k % round(FOXGLOVE_PERIOD_S / step_s) == 0):
+            out += _foxglove_messages(comps["plant"], row, t if initial else t + step_s)
     return out
 
 
-@pytest.mark.parametrize("log_every", [1, 3])
-def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every):
-    comps, width = _components()
+@pytest.mark.parametrize("log_every, plant_geometry", [(1, None), (3, None), (1, "feasible")])
+def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every, plant_geometry):
+    comps, width = _components(plant_geometry)
     rng = np.random.default_rng(7)
     block = rng.normal(size=(200, width)) * 10.0 ** rng.integers(-300, 300, size=(200, width))
+    if plant_geometry:  # poses a 3D view can draw, and one it cannot
+        block[:, 37:43] = rng.normal(size=(200, 6)) * 0.1
+        block[80, 39] = np.nan
     block.flat[rng.integers(0, block.size, 40)] = [np.nan, np.inf, -np.inf, 0.0, -0.0, 5e-324, 1e308, -1.5] * 5
     k = np.arange(200)
     block[:, 0], block[:, 1], block[:, 2] = k, k * 5e-4, 0.0
@@ -149,6 +182,8 @@ def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every):
     expected = _expected(comps, block, 5e-4, log_every)
     assert len(log.messages) == len(expected) > 0
     assert log.messages == expected
+    if plant_geometry:
+        assert sum(topic.startswith("/foxglove") for topic, _, _ in log.messages) == 2 * 5  # rows 0 (twice), 40, 120, 160
 
 
 def test_the_wire_scene_draws_each_wire_from_frame_to_platform_coloured_by_tension():

@@ -1,0 +1,150 @@
+"""MCAP Message records of a block of logged rows, assembled in compiled code.
+
+A logged row becomes seven messages (docs/log-format.md), each a JSON text made from a
+template: literal bytes (``{"t":``, ``,"X":[``, ``,``, ``]``, ``}``) and the numbers of some of
+the row's columns, in the text orjson writes for them. orjson writes a block's whole number
+matrix in one call; :func:`number_spans` finds where each number's text is in it, and
+:func:`assemble_records` copies the templates' literals and numbers, each message behind its
+Message record head (opcode 0x05, record length, channel id, sequence 0, log time, publish
+time = log time), into one buffer. Messages made elsewhere (the Foxglove scene, a few rows in
+a hundred) go in after the row they belong to.
+
+A template is a list of ops, each a pair (first, last): first >= 0 is the text of the row's
+columns first..last, copied in one piece with the commas orjson put between them; first < 0
+the literal -first - 1 of the literal pool. (A field's columns are consecutive, so a field of
+six numbers is one op, not eleven.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wdpr.jit import kernel
+
+MESSAGE_OPCODE = 0x05
+MESSAGE_HEAD_BYTES = 31  # opcode 1, record length 8, channel id 2, sequence 4, log time 8, publish time 8
+MESSAGE_FIXED_BYTES = 22  # the record length's share of the head: channel id, sequence, two times
+NUMBER_TEXT_MAX_BYTES = 24  # orjson's longest number, "-2.2250738585072014e-308"
+_OPEN, _CLOSE, _COMMA = 91, 93, 44  # "[", "]", ","
+
+
+@kernel
+def number_spans(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> int:
+    """Where each number's text begins and ends (exclusive) in orjson's text of a 2-D array,
+    ``[[a,b],[c,d]]``, row by row; returns how many numbers there are (at most len(starts))."""
+    k, last, room = 0, -1, len(starts)
+    for pos in range(len(text)):
+        c = text[pos]
+        if c == _COMMA or c == _CLOSE or c == _OPEN:  # between two delimiters: a number, if anything
+            if pos > last + 1:
+                if k == room:
+                    return k + 1  # more numbers than room: the caller's check fails
+                starts[k], ends[k] = last + 1, pos
+                k += 1
+            last = pos
+    return k
+
+
+@kernel
+def _copy(out: np.ndarray, p: int, source: np.ndarray, a: int, b: int) -> int:
+    """source[a:b] into out from p on; returns the end. (A loop: the copies are a few bytes, for
+    which a slice's view costs more than the copy.)"""
+    for i in range(a, b):
+        out[p] = source[i]
+        p += 1
+    return p
+
+
+@kernel
+def _put_u64(out: np.ndarray, pos: int, value: int, n_bytes: int) -> None:
+    for i in range(n_bytes):
+        out[pos + i] = (value >> (8 * i)) & 0xFF
+
+
+@kernel
+def _put_head(out: np.ndarray, pos: int, payload_bytes: int, channel: int, t_ns: int) -> None:
+    out[pos] = MESSAGE_OPCODE
+    _put_u64(out, pos + 1, MESSAGE_FIXED_BYTES + payload_bytes, 8)
+    _put_u64(out, pos + 9, channel, 2)
+    _put_u64(out, pos + 11, 0, 4)
+    _put_u64(out, pos + 15, t_ns, 8)
+    _put_u64(out, pos + 23, t_ns, 8)
+
+
+@kernel
+def assemble_records(text, starts, ends, n_columns, present, times_ns, channels, ops, op_bounds, literals,
+                     literal_bounds, extra_rows, extra_data, extra_bounds, extra_channels, extra_times_ns,
+                     out, message_channels, message_times_ns, message_ends) -> int:
+    """Write the Message records of every row's templates, in row order, a row's templates in
+    order, then the extra messages that follow it; returns the number of messages.
+
+    text, starts, ends: orjson's text of the rows' numbers (uint8) and each number's span;
+    present[r, g]: whether row r has message g; times_ns[r, g]: its log time; channels[g];
+    ops[op_bounds[g]:op_bounds[g + 1], :]: template g; literals[literal_bounds[l]:..[l + 1]]: literal l;
+    extra message e: after row extra_rows[e] (ascending), data extra_data[extra_bounds[e]:..[e + 1]].
+    Out: the records into ``out`` (large enough), each message's channel, log time and the end
+    of its record in ``out``.
+    """
+    pos, m, e = 0, 0, 0
+    n_extra = len(extra_rows)
+    for r in range(present.shape[0]):
+        for g in range(present.shape[1]):
+            if not present[r, g]:
+                continue
+            p = pos + MESSAGE_HEAD_BYTES
+            row = r * n_columns
+            for j in range(op_bounds[g], op_bounds[g + 1]):
+                first = ops[j, 0]
+                if first >= 0:
+                    p = _copy(out, p, text, starts[row + first], ends[row + ops[j, 1]])
+                else:
+                    p = _copy(out, p, literals, literal_bounds[-first - 1], literal_bounds[-first])
+            _put_head(out, pos, p - pos - MESSAGE_HEAD_BYTES, channels[g], times_ns[r, g])
+            message_channels[m], message_times_ns[m], message_ends[m] = channels[g], times_ns[r, g], p
+            pos, m = p, m + 1
+        while e < n_extra and extra_rows[e] == r:
+            a, b = extra_bounds[e], extra_bounds[e + 1]
+            p = _copy(out, pos + MESSAGE_HEAD_BYTES, extra_data, a, b)
+            _put_head(out, pos, b - a, extra_channels[e], extra_times_ns[e])
+            message_channels[m], message_times_ns[m], message_ends[m] = extra_channels[e], extra_times_ns[e], p
+            pos, m, e = p, m + 1, e + 1
+    return m
+
+
+class Templates:
+    """Message templates as ops over a literal pool (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self._literals: dict[bytes, int] = {}
+        self._templates: list[list[tuple[int, int]]] = []
+
+    def add(self, parts: list[bytes | int]) -> int:
+        """A template of literal bytes and column numbers, in order; returns its index. Columns
+        c, c + 1, .. with a comma between each are joined into one op."""
+        ops: list[tuple[int, int]] = []
+        comma = -1 - self._literals.setdefault(b",", len(self._literals))
+        for part in parts:
+            if isinstance(part, bytes):
+                if part:
+                    ops.append((-1 - self._literals.setdefault(part, len(self._literals)), 0))
+                continue
+            c = int(part)
+            if len(ops) >= 2 and ops[-1][0] == comma and ops[-2][0] >= 0 and ops[-2][1] == c - 1:
+                ops.pop()
+                ops[-1] = (ops[-1][0], c)
+            else:
+                ops.append((c, c))
+        self._templates.append(ops)
+        return len(self._templates) - 1
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(ops (n, 2), op bounds, literal pool, literal bounds, most bytes a message of each template takes)."""
+        ops = np.array([op for t in self._templates for op in t] or np.zeros((0, 2)), dtype=np.int64).reshape(-1, 2)
+        op_bounds = np.cumsum([0] + [len(t) for t in self._templates]).astype(np.int64)
+        pool = list(self._literals)  # in index order (dicts keep insertion order)
+        literals = np.frombuffer(b"".join(pool), dtype=np.uint8)
+        literal_bounds = np.cumsum([0] + [len(p) for p in pool]).astype(np.int64)
+        most = np.array([MESSAGE_HEAD_BYTES + sum((NUMBER_TEXT_MAX_BYTES + 1) * (last - first + 1) if first >= 0
+                                                  else len(pool[-first - 1]) for first, last in t)
+                         for t in self._templates], dtype=np.int64)
+        return ops, op_bounds, literals, literal_bounds, most
