@@ -25,6 +25,7 @@ import contextlib
 import fcntl
 import os
 import pickle
+import select
 import signal
 import struct
 import subprocess
@@ -43,6 +44,7 @@ from .mcap_log import DEFAULT_COMPRESSION
 ROWS_PER_BLOCK = 128  # a killed master loses at most this many steps (0.06 s at 0.5 ms)
 PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux's default 64 KiB holds less than a block): the master
 # can run ahead of the writer by several blocks while the writer is briefly slower
+COALESCED_BLOCKS = 4  # the most blocks the writer takes together when they wait for it (see serve)
 HEAD = 3  # row = [k, t, initial] + every component's outputs
 _LEN = struct.Struct("<I")
 
@@ -193,8 +195,44 @@ def _read_frame(stream) -> tuple | None:
     return pickle.loads(data)
 
 
+class PipeReader:
+    """The master's pipe, read through a buffer of our own, so that the writer can tell whether
+    more is waiting (``ready``) without blocking."""
+
+    def __init__(self, fd: int) -> None:
+        self._fd, self._buffer, self._pos = fd, bytearray(), 0
+
+    def ready(self) -> bool:
+        return len(self._buffer) > self._pos or bool(select.select([self._fd], [], [], 0)[0])
+
+    def read(self, n: int) -> bytes:
+        """n bytes, or fewer at the pipe's end."""
+        while len(self._buffer) - self._pos < n:
+            data = os.read(self._fd, max(PIPE_BYTES, n))
+            if not data:
+                break
+            del self._buffer[:self._pos]
+            self._pos = 0
+            self._buffer += data
+        out = bytes(self._buffer[self._pos:self._pos + n])
+        self._pos += len(out)
+        return out
+
+
+def _ready(stream) -> bool:
+    """Whether the next frame can be read without waiting for the master (an in-memory stream,
+    as the tests and benchmarks give, always can)."""
+    ready = getattr(stream, "ready", None)
+    return True if ready is None else ready()
+
+
 def serve(stream) -> None:
-    """Writer side: open the log from the first frame, then write what the master sends."""
+    """Writer side: open the log from the first frame, then write what the master sends.
+
+    Blocks of rows that are already waiting when one arrives (the writer is behind) are written
+    together, up to COALESCED_BLOCKS: a block costs the writer about 100 us besides its rows'
+    work, and a row about 0.5 us less in a block of 512 than of 128. What a killed master loses
+    does not change: the writer still reads everything that reached the pipe."""
     from .mcap_log import RunLogger
     from .recorder import Recorder
 
@@ -204,10 +242,19 @@ def serve(stream) -> None:
         recorder = Recorder(log, components, step_s, log_every)
         sys.stdout.write("ready\n")
         sys.stdout.flush()
-        while (message := _read_frame(stream)) is not None:
-            if message[0] == "rows":
-                recorder.record_block(np.frombuffer(message[1]).reshape(-1, width))
-            elif message[0] == "metadata":
+        pending: list[np.ndarray] = []
+        while True:
+            message = _read_frame(stream)
+            if message is not None and message[0] == "rows":
+                pending.append(np.frombuffer(message[1]).reshape(-1, width))
+                if len(pending) < COALESCED_BLOCKS and _ready(stream):
+                    continue
+            if pending:
+                recorder.record_block(pending[0] if len(pending) == 1 else np.concatenate(pending))
+                pending = []
+            if message is None:
+                break
+            if message[0] == "metadata":
                 log.metadata(message[1], message[2])
             elif message[0] == "close":
                 return
@@ -216,7 +263,7 @@ def serve(stream) -> None:
 
 if __name__ == "__main__":
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the master's to handle
-    serve(os.fdopen(sys.stdin.fileno(), "rb", buffering=1 << 20))
+    serve(PipeReader(sys.stdin.fileno()))
     # The file is closed and complete. Skip the interpreter's teardown (unloading numpy, numba,
     # llvmlite: 0.1-0.2 s), which the master would otherwise wait for at the end of every run.
     sys.stdout.flush()

@@ -15,7 +15,7 @@ seven messages a step, so two of the Writer's per-message costs are done here in
   field through a small call. ``write_many`` encodes (channel, time, data) messages for it.
 - ``close_chunk`` closes a full chunk as the Writer does (the Chunk record, then one MessageIndex
   record per channel, then a ChunkIndex for the summary), each MessageIndex packed from those
-  arrays, and zstd at level ZSTD_LEVEL instead of the Writer's fixed level 3.
+  arrays, and zstd with ZSTD_PARAMETERS instead of the Writer's fixed level 3.
 
 With the zstd level set to 3, the file is byte for byte the one the Writer's ``add_message``
 writes (tested). This needs three attributes of the Writer that are not public API (its chunk
@@ -39,15 +39,20 @@ from mcap.data_stream import RecordBuilder
 from mcap.records import Chunk, ChunkIndex
 from mcap.writer import CompressionType, Writer
 
-from .message_records import MESSAGE_FIXED_BYTES, MESSAGE_HEAD_BYTES, MESSAGE_OPCODE
+from .message_records import (MESSAGE_FIXED_BYTES, MESSAGE_HEAD_BYTES, MESSAGE_INDEX_HEAD_BYTES, MESSAGE_OPCODE,
+                              message_index_records)
 
 CHUNK_SIZE_BYTES = 256 * 1024
 OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
 assert _MESSAGE_HEAD.size == MESSAGE_HEAD_BYTES
-_MESSAGE_INDEX_OPCODE = 0x07
-_MESSAGE_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel id, byte length of the entries
-ZSTD_LEVEL = 1  # on these logs 45 % faster than the Writer's level 3, and the files 9 % smaller (docs/log-format.md)
+# zstd for our chunks: level 1 (on these logs 42 % faster than the Writer's level 3, and the
+# files 9 % smaller), matching 7 bytes at least instead of its 6 and a 2^13-entry hash table
+# instead of 2^14 (18 % faster again, the same size: what repeats in a chunk of JSON numbers is
+# field names and leading digits), in a window of one chunk (each is compressed on its own).
+# docs/log-format.md has the measurements.
+ZSTD_PARAMETERS = zstandard.ZstdCompressionParameters.from_level(1, min_match=7, hash_log=13,
+                                                                  window_log=(CHUNK_SIZE_BYTES - 1).bit_length())
 
 
 def number_array_schema(title: str, fields: dict[str, int]) -> bytes:
@@ -71,14 +76,16 @@ DEFAULT_COMPRESSION = "zstd"  # the smaller files; lz4 writes faster
 
 class RunLogger:
     def __init__(self, path: Path, metadata: dict[str, dict[str, str]], attachments: dict[str, tuple[str, bytes]],
-                 compression: str = DEFAULT_COMPRESSION, zstd_level: int = ZSTD_LEVEL):
+                 compression: str = DEFAULT_COMPRESSION, zstd_level: int | None = None):
         if compression not in COMPRESSIONS:
             raise ValueError(f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}")
         self.path = Path(path)
         self._metadata, self._attachments, self._compression = metadata, attachments, COMPRESSIONS[compression]
         self._compression_name = compression
         # what the Writer calls for a chunk, but zstd at our level
-        self._compress = zstandard.ZstdCompressor(level=zstd_level).compress if compression == "zstd" else lz4.frame.compress
+        zstd = (zstandard.ZstdCompressor(compression_params=ZSTD_PARAMETERS) if zstd_level is None
+                else zstandard.ZstdCompressor(level=zstd_level))  # a level: for comparisons with the Writer's 3
+        self._compress = zstd.compress if compression == "zstd" else lz4.frame.compress
 
     def __enter__(self) -> "RunLogger":
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -154,24 +161,16 @@ class RunLogger:
                 self.close_chunk()
             lo, start = hi + 1, int(ends[hi])
 
-    def _message_indexes(self, index_start: int) -> tuple[bytes, dict[int, int]]:
+    def _message_indexes(self, index_start: int) -> tuple[np.ndarray, dict[int, int]]:
         """The open chunk's MessageIndex records, a channel's in the order of its first message
         in the chunk (as the Writer's), and where each begins in the file."""
         channels, times, offsets = (np.concatenate(a) for a in zip(*self._index))
-        order = np.argsort(channels, kind="stable")  # each channel's entries together, in chunk order
-        entries = np.empty((len(order), 2), dtype="<u8")
-        entries[:, 0], entries[:, 1] = times[order], offsets[order]
-        ids, first, counts = np.unique(channels, return_index=True, return_counts=True)
-        bounds = dict(zip(ids.tolist(), zip((np.cumsum(counts) - counts).tolist(), counts.tolist())))
-        parts, where, length = [], {}, 0
-        for channel_id in ids[np.argsort(first)].tolist():
-            a, count = bounds[channel_id]
-            n = 16 * count
-            parts.append(_MESSAGE_INDEX_HEAD.pack(_MESSAGE_INDEX_OPCODE, 6 + n, channel_id, n))
-            parts.append(entries[a:a + count].tobytes())
-            where[channel_id] = index_start + length
-            length += _MESSAGE_INDEX_HEAD.size + n
-        return b"".join(parts), where
+        n_ids = int(channels.max()) + 1
+        out = np.empty(MESSAGE_INDEX_HEAD_BYTES * n_ids + 16 * len(channels), dtype=np.uint8)
+        order, starts = np.empty(n_ids, dtype=np.int64), np.empty(n_ids, dtype=np.int64)
+        n = message_index_records(channels, times, offsets, out, order, starts)
+        size = MESSAGE_INDEX_HEAD_BYTES * n + 16 * len(channels)
+        return out[:size], dict(zip(order[:n].tolist(), (index_start + starts[:n]).tolist()))
 
     def close_chunk(self) -> None:
         """Write the open chunk, if it holds a message, as the Writer's own chunk finalisation
@@ -192,7 +191,7 @@ class RunLogger:
             chunk_start = self._file.tell()
             self._file.write(record)
             indexes, offsets = self._message_indexes(chunk_start + len(record))
-            self._file.write(indexes)
+            self._file.write(memoryview(indexes))
             self._chunk_indexes.append(ChunkIndex(
                 message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
                 chunk_start_offset=chunk_start, chunk_length=len(record), message_index_offsets=offsets,

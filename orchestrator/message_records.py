@@ -111,6 +111,46 @@ def assemble_records(text, starts, ends, n_columns, present, times_ns, channels,
     return m
 
 
+MESSAGE_INDEX_OPCODE = 0x07
+MESSAGE_INDEX_HEAD_BYTES = 15  # opcode 1, record length 8, channel id 2, byte length of the entries 4
+
+
+@kernel
+def message_index_records(channels, times_ns, offsets, out, order, record_starts) -> int:
+    """A chunk's MessageIndex records, one per channel, in the order of each channel's first
+    message (as the mcap Writer's), its entries (log time, offset in the chunk) in chunk order.
+    Writes them into ``out`` (15 bytes a channel + 16 a message), each channel's id into
+    ``order`` and where its record begins into ``record_starts`` (room for the largest channel
+    id + 1); returns the number of channels."""
+    n_ids = 0
+    for c in channels:
+        n_ids = max(n_ids, c + 1)
+    counts = np.zeros(n_ids, dtype=np.int64)
+    n_channels = 0
+    for c in channels:
+        if counts[c] == 0:
+            order[n_channels] = c
+            n_channels += 1
+        counts[c] += 1
+    fill = np.zeros(n_ids, dtype=np.int64)  # where the next entry of each channel goes
+    pos = 0
+    for j in range(n_channels):
+        c = order[j]
+        record_starts[j] = pos
+        out[pos] = MESSAGE_INDEX_OPCODE
+        _put_u64(out, pos + 1, 6 + 16 * counts[c], 8)
+        _put_u64(out, pos + 9, c, 2)
+        _put_u64(out, pos + 11, 16 * counts[c], 4)
+        fill[c] = pos + MESSAGE_INDEX_HEAD_BYTES
+        pos += MESSAGE_INDEX_HEAD_BYTES + 16 * counts[c]
+    for i in range(len(channels)):
+        c = channels[i]
+        _put_u64(out, fill[c], times_ns[i], 8)
+        _put_u64(out, fill[c] + 8, offsets[i], 8)
+        fill[c] += 16
+    return n_channels
+
+
 class Templates:
     """Message templates as ops over a literal pool (see the module docstring)."""
 

@@ -14,7 +14,7 @@ from mcap.records import MessageIndex
 from mcap.stream_reader import StreamReader
 
 from orchestrator.log_process import LoggedComponent
-from orchestrator.mcap_log import CHUNK_SIZE_BYTES, OPTIONS, ZSTD_LEVEL, RunLogger
+from orchestrator.mcap_log import CHUNK_SIZE_BYTES, OPTIONS, RunLogger
 from orchestrator.recorder import FOXGLOVE_PERIOD_S, GROUPS, Recorder
 
 
@@ -67,10 +67,9 @@ def _message_indexes(path):
         return [r for r in StreamReader(f, validate_crcs=True).records if isinstance(r, MessageIndex)]
 
 
-def test_chunks_at_our_zstd_level_hold_the_same_messages_and_indexes(tmp_path):
-    assert ZSTD_LEVEL != 3
+def test_chunks_with_our_zstd_parameters_hold_the_same_messages_and_indexes(tmp_path):
     messages, batches = _messages()
-    ours = _write(tmp_path / "ours.mcap", True, messages, batches, zstd_level=ZSTD_LEVEL)
+    ours = _write(tmp_path / "ours.mcap", True, messages, batches, zstd_level=None)
     library = _write(tmp_path / "library.mcap", False, messages, batches)
     assert ours != library  # the level is applied
     summary, read = _read_back(tmp_path / "ours.mcap")
