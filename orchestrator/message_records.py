@@ -28,20 +28,32 @@ NUMBER_TEXT_MAX_BYTES = 24  # orjson's longest number, "-2.2250738585072014e-308
 _OPEN, _CLOSE, _COMMA = 91, 93, 44  # "[", "]", ","
 
 
+TEXT_MAX_BYTES = 2**31 - 1  # a block of 512 logged rows is about 1.2 MB of text
+_DELIMITERS = np.zeros(256, dtype=np.uint8)
+_DELIMITERS[[_OPEN, _CLOSE, _COMMA]] = 1
+
+
 @kernel
 def number_spans(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> int:
     """Where each number's text begins and ends (exclusive) in orjson's text of a 2-D array,
-    ``[[a,b],[c,d]]``, row by row; returns how many numbers there are (at most len(starts))."""
-    k, last, room = 0, -1, len(starts)
+    ``[[a,b],[c,d]]``, row by row; returns how many numbers there are (at most len(starts)).
+
+    Two passes: every delimiter's position (without a branch: a position is always stored and
+    kept only at a delimiter), then a number wherever two delimiters are more than one apart.
+    Positions are int32 (half the memory traffic): the text must be shorter than TEXT_MAX_BYTES."""
+    delimiters = np.empty(len(text) + 1, dtype=np.int32)
+    n = 0
     for pos in range(len(text)):
-        c = text[pos]
-        if c == _COMMA or c == _CLOSE or c == _OPEN:  # between two delimiters: a number, if anything
-            if pos > last + 1:
-                if k == room:
-                    return k + 1  # more numbers than room: the caller's check fails
-                starts[k], ends[k] = last + 1, pos
-                k += 1
-            last = pos
+        delimiters[n] = pos
+        n += _DELIMITERS[text[pos]]
+    k, room = 0, len(starts)
+    for i in range(n - 1):
+        a, b = delimiters[i] + 1, delimiters[i + 1]
+        if b > a:
+            if k == room:
+                return k + 1  # more numbers than room: the caller's check fails
+            starts[k], ends[k] = a, b
+            k += 1
     return k
 
 

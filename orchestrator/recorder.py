@@ -18,7 +18,7 @@ from wdpr.kinematics import wire_vectors
 
 from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, frame_transform, scene_update
 from .mcap_log import OPTIONS, RunLogger, encoded, number_array_schema
-from .message_records import MESSAGE_HEAD_BYTES, Templates, assemble_records, number_spans
+from .message_records import MESSAGE_HEAD_BYTES, TEXT_MAX_BYTES, Templates, assemble_records, number_spans
 
 FOXGLOVE_PERIOD_S = 0.02  # 50 Hz is plenty for a 3D view
 
@@ -127,6 +127,9 @@ class Recorder:
         if len(self._out) < room:
             self._out = np.zeros(2 * room, dtype=np.uint8)
         text = np.frombuffer(orjson.dumps(numbers, option=OPTIONS), dtype=np.uint8)
+        if len(text) > TEXT_MAX_BYTES:
+            raise ValueError(f"a block of {n_rows} logged rows makes {len(text)} bytes of numbers; at most {TEXT_MAX_BYTES} "
+                             f"fit in one record_block call: give fewer rows at a time")
         starts, ends = np.empty(numbers.size + 1, dtype=np.int64), np.empty(numbers.size + 1, dtype=np.int64)
         if number_spans(text, starts, ends) != numbers.size:
             raise ValueError(f"orjson's text of a {numbers.shape} block does not hold {numbers.size} numbers")
