@@ -33,6 +33,8 @@ HERE = Path(__file__).parent
 REPO = HERE.parent
 C_SOURCES = [HERE / "pyfmi2.c", HERE / "pyfmi2_values.c", HERE / "pyfmi2_plans.c", HERE / "pyfmi2_step.c"]
 PLATFORM = "linux64"
+SOURCES_FILE = "wdpr_build_inputs.sha256"  # in resources/: the digest of what the FMU was built from
+_NOT_SOURCES = {".pyc", ".nbi", ".nbc"}  # compiled caches, which the build does not depend on
 
 
 class BuildError(RuntimeError):
@@ -113,14 +115,41 @@ def content_guid(archive: zipfile.ZipFile, binary: bytes, table: list[Var]) -> s
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "wdpr-cosim:" + digest.hexdigest())) + "}"
 
 
+def project_folders(script: Path) -> list[Path]:
+    """The folders an FMU packs: the slave's own, the ``wdpr`` core and this runtime."""
+    return [REPO / "wdpr", REPO / "fmu_runtime", script.parent]
+
+
+def build_inputs_digest(script: Path) -> str:
+    """Digest of everything an FMU built from ``script`` depends on: the files of its project
+    folders (the C layer is one of them) and the interpreter it links and records."""
+    digest = hashlib.sha256(f"{sys.version}\0{sys.base_prefix}\0{sysconfig.get_paths()['purelib']}\0".encode())
+    for folder in project_folders(script):
+        for path in sorted(folder.rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts and path.suffix not in _NOT_SOURCES:
+                digest.update(str(path.relative_to(REPO)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def is_current(fmu: Path, script: Path) -> bool:
+    """Whether ``fmu`` was built from the sources and interpreter that would build it now."""
+    try:
+        with zipfile.ZipFile(fmu) as archive:
+            recorded = archive.read(f"resources/{SOURCES_FILE}").decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return False
+    return recorded == build_inputs_digest(script)
+
+
 def build_fmu(script: Path, table: list[Var], dest_dir: Path, documentation: Path | None = None) -> Path:
     """Build ``<class name>.fmu`` from ``script`` into ``dest_dir``; returns its path."""
     dest_dir.mkdir(parents=True, exist_ok=True)
+    inputs = build_inputs_digest(script)  # before building: an edit during the build makes it stale
     with tempfile.TemporaryDirectory(prefix="wdpr_fmu_") as tmp:
         tmp = Path(tmp)
         binary = compile_c_layer(tmp / "layer.so")
         packed = FmuBuilder.build_FMU(
-            script, dest=tmp, project_files=[REPO / "wdpr", REPO / "fmu_runtime", script.parent],
+            script, dest=tmp, project_files=project_folders(script),
             documentation_folder=documentation, needsExecutionTool=False,
             canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         model_id = packed.stem
@@ -137,6 +166,7 @@ def build_fmu(script: Path, table: list[Var], dest_dir: Path, documentation: Pat
                 dst.writestr(item.filename, data)
             dst.write(binary, f"binaries/{PLATFORM}/{model_id}.so")
             dst.writestr(f"resources/{GUID_FILE}", guid + "\n")
+            dst.writestr(f"resources/{SOURCES_FILE}", inputs + "\n")
             dst.writestr("resources/python_home.txt", sys.base_prefix + "\n")
             site_dirs = dict.fromkeys([sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])
             dst.writestr(f"resources/{PYTHON_PATHS_FILE}", "\n".join(site_dirs) + "\n")

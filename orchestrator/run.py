@@ -35,19 +35,26 @@ class RunResult:
 
 
 def fmu_path(name_or_path: str) -> Path:
-    """A packaged FMU by model name (built into dist/ when missing), or a path to an .fmu."""
+    """A packaged FMU by model name, or a path to an .fmu. A packaged FMU is (re)built into dist/
+    when it is missing or was built from other sources than the current ones (an edit of
+    ``wdpr/``, ``fmu_runtime/`` or its slave), so a run never steps stale physics."""
     path = Path(name_or_path)
     if path.suffix == ".fmu":
         if not path.exists():
             raise ScenarioError([f"FMU {path} does not exist"])
         return path
-    built = DIST / f"{name_or_path}.fmu"
-    if not built.exists():
-        from fmu_runtime.build_all import build_all
+    from fmu_runtime.build import build_fmu, is_current
+    from fmu_runtime.build_all import catalog
 
-        names = [p.stem for p in build_all(DIST)]
-        if name_or_path not in names:
-            raise ScenarioError([f"FMU {name_or_path!r} is not one this project builds ({names})"])
+    sources = {script.stem: (script, table, docs) for script, table, docs in catalog()}
+    if name_or_path not in sources:
+        raise ScenarioError([f"FMU {name_or_path!r} is not one this project builds ({sorted(sources)})"])
+    script, table, docs = sources[name_or_path]
+    built = DIST / f"{name_or_path}.fmu"
+    if not is_current(built, script):
+        why = "it is missing" if not built.exists() else "its sources changed since it was built"
+        sys.stderr.write(f"building {built} ({why}) ...\n")
+        build_fmu(script, table, DIST, docs if docs.exists() else None)
     return built
 
 
