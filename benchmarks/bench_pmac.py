@@ -2,7 +2,8 @@
 
     python benchmarks/bench_pmac.py [--seconds 10] [--tick-ms 1.0]
 
-Real-time mode: `wdpr-cosim pmac-sim --realtime` in its own process; this client sends one
+Real-time mode: `wdpr-cosim pmac-sim --realtime` in its own process, on a core of its own (as
+the adapter places it; this client on the other cores); the client sends one
 batched torque line and one encoder query per tick (what the adapter sends), paced on the wall
 clock (sleep, then spin the last 250 us: hw_adapter.clock). Prints the share of missed ticks (a
 tick that starts more than one tick late) and in how many stalls they came, tick jitter (start
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import socket
 import time
 
@@ -29,13 +31,19 @@ from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 from hw_adapter.adapter import QUERY  # the adapter's own per-tick query
 from hw_adapter.clock import wait_until
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
-from hw_adapter.simulator_process import start_simulator
+from hw_adapter.simulator_process import give_it_a_core, start_simulator
 
 TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
 
 
 def _start(lockstep: bool):
-    simulator = start_simulator(lockstep=lockstep)
+    """The simulator and a client; in real time placed as the adapter places them (the simulator
+    on a core of its own, this process on the others)."""
+    placed = {}
+    simulator = start_simulator(lockstep=lockstep, on_spawn=None if lockstep else
+                                lambda process: placed.setdefault("cpus", give_it_a_core(process)))
+    if placed.get("cpus") is not None:
+        simulator.restore_cpus = placed["cpus"][0]
     pmac = PmacEthernetInterface(timeout=5.0)
     pmac.setConnectionParams("127.0.0.1", simulator.port)
     assert pmac.connect() is None
@@ -45,6 +53,8 @@ def _start(lockstep: bool):
 def _stop(simulator, pmac) -> None:
     pmac.disconnect()
     simulator.stop()
+    if getattr(simulator, "restore_cpus", None):
+        os.sched_setaffinity(0, simulator.restore_cpus)
 
 
 def machine_stalls(seconds: float, gap_s: float = 1e-3) -> tuple[float, float, int]:

@@ -52,7 +52,7 @@ from wdpr.trajectories import NOMINAL_POSE
 
 from .clock import wait_until
 from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
-from .simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
+from .simulator_process import SimulatorProcess, SimulatorStartError, give_it_a_core, start_simulator
 
 N = 8
 MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm
@@ -156,17 +156,11 @@ class PmacAdapter:
         return "spin" if len(os.sched_getaffinity(0)) >= 2 else "sleep"
 
     def _give_the_simulator_a_core(self, process: subprocess.Popen) -> None:
-        """A spinning servo loop needs a core of its own, as a controller's servo processor has: on
-        a shared core the master or the log writer preempts it for whole scheduler slices (1-4 ms
-        stalls, measured). So the simulator runs on the last allowed core and this (master)
-        thread on the others, until terminate()."""
-        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-        if len(cpus) < 2:
-            return
-        self._master_cpus = set(cpus)
-        os.sched_setaffinity(process.pid, {cpus[-1]})
-        os.sched_setaffinity(0, set(cpus[:-1]))
-        self.reserved_cpus = {cpus[-1]}
+        """The simulator on a core of its own and this (master) thread on the others, until
+        terminate() (``give_it_a_core``)."""
+        placed = give_it_a_core(process)
+        if placed is not None:
+            self._master_cpus, self.reserved_cpus = placed
 
     def _connect(self) -> str | None:
         """Connect the client; the error text, or None. (dls-pmaclib leaves the socket of a

@@ -6,6 +6,7 @@ Used by the adapter and by benchmarks/bench_pmac.py, so both start it the same w
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
 import sys
@@ -34,6 +35,20 @@ class SimulatorProcess:
         self.process.wait(timeout_s)
         self.process.stdout.close()
         self.stderr.close()
+
+
+def give_it_a_core(process: subprocess.Popen) -> tuple[set[int], set[int]] | None:
+    """Run a spinning simulator on a core of its own, as a controller's servo processor has: the
+    last core this process may use, and this process on the others. On a shared core the master
+    or the log writer preempts the servo loop for whole scheduler slices (1-4 ms stalls,
+    measured). Returns (this process's cores before, the simulator's), or None with fewer than
+    two cores (or no core placement, off Linux)."""
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if len(cpus) < 2:
+        return None
+    os.sched_setaffinity(process.pid, {cpus[-1]})
+    os.sched_setaffinity(0, set(cpus[:-1]))
+    return set(cpus), {cpus[-1]}
 
 
 def free_ports(n: int) -> list[int]:
