@@ -15,6 +15,10 @@ reaches the master, which stops the loop and closes the log. If the writer fails
 the master's next hand-over raises LogError with the writer's own message, so a run never
 continues without its log.
 
+At the end the master waits until the writer says the file is closed (a line "closed" on its
+stdout), not for its process to exit, which takes another 6-10 ms (the kernel unmapping numba
+and LLVM); a thread reaps it.
+
 Frames on the pipe: a 4-byte little-endian length, then a pickled tuple (both ends are this file,
 in the same environment).
 """
@@ -31,6 +35,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -174,6 +179,11 @@ class LogProcess:
             self._process.stdin.close()
         except (LogError, OSError):
             pass  # reported below from the exit status
+        if self._process.stdout.readline() == b"closed\n":  # the file is complete; its exit is not waited for
+            threading.Thread(target=self._process.wait, name="log writer exit", daemon=True).start()
+            self._process.stdout.close()
+            self._stderr.close()
+            return
         code = self._process.wait()
         self._process.stdout.close()
         error = self._writer_error() if code else ""
@@ -266,6 +276,7 @@ if __name__ == "__main__":
     serve(PipeReader(sys.stdin.fileno()))
     # The file is closed and complete. Skip the interpreter's teardown (unloading numpy, numba,
     # llvmlite: 0.1-0.2 s), which the master would otherwise wait for at the end of every run.
+    sys.stdout.write("closed\n")
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)
