@@ -96,15 +96,24 @@ class Master:
         for advance, _, _ in self._jacobi:
             advance(t, h)
 
-    def run(self, on_step: Callable[[int, float], None] | None = None) -> int:
-        """Run to stop time; ``on_step(k, t)`` after each step k (which began at t). Returns steps."""
+    def run(self, on_step: Callable[[int, float], None] | None = None,
+            on_every: Callable[[int, float], None] | None = None, every: int = 1) -> int:
+        """Run to stop time; ``on_step(k, t)`` after each step k (which began at t), and
+        ``on_every(k, t)`` after every ``every`` steps and the last. Returns the steps."""
         h = self.scenario.step_s
         step = self._step_jacobi if self.scenario.algorithm == "jacobi" else self._step_gauss_seidel
-        for k in range(self.steps):
-            t = k * h
-            step(t, h)
-            if on_step is not None:
-                on_step(k, t)
+        for first in range(0, self.steps, max(1, every)):
+            last = min(first + max(1, every), self.steps) - 1
+            if on_step is None:
+                for k in range(first, last + 1):
+                    step(k * h, h)
+            else:
+                for k in range(first, last + 1):
+                    t = k * h
+                    step(t, h)
+                    on_step(k, t)
+            if on_every is not None:
+                on_every(last, last * h)
         return self.steps
 
     def terminate(self) -> None:

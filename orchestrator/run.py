@@ -23,6 +23,7 @@ from .log_process import LogProcess
 from .scenario import Scenario, check_wiring
 
 DIST = REPO / "dist"
+STOP_CHECK_STEPS = 64  # Ctrl-C and the progress bar are looked at every so many steps (a few ms at most)
 PACKAGES = ("wdpr-cosim", "numpy", "scipy", "numba", "fmpy", "pythonfmu", "mcap")
 
 
@@ -146,19 +147,20 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
             log.wait_ready()
             log.record(0, 0.0, initial=True)
             startup = time.perf_counter() - start
-            every = max(1, master.steps // 100)
+            check_every = max(1, min(STOP_CHECK_STEPS, master.steps // 100))
+            progress = {"next": 0.01}
 
-            def on_step(k: int, t: float) -> None:
-                log.record(k, t)
+            def on_every(k: int, t: float) -> None:
                 if stop.requested:
                     raise KeyboardInterrupt(f"stopped by the user after {k + 1} steps (t = {t + scenario.step_s:.4f} s)")
-                if on_progress is not None and (k + 1) % every == 0:
-                    on_progress((k + 1) / master.steps)
+                if on_progress is not None and ((done := (k + 1) / master.steps) >= progress["next"] or k + 1 == master.steps):
+                    on_progress(done)
+                    progress["next"] = done + 0.01
 
             outcome = {"status": "completed", "detail": ""}
             with _StopRequest() as stop:
                 try:
-                    steps = master.run(on_step)
+                    steps = master.run(log.record, on_every, check_every)
                 except KeyboardInterrupt as exc:
                     outcome = {"status": "interrupted", "detail": str(exc)}
                     raise
