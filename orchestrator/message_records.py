@@ -17,6 +17,8 @@ six numbers is one op, not eleven.)
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from wdpr.jit import kernel
@@ -91,22 +93,59 @@ def _put_head(out: np.ndarray, pos: int, payload_bytes: int, channel: int, t_ns:
     _put_u64(out, pos + 23, t_ns, 8)
 
 
+class TemplateArrays(NamedTuple):
+    """Message templates as arrays (see the module docstring; made by :class:`Templates`)."""
+
+    ops: np.ndarray  # (n, 2) int64: template g is ops[op_bounds[g]:op_bounds[g + 1]]
+    op_bounds: np.ndarray
+    literals: np.ndarray  # uint8: literal l is literals[literal_bounds[l]:literal_bounds[l + 1]]
+    literal_bounds: np.ndarray
+
+
+class ExtraMessages(NamedTuple):
+    """Messages made elsewhere, each to follow one row's: message e after row rows[e]
+    (ascending), its JSON data[bounds[e]:bounds[e + 1]] on channel channels[e] at times_ns[e]."""
+
+    rows: np.ndarray
+    data: np.ndarray
+    bounds: np.ndarray
+    channels: np.ndarray
+    times_ns: np.ndarray
+
+    @classmethod
+    def pack(cls, messages: list[tuple[int, int, int, bytes]]) -> "ExtraMessages":
+        """From (row, channel, log time in ns, JSON) tuples, rows ascending."""
+        def column(i: int) -> np.ndarray:
+            return np.array([m[i] for m in messages], dtype=np.int64)
+
+        data = b"".join(m[3] for m in messages)
+        return cls(column(0), np.frombuffer(data or b"\0", dtype=np.uint8),
+                   np.cumsum([0] + [len(m[3]) for m in messages]).astype(np.int64), column(1), column(2))
+
+
+class Records(NamedTuple):
+    """Where :func:`assemble_records` writes: the records one after another, and each one's
+    channel, log time and end in ``records``."""
+
+    records: np.ndarray  # uint8, large enough
+    channels: np.ndarray
+    times_ns: np.ndarray
+    ends: np.ndarray
+
+
 @kernel
-def assemble_records(text, starts, ends, n_columns, present, times_ns, channels, ops, op_bounds, literals,
-                     literal_bounds, extra_rows, extra_data, extra_bounds, extra_channels, extra_times_ns,
-                     out, message_channels, message_times_ns, message_ends) -> int:
+def assemble_records(text, starts, ends, n_columns, present, times_ns, channels, templates, extra, out) -> int:
     """Write the Message records of every row's templates, in row order, a row's templates in
     order, then the extra messages that follow it; returns the number of messages.
 
-    text, starts, ends: orjson's text of the rows' numbers (uint8) and each number's span;
-    present[r, g]: whether row r has message g; times_ns[r, g]: its log time; channels[g];
-    ops[op_bounds[g]:op_bounds[g + 1], :]: template g; literals[literal_bounds[l]:..[l + 1]]: literal l;
-    extra message e: after row extra_rows[e] (ascending), data extra_data[extra_bounds[e]:..[e + 1]].
-    Out: the records into ``out`` (large enough), each message's channel, log time and the end
-    of its record in ``out``.
+    text, starts, ends: orjson's text of the rows' numbers (uint8) and each number's span, row
+    by row, n_columns a row; present[r, g]: whether row r has message g; times_ns[r, g]: its
+    log time; channels[g]: its channel; templates: TemplateArrays; extra: ExtraMessages;
+    out: Records.
     """
+    ops, op_bounds, literals, literal_bounds = templates
+    records = out.records
     pos, m, e = 0, 0, 0
-    n_extra = len(extra_rows)
     for r in range(present.shape[0]):
         for g in range(present.shape[1]):
             if not present[r, g]:
@@ -116,17 +155,17 @@ def assemble_records(text, starts, ends, n_columns, present, times_ns, channels,
             for j in range(op_bounds[g], op_bounds[g + 1]):
                 first = ops[j, 0]
                 if first >= 0:
-                    p = _copy(out, p, text, starts[row + first], ends[row + ops[j, 1]])
+                    p = _copy(records, p, text, starts[row + first], ends[row + ops[j, 1]])
                 else:
-                    p = _copy(out, p, literals, literal_bounds[-first - 1], literal_bounds[-first])
-            _put_head(out, pos, p - pos - MESSAGE_HEAD_BYTES, channels[g], times_ns[r, g])
-            message_channels[m], message_times_ns[m], message_ends[m] = channels[g], times_ns[r, g], p
+                    p = _copy(records, p, literals, literal_bounds[-first - 1], literal_bounds[-first])
+            _put_head(records, pos, p - pos - MESSAGE_HEAD_BYTES, channels[g], times_ns[r, g])
+            out.channels[m], out.times_ns[m], out.ends[m] = channels[g], times_ns[r, g], p
             pos, m = p, m + 1
-        while e < n_extra and extra_rows[e] == r:
-            a, b = extra_bounds[e], extra_bounds[e + 1]
-            p = _copy(out, pos + MESSAGE_HEAD_BYTES, extra_data, a, b)
-            _put_head(out, pos, b - a, extra_channels[e], extra_times_ns[e])
-            message_channels[m], message_times_ns[m], message_ends[m] = extra_channels[e], extra_times_ns[e], p
+        while e < len(extra.rows) and extra.rows[e] == r:
+            a, b = extra.bounds[e], extra.bounds[e + 1]
+            p = _copy(records, pos + MESSAGE_HEAD_BYTES, extra.data, a, b)
+            _put_head(records, pos, b - a, extra.channels[e], extra.times_ns[e])
+            out.channels[m], out.times_ns[m], out.ends[m] = extra.channels[e], extra.times_ns[e], p
             pos, m, e = p, m + 1, e + 1
     return m
 
@@ -197,8 +236,8 @@ class Templates:
         self._templates.append(ops)
         return len(self._templates) - 1
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(ops (n, 2), op bounds, literal pool, literal bounds, most bytes a message of each template takes)."""
+    def arrays(self) -> tuple[TemplateArrays, np.ndarray]:
+        """The templates as arrays, and the most bytes a message of each takes."""
         ops = np.array([op for t in self._templates for op in t] or np.zeros((0, 2)), dtype=np.int64).reshape(-1, 2)
         op_bounds = np.cumsum([0] + [len(t) for t in self._templates]).astype(np.int64)
         pool = list(self._literals)  # in index order (dicts keep insertion order)
@@ -207,4 +246,4 @@ class Templates:
         most = np.array([MESSAGE_HEAD_BYTES + sum((NUMBER_TEXT_MAX_BYTES + 1) * (last - first + 1) if first >= 0
                                                   else len(pool[-first - 1]) for first, last in t)
                          for t in self._templates], dtype=np.int64)
-        return ops, op_bounds, literals, literal_bounds, most
+        return TemplateArrays(ops, op_bounds, literals, literal_bounds), most

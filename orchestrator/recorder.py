@@ -18,7 +18,8 @@ from wdpr.kinematics import wire_vectors
 
 from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, frame_transform, scene_update
 from .mcap_log import OPTIONS, RunLogger, encoded, number_array_schema
-from .message_records import MESSAGE_HEAD_BYTES, TEXT_MAX_BYTES, Templates, assemble_records, number_spans
+from .message_records import (MESSAGE_HEAD_BYTES, TEXT_MAX_BYTES, ExtraMessages, Records, Templates, assemble_records,
+                              number_spans)
 
 FOXGLOVE_PERIOD_S = 0.02  # 50 Hz is plenty for a 3D view
 
@@ -90,7 +91,7 @@ class Recorder:
             templates.add(parts + [b"}"])
         self._channels = np.array(channels, dtype=np.int64)
         self._at_end = np.array(at_end, dtype=bool)
-        self._ops, self._op_bounds, self._literals, self._literal_bounds, self._most_bytes = templates.arrays()
+        self._templates, self._most_bytes = templates.arrays()
         self._out = np.zeros(0, dtype=np.uint8)
         self._plant = components.get("plant")
         self._fox_every = max(1, int(round(FOXGLOVE_PERIOD_S / step_s)))
@@ -114,34 +115,36 @@ class Recorder:
         k, t, initial = numbers[:, 0].astype(np.int64), numbers[:, 1].copy(), numbers[:, 2] != 0
         end = np.where(initial, t, t + self.step_s)  # the stamp of the values that hold at a step's end
         numbers[:, END_STAMP], numbers[:, START_STAMP] = end, t
-        n_rows = len(numbers)
-        present = np.ones((n_rows, len(self._channels)), dtype=bool)
+        present = np.ones((len(numbers), len(self._channels)), dtype=bool)
         present[initial] = self._at_end  # the state before any step: only the values that hold at a step's end
         times_ns = np.where(self._at_end, np.rint(end * 1e9).astype(np.int64)[:, None], np.rint(t * 1e9).astype(np.int64)[:, None])
-        extra = [] if self._geometry is None else [
-            (i, *m) for i in np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()
-            for m in self._foxglove(float(end[i]), numbers[i])]
-        extra_data = b"".join(m[3] for m in extra)
-        extra_bounds = np.cumsum([0] + [len(m[3]) for m in extra]).astype(np.int64)
-        room = n_rows * int(self._most_bytes.sum()) + len(extra_data) + MESSAGE_HEAD_BYTES * len(extra)
-        if len(self._out) < room:
-            self._out = np.zeros(2 * room, dtype=np.uint8)
+        extra = ExtraMessages.pack([] if self._geometry is None else [
+            (i, *message) for i in np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()
+            for message in self._foxglove(float(end[i]), numbers[i])])
+        text, starts, ends = self._number_texts(numbers)
+        out = self._records(len(numbers) * int(self._most_bytes.sum()) + len(extra.data) + MESSAGE_HEAD_BYTES * len(extra.rows),
+                            present.size + len(extra.rows))
+        m = assemble_records(text, starts, ends, numbers.shape[1], present, times_ns, self._channels, self._templates, extra, out)
+        if m:
+            self.log.write_records(out.records[:out.ends[m - 1]], out.channels[:m], out.times_ns[:m], out.ends[:m])
+
+    @staticmethod
+    def _number_texts(numbers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """orjson's text of a 2-D array of numbers, and where each number's text begins and ends."""
         text = np.frombuffer(orjson.dumps(numbers, option=OPTIONS), dtype=np.uint8)
         if len(text) > TEXT_MAX_BYTES:
-            raise ValueError(f"a block of {n_rows} logged rows makes {len(text)} bytes of numbers; at most {TEXT_MAX_BYTES} "
-                             f"fit in one record_block call: give fewer rows at a time")
+            raise ValueError(f"a block of {len(numbers)} logged rows makes {len(text)} bytes of numbers; at most "
+                             f"{TEXT_MAX_BYTES} fit in one record_block call: give fewer rows at a time")
         starts, ends = np.empty(numbers.size + 1, dtype=np.int64), np.empty(numbers.size + 1, dtype=np.int64)
         if number_spans(text, starts, ends) != numbers.size:
             raise ValueError(f"orjson's text of a {numbers.shape} block does not hold {numbers.size} numbers")
-        n_messages = n_rows * len(self._channels) + len(extra)
-        channels, message_times, message_ends = (np.empty(n_messages, dtype=np.int64) for _ in range(3))
-        m = assemble_records(text, starts, ends, numbers.shape[1], present, times_ns, self._channels,
-                             self._ops, self._op_bounds, self._literals, self._literal_bounds,
-                             np.array([e[0] for e in extra], dtype=np.int64), np.frombuffer(extra_data or b"\0", dtype=np.uint8),
-                             extra_bounds, np.array([e[1] for e in extra], dtype=np.int64),
-                             np.array([e[2] for e in extra], dtype=np.int64), self._out, channels, message_times, message_ends)
-        if m:
-            self.log.write_records(self._out[:message_ends[m - 1]], channels[:m], message_times[:m], message_ends[:m])
+        return text, starts, ends
+
+    def _records(self, n_bytes: int, n_messages: int) -> Records:
+        """Room for this many bytes of records and messages (the byte buffer is kept between blocks)."""
+        if len(self._out) < n_bytes:
+            self._out = np.zeros(2 * n_bytes, dtype=np.uint8)
+        return Records(self._out, *(np.empty(n_messages, dtype=np.int64) for _ in range(3)))
 
     def _foxglove(self, stamp: float, row: np.ndarray) -> list[tuple[int, int, bytes]]:
         pose = row[self._pose_cols]

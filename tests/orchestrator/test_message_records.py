@@ -34,7 +34,7 @@ def test_number_spans_reports_more_numbers_than_room():
 def test_templates_join_consecutive_columns_with_their_commas_into_one_op():
     templates = Templates()
     templates.add([b'{"t":', 1, b',"X":[', 4, b",", 5, b",", 6, b"],\"n\":", 9, b",", 11, b"}"])
-    ops, bounds, literals, literal_bounds, most = templates.arrays()
+    (ops, bounds, literals, literal_bounds), most = templates.arrays()
     pool = [literals[a:b].tobytes() for a, b in zip(literal_bounds[:-1], literal_bounds[1:])]
     readable = [pool[-first - 1] if first < 0 else (first, last) for first, last in ops.tolist()]
     assert readable == [b'{"t":', (1, 1), b',"X":[', (4, 6), b'],"n":', (9, 9), b",", (11, 11), b"}"]
