@@ -47,7 +47,7 @@ def number_spans(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> int:
     n = 0
     for pos in range(len(text)):
         delimiters[n] = pos
-        n += _DELIMITERS[text[pos]]
+        n += np.int64(_DELIMITERS[text[pos]])  # (an int64 sum in plain Python too, where uint8 would wrap)
     k, room = 0, len(starts)
     for i in range(n - 1):
         a, b = delimiters[i] + 1, delimiters[i + 1]
