@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import orjson
 
@@ -39,3 +45,32 @@ def test_templates_join_consecutive_columns_with_their_commas_into_one_op():
     readable = [pool[-first - 1] if first < 0 else (first, last) for first, last in ops.tolist()]
     assert readable == [b'{"t":', (1, 1), b',"X":[', (4, 6), b'],"n":', (9, 9), b",", (11, 11), b"}"]
     assert bounds.tolist() == [0, len(ops)]
+
+
+_BLOCK_SCRIPT = """
+import json, sys
+import numpy as np
+sys.path.insert(0, {tests!r})
+from test_log_writer import _Captured, _components
+from orchestrator.recorder import Recorder
+comps, width = _components("feasible")
+rng = np.random.default_rng(5)
+block = rng.normal(size=(90, width)) * 0.1
+block[:, 0], block[:, 1], block[:, 2] = np.arange(90), np.arange(90) * 5e-4, 0.0
+log = _Captured()
+Recorder(log, comps, 5e-4, 1).record_block(block)
+print(json.dumps([(topic, t, data.decode()) for topic, t, data in log.messages]))
+"""
+
+
+def test_the_writer_kernels_write_the_same_messages_compiled_and_as_plain_python():
+    tests = str(Path(__file__).parent)
+    runs = {}
+    for jit in ("0", "1"):
+        env = {**os.environ, "NUMBA_DISABLE_JIT": jit}
+        out = subprocess.run([sys.executable, "-c", _BLOCK_SCRIPT.format(tests=tests)], env=env, capture_output=True,
+                             text=True, timeout=300, cwd=Path(__file__).parents[2])
+        assert out.returncode == 0, out.stderr
+        runs[jit] = json.loads(out.stdout)
+    assert len(runs["0"]) == 90 * 5 + 2 * 3  # five groups a row, the 3D view at rows 0, 40 and 80
+    assert runs["0"] == runs["1"]
