@@ -1,0 +1,80 @@
+"""The compiled step of an FMU (``fmu_step.c``): its FMI calls of one co-simulation step in one
+call from the master. Compiled on first use with the system C compiler against the FMI 2.0
+headers that FMPy ships, into ``$XDG_CACHE_HOME/wdpr-cosim/fmu_step/<digest>/`` (a digest of the
+source, the headers and the compiler), so every later process loads it at once. Without a
+compiler (or with ``WDPR_COSIM_PYTHON_FMU_CALLS=1``) there is none, and the master makes the
+same calls through ctypes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+import fmpy
+
+SOURCE = Path(__file__).with_name("fmu_step.c")
+HEADERS = Path(fmpy.__file__).parent / "c-code"
+CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")  # the CALL_ codes of fmu_step.c
+DISABLE = "WDPR_COSIM_PYTHON_FMU_CALLS"
+
+
+class Outputs(ctypes.Structure):
+    _fields_ = [("n", ctypes.c_size_t), ("vr", ctypes.c_void_p), ("buffer", ctypes.c_void_p), ("position", ctypes.c_void_p)]
+
+
+class StepPlan(ctypes.Structure):
+    """fmu_step.c's StepPlan: the FMU's functions and instance, and where every value is."""
+
+    _fields_ = [("set_real", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("get_real", ctypes.c_void_p),
+                ("get_integer", ctypes.c_void_p), ("get_boolean", ctypes.c_void_p), ("component", ctypes.c_void_p),
+                ("n_inputs", ctypes.c_size_t), ("input_vr", ctypes.c_void_p), ("inputs", ctypes.c_void_p),
+                ("real", Outputs), ("integer", Outputs), ("boolean", Outputs), ("out_values", ctypes.c_void_p),
+                ("t", ctypes.c_double), ("h", ctypes.c_double), ("failed", ctypes.c_int)]
+
+
+def _cache_root() -> Path:
+    try:
+        return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "wdpr-cosim" / "fmu_step"
+    except (KeyError, RuntimeError):  # no home folder
+        return Path(tempfile.gettempdir()) / "wdpr-cosim-fmu_step"
+
+
+def _compiler() -> str | None:
+    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+
+
+@lru_cache(maxsize=1)
+def load():
+    """``fmu_step(StepPlan*) -> status``, called with a pointer to a StepPlan (a lean ctypes
+    function: nothing is converted), or None (no compiler, the build failed, or disabled)."""
+    if os.environ.get(DISABLE, "") not in ("", "0"):
+        return None
+    cc = _compiler()
+    if cc is None:
+        return None
+    digest = hashlib.sha256(SOURCE.read_bytes() + (HEADERS / "fmi2FunctionTypes.h").read_bytes()
+                            + (HEADERS / "fmi2TypesPlatform.h").read_bytes() + cc.encode()).hexdigest()[:16]
+    library = _cache_root() / digest / "fmu_step.so"
+    if not library.exists():
+        try:
+            library.parent.mkdir(parents=True, exist_ok=True)
+            partial = library.with_suffix(f".{os.getpid()}.part")
+            result = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", f"-I{HEADERS}",
+                                     "-o", str(partial), str(SOURCE)], capture_output=True, text=True, timeout=120)
+            if result.returncode != 0:
+                return None
+            os.replace(partial, library)  # atomic: a process compiling beside this one loads either
+        except (OSError, subprocess.SubprocessError):
+            return None
+    _loaded.append(ctypes.CDLL(str(library)))
+    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value)
+
+
+_loaded: list[ctypes.CDLL] = []  # the library stays loaded while its function may be called
