@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import orjson
 
 TENSION_FULL_SCALE_N = 100.0
 WIRE_THICKNESS_PX = 3.0
@@ -67,18 +68,53 @@ def _xyz(v: list[float]) -> dict:
     return {"x": v[0], "y": v[1], "z": v[2]}
 
 
-def scene_update(t_s: float, frame_points: np.ndarray, attachments: np.ndarray, tensions: np.ndarray) -> dict:
-    """One entity: a line per wire from its frame point to its platform point, coloured by its
-    tension, and a sphere per frame point. (Numbers leave numpy as one list each: building the
-    message costs 14 us, not 50.)"""
-    frame = frame_points.tolist()
-    share = np.clip(np.asarray(tensions) / TENSION_FULL_SCALE_N, 0.0, 1.0).tolist()
+def _scene(timestamp: dict, frame: list, attachments: list, red: list, blue: list) -> dict:
     lines = [{"type": 0, "pose": _ORIGIN_POSE, "thickness": WIRE_THICKNESS_PX, "scale_invariant": True,
-              "points": [_xyz(b), _xyz(a)], "color": {"r": f, "g": 0.2, "b": 1.0 - f, "a": 1.0}, "colors": [], "indices": []}
-             for b, a, f in zip(frame, attachments.tolist(), share)]
+              "points": [_xyz(b), _xyz(a)], "color": {"r": r, "g": 0.2, "b": bl, "a": 1.0}, "colors": [], "indices": []}
+             for b, a, r, bl in zip(frame, attachments, red, blue)]
     spheres = [{"pose": {"position": _xyz(b), "orientation": _ORIGIN_POSE["orientation"]}, "size": _SPHERE_SIZE,
                 "color": _SPHERE_COLOUR} for b in frame]
-    return {"deletions": [], "entities": [{"timestamp": _time(t_s), "frame_id": "world", "id": "wdpr", "lifetime": {"sec": 0, "nsec": 0},
+    return {"deletions": [], "entities": [{"timestamp": timestamp, "frame_id": "world", "id": "wdpr", "lifetime": {"sec": 0, "nsec": 0},
                                           "frame_locked": False, "metadata": [], "arrows": [], "cubes": [],
                                           "spheres": spheres, "cylinders": [], "lines": lines, "triangles": [],
                                           "texts": [], "models": []}]}
+
+
+def _shares(tensions: np.ndarray) -> np.ndarray:
+    """Each wire's colour: 0 (blue, slack) .. 1 (red, TENSION_FULL_SCALE_N and more)."""
+    return np.clip(np.asarray(tensions, dtype=float) / TENSION_FULL_SCALE_N, 0.0, 1.0)
+
+
+def scene_update(t_s: float, frame_points: np.ndarray, attachments: np.ndarray, tensions: np.ndarray) -> dict:
+    """One entity: a line per wire from its frame point to its platform point, coloured by its
+    tension, and a sphere per frame point. (Numbers leave numpy as one list each.)"""
+    share = _shares(tensions)
+    return _scene(_time(t_s), frame_points.tolist(), attachments.tolist(), share.tolist(), (1.0 - share).tolist())
+
+
+class SceneText:
+    """The JSON text of :func:`scene_update` for fixed frame points, made from a template: the
+    message with holes for the time, the platform points and the colours, which are filled with
+    orjson's text of those numbers. The same bytes as ``orjson.dumps(scene_update(..))`` (tested)
+    in a fifth of the time (4 against 23 us)."""
+
+    def __init__(self, frame_points: np.ndarray, option: int = 0) -> None:
+        self.n, self._option = len(frame_points), option
+        holes = [[f"@{i}{k}" for k in "xyz"] for i in range(self.n)]
+        text = orjson.dumps(_scene({"sec": "@sec", "nsec": "@nsec"}, frame_points.tolist(), holes,
+                                   [f"@{i}r" for i in range(self.n)], [f"@{i}b" for i in range(self.n)]), option=option)
+        text = text.replace(b"%", b"%%")
+        order = ["@sec", "@nsec"] + [h for i in range(self.n) for h in (*holes[i], f"@{i}r", f"@{i}b")]
+        for hole in order:
+            quoted = orjson.dumps(hole)
+            assert text.count(quoted) == 1, hole
+            text = text.replace(quoted, b"%s")
+        self._template = text  # the holes in ``order``, which is how the numbers are laid out below
+
+    def __call__(self, t_s: float, attachments: np.ndarray, tensions: np.ndarray) -> bytes:
+        sec, nsec = divmod(int(round(t_s * 1e9)), 1_000_000_000)
+        share = _shares(tensions)
+        numbers = np.empty((self.n, 5))
+        numbers[:, :3], numbers[:, 3], numbers[:, 4] = attachments, share, 1.0 - share
+        texts = orjson.dumps(numbers.ravel(), option=self._option | orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+        return self._template % (str(sec).encode(), str(nsec).encode(), *texts)

@@ -16,7 +16,7 @@ from wdpr.attitude import rotation_matrix
 from wdpr.geometry import load_geometry
 from wdpr.kinematics import wire_vectors
 
-from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, frame_transform, scene_update
+from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, SceneText, frame_transform
 from .mcap_log import OPTIONS, RunLogger, encoded, number_array_schema
 from .message_records import (MESSAGE_HEAD_BYTES, TEXT_MAX_BYTES, ExtraMessages, Records, Templates, assemble_records,
                               number_spans)
@@ -102,6 +102,7 @@ class Recorder:
             self._tension_cols = self._plant.column + _indices(self._plant.outputs, "T")[0]
             self._tf = log.channel("/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
             self._scene = log.channel("/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)
+            self._scene_text = SceneText(self._geometry.frame_points_m, OPTIONS)
             # load the compiled kernels now, not inside the first step
             wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, np.zeros(6))
             rotation_matrix(0.0, 0.0, 0.0)
@@ -152,5 +153,4 @@ class Recorder:
             return []
         r, _, _ = wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, pose)
         return [encoded(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:]))),
-                encoded(self._scene, stamp, scene_update(stamp, self._geometry.frame_points_m, pose[:3] + r,
-                                                         row[self._tension_cols]))]
+                (self._scene, int(round(stamp * 1e9)), self._scene_text(stamp, pose[:3] + r, row[self._tension_cols]))]

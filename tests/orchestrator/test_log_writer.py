@@ -199,3 +199,15 @@ def test_the_wire_scene_draws_each_wire_from_frame_to_platform_coloured_by_tensi
     assert red[:6] == [0.0, 0.25, 0.5, 1.0, 1.0, 0.0] and red[6] is None and red[7] == 75.0 / TENSION_FULL_SCALE_N
     assert all(line["color"]["b"] == (None if r is None else 1.0 - r) for line, r in zip(entity["lines"], red))
     assert [s["pose"]["position"] for s in entity["spheres"]] == [dict(zip("xyz", b)) for b in frame.tolist()]
+
+
+@pytest.mark.parametrize("t_s", [0.0, 1.25, 2.9999999996, 1234.5678901234])
+def test_the_scene_template_writes_the_bytes_orjson_writes_for_the_scene(t_s):
+    from orchestrator.foxglove import SceneText, scene_update
+
+    rng = np.random.default_rng(int(t_s * 1e3))
+    frame = rng.normal(size=(8, 3))
+    attachments = rng.normal(size=(8, 3)) * 10.0 ** rng.integers(-8, 8, size=(8, 3))
+    tensions = np.array([0.0, 25.0, 50.0, 1e9, -3.0, np.nan, np.inf, 75.123456789])
+    assert SceneText(frame, OPTIONS)(t_s, attachments, tensions) == orjson.dumps(
+        scene_update(t_s, frame, attachments, tensions), option=OPTIONS)
