@@ -1,5 +1,6 @@
 """An MCAP run log that always finishes its file (a context manager), or, if the process is
-killed, leaves every completed chunk readable (chunks are small and flushed as they fill).
+killed, leaves every completed chunk readable (chunks are small, and written and flushed as
+they fill, by a thread of their own: compressing one overlaps filling the next).
 
 JSON messages with JSON schemas; log time = simulation time in integer nanoseconds.
 
@@ -28,6 +29,8 @@ from __future__ import annotations
 import json
 import struct
 import zlib
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +46,7 @@ from .message_records import (MESSAGE_FIXED_BYTES, MESSAGE_HEAD_BYTES, MESSAGE_I
                               message_index_records)
 
 CHUNK_SIZE_BYTES = 256 * 1024
+CHUNKS_IN_FLIGHT = 2  # closed chunks the chunk thread may still be writing (a killed writer loses them)
 OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
 assert _MESSAGE_HEAD.size == MESSAGE_HEAD_BYTES
@@ -96,6 +100,8 @@ class RunLogger:
         self._chunk_indexes = getattr(self._writer, "_Writer__chunk_indices", None)
         self.fast = self._chunk is not None and self._stats is not None and self._chunk_indexes is not None
         self._index: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # the open chunk's (channels, times, offsets)
+        self._chunk_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcap chunks")
+        self._pending: deque[Future] = deque()  # chunks closed, being written
         self._writer.start(profile="", library="wdpr-cosim")
         for name, (media_type, data) in self._attachments.items():
             self._writer.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
@@ -161,10 +167,11 @@ class RunLogger:
                 self.close_chunk()
             lo, start = hi + 1, int(ends[hi])
 
-    def _message_indexes(self, index_start: int) -> tuple[np.ndarray, dict[int, int]]:
-        """The open chunk's MessageIndex records, a channel's in the order of its first message
-        in the chunk (as the Writer's), and where each begins in the file."""
-        channels, times, offsets = (np.concatenate(a) for a in zip(*self._index))
+    @staticmethod
+    def _message_indexes(index_start: int, channels: np.ndarray, times: np.ndarray,
+                         offsets: np.ndarray) -> tuple[np.ndarray, dict[int, int]]:
+        """A chunk's MessageIndex records, a channel's in the order of its first message in the
+        chunk (as the Writer's), and where each begins in the file."""
         n_ids = int(channels.max()) + 1
         out = np.empty(MESSAGE_INDEX_HEAD_BYTES * n_ids + 16 * len(channels), dtype=np.uint8)
         order, starts = np.empty(n_ids, dtype=np.int64), np.empty(n_ids, dtype=np.int64)
@@ -173,40 +180,55 @@ class RunLogger:
         return out[:size], dict(zip(order[:n].tolist(), (index_start + starts[:n]).tolist()))
 
     def close_chunk(self) -> None:
-        """Write the open chunk, if it holds a message, as the Writer's own chunk finalisation
-        does (records and index in the same order and layout), and flush the file."""
+        """Close the open chunk, if it holds a message: the chunk thread compresses and writes
+        it (``_write_chunk``), chunks in the order they were closed, while this thread fills the
+        next one."""
         if not self.fast:
             self._writer.flush()
             return
         chunk = self._chunk
         if chunk.num_messages:
             self._stats.chunk_count += 1
-            data = chunk.end()
-            compressed = self._compress(data)
-            builder = RecordBuilder()
-            Chunk(compression=self._compression_name, data=compressed, message_start_time=chunk.message_start_time,
-                  message_end_time=chunk.message_end_time, uncompressed_crc=zlib.crc32(data),
-                  uncompressed_size=len(data)).write(builder)
-            record = builder.end()
-            chunk_start = self._file.tell()
-            self._file.write(record)
-            indexes, offsets = self._message_indexes(chunk_start + len(record))
-            self._file.write(memoryview(indexes))
-            self._chunk_indexes.append(ChunkIndex(
-                message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
-                chunk_start_offset=chunk_start, chunk_length=len(record), message_index_offsets=offsets,
-                message_index_length=len(indexes), compression=self._compression_name, compressed_size=len(compressed),
-                uncompressed_size=len(data)))
+            index = tuple(np.concatenate(a) for a in zip(*self._index))
+            job = (chunk.end(), chunk.message_start_time, chunk.message_end_time, index)
             chunk.reset()
             self._index = []
+            while len(self._pending) >= CHUNKS_IN_FLIGHT:  # the thread is behind: wait (and see its errors)
+                self._pending.popleft().result()
+            self._pending.append(self._chunk_thread.submit(self._write_chunk, *job))
+
+    def _write_chunk(self, data: bytes, start_ns: int, end_ns: int, index: tuple) -> None:
+        """On the chunk thread: the Chunk record, its MessageIndex records and its ChunkIndex, as
+        the Writer's own chunk finalisation writes them; then the file is flushed."""
+        compressed = self._compress(data)
+        builder = RecordBuilder()
+        Chunk(compression=self._compression_name, data=compressed, message_start_time=start_ns, message_end_time=end_ns,
+              uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data)).write(builder)
+        record = builder.end()
+        chunk_start = self._file.tell()
+        self._file.write(record)
+        indexes, offsets = self._message_indexes(chunk_start + len(record), *index)
+        self._file.write(memoryview(indexes))
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=start_ns, message_end_time=end_ns, chunk_start_offset=chunk_start, chunk_length=len(record),
+            message_index_offsets=offsets, message_index_length=len(indexes), compression=self._compression_name,
+            compressed_size=len(compressed), uncompressed_size=len(data)))
         self._file.flush()
 
+    def _drain(self) -> None:
+        """Wait until every closed chunk is written (before the Writer writes to the file itself)."""
+        while self._pending:
+            self._pending.popleft().result()
+
     def metadata(self, name: str, values: dict[str, str]) -> None:
+        self._drain()
         self._writer.add_metadata(name, values)
 
     def __exit__(self, *exc) -> None:
         try:
             self.close_chunk()
+            self._drain()
             self._writer.finish()
         finally:
+            self._chunk_thread.shutdown(wait=True)
             self._file.close()
