@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from pathlib import Path
@@ -17,6 +18,8 @@ from .scenario import load_scenario
 DEFAULT_SCENARIO = "paper-6dof"
 EXIT_DIVERGED = 3
 STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal"}
+MESSAGES_SHOWN = 3  # of each kind of FMU message (the same text but for its numbers)
+_NUMBERS = re.compile(r"\[[^\]]*\]|[-+]?\d[\d.eE+-]*")  # lists and numbers
 
 
 def add_parsers(sub) -> None:
@@ -36,12 +39,27 @@ def add_parsers(sub) -> None:
     e.set_defaults(handler=export)
 
 
+def message_kind(component: str, status: int, text: str) -> str:
+    """What an FMU message is about: its component, status and first line without its numbers."""
+    return f"{component}:{status}:" + _NUMBERS.sub("#", text.splitlines()[0] if text else "")
+
+
+_bar = {"open": False}  # whether the progress bar's line is unfinished on stderr
+
+
 def _progress(fraction: float) -> None:
     filled = int(30 * fraction)
     sys.stderr.write(f"\r  [{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f} %")
     sys.stderr.flush()
+    _bar["open"] = fraction < 1.0
     if fraction >= 1.0:
         sys.stderr.write("\n")
+
+
+def _message_line(line: str) -> None:
+    """A line on stderr, below the progress bar if it is showing (the bar is drawn again later)."""
+    sys.stderr.write(("\n" if _bar["open"] else "") + line + "\n")
+    _bar["open"] = False
 
 
 def _newtons(value: float) -> str:
@@ -81,13 +99,16 @@ def _run_one(scenario, out: Path, variant: str | None, quiet: bool) -> tuple[int
     label = scenario.name + (f" [{variant}]" if variant else "")
     print(f"running {label}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms steps -> {mcap_path}")
     code = 0
-    seen: set[str] = set()
+    seen: dict[str, int] = {}  # a kind of message (its text without numbers) -> how many came
 
     def on_message(component: str, status: int, text: str) -> None:
-        key = f"{component}:{text[:60]}"
-        if not quiet and status >= 1 and key not in seen:
-            seen.add(key)
-            sys.stderr.write(f"\n  [{component} {STATUS.get(status, status)}] {text.splitlines()[0]}\n")
+        if quiet or status < 1:
+            return
+        kind = message_kind(component, status, text)
+        seen[kind] = count = seen.get(kind, 0) + 1
+        if count <= MESSAGES_SHOWN:
+            more = " (further messages like this one are not shown)" if count == MESSAGES_SHOWN else ""
+            _message_line(f"  [{component} {STATUS.get(status, status)}] {text.splitlines()[0] if text else ''}{more}")
 
     try:
         result = run_scenario(scenario, mcap_path, variant, on_message, None if quiet else _progress)

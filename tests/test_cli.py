@@ -48,3 +48,14 @@ def test_an_output_folder_that_cannot_be_made_is_a_clear_error(tmp_path, capsys)
     assert main(["run", "prototype-1dof", "--out", str(tmp_path / "a_file" / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "--out" in err and "cannot create the output folder (Not a directory)" in err
+
+
+def test_fmu_messages_that_differ_only_in_their_numbers_are_one_kind():
+    from orchestrator.run_command import message_kind
+
+    same = [message_kind("plant", 1, f"t = {t} s: wire(s) {w} negative tension (rigid wires push)")
+            for t, w in (("0.000000", "[8]"), ("0.073500", "[3, 4, 5, 8]"), ("1.5e-05", "[1]"))]
+    assert len(set(same)) == 1
+    assert message_kind("plant", 1, "t = 0.1 s: wire(s) [8] slack") not in same
+    assert message_kind("plant", 3, "t = 0.000000 s: wire(s) [8] negative tension (rigid wires push)") not in same
+    assert message_kind("controller", 1, "t = 0.000000 s: wire(s) [8] negative tension (rigid wires push)") not in same
