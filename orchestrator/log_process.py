@@ -176,9 +176,12 @@ class LogProcess:
         try:
             self.flush()
             self._send(("close",))
-            self._process.stdin.close()
         except (LogError, OSError):
             pass  # reported below from the exit status
+        try:
+            self._process.stdin.close()
+        except OSError:  # the writer is gone: what was buffered for it cannot be flushed
+            pass
         if self._process.stdout.readline() == b"closed\n":  # the file is complete; its exit is not waited for
             threading.Thread(target=self._process.wait, name="log writer exit", daemon=True).start()
             self._process.stdout.close()
