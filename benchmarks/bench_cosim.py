@@ -19,7 +19,8 @@ For each scenario:
 - "log writer alone" is the writer process's code fed a run's rows from memory (is the log or
   the master the slower side?).
 Start-up = instantiating and initialising the FMUs with their compiled kernels cached (warm),
-and with the log also the writer's start, which overlaps it. paper-6dof diverges after 73 ms
+and with the log also the writer's start, which overlaps it. The first run in a process (as a
+`wdpr-cosim run` is) also loads the FMUs' code and kernels into it: its line is printed apart. paper-6dof diverges after 73 ms
 with the disturbance of eq. (34) read literally, so it is timed here with the disturbance at 0.1
 (the cost of a step does not depend on it). The runs take turns within each repeat, and a ratio
 is the median of the repeats' ratios: the machine's noise changes over minutes, and a ratio of
@@ -198,7 +199,7 @@ def main() -> None:
         lz4 = dataclasses.replace(scenario, log_compression="lz4")
         loop, loop_lz4, loop_1k, bare, busy, core, floor = [], [], [], [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
-            run_scenario(scenario, Path(tmp) / "warm.mcap")  # compile / load caches
+            first = run_scenario(scenario, Path(tmp) / "warm.mcap")  # loads the caches into this process
             for i in range(args.repeats):  # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
                 r = run_scenario(scenario, Path(tmp) / f"r{i}.mcap")
                 loop.append((r.wall_s - r.startup_s, r.startup_s))
@@ -220,6 +221,9 @@ def main() -> None:
         print(f"{name}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms ({steps} steps), medians of {args.repeats}")
         print(f"  co-simulation with MCAP log : {m_loop:7.2f} s  real-time factor {scenario.stop_time_s / m_loop:6.2f}  "
               f"{1e6 * m_loop / steps:6.1f} us/step  start-up {np.median([l[1] for l in loop]):.2f} s")
+        first_loop = first.wall_s - first.startup_s
+        print(f"  the same, first in a process: {first_loop:7.2f} s  real-time factor {scenario.stop_time_s / first_loop:6.2f}  "
+              f"{1e6 * first_loop / steps:6.1f} us/step  start-up {first.startup_s:.2f} s  (as `wdpr-cosim run` starts)")
         m_lz4 = np.median(loop_lz4)
         print(f"  co-simulation, log in lz4   : {m_lz4:7.2f} s  real-time factor {scenario.stop_time_s / m_lz4:6.2f}  "
               f"{1e6 * m_lz4 / steps:6.1f} us/step  (log_compression = \"lz4\")")

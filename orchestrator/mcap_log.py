@@ -102,6 +102,8 @@ class RunLogger:
         self._index: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # the open chunk's (channels, times, offsets)
         self._chunk_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcap chunks")
         self._pending: deque[Future] = deque()  # chunks closed, being written
+        one = np.zeros(1, dtype=np.int64)
+        self._message_indexes(0, one, one, one)  # loads its compiled kernel now, not when the first chunk closes
         self._writer.start(profile="", library="wdpr-cosim")
         for name, (media_type, data) in self._attachments.items():
             self._writer.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
