@@ -62,19 +62,32 @@ def load():
     digest = hashlib.sha256(SOURCE.read_bytes() + (HEADERS / "fmi2FunctionTypes.h").read_bytes()
                             + (HEADERS / "fmi2TypesPlatform.h").read_bytes() + cc.encode()).hexdigest()[:16]
     library = _cache_root() / digest / "fmu_step.so"
-    if not library.exists():
-        try:
-            library.parent.mkdir(parents=True, exist_ok=True)
-            partial = library.with_suffix(f".{os.getpid()}.part")
-            result = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", f"-I{HEADERS}",
-                                     "-o", str(partial), str(SOURCE)], capture_output=True, text=True, timeout=120)
-            if result.returncode != 0:
+    for attempt in range(2):  # a library that does not load (cut short by a crash) is built again, once
+        if attempt or not library.exists():
+            if not _compile(cc, library):
                 return None
-            os.replace(partial, library)  # atomic: a process compiling beside this one loads either
-        except (OSError, subprocess.SubprocessError):
-            return None
-    _loaded.append(ctypes.CDLL(str(library)))
-    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value)
+        try:
+            _loaded.append(ctypes.CDLL(str(library)))
+        except OSError:
+            continue
+        return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value)
+    return None
+
+
+def _compile(cc: str, library: Path) -> bool:
+    """Build the library into ``library`` (atomically: a process compiling beside this one
+    loads either's); whether that worked."""
+    try:
+        library.parent.mkdir(parents=True, exist_ok=True)
+        partial = library.with_suffix(f".{os.getpid()}.part")
+        result = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", f"-I{HEADERS}",
+                                 "-o", str(partial), str(SOURCE)], capture_output=True, text=True, timeout=120)
+        if result.returncode != 0:
+            return False
+        os.replace(partial, library)
+        return True
+    except (OSError, subprocess.SubprocessError):
+        return False
 
 
 _loaded: list[ctypes.CDLL] = []  # the library stays loaded while its function may be called

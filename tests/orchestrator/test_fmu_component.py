@@ -95,3 +95,14 @@ def test_the_compiled_step_is_built_once_into_the_cache_and_is_skipped_without_a
     monkeypatch.delenv("CC")
     monkeypatch.setenv(fmu_step.DISABLE, "1")
     assert fmu_step.load.__wrapped__() is None
+
+
+def test_a_cached_step_library_that_does_not_load_is_built_again(monkeypatch, tmp_path):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.delenv(fmu_step.DISABLE, raising=False)
+    monkeypatch.delenv("CC", raising=False)
+    assert fmu_step.load.__wrapped__() is not None
+    (library,) = (tmp_path / "wdpr-cosim" / "fmu_step").glob("*/fmu_step.so")
+    library.write_bytes(library.read_bytes()[:100])  # as if a crash had cut it short
+    assert fmu_step.load.__wrapped__() is not None
+    assert library.stat().st_size > 100
