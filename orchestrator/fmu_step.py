@@ -59,9 +59,7 @@ def load():
     cc = _compiler()
     if cc is None:
         return None
-    digest = hashlib.sha256(SOURCE.read_bytes() + (HEADERS / "fmi2FunctionTypes.h").read_bytes()
-                            + (HEADERS / "fmi2TypesPlatform.h").read_bytes() + cc.encode()).hexdigest()[:16]
-    library = _cache_root() / digest / "fmu_step.so"
+    library = library_path(cc)
     for attempt in range(2):  # a library that does not load (cut short by a crash) is built again, once
         if attempt or not library.exists():
             if not _compile(cc, library):
@@ -72,6 +70,13 @@ def load():
             continue
         return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value)
     return None
+
+
+def library_path(cc: str) -> Path:
+    """Where the library built by ``cc`` is cached: named by a digest of its inputs."""
+    digest = hashlib.sha256(SOURCE.read_bytes() + (HEADERS / "fmi2FunctionTypes.h").read_bytes()
+                            + (HEADERS / "fmi2TypesPlatform.h").read_bytes() + cc.encode()).hexdigest()[:16]
+    return _cache_root() / digest / "fmu_step.so"
 
 
 def _compile(cc: str, library: Path) -> bool:

@@ -101,8 +101,8 @@ def test_a_cached_step_library_that_does_not_load_is_built_again(monkeypatch, tm
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.delenv(fmu_step.DISABLE, raising=False)
     monkeypatch.delenv("CC", raising=False)
-    assert fmu_step.load.__wrapped__() is not None
-    (library,) = (tmp_path / "wdpr-cosim" / "fmu_step").glob("*/fmu_step.so")
-    library.write_bytes(library.read_bytes()[:100])  # as if a crash had cut it short
+    library = fmu_step.library_path(fmu_step._compiler())
+    library.parent.mkdir(parents=True)
+    library.write_bytes(b"\x7fELF cut short")  # as if a crash had cut it short
     assert fmu_step.load.__wrapped__() is not None
     assert library.stat().st_size > 100
