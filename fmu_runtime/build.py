@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 import hashlib
-import shutil
+import os
 import subprocess
 import sys
 import sysconfig
@@ -154,7 +154,7 @@ def build_fmu(script: Path, table: list[Var], dest_dir: Path, documentation: Pat
             canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         model_id = packed.stem
         out = dest_dir / packed.name
-        partial = out.with_suffix(".fmu.part")
+        partial = out.with_suffix(f".fmu.{os.getpid()}.part")  # its own: another process may be building it too
         with zipfile.ZipFile(packed) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
             guid = content_guid(src, binary.read_bytes(), table)
             for item in src.infolist():
@@ -170,5 +170,5 @@ def build_fmu(script: Path, table: list[Var], dest_dir: Path, documentation: Pat
             dst.writestr("resources/python_home.txt", sys.base_prefix + "\n")
             site_dirs = dict.fromkeys([sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])
             dst.writestr(f"resources/{PYTHON_PATHS_FILE}", "\n".join(site_dirs) + "\n")
-        shutil.move(partial, out)
+        os.replace(partial, out)  # atomic: a process beside this one sees the old FMU or the new, never half
     return out
