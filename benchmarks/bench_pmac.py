@@ -7,7 +7,8 @@ the adapter places it; this client on the other cores); the client sends one
 batched torque line and one encoder query per tick (what the adapter sends), paced on the wall
 clock (sleep, then spin the last 250 us: hw_adapter.clock). Prints the share of missed ticks (a
 tick that starts more than one tick late) and in how many stalls they came, tick jitter (start
-time minus schedule) p50/p99, and the command round-trip latency p50/p99. Lock-step
+time minus schedule) p50/p99, what started each stall (replies that took over a tick, or the
+client itself), and the command round-trip latency p50/p99. Lock-step
 mode: the real-time factor of the same traffic with two servo cycles advanced per tick.
 Targets (issue 6): missed <= 0.1 %, jitter p99 <= 200 us.
 
@@ -82,24 +83,29 @@ def main() -> None:
           f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms")
     simulator, pmac = _start(lockstep=False)
     gc.freeze()  # as the simulator does: a full collection of the start-up heap stalls for ms
-    starts, latency = np.empty(n), []
+    starts, latency = np.empty(n), np.empty((n, 2))
     t0 = time.perf_counter() + 0.1
     for k in range(n):
         due = t0 + k * tick
         starts[k] = wait_until(due) - due
-        for line in (TORQUES, QUERY):
+        for j, line in enumerate((TORQUES, QUERY)):
             a = time.perf_counter()
             pmac.sendCommand(line)
-            latency.append(time.perf_counter() - a)
+            latency[k, j] = time.perf_counter() - a
     pmac.sendCommand("\x0b")
     _stop(simulator, pmac)
-    lat = np.array(latency) * 1e6
+    lat = latency.ravel() * 1e6
     print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({n} ticks):")
     missed = starts > tick
-    stalls = int(missed[0]) + int(np.count_nonzero(missed[1:] & ~missed[:-1]))
-    print(f"  missed ticks {100 * missed.mean():.3f} % (in {stalls} stalls, the longest "
+    first = np.flatnonzero(missed & ~np.concatenate(([False], missed[:-1])))  # the first missed tick of each stall
+    print(f"  missed ticks {100 * missed.mean():.3f} % (in {len(first)} stalls, the longest "
           f"{starts.max() * 1e3:.1f} ms late)   tick jitter p50 {np.percentile(starts, 50) * 1e6:.1f} us  "
           f"p99 {np.percentile(starts, 99) * 1e6:.1f} us")
+    # what started each stall: the tick before it waited over a tick for its replies (the
+    # simulator was off its core), or not (this client itself was late, mostly waking from its sleep)
+    slow_reply = np.array([k > 0 and latency[k - 1].sum() > tick for k in first], dtype=bool)
+    print(f"  stalls after replies that took over a tick: {int(slow_reply.sum())}; the others (the client "
+          f"itself late): {int((~slow_reply).sum())}")
     print(f"  command round trip p50 {np.percentile(lat, 50):.1f} us  p99 {np.percentile(lat, 99):.1f} us")
 
     simulator, pmac = _start(lockstep=True)
