@@ -192,20 +192,21 @@ class RunLogger:
         if chunk.num_messages:
             self._stats.chunk_count += 1
             index = tuple(np.concatenate(a) for a in zip(*self._index))
-            job = (chunk.end(), chunk.message_start_time, chunk.message_end_time, index)
+            data = chunk.end()  # its CRC here: the chunk thread, with zstd, is the writer's slower half
+            job = (data, zlib.crc32(data), chunk.message_start_time, chunk.message_end_time, index)
             chunk.reset()
             self._index = []
             while len(self._pending) >= CHUNKS_IN_FLIGHT:  # the thread is behind: wait (and see its errors)
                 self._pending.popleft().result()
             self._pending.append(self._chunk_thread.submit(self._write_chunk, *job))
 
-    def _write_chunk(self, data: bytes, start_ns: int, end_ns: int, index: tuple) -> None:
+    def _write_chunk(self, data: bytes, crc: int, start_ns: int, end_ns: int, index: tuple) -> None:
         """On the chunk thread: the Chunk record, its MessageIndex records and its ChunkIndex, as
         the Writer's own chunk finalisation writes them; then the file is flushed."""
         compressed = self._compress(data)
         builder = RecordBuilder()
         Chunk(compression=self._compression_name, data=compressed, message_start_time=start_ns, message_end_time=end_ns,
-              uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data)).write(builder)
+              uncompressed_crc=crc, uncompressed_size=len(data)).write(builder)
         record = builder.end()
         chunk_start = self._file.tell()
         self._file.write(record)
