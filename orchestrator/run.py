@@ -148,14 +148,15 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
             log.record(0, 0.0, initial=True)
             startup = time.perf_counter() - start
             check_every = max(1, min(STOP_CHECK_STEPS, master.steps // 100))
-            progress = {"next": 0.01}
+            next_progress = 0.01  # the progress bar moves in steps of 1 %
 
             def on_every(k: int, t: float) -> None:
+                nonlocal next_progress
                 if stop.requested:
                     raise KeyboardInterrupt(f"stopped by the user after {k + 1} steps (t = {t + scenario.step_s:.4f} s)")
-                if on_progress is not None and ((done := (k + 1) / master.steps) >= progress["next"] or k + 1 == master.steps):
+                if on_progress is not None and ((done := (k + 1) / master.steps) >= next_progress or k + 1 == master.steps):
                     on_progress(done)
-                    progress["next"] = done + 0.01
+                    next_progress = done + 0.01
 
             outcome = {"status": "completed", "detail": ""}
             with _StopRequest() as stop:
