@@ -72,6 +72,7 @@ class FmuComponent:
                 self._groups[kind] = (idx, vrs)
         self._fmu: FMU2Slave | None = None
         self._native_step: Callable | None = None
+        self._input_copies: tuple[tuple[np.ndarray, np.ndarray], ...] = ()  # (input view, source view): see take_input_copies
         self.time_s = 0.0
 
     @property
@@ -143,6 +144,18 @@ class FmuComponent:
         self._check(dll.fmi2ExitInitializationMode(c), "fmi2ExitInitializationMode")
         self._read_outputs("fmi2Get* after initialization")
 
+    def take_input_copies(self, copies: tuple[tuple[np.ndarray, np.ndarray], ...]) -> None:
+        """The master's copies of the links that feed this FMU, (view of in_values, view of a
+        source's outputs) pairs of float64 views that stay valid for the run: made at the start of
+        each advance, by the compiled step when there is one (one Python copy less a link)."""
+        for dst, src in copies:
+            if not (dst.dtype == src.dtype == np.float64 and dst.shape == src.shape and dst.ndim == 1
+                    and dst.flags.c_contiguous and src.flags.c_contiguous):
+                raise ValueError(f"{self.name}: an input copy needs two contiguous float64 runs of one length")
+        self._input_copies = tuple(copies)
+        if self._fmu is not None:  # already initialised: plan the step again with them
+            self._native_step = self._plan_native_step()
+
     def _plan_native_step(self) -> Callable | None:
         """The compiled step (``fmu_step.c``) with its plan of this instance's calls, or None
         (no compiler): the FMU's own functions, value references and arrays, made once."""
@@ -158,7 +171,10 @@ class FmuComponent:
                                  get_boolean=address(dll.fmi2GetBoolean), component=self._c,
                                  n_inputs=len(self.inputs), input_vr=ctypes.addressof(self._in_vr),
                                  inputs=self.in_values.ctypes.data, out_values=self.out_values.ctypes.data)
-        keep = [plan]
+        copies = (fmu_step.Copy * max(1, len(self._input_copies)))(
+            *[fmu_step.Copy(dst.ctypes.data, src.ctypes.data, len(dst)) for dst, src in self._input_copies])
+        plan.n_copies, plan.copies = len(self._input_copies), ctypes.addressof(copies)
+        keep = [plan, copies, self._input_copies]
         for kind, field in (("Real", "real"), ("Integer", "integer"), ("Boolean", "boolean")):
             if kind in self._groups:
                 idx, vrs = self._groups[kind]
@@ -202,6 +218,8 @@ class FmuComponent:
                 self._check(status, fmu_step.CALLS[plan.failed])
             self.time_s = t + h
             return
+        for dst, src in self._input_copies:
+            dst[...] = src
         c = self._c_object
         if self._set_inputs is not None:
             status = self._set_inputs(c, self._in_vr, self._n_inputs, self._in_ptr)

@@ -1,5 +1,5 @@
-/* One co-simulation step of an FMI 2.0 FMU in one call from the master: fmi2SetReal of the
- * inputs, fmi2DoStep, then fmi2GetReal / fmi2GetInteger / fmi2GetBoolean of the outputs, each
+/* One co-simulation step of an FMI 2.0 FMU in one call from the master: the copies of the links
+ * that feed its inputs, fmi2SetReal of the inputs, fmi2DoStep, then fmi2GetReal / fmi2GetInteger / fmi2GetBoolean of the outputs, each
  * value put at its place in the component's output array (doubles). These are the FMU's own
  * FMI functions, called in the order and with the arguments the master would pass one by one
  * (orchestrator/fmu_component.py); issuing them from C saves the master about 0.25 us of Python
@@ -21,6 +21,12 @@ typedef struct {
 } Outputs;
 
 typedef struct {
+    double *dst;       /* a run of the FMU's input values */
+    const double *src; /* the run of a source's outputs that feeds it */
+    size_t n;
+} Copy;
+
+typedef struct {
     fmi2SetRealTYPE *set_real;
     fmi2DoStepTYPE *do_step;
     fmi2GetRealTYPE *get_real;
@@ -30,6 +36,8 @@ typedef struct {
     size_t n_inputs;
     const fmi2ValueReference *input_vr;
     const fmi2Real *inputs;
+    size_t n_copies;
+    const Copy *copies; /* done first, in this order */
     Outputs real, integer, boolean;
     double *out_values;
     double t, h;  /* the step to make, set before each call */
@@ -49,6 +57,8 @@ typedef struct {
 int fmu_step(StepPlan *p)
 {
     fmi2Status worst = fmi2OK;
+    for (size_t c = 0; c < p->n_copies; c++)
+        for (size_t i = 0; i < p->copies[c].n; i++) p->copies[c].dst[i] = p->copies[c].src[i];
     if (p->n_inputs) CHECK(p->set_real(p->component, p->input_vr, p->n_inputs, p->inputs), CALL_SET_REAL);
     CHECK(p->do_step(p->component, p->t, p->h, fmi2True), CALL_DO_STEP);
     if (p->real.n) {

@@ -29,12 +29,17 @@ class Outputs(ctypes.Structure):
     _fields_ = [("n", ctypes.c_size_t), ("vr", ctypes.c_void_p), ("buffer", ctypes.c_void_p), ("position", ctypes.c_void_p)]
 
 
+class Copy(ctypes.Structure):
+    _fields_ = [("dst", ctypes.c_void_p), ("src", ctypes.c_void_p), ("n", ctypes.c_size_t)]
+
+
 class StepPlan(ctypes.Structure):
     """fmu_step.c's StepPlan: the FMU's functions and instance, and where every value is."""
 
     _fields_ = [("set_real", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("get_real", ctypes.c_void_p),
                 ("get_integer", ctypes.c_void_p), ("get_boolean", ctypes.c_void_p), ("component", ctypes.c_void_p),
                 ("n_inputs", ctypes.c_size_t), ("input_vr", ctypes.c_void_p), ("inputs", ctypes.c_void_p),
+                ("n_copies", ctypes.c_size_t), ("copies", ctypes.c_void_p),
                 ("real", Outputs), ("integer", Outputs), ("boolean", Outputs), ("out_values", ctypes.c_void_p),
                 ("t", ctypes.c_double), ("h", ctypes.c_double), ("failed", ctypes.c_int)]
 

@@ -6,7 +6,8 @@ the outputs of the previous step, then all advance. Connections are compiled onc
 arrays or, where ports are consecutive on both sides, slices, so a step is copies between numpy
 arrays and one advance per component. Components keep their in_values / out_values arrays for
 their whole life, so a slice link is compiled once more, into a pair of views of those arrays:
-copying a view into a view costs a third of slicing both each step.
+copying a view into a view costs a third of slicing both each step. An FMU takes the view pairs
+of its own inputs and makes the copies in its compiled step, just before its FMI calls.
 """
 
 from __future__ import annotations
@@ -53,18 +54,24 @@ class Master:
         self._pulls: dict[str, list[tuple]] = {n: [] for n in components}  # name -> [(src name, dst index, src index)]
         for (sc, dc), pairs in grouped.items():
             self._pulls[dc].extend((sc, d, s) for d, s in _copies(pairs))
-        self._gauss_seidel = [self._plan(c, {n: o.out_values for n, o in components.items()}) for c in self.order]
-        self._jacobi = [self._plan(c, self._snapshot) for c in self.order]
+        sources = self._snapshot if scenario.algorithm == "jacobi" else {n: o.out_values for n, o in components.items()}
+        self._plans = [self._plan(c, sources) for c in self.order]
         self.steps = int(round(scenario.stop_time_s / scenario.step_s))
 
     def _plan(self, comp, sources: dict[str, np.ndarray]) -> tuple[Callable, tuple, tuple]:
-        """(advance, (input view, source view) pairs, (inputs, indices, source, indices) gathers)."""
+        """(advance, (input view, source view) pairs, (inputs, indices, source, indices) gathers).
+        A component that takes its input copies (an FMU: ``take_input_copies``) makes the view
+        pairs itself at the start of its advance, which is where the master would make them."""
         views, gathers = [], []
         for sc, d, s in self._pulls[comp.name]:
             if isinstance(d, slice):
                 views.append((comp.in_values[d], sources[sc][s]))
             else:
                 gathers.append((comp.in_values, d, sources[sc], s))
+        take = getattr(comp, "take_input_copies", None)
+        if take is not None and views:
+            take(tuple(views))
+            views = []
         return comp.advance, tuple(views), tuple(gathers)
 
     def initialize(self, start_time_s: float = 0.0) -> None:
@@ -78,7 +85,7 @@ class Master:
             self._step_gauss_seidel(t, h)
 
     def _step_gauss_seidel(self, t: float, h: float) -> None:
-        for advance, views, gathers in self._gauss_seidel:
+        for advance, views, gathers in self._plans:
             for dst, src in views:
                 dst[...] = src
             for dst, d, src, s in gathers:
@@ -88,12 +95,12 @@ class Master:
     def _step_jacobi(self, t: float, h: float) -> None:
         for name, snap in self._snapshot.items():
             snap[...] = self.components[name].out_values
-        for _, views, gathers in self._jacobi:
+        for _, views, gathers in self._plans:
             for dst, src in views:
                 dst[...] = src
             for dst, d, src, s in gathers:
                 dst[d] = src[s]
-        for advance, _, _ in self._jacobi:
+        for advance, _, _ in self._plans:  # (an FMU that took its input copies makes them here, from the snapshot)
             advance(t, h)
 
     def run(self, on_step: Callable[[int, float], None] | None = None,

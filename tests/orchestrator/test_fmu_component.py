@@ -106,3 +106,13 @@ def test_a_cached_step_library_that_does_not_load_is_built_again(monkeypatch, tm
     library.write_bytes(b"\x7fELF cut short")  # as if a crash had cut it short
     assert fmu_step.load.__wrapped__() is not None
     assert library.stat().st_size > 100
+
+
+def test_input_copies_must_be_contiguous_float64_runs_of_one_length(built_fmus):
+    comp = FmuComponent("plant", built_fmus["WDPRPlant"], {})
+    source = np.zeros(20)
+    with pytest.raises(ValueError, match="plant: an input copy needs two contiguous float64 runs"):
+        comp.take_input_copies(((comp.in_values[:8], source[:16:2]),))  # a strided source
+    with pytest.raises(ValueError, match="of one length"):
+        comp.take_input_copies(((comp.in_values[:8], source[:7]),))
+    comp.take_input_copies(((comp.in_values[:8], source[:8]),))

@@ -128,6 +128,23 @@ def test_jacobi_master_runs_the_same_scenario_one_step_behind(built_fmus, tmp_pa
     assert np.max(np.abs(a - b)) < 1e-3  # but follows the same path
 
 
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_the_compiled_fmu_step_and_the_ctypes_calls_run_the_same_scenario_bit_for_bit(built_fmus, tmp_path, monkeypatch,
+                                                                                      algorithm):
+    from orchestrator import fmu_step
+
+    scenario = load_scenario(short_scenario(tmp_path, "paper-6dof-honest", built_fmus, stop_time_s=0.05,
+                                            **{'algorithm = "gauss-seidel"': f'algorithm = "{algorithm}"'}))
+    assert fmu_step.load() is not None, "no C compiler: the compiled step is not tested"
+    compiled = read_run(run_scenario(scenario, tmp_path / "compiled.mcap").mcap_path).topics
+    monkeypatch.setattr(fmu_step, "load", lambda: None)  # every FMU call through ctypes, the copies in Python
+    plain = read_run(run_scenario(scenario, tmp_path / "plain.mcap").mcap_path).topics
+    for topic, fields in ("/plant/state", ("X", "dX")), ("/controller/output", ("tau", "saturated")), ("/plant/tensions", ("n_slack",)):
+        for field in fields:
+            assert np.array_equal(compiled[topic][field], plain[topic][field]), (topic, field)
+    assert len(compiled["/plant/state"]["t"]) == 101
+
+
 def _start_long_run(built_fmus, tmp_path, **popen):
     scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=60.0)
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
