@@ -162,6 +162,7 @@ class FmuComponent:
         step = fmu_step.load()
         if step is None:
             return None
+
         def address(function) -> int:
             return ctypes.cast(function, ctypes.c_void_p).value
 
