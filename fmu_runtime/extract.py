@@ -17,9 +17,16 @@ import zipfile
 from pathlib import Path
 
 
-def cache_root() -> Path:
+def user_cache_dir(name: str) -> Path:
+    """``$XDG_CACHE_HOME/wdpr-cosim/<name>`` (``~/.cache`` by default). Raises KeyError or
+    RuntimeError when this process has no home folder. (wdpr.jit, which cannot import this
+    package, finds its numba folder the same way.)"""
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "wdpr-cosim" / "fmus"
+    return Path(base) / "wdpr-cosim" / name
+
+
+def cache_root() -> Path:
+    return user_cache_dir("fmus")
 
 
 def content_digest(fmu: Path) -> str:

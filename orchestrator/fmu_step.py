@@ -19,6 +19,8 @@ from pathlib import Path
 
 import fmpy
 
+from fmu_runtime.extract import user_cache_dir
+
 SOURCE = Path(__file__).with_name("fmu_step.c")
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")  # the CALL_ codes of fmu_step.c
@@ -46,7 +48,7 @@ class StepPlan(ctypes.Structure):
 
 def _cache_root() -> Path:
     try:
-        return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "wdpr-cosim" / "fmu_step"
+        return user_cache_dir("fmu_step")
     except (KeyError, RuntimeError):  # no home folder
         return Path(tempfile.gettempdir()) / "wdpr-cosim-fmu_step"
 
