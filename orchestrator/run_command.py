@@ -39,9 +39,13 @@ def add_parsers(sub) -> None:
     e.set_defaults(handler=export)
 
 
+def _first_line(text: str) -> str:
+    return text.splitlines()[0] if text else ""
+
+
 def message_kind(component: str, status: int, text: str) -> str:
     """What an FMU message is about: its component, status and first line without its numbers."""
-    return f"{component}:{status}:" + _NUMBERS.sub("#", text.splitlines()[0] if text else "")
+    return f"{component}:{status}:" + _NUMBERS.sub("#", _first_line(text))
 
 
 _bar = {"open": False}  # whether the progress bar's line is unfinished on stderr
@@ -56,10 +60,17 @@ def _progress(fraction: float) -> None:
         sys.stderr.write("\n")
 
 
+def _end_bar() -> None:
+    """End the progress bar's line, if it is showing (it is drawn again at its next move)."""
+    if _bar["open"]:
+        sys.stderr.write("\n")
+        _bar["open"] = False
+
+
 def _message_line(line: str) -> None:
-    """A line on stderr, below the progress bar if it is showing (the bar is drawn again later)."""
-    sys.stderr.write(("\n" if _bar["open"] else "") + line + "\n")
-    _bar["open"] = False
+    """A line on stderr, below the progress bar if it is showing."""
+    _end_bar()
+    sys.stderr.write(line + "\n")
 
 
 def _newtons(value: float) -> str:
@@ -108,18 +119,18 @@ def _run_one(scenario, out: Path, variant: str | None, quiet: bool) -> tuple[int
         seen[kind] = count = seen.get(kind, 0) + 1
         if count <= MESSAGES_SHOWN:
             more = " (further messages like this one are not shown)" if count == MESSAGES_SHOWN else ""
-            _message_line(f"  [{component} {STATUS.get(status, status)}] {text.splitlines()[0] if text else ''}{more}")
+            _message_line(f"  [{component} {STATUS.get(status, status)}] {_first_line(text)}{more}")
 
     try:
         result = run_scenario(scenario, mcap_path, variant, on_message, None if quiet else _progress)
         print(f"  {result.steps} steps in {result.wall_s:.2f} s (start-up {result.startup_s:.2f} s), "
               f"real-time factor {scenario.stop_time_s / max(result.wall_s - result.startup_s, 1e-9):.1f}")
     except CosimError as exc:
-        sys.stderr.write("\n")
+        _end_bar()
         print(f"  STOPPED: {exc}".splitlines()[0])
         code = EXIT_DIVERGED
     except KeyboardInterrupt:
-        sys.stderr.write("\n")
+        _end_bar()
         print("  interrupted: the log was closed properly; reporting what ran")
         code = 130
     metrics, figures = write_report(mcap_path, out)
