@@ -56,6 +56,7 @@ class Master:
             self._pulls[dc].extend((sc, d, s) for d, s in _copies(pairs))
         sources = self._snapshot if scenario.algorithm == "jacobi" else {n: o.out_values for n, o in components.items()}
         self._plans = [self._plan(c, sources) for c in self.order]
+        self._step = self._step_jacobi if scenario.algorithm == "jacobi" else self._step_gauss_seidel
         self.steps = int(round(scenario.stop_time_s / scenario.step_s))
 
     def _plan(self, comp, sources: dict[str, np.ndarray]) -> tuple[Callable, tuple, tuple]:
@@ -79,10 +80,7 @@ class Master:
             comp.initialize(start_time_s)
 
     def step(self, t: float, h: float) -> None:
-        if self.scenario.algorithm == "jacobi":
-            self._step_jacobi(t, h)
-        else:
-            self._step_gauss_seidel(t, h)
+        self._step(t, h)
 
     def _step_gauss_seidel(self, t: float, h: float) -> None:
         for advance, views, gathers in self._plans:
@@ -107,8 +105,7 @@ class Master:
             on_every: Callable[[int, float], None] | None = None, every: int = 1) -> int:
         """Run to stop time; ``on_step(k, t)`` after each step k (which began at t), and
         ``on_every(k, t)`` after every ``every`` steps and the last. Returns the steps."""
-        h = self.scenario.step_s
-        step = self._step_jacobi if self.scenario.algorithm == "jacobi" else self._step_gauss_seidel
+        h, step = self.scenario.step_s, self._step
         for first in range(0, self.steps, max(1, every)):
             last = min(first + max(1, every), self.steps) - 1
             if on_step is None:
