@@ -227,7 +227,8 @@ class PipeReader:
             del self._buffer[:self._pos]
             self._pos = 0
             self._buffer += data
-        out = bytes(self._buffer[self._pos:self._pos + n])
+        with memoryview(self._buffer) as view:  # one copy, not a bytearray slice and then bytes of it
+            out = bytes(view[self._pos:self._pos + n])
         self._pos += len(out)
         return out
 
