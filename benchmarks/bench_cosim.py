@@ -49,7 +49,7 @@ from orchestrator.master import Master
 from orchestrator.scenario import check_wiring, load_scenario
 from wdpr.closed_loop import run_closed_loop
 from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
-from wdpr.disturbance import disturbance_into, paper_disturbance
+from wdpr.disturbance import PAPER_COEFFICIENTS, disturbance_into, paper_disturbance
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
@@ -94,7 +94,7 @@ def direct_core(name: str, scenario) -> float:
 
 @njit(cache=True)
 def _compiled_loop(steps, h, centre, amplitude, omega, reference, xi, gains, nominal, tau, T_cmd, z_hat, e,
-                   y, held_tau, held_w, model, rest0, rigid, max_substep, T, out, scale) -> int:
+                   y, held_tau, held_w, model, rest0, rigid, max_substep, T, out, coefficients, scale) -> int:
     """The direct loop's physics with no Python at all: trajectory, disturbance, control law and
     plant step, each step; returns the steps done (fewer if the plant diverged)."""
     m = rest0.shape[0]
@@ -102,7 +102,7 @@ def _compiled_loop(steps, h, centre, amplitude, omega, reference, xi, gains, nom
         sine_into(centre, amplitude, omega, k * h, reference)
         Xd, dXd, ddXd = reference[:6], reference[6:12], reference[12:]
         X, dX, dtheta = out[:6], out[6:12], out[12 + m:12 + 2 * m]
-        disturbance_into(Xd, dXd, X, dX, 1.0, 2.0, 3.0, 0.0, scale, held_w)
+        disturbance_into(Xd, dXd, X, dX, coefficients[0], coefficients[1], coefficients[2], 0.0, scale, held_w)
         control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, h, tau, T_cmd, z_hat, e)
         held_tau[:] = tau
         if step_with_outputs(y, held_tau, held_w, model, rest0, rigid, h, max_substep, T, out) < 0:
@@ -123,7 +123,7 @@ def compiled_core(name: str, scenario) -> float:
         return _compiled_loop(steps, scenario.step_s, trajectory.centre, trajectory.amplitude, trajectory.omega_rad_per_s,
                               np.zeros(18), np.zeros((5, 6)), gains, model, tau, T_cmd, np.zeros(6), np.zeros(6), plant.y,
                               held_tau, held_w, plant.model, plant.rest0_m, plant.rigid, plant.max_substep_s,
-                              plant.tension_N, out, DISTURBANCE_SCALE)
+                              plant.tension_N, out, PAPER_COEFFICIENTS, DISTURBANCE_SCALE)
 
     run(0)
     steps = int(round(scenario.stop_time_s / scenario.step_s))
