@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import os
 import socket
 import time
 
@@ -32,7 +31,7 @@ from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 from hw_adapter.adapter import QUERY  # the adapter's own per-tick query
 from hw_adapter.clock import wait_until
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
-from hw_adapter.simulator_process import give_it_a_core, start_simulator
+from hw_adapter.simulator_process import start_simulator
 
 TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
 
@@ -40,11 +39,7 @@ TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
 def _start(lockstep: bool):
     """The simulator and a client; in real time placed as the adapter places them (the simulator
     on a core of its own, this process on the others)."""
-    placed = {}
-    simulator = start_simulator(lockstep=lockstep, on_spawn=None if lockstep else
-                                lambda process: placed.setdefault("cpus", give_it_a_core(process)))
-    if placed.get("cpus") is not None:
-        simulator.restore_cpus = placed["cpus"][0]
+    simulator = start_simulator(lockstep=lockstep, own_core=not lockstep)
     pmac = PmacEthernetInterface(timeout=5.0)
     pmac.setConnectionParams("127.0.0.1", simulator.port)
     assert pmac.connect() is None
@@ -54,8 +49,6 @@ def _start(lockstep: bool):
 def _stop(simulator, pmac) -> None:
     pmac.disconnect()
     simulator.stop()
-    if getattr(simulator, "restore_cpus", None):
-        os.sched_setaffinity(0, simulator.restore_cpus)
 
 
 def machine_stalls(seconds: float, gap_s: float = 1e-3) -> tuple[float, float, int]:

@@ -34,7 +34,6 @@ from __future__ import annotations
 import math
 import os
 import socket
-import subprocess
 import time
 
 import numpy as np
@@ -52,7 +51,7 @@ from wdpr.trajectories import NOMINAL_POSE
 
 from .clock import wait_until
 from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
-from .simulator_process import SimulatorProcess, SimulatorStartError, give_it_a_core, start_simulator
+from .simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
 
 N = 8
 MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm
@@ -114,19 +113,19 @@ class PmacAdapter:
         self.fk_tolerance_m = (wire.tension_max_N - wire.tension_min_N) * float(self.home_lengths.max()) / wire.axial_stiffness_EA_N
         self._simulator: SimulatorProcess | None = None
         self._side = None
-        self._master_cpus: set[int] | None = None
         self.reserved_cpus: set[int] = set()  # the simulator's own core in real time (run.py keeps the log off it)
         self.time_s = 0.0
 
     # ---- connection -----------------------------------------------------------------------
     def initialize(self, start_time_s: float) -> None:
         clock = self._servo_clock()
-        place = self._give_the_simulator_a_core if self.mode == "realtime" and clock == "spin" else None
+        # a spinning servo loop needs a core of its own (see give_it_a_core), until terminate()
         try:
-            simulator = start_simulator(self.geometry, self.mode == "lockstep", clock, place)
+            simulator = start_simulator(self.geometry, self.mode == "lockstep", clock,
+                                        own_core=self.mode == "realtime" and clock == "spin")
         except SimulatorStartError as exc:
             raise CosimError(self.name, "pmac-sim start", start_time_s, str(exc)) from exc
-        self._simulator = simulator
+        self._simulator, self.reserved_cpus = simulator, simulator.own_cpus
         port, side = simulator.port, simulator.side_port
         self.pmac = PmacEthernetInterface(timeout=5.0)
         self.pmac.setConnectionParams("127.0.0.1", port)
@@ -154,13 +153,6 @@ class PmacAdapter:
         if not hasattr(os, "sched_getaffinity"):  # no core placement here (not Linux): a spinning loop would share
             return "sleep"
         return "spin" if len(os.sched_getaffinity(0)) >= 2 else "sleep"
-
-    def _give_the_simulator_a_core(self, process: subprocess.Popen) -> None:
-        """The simulator on a core of its own and this (master) thread on the others, until
-        terminate() (``give_it_a_core``)."""
-        placed = give_it_a_core(process)
-        if placed is not None:
-            self._master_cpus, self.reserved_cpus = placed
 
     def _connect(self) -> str | None:
         """Connect the client; the error text, or None. (dls-pmaclib leaves the socket of a
@@ -344,11 +336,8 @@ class PmacAdapter:
                 self._side_file.close()
                 self._side.close()
             if self._simulator is not None:
-                self._simulator.stop()
-                self._simulator = None
-            if self._master_cpus is not None:
-                os.sched_setaffinity(0, self._master_cpus)
-                self._master_cpus, self.reserved_cpus = None, set()
+                self._simulator.stop()  # and this thread has its cores back
+                self._simulator, self.reserved_cpus = None, set()
 
 
 def status_words(word: str) -> tuple[int, int]:

@@ -11,8 +11,8 @@ import socket
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass
-from typing import IO, Callable
+from dataclasses import dataclass, field
+from typing import IO
 
 from fmu_runtime.build import REPO
 
@@ -29,12 +29,20 @@ class SimulatorProcess:
     port: int
     side_port: int
     stderr: IO[bytes]  # its command log: a file, which no reader has to drain (a pipe could fill)
+    own_cpus: set[int] = field(default_factory=set)  # the core it has to itself (``give_it_a_core``), if any
+    caller_cpus: set[int] | None = None  # this process's cores before it gave one away; restored by stop()
 
     def stop(self, timeout_s: float = 10.0) -> None:
-        self.process.terminate()
-        self.process.wait(timeout_s)
-        self.process.stdout.close()
-        self.stderr.close()
+        """Stop it, and give this process back the core it had given the simulator."""
+        try:
+            self.process.terminate()
+            self.process.wait(timeout_s)
+            self.process.stdout.close()
+            self.stderr.close()
+        finally:
+            if self.caller_cpus is not None:
+                os.sched_setaffinity(0, self.caller_cpus)
+                self.caller_cpus, self.own_cpus = None, set()
 
 
 def give_it_a_core(process: subprocess.Popen) -> tuple[set[int], set[int]] | None:
@@ -65,17 +73,16 @@ def free_ports(n: int) -> list[int]:
 
 
 def start_simulator(geometry: str = "feasible", lockstep: bool = False, servo_clock: str = "spin",
-                    on_spawn: Callable[[subprocess.Popen], None] | None = None) -> SimulatorProcess:
-    """Start pmac-sim and wait for its banner. ``on_spawn(process)`` runs before the wait (to
-    place the process on a core while it starts). Raises SimulatorStartError with the banner it
-    got instead, its exit status and its last lines on stderr."""
+                    own_core: bool = False) -> SimulatorProcess:
+    """Start pmac-sim and wait for its banner; with ``own_core``, on a core of its own
+    (``give_it_a_core``, done while it starts; ``stop`` undoes it). Raises SimulatorStartError
+    with the banner it got instead, its exit status and its last lines on stderr."""
     port, side = free_ports(2)
     args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", geometry,
             "--lockstep-port", str(side)] + (["--lockstep"] if lockstep else ["--servo-clock", servo_clock])
     stderr = tempfile.TemporaryFile()
     process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=stderr, text=True)
-    if on_spawn is not None:
-        on_spawn(process)
+    caller_cpus, own_cpus = (give_it_a_core(process) if own_core else None) or (None, set())
     banner = process.stdout.readline()
     if BANNER not in banner:
         try:
@@ -88,6 +95,8 @@ def start_simulator(geometry: str = "feasible", lockstep: bool = False, servo_cl
         process.wait()
         process.stdout.close()
         stderr.close()
+        if caller_cpus is not None:
+            os.sched_setaffinity(0, caller_cpus)
         raise SimulatorStartError(f"{banner.strip() or 'no banner'}; exit status {code}; "
                                   f"its last words: {' | '.join(said) or '(none)'}")
-    return SimulatorProcess(process, port, side, stderr)
+    return SimulatorProcess(process, port, side, stderr, own_cpus, caller_cpus)
