@@ -151,7 +151,9 @@ class FmuComponent:
         for dst, src in copies:
             if not (dst.dtype == src.dtype == np.float64 and dst.shape == src.shape and dst.ndim == 1
                     and dst.flags.c_contiguous and src.flags.c_contiguous):
-                raise ValueError(f"{self.name}: an input copy needs two contiguous float64 runs of one length")
+                described = [f"{a.dtype} {a.shape}{'' if a.flags.c_contiguous else ' strided'}" for a in (dst, src)]
+                raise ValueError(f"{self.name}: an input copy needs two contiguous float64 runs of one length; "
+                                 f"got inputs {described[0]} from source {described[1]}")
         self._input_copies = tuple(copies)
         if self._fmu is not None:  # already initialised: plan the step again with them
             self._native_step = self._plan_native_step()
