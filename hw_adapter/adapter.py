@@ -27,6 +27,9 @@ time comes.
 Real time (``mode = "realtime"``): ``servo_clock`` ("auto", "spin", "sleep") is the simulator's
 clock. "auto" spins when two or more cores are allowed; the simulator then runs on the last one
 and the master on the others until terminate(), and run.py keeps the log writer off it.
+``rt_priority = N`` runs the simulator's servo loop at SCHED_FIFO priority N and the master's
+thread (the tick loop) at N - 1 from initialize() to terminate(), as a lab PC runs them
+(hw_adapter/realtime_priority.py: what that needs of the machine).
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
 from .clock import wait_until
+from .realtime_priority import RealtimePriorityError, check_priority, restore, set_fifo
 from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
 from .simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
 
@@ -95,6 +99,17 @@ class PmacAdapter:
         self.servo_clock = str(options.get("servo_clock", "auto"))
         if self.servo_clock not in SERVO_CLOCKS:
             raise ScenarioError([f"components.{name}.servo_clock = {self.servo_clock!r} is not one of {SERVO_CLOCKS}"])
+        self.rt_priority = options.get("rt_priority")
+        if self.rt_priority is not None:
+            try:
+                check_priority(self.rt_priority, f"components.{name}.rt_priority")
+            except (ValueError, RealtimePriorityError) as exc:
+                raise ScenarioError([str(exc)]) from None
+            if self.mode != "realtime":
+                raise ScenarioError([f"components.{name}.rt_priority = {self.rt_priority}: only in real-time mode "
+                                     "(lock-step runs on no clock)"])
+        self._scheduling_before = None
+        self.ticks, self.overruns, self.slip_s, self.worst_late_s = 0, 0, 0.0, 0.0  # real time; a run that never started has none
         self.faults = sorted((dict(f) for f in options.get("faults", [])), key=lambda f: f.get("at_s", 0.0))
         for f in self.faults:
             if f.get("kind") not in FAULT_COMMANDS:
@@ -122,10 +137,15 @@ class PmacAdapter:
         # a spinning servo loop needs a core of its own (see give_it_a_core), until terminate()
         try:
             simulator = start_simulator(self.geometry, self.mode == "lockstep", clock,
-                                        own_core=self.mode == "realtime" and clock == "spin")
+                                        own_core=self.mode == "realtime" and clock == "spin", rt_priority=self.rt_priority)
         except SimulatorStartError as exc:
             raise CosimError(self.name, "pmac-sim start", start_time_s, str(exc)) from exc
         self._simulator, self.reserved_cpus = simulator, simulator.own_cpus
+        if self.rt_priority is not None:  # this thread is the tick loop; the simulator's cycle comes first
+            try:
+                self._scheduling_before = set_fifo(max(1, self.rt_priority - 1))
+            except RealtimePriorityError as exc:
+                raise CosimError(self.name, "tick loop priority", start_time_s, str(exc)) from exc
         port, side = simulator.port, simulator.side_port
         self.pmac = PmacEthernetInterface(timeout=5.0)
         self.pmac.setConnectionParams("127.0.0.1", port)
@@ -270,7 +290,9 @@ class PmacAdapter:
         motors = getattr(self, "motors_report", "not stopped by the adapter (terminate did not run)")
         if self.mode == "lockstep":
             return {"mode": "lockstep", "motors": motors}
-        return {"mode": "realtime", "motors": motors, "ticks": str(self.ticks), "overruns": str(self.overruns),
+        scheduling = "default" if self.rt_priority is None else \
+            f"SCHED_FIFO {self.rt_priority} (simulator), {max(1, self.rt_priority - 1)} (tick loop)"
+        return {"mode": "realtime", "motors": motors, "scheduling": scheduling, "ticks": str(self.ticks), "overruns": str(self.overruns),
                 "overrun_share": f"{self.overruns / max(1, self.ticks):.4%}", "slip_s": f"{self.slip_s:.6f}",
                 "worst_late_s": f"{self.worst_late_s:.6f}"}
 
@@ -335,6 +357,9 @@ class PmacAdapter:
             if self._side is not None:
                 self._side_file.close()
                 self._side.close()
+            if self._scheduling_before is not None:
+                restore(self._scheduling_before)
+                self._scheduling_before = None
             if self._simulator is not None:
                 self._simulator.stop()  # and this thread has its cores back
                 self._simulator, self.reserved_cpus = None, set()

@@ -73,13 +73,16 @@ def free_ports(n: int) -> list[int]:
 
 
 def start_simulator(geometry: str = "feasible", lockstep: bool = False, servo_clock: str = "spin",
-                    own_core: bool = False) -> SimulatorProcess:
+                    own_core: bool = False, rt_priority: int | None = None) -> SimulatorProcess:
     """Start pmac-sim and wait for its banner; with ``own_core``, on a core of its own
-    (``give_it_a_core``, done while it starts; ``stop`` undoes it). Raises SimulatorStartError
-    with the banner it got instead, its exit status and its last lines on stderr."""
+    (``give_it_a_core``, done while it starts; ``stop`` undoes it); with ``rt_priority``, its
+    servo loop at that SCHED_FIFO priority (hw_adapter/realtime_priority.py). Raises
+    SimulatorStartError with the banner it got instead, its exit status and its last lines on
+    stderr (a refused priority is said there)."""
     port, side = free_ports(2)
     args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", geometry,
-            "--lockstep-port", str(side)] + (["--lockstep"] if lockstep else ["--servo-clock", servo_clock])
+            "--lockstep-port", str(side)] + (["--lockstep"] if lockstep else ["--servo-clock", servo_clock]) \
+        + ([] if rt_priority is None else ["--rt-priority", str(rt_priority)])
     stderr = tempfile.TemporaryFile()
     process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=stderr, text=True)
     caller_cpus, own_cpus = (give_it_a_core(process) if own_core else None) or (None, set())

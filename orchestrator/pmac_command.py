@@ -7,6 +7,7 @@ import asyncio
 import gc
 import logging
 import selectors
+import sys
 
 
 def add_parser(sub) -> None:
@@ -21,6 +22,10 @@ def add_parser(sub) -> None:
     p.add_argument("--servo-clock", choices=("spin", "sleep"), default="spin",
                    help="real-time mode: between servo cycles, spin (poll without blocking; cycles on time, one "
                         "core busy; default) or sleep (until each cycle is due; every request then waits for a wake-up)")
+    p.add_argument("--rt-priority", type=int, metavar="N",
+                   help="real-time mode: run the servo loop at SCHED_FIFO priority N (1-99; needs root or "
+                        "CAP_SYS_NICE, and with the spinning clock kernel.sched_rt_runtime_us=-1; see "
+                        "hw_adapter/realtime_priority.py)")
     p.add_argument("--geometry", default="feasible", help="geometry variant of the simulated robot")
     p.add_argument("--cid", type=int, default=602413,
                    help="card identity answered to CID (default 602413, Turbo PMAC2; the IMAC-HX's own is unverified)")
@@ -29,8 +34,16 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from hw_adapter import realtime_priority
     from hw_adapter.server import PmacServer
     from hw_adapter.servo import ServoCore
+
+    if args.rt_priority is not None:
+        try:
+            _take_rt_priority(args)
+        except (ValueError, realtime_priority.RealtimePriorityError) as exc:
+            print(f"wdpr-cosim pmac-sim: error: {exc}", file=sys.stderr)
+            return 2
 
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(asctime)s %(message)s")
     server = PmacServer(ServoCore(args.geometry, cid=args.cid), args.host, args.port, args.lockstep_port if args.lockstep else None)
@@ -40,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
         gc.freeze()  # the start-up heap (numba, scipy) is never garbage: a full collection of it stalls a cycle by ms
         mode = f"{'lock-step' if args.lockstep else 'real-time'} (side channel on port {server.side_port})"
         print(f"simulated Turbo PMAC on {args.host}:{server.port}, {mode}, servo period "
-              f"{server.core.servo_period_s * 1e3:.4f} ms; Ctrl-C stops it", flush=True)
+              f"{server.core.servo_period_s * 1e3:.4f} ms, scheduling {realtime_priority.current().describe()}; "
+              "Ctrl-C stops it", flush=True)
         if args.lockstep:
             await asyncio.Event().wait()
         else:
@@ -56,3 +70,16 @@ def run(args: argparse.Namespace) -> int:
     finally:
         loop.close()
     return 0
+
+
+def _take_rt_priority(args: argparse.Namespace) -> None:
+    """SCHED_FIFO for this process's one thread (the servo loop and the sockets), refused in
+    lock-step (nothing there runs on the clock) and for a spinning loop under RT throttling."""
+    from hw_adapter import realtime_priority
+
+    realtime_priority.check_priority(args.rt_priority, "--rt-priority")
+    if args.lockstep:
+        raise ValueError(f"--rt-priority {args.rt_priority}: only in real-time mode (lock-step runs on no clock)")
+    if args.servo_clock == "spin" and (problem := realtime_priority.throttle_problem()):
+        raise ValueError(f"--rt-priority {args.rt_priority} with --servo-clock spin: {problem}")
+    realtime_priority.set_fifo(args.rt_priority)

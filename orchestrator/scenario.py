@@ -37,7 +37,8 @@ TOP_KEYS = {"name", "description", "stop_time_s", "step_s", "algorithm", "order"
             "components", "variants", "log_every", "log_compression"}
 COMPONENT_KEYS = {"type", "fmu", "parameters", "trajectory", "amplitudes", "coefficients", "include_weight",
                   "mass_kg", "gravity_m_per_s2", "scale", "mode", "geometry", "amp_gain_N_m_per_V",
-                  "max_reply_s", "faults", "command_delay_cycles", "servo_clock"}
+                  "max_reply_s", "faults", "command_delay_cycles", "servo_clock",
+                  "rt_priority"}
 
 
 @dataclass(frozen=True)

@@ -121,6 +121,23 @@ def test_a_real_time_run_reports_its_ticks_and_overruns_and_gives_the_cores_back
     assert os.sched_getaffinity(0) == cores  # the simulator had a core of its own only while it ran
 
 
+def test_a_real_time_run_at_fifo_priority_says_so_and_gives_the_master_its_scheduling_back(built_fmus, tmp_path):
+    from hw_adapter.realtime_priority import current
+    from tests.hw_adapter.test_realtime_priority import _fifo_allowed
+
+    if not _fifo_allowed():
+        pytest.skip("SCHED_FIFO is not allowed here (needs root or CAP_SYS_NICE)")
+    scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.05))
+    before = current()
+    try:  # the sleeping servo clock: a spinning one at SCHED_FIFO needs RT throttling off, the machine's choice
+        run_scenario(scenario, tmp_path / "fifo.mcap", "realtime-fifo-sleeping-clock")
+    except CosimError as exc:  # a stalling machine may lose the loop; the log must still say how it went
+        assert str(exc).startswith("plant: "), exc
+    report = read_run(tmp_path / "fifo.mcap").metadata["component.plant"]
+    assert report["scheduling"] == "SCHED_FIFO 60 (simulator), 59 (tick loop)" and int(report["ticks"]) > 10
+    assert current().describe() == before.describe()
+
+
 def test_a_completed_run_reports_its_motors_killed_and_read_back(built_fmus, tmp_path):
     run = _run(built_fmus, tmp_path, "done", "lockstep", 0.02)
     assert run.metadata["outcome"]["status"] == "completed"
