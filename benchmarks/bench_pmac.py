@@ -1,6 +1,6 @@
 """The simulated Turbo PMAC on loopback: can it serve a 1 kHz control tick in real time?
 
-    python benchmarks/bench_pmac.py [--seconds 10] [--tick-ms 1.0]
+    python benchmarks/bench_pmac.py [--seconds 10] [--tick-ms 1.0] [--rt-priority N]
 
 Real-time mode: `wdpr-cosim pmac-sim --realtime` in its own process, on a core of its own (as
 the adapter places it; this client on the other cores); the client sends one
@@ -12,6 +12,11 @@ client itself), and the command round-trip latency p50/p99. Lock-step
 mode: the real-time factor of the same traffic with two servo cycles advanced per tick.
 Targets (issue 6): missed <= 0.1 %, jitter p99 <= 200 us.
 
+``--rt-priority N``: the simulator's servo loop at SCHED_FIFO priority N and this client at N - 1,
+as the adapter's ``rt_priority`` runs them (needs root or CAP_SYS_NICE, and
+``sysctl kernel.sched_rt_runtime_us=-1`` for the spinning servo loop: pmac-sim refuses
+otherwise, and says so; see hw_adapter/realtime_priority.py).
+
 First, as a baseline for the real-time figures, how much the machine itself stalls: one process
 reading the clock in a loop, nothing else running, for as long as the real-time test. On a
 shared VM it loses whole milliseconds, at times 100 ms and more, to the host; a tick loop cannot
@@ -22,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import socket
 import time
 
@@ -30,16 +36,17 @@ from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from hw_adapter.adapter import QUERY  # the adapter's own per-tick query
 from hw_adapter.clock import wait_until
+from hw_adapter.realtime_priority import check_priority, current, restore, set_fifo
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
-from hw_adapter.simulator_process import start_simulator
+from hw_adapter.simulator_process import SimulatorStartError, start_simulator
 
 TORQUES = "".join(f"#{i}O{0.5 * (-1) ** i:.4f}" for i in range(1, 9))
 
 
-def _start(lockstep: bool):
+def _start(lockstep: bool, rt_priority: int | None = None):
     """The simulator and a client; in real time placed as the adapter places them (the simulator
     on a core of its own, this process on the others)."""
-    simulator = start_simulator(lockstep=lockstep, own_core=not lockstep)
+    simulator = start_simulator(lockstep=lockstep, own_core=not lockstep, rt_priority=rt_priority)
     pmac = PmacEthernetInterface(timeout=5.0)
     pmac.setConnectionParams("127.0.0.1", simulator.port)
     assert pmac.connect() is None
@@ -63,18 +70,52 @@ def machine_stalls(seconds: float, gap_s: float = 1e-3) -> tuple[float, float, i
     return sum(gaps) / seconds, max(gaps, default=0.0), len(gaps)
 
 
+def steal_s() -> float:
+    """Time the hypervisor has taken from this machine's vCPUs since boot, all of them together
+    (``steal`` in /proc/stat, in clock ticks: 10 ms steps), or NaN where there is no such count."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()  # the first line sums every cpu
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
+
+
+def machine_tuning() -> str:
+    """The settings that decide real-time behaviour here, as found (this benchmark changes none)."""
+    def read(path: str) -> str:
+        try:
+            with open(path) as f:
+                return f.read().strip()
+        except OSError:
+            return "n/a"
+    return (f"kernel.sched_rt_runtime_us = {read('/proc/sys/kernel/sched_rt_runtime_us')}, cpuidle governor "
+            f"{read('/sys/devices/system/cpu/cpuidle/current_governor')} (guest_halt_poll_ns = "
+            f"{read('/sys/module/haltpoll/parameters/guest_halt_poll_ns')})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--tick-ms", type=float, default=1.0)
+    parser.add_argument("--rt-priority", type=int, metavar="N", help="SCHED_FIFO: the simulator at N, this client at N - 1")
     args = parser.parse_args()
+    if args.rt_priority is not None:
+        check_priority(args.rt_priority, "--rt-priority")
     tick = args.tick_ms * 1e-3
     n = int(args.seconds / tick)
 
+    print(f"machine: {machine_tuning()}")
     share, longest, count = machine_stalls(args.seconds)
     print(f"machine baseline, one process reading the clock for {args.seconds:g} s: {100 * share:.3f} % of the time in "
           f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms")
-    simulator, pmac = _start(lockstep=False)
+    try:
+        simulator, pmac = _start(lockstep=False, rt_priority=args.rt_priority)
+    except SimulatorStartError as exc:
+        raise SystemExit(f"bench_pmac: the simulator did not start: {exc}") from None
+    before = None if args.rt_priority is None else set_fifo(max(1, args.rt_priority - 1))
+    scheduling = current().describe()
+    stolen_before = steal_s()
     gc.freeze()  # as the simulator does: a full collection of the start-up heap stalls for ms
     starts, latency = np.empty(n), np.empty((n, 2))
     t0 = time.perf_counter() + 0.1
@@ -85,10 +126,14 @@ def main() -> None:
             a = time.perf_counter()
             pmac.sendCommand(line)
             latency[k, j] = time.perf_counter() - a
+    stolen = steal_s() - stolen_before
     pmac.sendCommand("\x0b")
+    if before is not None:
+        restore(before)
     _stop(simulator, pmac)
     lat = latency.ravel() * 1e6
-    print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({n} ticks):")
+    print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({n} ticks), client {scheduling}, "
+          f"simulator {'SCHED_FIFO %d' % args.rt_priority if args.rt_priority else 'SCHED_OTHER'}:")
     missed = starts > tick
     first = np.flatnonzero(missed & ~np.concatenate(([False], missed[:-1])))  # the first missed tick of each stall
     print(f"  missed ticks {100 * missed.mean():.3f} % (in {len(first)} stalls, the longest "
@@ -99,6 +144,7 @@ def main() -> None:
     slow_reply = np.array([k > 0 and latency[k - 1].sum() > tick for k in first], dtype=bool)
     print(f"  stalls after replies that took over a tick: {int(slow_reply.sum())}; the others (the client "
           f"itself late): {int((~slow_reply).sum())}")
+    print(f"  the hypervisor took {stolen * 1e3:.0f} ms from the vCPUs meanwhile (steal time, in 10 ms steps)")
     print(f"  command round trip p50 {np.percentile(lat, 50):.1f} us  p99 {np.percentile(lat, 99):.1f} us")
 
     simulator, pmac = _start(lockstep=True)
