@@ -166,3 +166,18 @@ def test_a_simulator_that_does_not_start_is_reported_with_its_exit_status_and_la
         adapter.initialize(0.0)
     adapter.terminate()  # closes what the failed start opened
     assert adapter.motors_report.startswith("never connected")
+
+
+def test_a_real_time_run_whose_simulator_does_not_start_still_reports_its_timing(built_fmus, monkeypatch, tmp_path):
+    import hw_adapter.adapter as adapter_module
+    from hw_adapter.simulator_process import SimulatorStartError
+
+    def refused(*args, **kwargs):  # as pmac-sim ends when it refuses its options (the log writer needs the real python)
+        raise SimulatorStartError("no banner; exit status 2; its last words: refused")
+
+    monkeypatch.setattr(adapter_module, "start_simulator", refused)
+    scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.05))
+    with pytest.raises(CosimError, match=r"pmac-sim start failed .*its last words: refused"):
+        run_scenario(scenario, tmp_path / "none.mcap", "realtime")
+    report = read_run(tmp_path / "none.mcap").metadata["component.plant"]
+    assert report["ticks"] == "0" and report["motors"].startswith("never connected"), report
