@@ -1,6 +1,6 @@
 """The simulated Turbo PMAC on loopback: can it serve a 1 kHz control tick in real time?
 
-    python benchmarks/bench_pmac.py [--seconds 10] [--tick-ms 1.0] [--rt-priority N]
+    python benchmarks/bench_pmac.py [--seconds 10] [--tick-ms 1.0] [--rt-priority N] [--repeats 1]
 
 Real-time mode: `wdpr-cosim pmac-sim --realtime` in its own process, on a core of its own (as
 the adapter places it; this client on the other cores); the client sends one
@@ -30,13 +30,14 @@ import gc
 import os
 import socket
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from hw_adapter.adapter import QUERY  # the adapter's own per-tick query
 from hw_adapter.clock import wait_until
-from hw_adapter.realtime_priority import check_priority, current, restore, set_fifo
+from hw_adapter.realtime_priority import check_priority, restore, set_fifo
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
 from hw_adapter.simulator_process import SimulatorStartError, start_simulator
 
@@ -94,77 +95,110 @@ def machine_tuning() -> str:
             f"{read('/sys/module/haltpoll/parameters/guest_halt_poll_ns')})")
 
 
+@dataclass(frozen=True)
+class RealTimeFigures:
+    missed_share: float  # ticks that started over one tick late
+    stalls: int  # runs of consecutive missed ticks
+    longest_late_s: float
+    jitter_p50_s: float
+    jitter_p99_s: float
+    stalls_after_slow_replies: int  # the tick before waited over a tick for its replies
+    stolen_s: float  # the hypervisor's steal time meanwhile
+    round_trip_p50_s: float
+    round_trip_p99_s: float
+
+
+def real_time_run(seconds: float, tick: float, rt_priority: int | None) -> RealTimeFigures:
+    """The adapter's traffic at one tick per ``tick`` for ``seconds`` against pmac-sim --realtime."""
+    n = int(seconds / tick)
+    try:
+        simulator, pmac = _start(lockstep=False, rt_priority=rt_priority)
+    except SimulatorStartError as exc:
+        raise SystemExit(f"bench_pmac: the simulator did not start: {exc}") from None
+    before = None if rt_priority is None else set_fifo(max(1, rt_priority - 1))
+    try:
+        stolen_before = steal_s()
+        gc.freeze()  # as the simulator does: a full collection of the start-up heap stalls for ms
+        starts, latency = np.empty(n), np.empty((n, 2))
+        t0 = time.perf_counter() + 0.1
+        for k in range(n):
+            due = t0 + k * tick
+            starts[k] = wait_until(due) - due
+            for j, line in enumerate((TORQUES, QUERY)):
+                a = time.perf_counter()
+                pmac.sendCommand(line)
+                latency[k, j] = time.perf_counter() - a
+        stolen = steal_s() - stolen_before
+        pmac.sendCommand("\x0b")
+    finally:
+        if before is not None:
+            restore(before)
+        _stop(simulator, pmac)
+    missed = starts > tick
+    first = np.flatnonzero(missed & ~np.concatenate(([False], missed[:-1])))  # the first missed tick of each stall
+    # what started each stall: the tick before it waited over a tick for its replies (the
+    # simulator was off its core), or not (this client itself was late, mostly waking from its sleep)
+    slow_reply = sum(1 for k in first if k > 0 and latency[k - 1].sum() > tick)
+    return RealTimeFigures(float(missed.mean()), len(first), float(starts.max()), float(np.percentile(starts, 50)),
+                           float(np.percentile(starts, 99)), slow_reply, stolen,
+                           float(np.percentile(latency, 50)), float(np.percentile(latency, 99)))
+
+
+def lockstep_real_time_factor(tick: float, seconds: float = 2.0) -> float:
+    """Simulated over wall time of the adapter's lock-step traffic, two servo cycles a tick."""
+    simulator, pmac = _start(lockstep=True)
+    try:
+        with socket.create_connection(("127.0.0.1", simulator.side_port)) as s, s.makefile("rwb") as f:
+            start = time.perf_counter()
+            ticks = int(seconds / tick)
+            for _ in range(ticks):
+                pmac.sendCommand(TORQUES)
+                f.write(b"ADVANCE 2\n")
+                f.flush()
+                f.readline()
+                pmac.sendCommand(QUERY)
+            wall = time.perf_counter() - start
+    finally:
+        _stop(simulator, pmac)
+    return ticks * 2 * GLOBAL_VARIABLE_DEFAULTS[10] / I10_UNITS_PER_MS * 1e-3 / wall  # the default servo period
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--tick-ms", type=float, default=1.0)
     parser.add_argument("--rt-priority", type=int, metavar="N", help="SCHED_FIFO: the simulator at N, this client at N - 1")
+    parser.add_argument("--repeats", type=int, default=1, help="real-time runs, each with its own simulator (default 1)")
     args = parser.parse_args()
     if args.rt_priority is not None:
         check_priority(args.rt_priority, "--rt-priority")
+    if args.repeats < 1:
+        parser.error(f"--repeats {args.repeats}: at least 1")
     tick = args.tick_ms * 1e-3
-    n = int(args.seconds / tick)
 
     print(f"machine: {machine_tuning()}")
     share, longest, count = machine_stalls(args.seconds)
     print(f"machine baseline, one process reading the clock for {args.seconds:g} s: {100 * share:.3f} % of the time in "
           f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms")
-    try:
-        simulator, pmac = _start(lockstep=False, rt_priority=args.rt_priority)
-    except SimulatorStartError as exc:
-        raise SystemExit(f"bench_pmac: the simulator did not start: {exc}") from None
-    before = None if args.rt_priority is None else set_fifo(max(1, args.rt_priority - 1))
-    scheduling = current().describe()
-    stolen_before = steal_s()
-    gc.freeze()  # as the simulator does: a full collection of the start-up heap stalls for ms
-    starts, latency = np.empty(n), np.empty((n, 2))
-    t0 = time.perf_counter() + 0.1
-    for k in range(n):
-        due = t0 + k * tick
-        starts[k] = wait_until(due) - due
-        for j, line in enumerate((TORQUES, QUERY)):
-            a = time.perf_counter()
-            pmac.sendCommand(line)
-            latency[k, j] = time.perf_counter() - a
-    stolen = steal_s() - stolen_before
-    pmac.sendCommand("\x0b")
-    if before is not None:
-        restore(before)
-    _stop(simulator, pmac)
-    lat = latency.ravel() * 1e6
-    print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({n} ticks), client {scheduling}, "
-          f"simulator {'SCHED_FIFO %d' % args.rt_priority if args.rt_priority else 'SCHED_OTHER'}:")
-    missed = starts > tick
-    first = np.flatnonzero(missed & ~np.concatenate(([False], missed[:-1])))  # the first missed tick of each stall
-    print(f"  missed ticks {100 * missed.mean():.3f} % (in {len(first)} stalls, the longest "
-          f"{starts.max() * 1e3:.1f} ms late)   tick jitter p50 {np.percentile(starts, 50) * 1e6:.1f} us  "
-          f"p99 {np.percentile(starts, 99) * 1e6:.1f} us")
-    # what started each stall: the tick before it waited over a tick for its replies (the
-    # simulator was off its core), or not (this client itself was late, mostly waking from its sleep)
-    slow_reply = np.array([k > 0 and latency[k - 1].sum() > tick for k in first], dtype=bool)
-    print(f"  stalls after replies that took over a tick: {int(slow_reply.sum())}; the others (the client "
-          f"itself late): {int((~slow_reply).sum())}")
-    print(f"  the hypervisor took {stolen * 1e3:.0f} ms from the vCPUs meanwhile (steal time, in 10 ms steps)")
-    print(f"  command round trip p50 {np.percentile(lat, 50):.1f} us  p99 {np.percentile(lat, 99):.1f} us")
-
-    simulator, pmac = _start(lockstep=True)
-    s = socket.create_connection(("127.0.0.1", simulator.side_port))
-    f = s.makefile("rwb")
-    start = time.perf_counter()
-    ticks = int(2.0 / tick)
-    for _ in range(ticks):
-        pmac.sendCommand(TORQUES)
-        f.write(b"ADVANCE 2\n")
-        f.flush()
-        f.readline()
-        pmac.sendCommand(QUERY)
-    wall = time.perf_counter() - start
-    simulated = ticks * 2 * GLOBAL_VARIABLE_DEFAULTS[10] / I10_UNITS_PER_MS * 1e-3  # the default servo period
-    print(f"lock-step mode: {ticks} ticks of 2 servo cycles, {simulated:.2f} s simulated in {wall:.2f} s: "
-          f"real-time factor {simulated / wall:.2f}")
-    f.close()
-    s.close()
-    _stop(simulator, pmac)
+    scheduling = "default scheduling" if args.rt_priority is None else \
+        f"SCHED_FIFO {args.rt_priority} (simulator), {max(1, args.rt_priority - 1)} (client)"
+    print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({int(args.seconds / tick)} ticks), {scheduling}:")
+    runs = []
+    for _ in range(args.repeats):
+        r = real_time_run(args.seconds, tick, args.rt_priority)
+        runs.append(r)
+        print(f"  missed ticks {100 * r.missed_share:.3f} % (in {r.stalls} stalls, {r.stalls_after_slow_replies} after "
+              f"replies that took over a tick, the others the client itself late; the longest "
+              f"{r.longest_late_s * 1e3:.1f} ms late)  tick jitter p50 {r.jitter_p50_s * 1e6:.1f} us  p99 "
+              f"{r.jitter_p99_s * 1e6:.1f} us  round trip p50 {r.round_trip_p50_s * 1e6:.1f} us  p99 "
+              f"{r.round_trip_p99_s * 1e6:.1f} us  steal {r.stolen_s * 1e3:.0f} ms (10 ms steps)")
+    if args.repeats > 1:
+        missed = [r.missed_share for r in runs]
+        print(f"  over {args.repeats} runs: missed ticks median {100 * float(np.median(missed)):.3f} % "
+              f"(target <= 0.1 %: met in {sum(m <= 1e-3 for m in missed)} of {args.repeats}), jitter p99 median "
+              f"{float(np.median([r.jitter_p99_s for r in runs])) * 1e6:.1f} us (target <= 200 us: met in "
+              f"{sum(r.jitter_p99_s <= 200e-6 for r in runs)} of {args.repeats})")
+    print(f"lock-step mode, {args.tick_ms:g} ms ticks of 2 servo cycles: real-time factor {lockstep_real_time_factor(tick):.2f}")
 
 
 if __name__ == "__main__":
