@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.rt_priority is not None:
         try:
-            _take_rt_priority(args)
+            _check_rt_priority(args)
         except (ValueError, realtime_priority.RealtimePriorityError) as exc:
             print(f"wdpr-cosim pmac-sim: error: {exc}", file=sys.stderr)
             return 2
@@ -49,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     server = PmacServer(ServoCore(args.geometry, cid=args.cid), args.host, args.port, args.lockstep_port if args.lockstep else None)
 
     async def main() -> None:
+        if args.rt_priority is not None:  # from here on: the servo core is built (imports, compiling) and nothing listens yet
+            realtime_priority.set_fifo(args.rt_priority)
         await server.start(side_port=args.lockstep_port)
         gc.freeze()  # the start-up heap (numba, scipy) is never garbage: a full collection of it stalls a cycle by ms
         mode = f"{'lock-step' if args.lockstep else 'real-time'} (side channel on port {server.side_port})"
@@ -65,15 +67,21 @@ def run(args: argparse.Namespace) -> int:
     loop = asyncio.SelectorEventLoop(selectors.SelectSelector())
     try:
         loop.run_until_complete(main())
+    except realtime_priority.RealtimePriorityError as exc:
+        print(f"wdpr-cosim pmac-sim: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
-        print(f"stopped after {server.core.cycles} servo cycles ({server.overruns} overruns)")
+        try:
+            print(f"stopped after {server.core.cycles} servo cycles ({server.overruns} overruns)")
+        except BrokenPipeError:  # whoever read our output has gone (as `| head` does)
+            pass
     finally:
         loop.close()
     return 0
 
 
-def _take_rt_priority(args: argparse.Namespace) -> None:
-    """SCHED_FIFO for this process's one thread (the servo loop and the sockets), refused in
+def _check_rt_priority(args: argparse.Namespace) -> None:
+    """SCHED_FIFO for this process's one thread (the servo loop and the sockets) is refused in
     lock-step (nothing there runs on the clock) and for a spinning loop under RT throttling."""
     from hw_adapter import realtime_priority
 
@@ -82,4 +90,3 @@ def _take_rt_priority(args: argparse.Namespace) -> None:
         raise ValueError(f"--rt-priority {args.rt_priority}: only in real-time mode (lock-step runs on no clock)")
     if args.servo_clock == "spin" and (problem := realtime_priority.throttle_problem()):
         raise ValueError(f"--rt-priority {args.rt_priority} with --servo-clock spin: {problem}")
-    realtime_priority.set_fifo(args.rt_priority)

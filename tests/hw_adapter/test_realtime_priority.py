@@ -106,6 +106,20 @@ def test_pmac_sim_refuses_a_priority_out_of_range_in_lock_step_and_under_rt_thro
     assert "error: --rt-priority 5 with --servo-clock spin: RT throttling is on" in capsys.readouterr().err
 
 
+def test_pmac_sim_whose_priority_is_refused_exits_before_its_banner_with_the_reason(monkeypatch, capsys):
+    if not hasattr(os, "SCHED_FIFO"):
+        pytest.skip("SCHED_FIFO is Linux's")
+
+    def refused(priority):  # as the kernel refuses a process without CAP_SYS_NICE (tested above, for real)
+        raise realtime_priority.RealtimePriorityError(f"SCHED_FIFO priority {priority} refused (Operation not permitted)")
+
+    monkeypatch.setattr(realtime_priority, "set_fifo", refused)
+    assert cli_main(["pmac-sim", "--port", "0", "--lockstep-port", "0", "--servo-clock", "sleep", "--rt-priority", "5"]) == 2
+    out = capsys.readouterr()
+    assert "simulated Turbo PMAC on" not in out.out  # the adapter waits for the banner: none, so it reports the error
+    assert "wdpr-cosim pmac-sim: error: SCHED_FIFO priority 5 refused (Operation not permitted)" in out.err
+
+
 def test_the_adapter_takes_a_priority_only_in_real_time_and_in_range():
     from hw_adapter.adapter import PmacAdapter
 
