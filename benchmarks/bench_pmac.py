@@ -5,7 +5,8 @@
 Real-time mode: `wdpr-cosim pmac-sim --realtime` in its own process, on a core of its own (as
 the adapter places it; this client on the other cores); the client sends one
 batched torque line and one encoder query per tick (what the adapter sends), paced on the wall
-clock (sleep, then spin the last 250 us: hw_adapter.clock). Prints the share of missed ticks (a
+clock (sleep, then spin the last 250 us; with ``--tick-clock spin`` spin throughout:
+hw_adapter.clock). Prints the share of missed ticks (a
 tick that starts more than one tick late) and in how many stalls they came, tick jitter (start
 time minus schedule) p50/p99, what started each stall (replies that took over a tick, or the
 client itself), and the command round-trip latency p50/p99. Lock-step
@@ -36,7 +37,7 @@ import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from hw_adapter.adapter import QUERY  # the adapter's own per-tick query
-from hw_adapter.clock import wait_until
+from hw_adapter.clock import TICK_CLOCKS, wait_until
 from hw_adapter.realtime_priority import check_priority, restore, set_fifo
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
 from hw_adapter.simulator_process import SimulatorStartError, start_simulator
@@ -108,7 +109,7 @@ class RealTimeFigures:
     round_trip_p99_s: float
 
 
-def real_time_run(seconds: float, tick: float, rt_priority: int | None) -> RealTimeFigures:
+def real_time_run(seconds: float, tick: float, rt_priority: int | None, tick_clock: str = "sleep-spin") -> RealTimeFigures:
     """The adapter's traffic at one tick per ``tick`` for ``seconds`` against pmac-sim --realtime."""
     n = int(seconds / tick)
     try:
@@ -123,7 +124,7 @@ def real_time_run(seconds: float, tick: float, rt_priority: int | None) -> RealT
         t0 = time.perf_counter() + 0.1
         for k in range(n):
             due = t0 + k * tick
-            starts[k] = wait_until(due) - due
+            starts[k] = wait_until(due, TICK_CLOCKS[tick_clock]) - due
             for j, line in enumerate((TORQUES, QUERY)):
                 a = time.perf_counter()
                 pmac.sendCommand(line)
@@ -168,6 +169,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--tick-ms", type=float, default=1.0)
     parser.add_argument("--rt-priority", type=int, metavar="N", help="SCHED_FIFO: the simulator at N, this client at N - 1")
+    parser.add_argument("--tick-clock", choices=tuple(TICK_CLOCKS), default="sleep-spin",
+                        help="how this client waits for each tick, as the adapter's tick_clock (default sleep-spin)")
     parser.add_argument("--repeats", type=int, default=1, help="real-time runs, each with its own simulator (default 1)")
     args = parser.parse_args()
     if args.rt_priority is not None:
@@ -182,10 +185,11 @@ def main() -> None:
           f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms")
     scheduling = "default scheduling" if args.rt_priority is None else \
         f"SCHED_FIFO {args.rt_priority} (simulator), {max(1, args.rt_priority - 1)} (client)"
-    print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({int(args.seconds / tick)} ticks), {scheduling}:")
+    print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({int(args.seconds / tick)} ticks), {scheduling}, "
+          f"the client's tick clock {args.tick_clock}:")
     runs = []
     for _ in range(args.repeats):
-        r = real_time_run(args.seconds, tick, args.rt_priority)
+        r = real_time_run(args.seconds, tick, args.rt_priority, args.tick_clock)
         runs.append(r)
         print(f"  missed ticks {100 * r.missed_share:.3f} % (in {r.stalls} stalls, {r.stalls_after_slow_replies} after "
               f"replies that took over a tick, the others the client itself late; the longest "

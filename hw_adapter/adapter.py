@@ -29,7 +29,9 @@ clock. "auto" spins when two or more cores are allowed; the simulator then runs 
 and the master on the others until terminate(), and run.py keeps the log writer off it.
 ``rt_priority = N`` runs the simulator's servo loop at SCHED_FIFO priority N and the master's
 thread (the tick loop) at N - 1 from initialize() to terminate(), as a lab PC runs them
-(hw_adapter/realtime_priority.py: what that needs of the machine).
+(hw_adapter/realtime_priority.py: what that needs of the machine). ``tick_clock`` is how the
+tick loop waits for a tick's end: "sleep-spin" (default; sleep, then spin the last 250 us) or
+"spin" (the whole wait, so its core never goes idle; see hw_adapter/clock.py).
 """
 
 from __future__ import annotations
@@ -52,8 +54,8 @@ from wdpr.model import build_model
 from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
-from .clock import wait_until
-from .realtime_priority import RealtimePriorityError, check_priority, restore, set_fifo
+from .clock import TICK_CLOCKS, wait_until
+from .realtime_priority import RealtimePriorityError, check_priority, restore, set_fifo, throttle_problem
 from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
 from .simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
 
@@ -99,6 +101,12 @@ class PmacAdapter:
         self.servo_clock = str(options.get("servo_clock", "auto"))
         if self.servo_clock not in SERVO_CLOCKS:
             raise ScenarioError([f"components.{name}.servo_clock = {self.servo_clock!r} is not one of {SERVO_CLOCKS}"])
+        self.tick_clock = str(options.get("tick_clock", "sleep-spin"))
+        if self.tick_clock not in TICK_CLOCKS:
+            raise ScenarioError([f"components.{name}.tick_clock = {self.tick_clock!r} is not one of {tuple(TICK_CLOCKS)}"])
+        if "tick_clock" in options and self.mode != "realtime":
+            raise ScenarioError([f"components.{name}.tick_clock = {self.tick_clock!r}: only in real-time mode "
+                                 "(lock-step waits for no clock)"])
         self.rt_priority = options.get("rt_priority")
         if self.rt_priority is not None:
             try:
@@ -134,6 +142,11 @@ class PmacAdapter:
     # ---- connection -----------------------------------------------------------------------
     def initialize(self, start_time_s: float) -> None:
         clock = self._servo_clock()
+        if self.rt_priority is not None and self.tick_clock == "spin":
+            problem = throttle_problem("tick loop", "use tick_clock = 'sleep-spin'")
+            if problem:
+                raise CosimError(self.name, "tick loop priority", start_time_s,
+                                 f"rt_priority = {self.rt_priority} with tick_clock = 'spin': {problem}")
         # a spinning servo loop needs a core of its own (see give_it_a_core), until terminate()
         try:
             simulator = start_simulator(self.geometry, self.mode == "lockstep", clock,
@@ -245,7 +258,7 @@ class PmacAdapter:
             self._wall0 = time.perf_counter() - t
         late = time.perf_counter() - (self._wall0 + t + h)
         if late < 0:
-            wait_until(self._wall0 + t + h)
+            wait_until(self._wall0 + t + h, TICK_CLOCKS[self.tick_clock])
         self.worst_late_s = max(self.worst_late_s, late)
         if late <= OVERRUN_FRACTION * h:
             self._late = 0

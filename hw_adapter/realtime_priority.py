@@ -43,9 +43,10 @@ def check_priority(value, what: str) -> int:
     return value
 
 
-def throttle_problem(runtime_path: str | None = None, period_path: str | None = None) -> str | None:
-    """Why a thread that never sleeps would be stopped by RT throttling here, or None (the
-    kernel's settings, or those files)."""
+def throttle_problem(loop: str = "servo loop", instead: str = "use the sleeping servo clock",
+                     runtime_path: str | None = None, period_path: str | None = None) -> str | None:
+    """Why ``loop``, a thread that never sleeps, would be stopped by RT throttling here, or None
+    (the kernel's settings, or those files); ``instead``: the other way out."""
     try:
         with open(runtime_path or RT_RUNTIME_PATH) as f:
             runtime_us = int(f.read())
@@ -57,9 +58,8 @@ def throttle_problem(runtime_path: str | None = None, period_path: str | None = 
         return None
     stopped_ms = (period_us - runtime_us) / 1e3
     return (f"RT throttling is on (kernel.sched_rt_runtime_us = {runtime_us} of kernel.sched_rt_period_us = "
-            f"{period_us}): a spinning servo loop at SCHED_FIFO would be stopped for {stopped_ms:.0f} ms of every "
-            f"{period_us / 1e3:.0f} ms; turn it off (as root: sysctl kernel.sched_rt_runtime_us=-1) or use the "
-            "sleeping servo clock")
+            f"{period_us}): a spinning {loop} at SCHED_FIFO would be stopped for {stopped_ms:.0f} ms of every "
+            f"{period_us / 1e3:.0f} ms; turn it off (as root: sysctl kernel.sched_rt_runtime_us=-1) or {instead}")
 
 
 @dataclass(frozen=True)

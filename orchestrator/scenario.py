@@ -38,7 +38,7 @@ TOP_KEYS = {"name", "description", "stop_time_s", "step_s", "algorithm", "order"
 COMPONENT_KEYS = {"type", "fmu", "parameters", "trajectory", "amplitudes", "coefficients", "include_weight",
                   "mass_kg", "gravity_m_per_s2", "scale", "mode", "geometry", "amp_gain_N_m_per_V",
                   "max_reply_s", "faults", "command_delay_cycles", "servo_clock",
-                  "rt_priority"}
+                  "rt_priority", "tick_clock"}
 
 
 @dataclass(frozen=True)

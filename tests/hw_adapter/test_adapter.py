@@ -90,6 +90,16 @@ def test_an_unknown_servo_clock_is_refused_with_the_choices():
         PmacAdapter("plant", {"mode": "realtime", "servo_clock": "fast"})
 
 
+def test_an_unknown_tick_clock_is_refused_with_the_choices_and_any_tick_clock_in_lock_step():
+    from orchestrator.errors import ScenarioError
+
+    assert PmacAdapter("plant", {"mode": "realtime", "tick_clock": "spin"}).tick_clock == "spin"
+    with pytest.raises(ScenarioError, match=r"components.plant.tick_clock = 'busy' is not one of \('sleep-spin', 'spin'\)"):
+        PmacAdapter("plant", {"mode": "realtime", "tick_clock": "busy"})
+    with pytest.raises(ScenarioError, match=r"components.plant.tick_clock = 'spin': only in real-time mode"):
+        PmacAdapter("plant", {"mode": "lockstep", "tick_clock": "spin"})
+
+
 def test_a_command_delay_is_refused_in_real_time(built_fmus, tmp_path):
     from orchestrator.errors import ScenarioError
 

@@ -40,13 +40,13 @@ def test_rt_throttling_is_named_with_the_settings_and_the_way_out(tmp_path):
     runtime, period = tmp_path / "runtime", tmp_path / "period"
     period.write_text("1000000\n")
     runtime.write_text("950000\n")
-    problem = throttle_problem(str(runtime), str(period))
+    problem = throttle_problem(runtime_path=str(runtime), period_path=str(period))
     assert problem.startswith("RT throttling is on (kernel.sched_rt_runtime_us = 950000 of kernel.sched_rt_period_us = "
                               "1000000): a spinning servo loop at SCHED_FIFO would be stopped for 50 ms of every 1000 ms")
     assert "sysctl kernel.sched_rt_runtime_us=-1" in problem
     runtime.write_text("-1\n")
-    assert throttle_problem(str(runtime), str(period)) is None
-    assert throttle_problem(str(tmp_path / "none"), str(period)) is None  # a kernel without the setting
+    assert throttle_problem(runtime_path=str(runtime), period_path=str(period)) is None
+    assert throttle_problem(runtime_path=str(tmp_path / "none"), period_path=str(period)) is None  # a kernel without the setting
 
 
 @linux_only
@@ -129,3 +129,21 @@ def test_the_adapter_takes_a_priority_only_in_real_time_and_in_range():
         with pytest.raises(ScenarioError, match=r"components\.plant\.rt_priority = 100: a SCHED_FIFO priority is an integer in 1\.\.99"):
             PmacAdapter("plant", {"mode": "realtime", "rt_priority": 100})
     assert PmacAdapter("plant", {"mode": "realtime", "rt_priority": 50}).rt_priority == 50
+
+
+def test_the_adapter_refuses_a_spinning_tick_loop_at_fifo_under_rt_throttling_before_starting_anything(monkeypatch, tmp_path):
+    from hw_adapter.adapter import PmacAdapter
+    from orchestrator.errors import CosimError
+
+    if not hasattr(os, "SCHED_FIFO"):
+        pytest.skip("SCHED_FIFO is Linux's")
+    runtime = tmp_path / "runtime"
+    runtime.write_text("950000\n")
+    monkeypatch.setattr(realtime_priority, "RT_RUNTIME_PATH", str(runtime))
+    adapter = PmacAdapter("plant", {"mode": "realtime", "rt_priority": 60, "tick_clock": "spin"})
+    with pytest.raises(CosimError, match=r"plant: tick loop priority failed at t = 0\.000000 s: rt_priority = 60 with "
+                                         r"tick_clock = 'spin': RT throttling is on .* a spinning tick loop at SCHED_FIFO "
+                                         r"would be stopped for 50 ms of every 1000 ms; .* or use tick_clock = 'sleep-spin'"):
+        adapter.initialize(0.0)
+    assert adapter._simulator is None
+    adapter.terminate()
