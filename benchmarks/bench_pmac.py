@@ -38,7 +38,7 @@ from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from hw_adapter.adapter import QUERY  # the adapter's own per-tick query
 from hw_adapter.clock import TICK_CLOCKS, wait_until
-from hw_adapter.realtime_priority import check_priority, restore, set_fifo
+from hw_adapter.realtime_priority import RT_RUNTIME_PATH, check_priority, restore, set_fifo, tick_loop_priority
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
 from hw_adapter.simulator_process import SimulatorStartError, start_simulator
 
@@ -91,7 +91,7 @@ def machine_tuning() -> str:
                 return f.read().strip()
         except OSError:
             return "n/a"
-    return (f"kernel.sched_rt_runtime_us = {read('/proc/sys/kernel/sched_rt_runtime_us')}, cpuidle governor "
+    return (f"kernel.sched_rt_runtime_us = {read(RT_RUNTIME_PATH)}, cpuidle governor "
             f"{read('/sys/devices/system/cpu/cpuidle/current_governor')} (guest_halt_poll_ns = "
             f"{read('/sys/module/haltpoll/parameters/guest_halt_poll_ns')})")
 
@@ -116,7 +116,7 @@ def real_time_run(seconds: float, tick: float, rt_priority: int | None, tick_clo
         simulator, pmac = _start(lockstep=False, rt_priority=rt_priority)
     except SimulatorStartError as exc:
         raise SystemExit(f"bench_pmac: the simulator did not start: {exc}") from None
-    before = None if rt_priority is None else set_fifo(max(1, rt_priority - 1))
+    before = None if rt_priority is None else set_fifo(tick_loop_priority(rt_priority))
     try:
         stolen_before = steal_s()
         gc.freeze()  # as the simulator does: a full collection of the start-up heap stalls for ms
@@ -174,7 +174,10 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1, help="real-time runs, each with its own simulator (default 1)")
     args = parser.parse_args()
     if args.rt_priority is not None:
-        check_priority(args.rt_priority, "--rt-priority")
+        try:
+            check_priority(args.rt_priority, "--rt-priority")
+        except ValueError as exc:
+            parser.error(str(exc))
     if args.repeats < 1:
         parser.error(f"--repeats {args.repeats}: at least 1")
     tick = args.tick_ms * 1e-3
@@ -184,7 +187,7 @@ def main() -> None:
     print(f"machine baseline, one process reading the clock for {args.seconds:g} s: {100 * share:.3f} % of the time in "
           f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms")
     scheduling = "default scheduling" if args.rt_priority is None else \
-        f"SCHED_FIFO {args.rt_priority} (simulator), {max(1, args.rt_priority - 1)} (client)"
+        f"SCHED_FIFO {args.rt_priority} (simulator), {tick_loop_priority(args.rt_priority)} (client)"
     print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({int(args.seconds / tick)} ticks), {scheduling}, "
           f"the client's tick clock {args.tick_clock}:")
     runs = []

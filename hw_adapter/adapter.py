@@ -55,7 +55,8 @@ from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
 from .clock import TICK_CLOCKS, wait_until
-from .realtime_priority import RealtimePriorityError, check_priority, restore, set_fifo, throttle_problem
+from .realtime_priority import (RealtimePriorityError, check_priority, restore, set_fifo, throttle_problem,
+                                tick_loop_priority)
 from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
 from .simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
 
@@ -156,7 +157,7 @@ class PmacAdapter:
         self._simulator, self.reserved_cpus = simulator, simulator.own_cpus
         if self.rt_priority is not None:  # this thread is the tick loop; the simulator's cycle comes first
             try:
-                self._scheduling_before = set_fifo(max(1, self.rt_priority - 1))
+                self._scheduling_before = set_fifo(tick_loop_priority(self.rt_priority))
             except RealtimePriorityError as exc:
                 raise CosimError(self.name, "tick loop priority", start_time_s, str(exc)) from exc
         port, side = simulator.port, simulator.side_port
@@ -304,7 +305,7 @@ class PmacAdapter:
         if self.mode == "lockstep":
             return {"mode": "lockstep", "motors": motors}
         scheduling = "default" if self.rt_priority is None else \
-            f"SCHED_FIFO {self.rt_priority} (simulator), {max(1, self.rt_priority - 1)} (tick loop)"
+            f"SCHED_FIFO {self.rt_priority} (simulator), {tick_loop_priority(self.rt_priority)} (tick loop)"
         return {"mode": "realtime", "motors": motors, "scheduling": scheduling, "ticks": str(self.ticks), "overruns": str(self.overruns),
                 "overrun_share": f"{self.overruns / max(1, self.ticks):.4%}", "slip_s": f"{self.slip_s:.6f}",
                 "worst_late_s": f"{self.worst_late_s:.6f}"}

@@ -43,6 +43,12 @@ def check_priority(value, what: str) -> int:
     return value
 
 
+def tick_loop_priority(servo_priority: int) -> int:
+    """The tick loop's SCHED_FIFO priority beside a servo loop at ``servo_priority``: one below,
+    so that on a shared core the servo cycle comes first (and never below the lowest, 1)."""
+    return max(1, servo_priority - 1)
+
+
 def throttle_problem(loop: str = "servo loop", instead: str = "use the sleeping servo clock",
                      runtime_path: str | None = None, period_path: str | None = None) -> str | None:
     """Why ``loop``, a thread that never sleeps, would be stopped by RT throttling here, or None
