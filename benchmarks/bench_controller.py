@@ -24,6 +24,7 @@ from wdpr.jit import specialized
 from wdpr.model import build_model
 from wdpr.params import load_physical_params
 from wdpr.trajectories import paper_6dof
+from wdpr.uncertainty import new_memory
 
 REPO = Path(__file__).resolve().parents[1]
 STEP_S = 5e-4
@@ -37,24 +38,26 @@ def main() -> None:
     model = build_model(load_geometry("feasible"), load_physical_params())
     Xd, dXd, ddXd = paper_6dof().evaluate(1.0)
     X, dX = Xd + 1e-3, dXd + 1e-3
-    xi = np.zeros((5, 6))
+    xi, memory, zeta = np.zeros((5, 6)), new_memory(), np.zeros(6)
     tau, T, z, e, dtheta = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6), np.zeros(8)
     print(f"{args.repeats} repeats of {args.steps} steps, medians")
     for handling in ("pseudo_inverse", "bounded"):
         gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
                            handling, 5.0, 500.0)
-        direct = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e)
+        direct = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, STEP_S, tau, T, z, e,
+                             zeta)
         for how, fn in (("", control_step), (" (entry point)", direct)):
             def step():
                 xi[:] = 0.0  # fixed inputs would otherwise make the weights grow without bound
-                fn(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e)
+                fn(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, STEP_S, tau, T, z, e, zeta)
 
             print(summary(f"in-process control step, {handling}{how}", repeat_medians_us(step, args.repeats, args.steps),
                           width=52))
 
     gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
                        "bounded", 200.0, 201.0)
-    m = repeat_medians_us(lambda: control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, STEP_S, tau, T, z, e),
+    m = repeat_medians_us(lambda: control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, STEP_S, tau, T, z,
+                                               e, zeta),
                           args.repeats, args.steps)
     print(summary("in-process, bounded, infeasible", m, width=52))
 

@@ -56,6 +56,7 @@ from wdpr.model import build_model
 from wdpr.params import load_physical_params
 from wdpr.plant import Plant, step_with_outputs
 from wdpr.trajectories import paper_6dof, sine_into
+from wdpr.uncertainty import new_memory
 
 SCENARIOS = {"paper-6dof": dict(geometry="table1", rigid=True, handling="pseudo_inverse", limit=100.0, kv=0.0, sigma=0.0),
              "paper-6dof-honest": dict(geometry="feasible", rigid=False, handling="bounded", limit=0.64, kv=0.1, sigma=10.0)}
@@ -93,7 +94,7 @@ def direct_core(name: str, scenario) -> float:
 
 
 @njit(cache=True)
-def _compiled_loop(steps, h, centre, amplitude, omega, reference, xi, gains, nominal, tau, T_cmd, z_hat, e,
+def _compiled_loop(steps, h, centre, amplitude, omega, reference, xi, memory, zeta, gains, nominal, tau, T_cmd, z_hat, e,
                    y, held_tau, held_w, model, rest0, rigid, max_substep, T, out, coefficients, scale) -> int:
     """The direct loop's physics with no Python at all: trajectory, disturbance, control law and
     plant step, each step; returns the steps done (fewer if the plant diverged)."""
@@ -103,7 +104,7 @@ def _compiled_loop(steps, h, centre, amplitude, omega, reference, xi, gains, nom
         Xd, dXd, ddXd = reference[:6], reference[6:12], reference[12:]
         X, dX, dtheta = out[:6], out[6:12], out[12 + m:12 + 2 * m]
         disturbance_into(Xd, dXd, X, dX, coefficients[0], coefficients[1], coefficients[2], 0.0, scale, held_w)
-        control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, h, tau, T_cmd, z_hat, e)
+        control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, nominal, h, tau, T_cmd, z_hat, e, zeta)
         held_tau[:] = tau
         if step_with_outputs(y, held_tau, held_w, model, rest0, rigid, h, max_substep, T, out) < 0:
             return k
@@ -121,9 +122,9 @@ def compiled_core(name: str, scenario) -> float:
 
     def run(steps: int) -> int:
         return _compiled_loop(steps, scenario.step_s, trajectory.centre, trajectory.amplitude, trajectory.omega_rad_per_s,
-                              np.zeros(18), np.zeros((5, 6)), gains, model, tau, T_cmd, np.zeros(6), np.zeros(6), plant.y,
+                              np.zeros(18), np.zeros((5, 6)), new_memory(), np.zeros(6), gains, model, tau, T_cmd, np.zeros(6), np.zeros(6), plant.y,
                               held_tau, held_w, plant.model, plant.rest0_m, plant.rigid, plant.max_substep_s,
-                              plant.tension_N, out, PAPER_COEFFICIENTS, DISTURBANCE_SCALE)
+                              plant.tension_N, out, PAPER_COEFFICIENTS, np.full(6, DISTURBANCE_SCALE))
 
     run(0)
     steps = int(round(scenario.stop_time_s / scenario.step_s))

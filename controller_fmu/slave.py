@@ -10,9 +10,10 @@ from fmu_runtime.errors import FmiCallError
 from fmu_runtime.native import native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
-from wdpr.controller import MODES, N_NODES, TENSION_HANDLING, control_step, make_gains
+from wdpr.controller import MODES, N_NODES, RBF_INPUTS, TENSION_HANDLING, control_step, make_gains
 from wdpr.jit import specialized
 from wdpr.model import build_model
+from wdpr.uncertainty import MEMORY_SIZE, new_memory
 
 from .variables import VARIABLES
 
@@ -37,6 +38,7 @@ class RBFAdaptivePD(ArraySlave):
     def initialize(self) -> None:
         self.gains, self.model = self._build()
         self.xi = np.zeros((N_NODES, 6))
+        self.memory = new_memory()
         self._counters = np.zeros(2)  # [saturated steps, 1 while the tensions are infeasible]
         self._bind()
 
@@ -44,7 +46,7 @@ class RBFAdaptivePD(ArraySlave):
         """The law's arguments as views into the value table, looked up once; and the compiled
         step's argument table over the same arrays, or else the Python step's entry point."""
         self._inputs = tuple(self.view(n) for n in ("Xd", "dXd", "ddXd", "X", "dX", "dtheta"))
-        self._results = tuple(self.view(n) for n in ("tau", "T_cmd", "z_hat", "e"))
+        self._results = tuple(self.view(n) for n in ("tau", "T_cmd", "z_hat", "e", "zeta"))
         self._tau = self._results[0]
         real, boolean = self.values[VarType.real], self.values[VarType.boolean]
         kinds = [self._dense[self.position[n]] for n in ("weight_norm", "tension_margin_N", "tensions_feasible", "saturated")]
@@ -56,20 +58,23 @@ class RBFAdaptivePD(ArraySlave):
             from .native_step import argument_table, controller_step
 
             at = np.array([i for _, i in kinds], dtype=np.float64)
-            self.native = (controller_step.address, argument_table(self._inputs, self.xi, self._results, real, boolean, at,
+            self.native = (controller_step.address, argument_table(self._inputs, self.xi, self.memory, self._results, real,
+                                                                    boolean, at,
                                                                     self._counters, self._last, self.gains, self.model))
         else:
             self._control = self._python_entry()
 
     def _python_entry(self):
         """The law's compiled entry point for the Python step (20 ms from numba's cache)."""
-        return specialized(control_step, *self._inputs, self.xi, self.gains, self.model, 1e-3, *self._results)
+        return specialized(control_step, *self._inputs, self.xi, self.memory, self.gains, self.model, 1e-3, *self._results)
 
     def _build(self):
         problems = []
         mode, handling = self.value("mode"), self.value("tension_handling")
         if mode not in MODES:
             problems.append(f"mode = {mode!r} is not one of {MODES}")
+        if self.value("rbf_inputs") not in RBF_INPUTS:
+            problems.append(f"rbf_inputs = {self.value('rbf_inputs')!r} is not one of {RBF_INPUTS}")
         if handling not in TENSION_HANDLING:
             problems.append(f"tension_handling = {handling!r} is not one of {TENSION_HANDLING}")
         if self.value("tension_min_N") >= self.value("tension_max_N"):
@@ -78,21 +83,28 @@ class RBFAdaptivePD(ArraySlave):
         geometry, params = self.core_inputs(NOMINAL_PARAMETERS, problems)
         self.refuse(problems)
         gains = make_gains(self.view("Kp"), self.view("Kd"), self.value("q_lyapunov"), self.value("rbf_pose_scale"),
-                           self.value("rbf_rate_scale"), self.view("rbf_width"), self.value("gamma"),
+                           self.value("rbf_rate_scale"), self._widths(), self.value("gamma"),
                            self.value("sigma_emod"), self.value("torque_limit_N_m"), mode, handling,
                            self.value("tension_min_N"), self.value("tension_max_N"),
                            bool(self.value("compensate_gravity")), self.value("q_rate_weight"),
-                           self.value("motor_damping_N_m_s_per_rad"))
+                           self.value("motor_damping_N_m_s_per_rad"), self.value("rbf_inputs"),
+                           self.value("gamma_composite"), self.value("composite_filter_rate_per_s"))
         if not np.all(np.linalg.eigvalsh(gains.P) > 0):
             raise FmiCallError("fmi2ExitInitializationMode: Kp and Kd must make the error dynamics stable "
                                f"(P of the Lyapunov equation is not positive definite for Kp = "
                                f"{self.view('Kp').tolist()}, Kd = {self.view('Kd').tolist()})")
         return gains, build_model(geometry, params)
 
+    def _widths(self) -> np.ndarray:
+        """The Gaussian widths in the units of the RBF inputs (wdpr.controller)."""
+        if self.value("rbf_inputs") == "normalised":
+            return np.full(N_NODES, self.value("rbf_normalised_width"))
+        return np.array(self.view("rbf_width"), dtype=np.float64)
+
     def step(self, t: float, h: float) -> None:
         if self._control is None:  # the compiled step serves doStep; the C layer came here anyway
             self._control = self._python_entry()
-        self._finish(t, *self._control(*self._inputs, self.xi, self.gains, self.model, h, *self._results))
+        self._finish(t, *self._control(*self._inputs, self.xi, self.memory, self.gains, self.model, h, *self._results))
 
     def finish_step(self, t: float, h: float) -> None:
         saturated, feasible, margin, weight_norm, finite = self._last
@@ -121,7 +133,7 @@ class RBFAdaptivePD(ArraySlave):
     def model_state(self) -> dict[str, np.ndarray]:
         if not hasattr(self, "xi"):
             return {}
-        return {"xi": self.xi, "counters": self._counters.copy()}
+        return {"xi": self.xi, "memory": self.memory, "counters": self._counters.copy()}
 
     def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
         if "xi" not in arrays:
@@ -129,6 +141,7 @@ class RBFAdaptivePD(ArraySlave):
             return
         self.gains, self.model = self._build()
         self.xi = arrays["xi"].reshape(N_NODES, 6).copy()
+        self.memory = arrays["memory"].reshape(MEMORY_SIZE).astype(np.float64).copy()
         self._counters = arrays["counters"].astype(np.float64).copy()
         self._bind()
 

@@ -13,7 +13,8 @@ _ee, _drive, _wire = _params.end_effector, _params.drive, _params.wire
 ZETA_UNITS = ["N.m"] * 6  # eq. (4) is written in torque units: J^T tau + D
 
 PARAMETERS = [
-    Var("mode", P, VarType.string, "rbf_pd", description="'rbf_pd' (the paper), 'pd' (z_hat = 0) or 'computed_torque'"),
+    Var("mode", P, VarType.string, "rbf_pd", description="'rbf_pd' (the paper), 'rbf_pd_composite' (plus the prediction "
+        "term of composite adaptation), 'pd' (z_hat = 0) or 'computed_torque'"),
     Var("tension_handling", P, VarType.string, "bounded", description="'pseudo_inverse' (eq. 15 as printed) or 'bounded'"),
     Var("geometry", P, VarType.string, "feasible", description="geometry variant of the controller's model"),
     Var("compensate_gravity", P, VarType.boolean, True, description="subtract the nominal weight (the paper leaves it to the network)"),
@@ -25,7 +26,16 @@ PARAMETERS = [
     Var("sigma_emod", P, start=0.0, unit="1/s", min=0.0, max=1e6, description="e-modification leakage rate per unit normalised error (0: off)"),
     Var("rbf_pose_scale", P, start=2e-3, unit="m", min=1e-9, max=10.0, description="centre spacing on pose errors (m and rad)"),
     Var("rbf_rate_scale", P, start=2e-2, unit="m/s", min=1e-9, max=100.0, description="centre spacing on pose-rate errors"),
-    *[Var(f"rbf_width[{j + 1}]", P, start=0.05, min=1e-9, max=100.0, description="Gaussian width b_j") for j in range(5)],
+    *[Var(f"rbf_width[{j + 1}]", P, start=0.05, min=1e-9, max=100.0, description="Gaussian width b_j (rbf_inputs 'raw')")
+      for j in range(5)],
+    Var("rbf_inputs", P, VarType.string, "raw", description="'raw' (x itself, the paper) or 'normalised' "
+        "(tanh(x / scale): every node answers at any error)"),
+    Var("rbf_normalised_width", P, start=3.0, min=1e-3, max=100.0, description="Gaussian width of every node on "
+        "normalised inputs (the textbook's 3)"),
+    Var("gamma_composite", P, start=1000.0, unit="1/s", min=0.0, max=1e5, description="rate of the prediction term "
+        "(mode 'rbf_pd_composite'; stable below about 2 / step)"),
+    Var("composite_filter_rate_per_s", P, start=2000.0, unit="1/s", min=1e-3, max=1e6, description="lambda of the "
+        "prediction term's filter lambda / (s + lambda)"),
     Var("motor_damping_N_m_s_per_rad", P, start=0.0, unit="N.m.s/rad", min=0.0, max=100.0,
         description="Kv of the collocated motor-speed damping (0: off, the paper); needs dtheta"),
     Var("torque_limit_N_m", P, start=_drive.torque_limit_N_m, unit="N.m", min=1e-6, max=100.0, description="motor torque limit (paper: 640 N.mm)"),
@@ -52,6 +62,7 @@ OUTPUTS = [
     *vector("tau", N_WIRES, O, None, "N.m", "motor torque command (held over the step)"),
     *vector("T_cmd", N_WIRES, O, None, "N", "tensions the torques imply"),
     *axes("z_hat", O, ZETA_UNITS, "RBF compensation"),
+    *axes("zeta", O, ZETA_UNITS, "uncertainty of the step that ended now (eq. 7; zero before the first step)"),
     *axes("e", O, POSE_UNITS, "pose error X - Xd"),
     Var("weight_norm", O, description="Frobenius norm of the RBF weights"),
     Var("tension_margin_N", O, unit="N", description="margin of the commanded tensions to their bounds (negative: infeasible)"),

@@ -20,6 +20,7 @@ from .jit import specialized
 from .model import PlantModel
 from .plant import Plant
 from .trajectories import SineTrajectory
+from .uncertainty import new_memory
 
 
 @dataclass
@@ -29,7 +30,8 @@ class ClosedLoopLog:
     Xd: np.ndarray  # (n, 6)
     tau: np.ndarray  # (n, m)
     T: np.ndarray  # (n, m) plant tensions at the end of each step
-    z_hat: np.ndarray  # (n, 6)
+    z_hat: np.ndarray  # (n, 6) compensation applied over each step
+    zeta: np.ndarray  # (n, 6) uncertainty measured over each step (row k: the step from t_k)
     weight_norm: np.ndarray  # (n,)
     saturated: np.ndarray  # (n,) bool
 
@@ -39,24 +41,28 @@ def run_closed_loop(plant: Plant, gains: ControllerGains, nominal: PlantModel, t
                     disturbance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> ClosedLoopLog:
     n = int(round(duration_s / dt_s))
     m = plant.n_wires
-    xi = np.zeros((5, 6))
-    tau, T_cmd, z_hat, e = np.zeros(m), np.zeros(m), np.zeros(6), np.zeros(6)
+    xi, memory = np.zeros((5, 6)), new_memory()
+    tau, T_cmd, z_hat, e, zeta = np.zeros(m), np.zeros(m), np.zeros(6), np.zeros(6), np.zeros(6)
     log = ClosedLoopLog(np.arange(n) * dt_s, np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, m)),
-                        np.zeros((n, m)), np.zeros((n, 6)), np.zeros(n), np.zeros(n, dtype=bool))
+                        np.zeros((n, m)), np.zeros((n, 6)), np.full((n, 6), np.nan), np.zeros(n), np.zeros(n, dtype=bool))
     w_ext = np.zeros(6)
     reference = np.zeros(18)
     Xd, dXd, ddXd = reference[:6], reference[6:12], reference[12:]
     out = np.zeros(12 + 4 * m)  # the plant's outputs (Plant.write_outputs), updated by every step
     plant.write_outputs(out)
     X, dX, dtheta = out[:6], out[6:12], out[12 + m:12 + 2 * m]
-    control = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, dt_s, tau, T_cmd, z_hat, e)
+    control = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, nominal, dt_s, tau, T_cmd, z_hat,
+                          e, zeta)
     plant.bind_outputs(out)
     sample = trajectory.sampler(reference)
     for k in range(n):
         t = k * dt_s
         sample(t)
         log.X[k] = X
-        saturated, _, _, weight_norm, _ = control(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, nominal, dt_s, tau, T_cmd, z_hat, e)
+        saturated, _, _, weight_norm, _ = control(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, nominal, dt_s, tau, T_cmd,
+                                                  z_hat, e, zeta)
+        if k > 0:
+            log.zeta[k - 1] = zeta
         if disturbance is not None:
             w_ext = disturbance(X - Xd, dX - dXd)
         plant.step_and_write(dt_s, tau, w_ext, out)

@@ -48,8 +48,21 @@ springs while seeing only the light platform: non-collocated, and unstable at an
 theta'_ref = -J X'_d / mu the motor speeds of the desired motion, damps the drives; it needs the
 measured motor speeds and Kv h / M0 < 2 for the sampled loop.
 
-Modes: ``rbf_pd`` (the paper), ``pd`` (z_hat = 0, no learning), ``computed_torque`` (z_hat = 0;
-meant to run with the plant's true parameters as its nominal ones, which the scenario supplies).
+RBF inputs. ``raw`` (the paper's form): Theta of x itself, node j centred at grid_j * (pose
+scale on the errors, rate scale on the rates), widths in the inputs' units. Errors beyond the
+centres' range (a few pose scales) leave every node flat, and z_hat collapses to zero with them.
+``normalised``: Theta of x_n = tanh(x / scale), every input of order 1 and bounded, node j at
+grid_j on every input, widths in those units (the textbook's 3 by default). Every node then
+answers at any error: with width 3 the centre node is at least exp(-12 / 18) = 0.51 for any
+input (|x_n - 0|^2 <= 12), and |Theta(x_n)|^2 stays within [0.26, 1] |Theta(0)|^2 (the low end
+at inputs of mixed signs), so the network's output can follow the uncertainty wherever the
+errors go.
+
+The uncertainty of the step that just ended (zeta, eq. 7) is measured in every mode and is an
+output (wdpr.uncertainty). Modes: ``rbf_pd`` (the paper), ``rbf_pd_composite`` (the paper's law
+plus the prediction term of composite adaptation, wdpr.uncertainty, rate ``gamma_composite``),
+``pd`` (z_hat = 0, no learning), ``computed_torque`` (z_hat = 0; meant to run with the plant's
+true parameters as its nominal ones, which the scenario supplies).
 """
 
 from __future__ import annotations
@@ -65,8 +78,10 @@ from .kinematics import structure_matrix
 from .nominal import nominal_model_and_jacobians
 from .spd_solve import spd_solve_in_place
 from .tension import bounded_tensions
+from .uncertainty import composite_update, measured_uncertainty, nominal_acceleration, remember_step
 
-MODES = ("rbf_pd", "pd", "computed_torque")
+MODES = ("rbf_pd", "rbf_pd_composite", "pd", "computed_torque")
+RBF_INPUTS = ("raw", "normalised")
 TENSION_HANDLING = ("pseudo_inverse", "bounded")
 N_NODES = 5
 N_INPUTS = 12
@@ -91,6 +106,10 @@ class ControllerGains(NamedTuple):
     t_max_N: float
     compensate_gravity: bool
     motor_damping_N_m_s_per_rad: float  # Kv of the collocated damping (0: off, the paper)
+    normalised: bool  # RBF inputs tanh(x / x_scale) (else x itself)
+    composite: bool  # rbf_pd_composite
+    composite_gain: float  # g_c = gamma_c / |Theta(0)|^2 (wdpr.uncertainty)
+    filter_rate_per_s: float  # lambda of the prediction term's filter
 
 
 def lyapunov_weights(kp: np.ndarray, q: float, rate_weight: float) -> np.ndarray:
@@ -117,9 +136,10 @@ def error_dynamics(kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
     return K1
 
 
-def rbf_centres(pose_scale: float, rate_scale: float) -> np.ndarray:
-    """Centres (12, 5): node j sits at grid_j * scale on every input (errors, then rates)."""
-    scale = np.r_[np.full(6, pose_scale), np.full(6, rate_scale)]
+def rbf_centres(pose_scale: float, rate_scale: float, normalised: bool = False) -> np.ndarray:
+    """Centres (12, 5): node j sits at grid_j * scale on every input (errors, then rates); at
+    grid_j for normalised inputs."""
+    scale = np.ones(12) if normalised else np.r_[np.full(6, pose_scale), np.full(6, rate_scale)]
     return np.ascontiguousarray(scale[:, None] * NODE_GRID[None, :])
 
 
@@ -131,16 +151,23 @@ def adaptation_gain(P: np.ndarray, kp: np.ndarray, theta0: np.ndarray, rate_per_
 
 def make_gains(kp, kd, q, pose_scale, rate_scale, widths, gamma, sigma, torque_limit_N_m, mode,
                tension_handling, t_min_N, t_max_N, compensate_gravity=True, q_rate_weight=1.0,
-               motor_damping_N_m_s_per_rad=0.0) -> ControllerGains:
-    """All controller constants; ``gamma`` is the adaptation rate in 1/s."""
+               motor_damping_N_m_s_per_rad=0.0, rbf_inputs="raw", gamma_composite=0.0,
+               filter_rate_per_s=1000.0) -> ControllerGains:
+    """All controller constants; ``gamma`` and ``gamma_composite`` are adaptation rates in 1/s;
+    ``widths`` are in the units of the RBF inputs (raw or normalised, see the module docstring)."""
     kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
     P = lyapunov_matrix(kp, kd, q, q_rate_weight)
-    centres, widths = rbf_centres(pose_scale, rate_scale), np.asarray(widths, dtype=float)
-    G = adaptation_gain(P, kp, rbf_activation(np.zeros(N_INPUTS), centres, widths), gamma)
+    normalised = rbf_inputs == "normalised"
+    centres, widths = rbf_centres(pose_scale, rate_scale, normalised), np.asarray(widths, dtype=float)
+    theta0 = rbf_activation(np.zeros(N_INPUTS), centres, widths)
+    G = adaptation_gain(P, kp, theta0, gamma)
     x_scale = np.r_[np.full(6, pose_scale), np.full(6, rate_scale)].astype(float)
+    composite = mode == "rbf_pd_composite"
     return ControllerGains(kp, kd, P, centres, widths, np.ascontiguousarray(G), float(sigma), x_scale, float(torque_limit_N_m),
-                           mode == "rbf_pd", tension_handling == "bounded", float(t_min_N), float(t_max_N),
-                           bool(compensate_gravity), float(motor_damping_N_m_s_per_rad))
+                           mode in ("rbf_pd", "rbf_pd_composite"), tension_handling == "bounded", float(t_min_N),
+                           float(t_max_N), bool(compensate_gravity), float(motor_damping_N_m_s_per_rad), normalised,
+                           composite, float(gamma_composite) / float(theta0 @ theta0) if composite else 0.0,
+                           float(filter_rate_per_s))
 
 
 @kernel
@@ -152,6 +179,17 @@ def rbf_activation(x: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np
             d += (x[i] - centres[i, j]) ** 2
         theta[j] = math.exp(-d / (2.0 * widths[j] ** 2))
     return theta
+
+
+@kernel
+def network_inputs(x, gains) -> np.ndarray:
+    """What the RBF nodes see: x itself, or tanh(x / scale) (normalised)."""
+    if not gains.normalised:
+        return x
+    xn = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        xn[i] = math.tanh(x[i] / gains.x_scale[i])
+    return xn
 
 
 @kernel
@@ -175,8 +213,10 @@ def adapt_weights(xi, theta, x, P, G, sigma, x_scale, dt) -> None:
 
 
 @kernel
-def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd, z_hat, e):
-    """One control sample. Writes tau (m,), T_cmd (m,), z_hat (6,), e (6,); advances xi.
+def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, dt, tau, T_cmd, z_hat, e, zeta):
+    """One control sample. Writes tau (m,), T_cmd (m,), z_hat (6,), e (6,) and zeta (6,), the
+    uncertainty of the step that ended now (zero at the first); advances xi and ``memory``
+    (wdpr.uncertainty: what the next step needs, and the composite law's filters).
 
     ``dtheta`` (m,): measured motor speeds, used only by the motor-speed damping.
 
@@ -192,9 +232,11 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
         e[i] = X[i] - Xd[i]
         x[i] = e[i]
         x[6 + i] = dX[i] - dXd[i]
-    theta = rbf_activation(x, gains.centres, gains.widths)
+    theta = rbf_activation(network_inputs(x, gains), gains.centres, gains.widths)
     A, B, C, D_g, J, Jd = nominal_model_and_jacobians(X, dX, model)
     n = J.shape[1]
+    eta = np.empty(n)
+    measured = measured_uncertainty(memory, dX, zeta, eta)
     accel = np.empty(n)
     a_hat = np.zeros(n)
     u = np.empty(n)
@@ -253,6 +295,11 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, gains, model, dt, tau, T_cmd,
             saturated = True
     if gains.learn:
         adapt_weights(xi, theta, x, gains.P, gains.G, gains.sigma, gains.x_scale, dt)
+        if gains.composite and measured:
+            composite_update(xi, memory, eta, gains.composite_gain, gains.filter_rate_per_s, dt)
+    a_nom = np.empty(n)
+    nominal_acceleration(A, B, C, D_g, J, dX, tau, gains.compensate_gravity, a_nom)
+    remember_step(memory, A, a_nom, dX, theta, dt)
     norm2 = 0.0
     for j in range(xi.shape[0]):
         for k in range(xi.shape[1]):

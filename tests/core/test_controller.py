@@ -11,6 +11,7 @@ from wdpr.geometry import load_geometry
 from wdpr.model import build_model
 from wdpr.plant import Plant
 from wdpr.trajectories import NOMINAL_POSE, SineTrajectory, paper_6dof, prototype_1dof
+from wdpr.uncertainty import new_memory
 
 HOLD = SineTrajectory("hold", NOMINAL_POSE.copy(), np.zeros(6))
 WRENCH = np.array([0.5, -0.3, 1.0, 0.02, -0.01, 0.01])  # N and N.m, unknown to the controller
@@ -101,26 +102,28 @@ def test_bounded_tensions_respect_their_bounds_and_infeasibility_is_reported(fea
     tau, T, z, e = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6)
     Xd, dXd, ddXd = paper_6dof().evaluate(1.0)
     xi = np.zeros((5, 6))
-    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(handling="bounded"), feasible,
-                                         5e-4, tau, T, z, e)
+    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, new_memory(), gains(handling="bounded"),
+                                         feasible, 5e-4, tau, T, z, e, np.zeros(6))
     assert ok and margin >= 0
     assert np.all(T >= 5.0 - 1e-6) and np.all(T <= 500.0 + 1e-6)
     tau_pinv, T_pinv = np.zeros(8), np.zeros(8)
-    control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, gains(), feasible, 5e-4, tau_pinv, T_pinv, z, e)
+    control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, new_memory(), gains(), feasible, 5e-4, tau_pinv, T_pinv, z, e,
+                 np.zeros(6))
     from wdpr.kinematics import pose_jacobian
 
     JT = pose_jacobian(feasible.frame_points_m, feasible.platform_points_m, Xd).T
     np.testing.assert_allclose(JT @ tau, JT @ tau_pinv, atol=1e-10)  # same wrench, other tensions
-    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi,
-                                         gains(handling="bounded", t_min=200.0, t_max=201.0), feasible, 5e-4, tau, T, z, e)
+    sat, ok, margin, _, _ = control_step(Xd, dXd, ddXd, Xd, dXd, np.zeros(8), xi, new_memory(),
+                                         gains(handling="bounded", t_min=200.0, t_max=201.0), feasible, 5e-4, tau, T, z, e,
+                                         np.zeros(6))
     assert not ok and margin < 0
 
 
 def test_torque_saturation_is_clipped_and_reported(feasible):
     tau, T, z, e = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6)
     Xd, dXd, ddXd = paper_6dof().evaluate(0.0)
-    sat, _, _, _, _ = control_step(Xd, dXd, ddXd, Xd + 0.05, dXd, np.zeros(8), np.zeros((5, 6)), gains(limit=0.02),
-                                   feasible, 5e-4, tau, T, z, e)
+    sat, _, _, _, _ = control_step(Xd, dXd, ddXd, Xd + 0.05, dXd, np.zeros(8), np.zeros((5, 6)), new_memory(),
+                                   gains(limit=0.02), feasible, 5e-4, tau, T, z, e, np.zeros(6))
     assert sat and np.max(np.abs(tau)) == pytest.approx(0.02)
 
 
