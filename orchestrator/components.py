@@ -64,8 +64,27 @@ class TrajectoryBlock(Block):
         self._sample(t)
 
 
+def disturbance_scales(name: str, options: dict[str, Any]) -> np.ndarray:
+    """The per-axis scales of eq. (34): ``scale`` (all axes) times ``force_scale`` (x, y, z) and
+    ``moment_scale`` (roll, pitch, yaw), or ``axis_scales`` (6 numbers) instead of the last two.
+    1 everywhere is eq. (34) literally, in N and N.m."""
+    scale = option_number(name, "scale", options.get("scale", 1.0))
+    if "axis_scales" in options:
+        if "force_scale" in options or "moment_scale" in options:
+            raise ScenarioError([f"components.{name}.axis_scales: give either axis_scales or force_scale / moment_scale"])
+        axis = options["axis_scales"]
+        if not isinstance(axis, (list, tuple)) or len(axis) != AXES:
+            raise ScenarioError([f"components.{name}.axis_scales = {axis!r} must be 6 numbers (x, y, z, roll, pitch, yaw)"])
+        per_axis = [option_number(name, f"axis_scales[{k + 1}]", a) for k, a in enumerate(axis)]
+    else:
+        per_axis = ([option_number(name, "force_scale", options.get("force_scale", 1.0))] * 3
+                    + [option_number(name, "moment_scale", options.get("moment_scale", 1.0))] * 3)
+    return scale * np.array(per_axis, dtype=np.float64)
+
+
 class DisturbanceBlock(Block):
-    """Eq. (34)-(35): w = d1 + d2 |e| + d3 |e'| on every axis (N, N.m), from X - Xd at t."""
+    """Eq. (34)-(35): w = s_k (d1 + d2 |e| + d3 |e'|) on axis k (N, N.m), from X - Xd at t, s_k the
+    per-axis scales (:func:`disturbance_scales`)."""
 
     kind = "disturbance"
 
@@ -79,10 +98,12 @@ class DisturbanceBlock(Block):
         self.include_weight = bool(options.get("include_weight", False))
         self.mass_kg = option_number(name, "mass_kg", options.get("mass_kg", params.end_effector.mass_kg))
         self.gravity = option_number(name, "gravity_m_per_s2", options.get("gravity_m_per_s2", params.environment.gravity_m_per_s2))
-        self.scale = option_number(name, "scale", options.get("scale", 1.0))  # 1: eq. (34) literally, in N and N.m
+        if self.mass_kg < 0:
+            raise ScenarioError([f"components.{name}.mass_kg = {self.mass_kg!r} must be a finite number of kg >= 0"])
+        self.scales = disturbance_scales(name, options)
         v = self.in_values
         weight_N = self.mass_kg * self.gravity if self.include_weight else 0.0
-        self._args = (v[:6], v[6:12], v[12:18], v[18:24], *self.coefficients, weight_N, self.scale, self.out_values)
+        self._args = (v[:6], v[6:12], v[12:18], v[18:24], *self.coefficients, weight_N, self.scales, self.out_values)
         self._evaluate = specialized(disturbance_into, *self._args)
 
     def advance(self, t: float, h: float) -> None:

@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .log_reader import RunData  # noqa: E402
-from .metrics import AXES, aligned, motor_speed_reference, reference_amplitude, zeta_of_run  # noqa: E402
+from .claims import COMPENSATION_BOUND, COMPENSATION_FROM_S  # noqa: E402
+from .metrics import AXES, aligned, compensation_series, motor_speed_reference, reference_amplitude  # noqa: E402
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 
@@ -70,32 +71,32 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
         ax.set_xlabel("t (s)")
         ax.set_title("Motor torques (cf. paper Fig. 9)")
         _save(fig, folder, "fig09_motor_torques.png", written)
-    finite = np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1))))
-    zeta, rbf = (zeta_of_run(run) if finite else None), run.topics.get("/controller/rbf")
-    if zeta is not None and rbf is not None:
-        t_z, z = zeta
+    comp = compensation_series(run)
+    if comp is not None:
+        t_c, z_hat, zeta, amplitude = comp
         fig, ax = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
         for k in range(6):
-            ax[k].plot(t_z, z[:, k], "k--", lw=1, label="zeta (nominal-model residual)")
-            ax[k].plot(rbf["t"], rbf["z_hat"][:, k], lw=1, label="z_hat")
+            ax[k].plot(t_c, zeta[:, k], "k--", lw=1, label="zeta (uncertainty, measured over each step)")
+            ax[k].plot(t_c, z_hat[:, k], lw=1, label="z_hat (compensation)")
             ax[k].set_ylabel(AXES[k])
         ax[0].legend(loc="upper right")
         ax[0].set_title("Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
         ax[-1].set_xlabel("t (s)")
         _save(fig, folder, "fig10_uncertainty_vs_compensation.png", written)
-        tz = np.round(t_z * 1e9).astype(np.int64)
-        _, iz, ir = np.intersect1d(tz, np.round(rbf["t"] * 1e9).astype(np.int64), return_indices=True)
-        rel = (rbf["z_hat"][ir] - z[iz]) / np.maximum(np.max(np.abs(z[iz]), axis=0), 1e-12)
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(t_z[iz], rel, lw=0.8)
+        ax.plot(t_c, (z_hat - zeta) / amplitude, lw=0.8)
+        for bound in (-COMPENSATION_BOUND, COMPENSATION_BOUND):
+            ax.axhline(bound, color="r", ls="--", lw=1)
+        ax.axvline(COMPENSATION_FROM_S, color="0.5", ls=":", lw=1)
+        ax.set_ylim(-0.2, 0.2)
         ax.legend(AXES, ncol=6, fontsize=8)
-        ax.set_ylabel("(z_hat - zeta) / max |zeta|")
+        ax.set_ylabel("(z_hat - zeta) / Z")
         ax.set_xlabel("t (s)")
-        ax.set_title("Relative compensation error (cf. paper Fig. 11)")
+        ax.set_title("Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)")
         _save(fig, folder, "fig11_compensation_relative_error.png", written)
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(t_z, np.linalg.norm(z, axis=1), "k--", label="|zeta|")
-        ax.plot(rbf["t"], np.linalg.norm(rbf["z_hat"], axis=1), label="|z_hat|")
+        ax.plot(t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
+        ax.plot(t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
         ax.set_xlabel("t (s)")
         ax.set_title("RBF approximation of |z| (cf. paper Fig. 13)")
         ax.legend()

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import ctypes
 import difflib
+import functools
+import math
 from pathlib import Path
 from typing import Any, Callable
 
@@ -44,12 +46,44 @@ def _lean(function) -> Callable:
     return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
 
 
+def _file_stamp(path: Path) -> tuple[int, int]:
+    stat = path.stat()
+    return stat.st_mtime_ns, stat.st_size
+
+
+@functools.lru_cache(maxsize=16)
+def _model_description(path: str, mtime_ns: int, size: int):
+    """An FMU's model description, read once per file version (a sweep builds its components for
+    every run; each FmuComponent only reads it)."""
+    return read_model_description(path)
+
+
+def parameter_problem(var, value: Any) -> str:
+    """Why ``value`` cannot be set to the model variable ``var`` (type and declared range), or ''."""
+    kind = var.type
+    if kind == "String":
+        return "" if isinstance(value, str) else "must be a string"
+    if kind == "Boolean":
+        return "" if isinstance(value, bool) else "must be true or false"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f"must be {'an integer' if kind == 'Integer' else 'a number'}"
+    if kind == "Integer" and not float(value).is_integer():
+        return "must be an integer"
+    if not math.isfinite(float(value)):
+        return "must be finite"
+    low = float(var.min) if var.min is not None else -math.inf
+    high = float(var.max) if var.max is not None else math.inf
+    if not low <= float(value) <= high:
+        return f"is outside the allowed range [{var.min}, {var.max}]" + (f" {var.unit}" if getattr(var, "unit", None) else "")
+    return ""
+
+
 class FmuComponent:
     kind = "fmu"
 
     def __init__(self, name: str, path: Path, parameters: dict[str, Any], on_message: Messenger | None = None):
         self.name, self.path = name, Path(path)
-        self.md = read_model_description(str(self.path))
+        self.md = _model_description(str(self.path.resolve()), *_file_stamp(self.path))
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
@@ -83,13 +117,19 @@ class FmuComponent:
         return str(self.parameters.get("geometry", self.variables["geometry"].start))
 
     def _check_parameters(self) -> None:
+        """Every parameter a scenario gives: one the FMU has, of its type, within its declared
+        range (what the model description says; the FMU checks the rest when it initialises)."""
         known = [n for n, v in self.variables.items() if v.causality == "parameter"]
         problems = []
-        for n in self.parameters:
+        for n, value in self.parameters.items():
             if n not in known:
                 close = difflib.get_close_matches(n, known, 1)
                 problems.append(f"components.{self.name}.parameters: {n!r} is not a parameter of {self.md.modelName}"
                                 + (f" (did you mean {close[0]!r}?)" if close else ""))
+                continue
+            problem = parameter_problem(self.variables[n], value)
+            if problem:
+                problems.append(f"components.{self.name}.parameters.{n} = {value!r} {problem}")
         if problems:
             raise ScenarioError(problems)
 

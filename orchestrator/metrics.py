@@ -9,9 +9,15 @@ Definitions (also written into metrics.json):
   within 1 mm / 1 mrad (axes that do not move);
 - zeta (what the network should learn): the residual of the controller's nominal model along the
   motion that happened, zeta = A0 X'' + B0 X' + C0 - D_g0 - J^T tau (eq. 7, units of eq. 4),
-  with X'' the mean acceleration over each step (from the logged rates) and A0.. built from the
-  controller's own parameters; it holds disturbance and model mismatch alike;
-- compensation relative error = (z_hat - zeta) / max |zeta| of that axis over the run.
+  with X'' the mean acceleration over each step and A0.. built from the controller's own
+  parameters; it holds disturbance and model mismatch alike. The controller measures it every
+  step and logs it (/controller/rbf zeta: the step that ended at that message's time); logs
+  without it get the same quantity computed here from the logged rates;
+- compensation relative error = (z_hat - zeta) / Z per axis over each step, z_hat the
+  compensation applied over the step, Z = max |zeta| of that axis from 1 s on (the start
+  transient excluded; from half the run for runs under 2 s);
+- claims: see orchestrator/claims.py (each claim's bound, measured value, verdict, and the time
+  from which it holds).
 """
 
 from __future__ import annotations
@@ -20,11 +26,11 @@ import numpy as np
 
 from wdpr.params import load_physical_params
 
+from . import claims as cl
 from .log_reader import RunData
 
 SETTLE_SHARE = 0.05
 STATIC_TOLERANCE = np.array([1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])  # m and rad
-COMPENSATION_FROM_S = 0.02  # the paper: z and z_hat "tend to be consistent after 0.02 s"
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
@@ -71,6 +77,34 @@ def zeta_of_run(run: RunData) -> tuple[np.ndarray, np.ndarray] | None:
         J = pose_jacobian(model.frame_points_m, model.platform_points_m, X)
         zeta[k] = A @ a + B @ dX + C - (D_g if compensate_gravity else 0.0) - J.T @ tau
     return t, zeta
+
+
+def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """(t, z_hat, zeta, Z): per step from t, the compensation applied and the uncertainty measured
+    over it, and the normaliser Z (6,) of the compensation relative error (see the definitions)."""
+    rbf = run.topics.get("/controller/rbf")
+    if rbf is None or "z_hat" not in rbf:
+        return None
+    if "zeta" in rbf:  # row k + 1's zeta is the step that z_hat of row k was applied over
+        t, z_hat, zeta = rbf["t"][:-1], rbf["z_hat"][:-1], rbf["zeta"][1:]
+    else:
+        if not np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1)))):
+            return None
+        offline = zeta_of_run(run)
+        if offline is None:
+            return None
+        t_z, z = offline
+        _, iz, ir = np.intersect1d(np.round(t_z * 1e9).astype(np.int64), np.round(rbf["t"] * 1e9).astype(np.int64),
+                                   return_indices=True)
+        t, z_hat, zeta = t_z[iz], rbf["z_hat"][ir], z[iz]
+    keep = np.all(np.isfinite(zeta), axis=1) & np.all(np.isfinite(z_hat), axis=1)
+    t, z_hat, zeta = t[keep], z_hat[keep], zeta[keep]
+    if not len(t):
+        return None
+    from_s = cl.ZETA_AMPLITUDE_FROM_S if t[-1] >= 2 * cl.ZETA_AMPLITUDE_FROM_S else 0.5 * t[-1]
+    late = t >= from_s
+    amplitude = np.maximum(np.max(np.abs(zeta[late] if late.any() else zeta), axis=0), 1e-300)
+    return t, z_hat, zeta, amplitude
 
 
 def reference_amplitude(run: RunData) -> np.ndarray:
@@ -159,17 +193,69 @@ def compute_metrics(run: RunData) -> dict:
                                "after_1s_abs_error_range_rad_per_s": _range(err[late]),
                                "after_1s_relative_error_range": _range(err[late] / amp) if amp > 1e-9 else None,
                                "desired_amplitude_rad_per_s": amp}
-    zeta = zeta_of_run(run) if np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1)))) else None
-    rbf = run.topics.get("/controller/rbf")
-    if zeta is not None and rbf is not None:
-        t_z, z = zeta
-        tz_ns = np.round(t_z * 1e9).astype(np.int64)
-        tr_ns = np.round(rbf["t"] * 1e9).astype(np.int64)
-        _, iz, ir = np.intersect1d(tz_ns, tr_ns, return_indices=True)
-        late = t_z[iz] > COMPENSATION_FROM_S
-        scale = np.maximum(np.max(np.abs(z[iz]), axis=0), 1e-12)
-        rel = (rbf["z_hat"][ir] - z[iz]) / scale
-        out["compensation"] = {"after_s": COMPENSATION_FROM_S,
+    comp = compensation_series(run)
+    if comp is not None:
+        t_c, z_hat, zeta, amplitude = comp
+        rel = (z_hat - zeta) / amplitude
+        late = t_c >= cl.COMPENSATION_FROM_S
+        out["compensation"] = {"after_s": cl.COMPENSATION_FROM_S,
                                "relative_error_range_per_axis": {a: _range(rel[late, k]) for k, a in enumerate(AXES)},
-                               "normalised_by": "max |zeta| of that axis over the run"}
+                               "zeta_amplitude_per_axis": dict(zip(AXES, amplitude.tolist())),
+                               "normalised_by": "max |zeta| of that axis from 1 s on (half the run if under 2 s)",
+                               "zeta_source": "logged by the controller" if "zeta" in run.topics["/controller/rbf"]
+                               else "computed from the logged rates"}
+    out["claims"] = judge_claims(run, out, comp)
     return out
+
+
+def _trajectory_name(run: RunData) -> str | None:
+    import tomllib
+
+    for text in run.attachments.values():
+        try:
+            scenario = tomllib.loads(text.decode())
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError):
+            continue
+        for spec in scenario.get("components", {}).values():
+            if spec.get("type") == "trajectory":
+                return str(spec.get("trajectory", "paper-6dof"))
+    return None
+
+
+def judge_claims(run: RunData, metrics: dict, comp) -> dict:
+    """The verdicts of the claims that apply to this run (orchestrator.claims)."""
+    completed = metrics.get("outcome", {}).get("status") == "completed"
+    trajectory = _trajectory_name(run)
+    section = {"paper-6dof": "simulation", "prototype-1dof": "prototype"}.get(trajectory or "")
+    verdicts: list[cl.Verdict] = []
+    ref, state, ctrl = run.topics.get("/reference"), run.topics.get("/plant/state"), run.topics.get("/controller/output")
+    if section is None or ref is None or state is None:
+        return {"section": section, "trajectory": trajectory, "verdicts": [], "definitions": cl.__doc__.split("Definitions (also in metrics.json):")[1].strip()}
+    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    e, de = state["X"][i_s] - ref["Xd"][i_r], state["dX"][i_s] - ref["dXd"][i_r]
+    amplitude, rate_amplitude = reference_amplitude(run)
+    if section == "simulation":
+        verdicts += cl.pose_verdicts(t, e, de, amplitude, rate_amplitude, completed)
+        mode = run.parameters("controller").get("mode", "rbf_pd")
+        if comp is not None and mode in cl.LEARNING_MODES:
+            t_c, z_hat, zeta, Z = comp
+            verdicts.append(cl.compensation_verdict(t_c, (z_hat - zeta) / Z, completed))
+        if ctrl is not None and len(ctrl["t"]):
+            verdicts += cl.torque_verdicts(ctrl["t"], ctrl["tau"], completed)
+        tens = run.topics.get("/plant/tensions")
+        if tens is not None:
+            verdicts.append(cl.tension_verdict(tens["t"], tens["T"], tens["n_slack"],
+                                               metrics.get("tension", {}).get("meaning", ""), completed))
+    else:
+        verdicts += cl.prototype_verdicts(t, e, amplitude, completed)
+        speeds = motor_speed_reference(run)
+        if speeds is not None and len(speeds[0]):
+            ts, desired, measured = speeds
+            verdicts += cl.motor_speed_verdicts(ts, measured[:, 0] - desired[:, 0], float(np.max(np.abs(desired[:, 0]))),
+                                                completed)
+        if ctrl is not None and len(ctrl["t"]):
+            verdicts.append(cl.prototype_torque_verdict(ctrl["t"], ctrl["tau"], completed))
+    return {"section": section, "trajectory": trajectory, "completed": completed,
+            "met": sum(v.met for v in verdicts), "of": len(verdicts),
+            "verdicts": [v.as_dict() for v in verdicts],
+            "definitions": cl.__doc__.split("Definitions (also in metrics.json):")[1].strip()}

@@ -36,7 +36,7 @@ GROUPS = (
     Group("/reference", "trajectory", ("Xd", "dXd", "ddXd"), False),
     Group("/disturbance", "disturbance", ("w",), False),
     Group("/controller/output", "controller", ("tau", "T_cmd", "e", "tension_margin_N", "saturated", "tensions_feasible"), False),
-    Group("/controller/rbf", "controller", ("z_hat", "weight_norm"), False),
+    Group("/controller/rbf", "controller", ("z_hat", "zeta", "weight_norm"), False),
     Group("/plant/state", "plant", ("X", "dX"), True),
     Group("/plant/tensions", "plant", ("T", "n_slack"), True),
     Group("/plant/motors", "plant", ("theta", "dtheta", "L"), True),

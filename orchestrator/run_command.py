@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import sys
 import time
@@ -10,6 +11,8 @@ from pathlib import Path
 
 from wdpr.errors import WdprError
 
+from .ablation import ablation_lines, gap_shares
+from .claims import format_table
 from .errors import CosimError
 from .report import export_csv, write_report
 from .run import run_scenario
@@ -98,6 +101,11 @@ def _summary(name: str, metrics: dict) -> list[str]:
         tn = metrics["tension"]
         lines.append(f"  tensions {_newtons(tn['min_N'])} .. {_newtons(tn['max_N'])} N, "
                      f"{tn['meaning']} {100 * tn['share_of_time_slack_or_negative']:.1f} % of the time")
+    claims = metrics.get("claims", {})
+    if claims.get("verdicts"):
+        title = (f"  the paper's {claims['section']} claims: {claims['met']} of {claims['of']} met"
+                 + ("" if claims.get("completed") else " (the run did not complete: none can be met)"))
+        lines += format_table(claims["verdicts"], title)
     return lines
 
 
@@ -154,11 +162,11 @@ def run(args: argparse.Namespace) -> int:
         results[variant] = metrics
         worst = max(worst, code)
     if len(variants) > 1:
-        print(f"\n{'variant':<16}" + "".join(f"{'RMS ' + a:>12}" for a in ("x", "z", "roll", "yaw")) + f"{'torque peak':>14}")
-        for variant, m in results.items():
-            axes = m.get("axes", {})
-            print(f"{variant:<16}" + "".join(f"{axes.get(a, {}).get('rms_error', float('nan')):12.3e}" for a in ("x", "z", "roll", "yaw"))
-                  + f"{1e3 * m.get('torque', {}).get('peak_N_m', float('nan')):11.1f} N.mm")
+        for line in ablation_lines(results):
+            print(line)
+        (out / "ablation.json").write_text(json.dumps({"variants": {v: {"outcome": m.get("outcome"), "axes": m.get("axes"),
+                                                                      "torque": m.get("torque")} for v, m in results.items()},
+                                                       "gap_shares": gap_shares(results)}, indent=2) + "\n")
     return worst
 
 

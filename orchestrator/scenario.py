@@ -36,7 +36,8 @@ COMPONENT_TYPES = ("fmu", "trajectory", "disturbance", "pmac")
 TOP_KEYS = {"name", "description", "stop_time_s", "step_s", "algorithm", "order", "connections", "unconnected",
             "components", "variants", "log_every", "log_compression"}
 COMPONENT_KEYS = {"type", "fmu", "parameters", "trajectory", "amplitudes", "coefficients", "include_weight",
-                  "mass_kg", "gravity_m_per_s2", "scale", "mode", "geometry", "amp_gain_N_m_per_V",
+                  "mass_kg", "gravity_m_per_s2", "scale", "force_scale", "moment_scale",
+                  "axis_scales", "mode", "geometry", "amp_gain_N_m_per_V",
                   "max_reply_s", "faults", "command_delay_cycles", "servo_clock",
                   "rt_priority", "tick_clock"}
 
@@ -89,13 +90,30 @@ def find_scenario(name_or_path: str | Path) -> Path:
     raise ScenarioError([f"scenario {str(name_or_path)!r} is neither a file nor a packaged scenario{_suggest(str(name_or_path), known)}"])
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def read_scenario_table(name_or_path: str | Path) -> tuple[Path, str, dict]:
+    """(path, text, parsed table) of a scenario file, before any check of its contents."""
     path = find_scenario(name_or_path)
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})"]) from exc
+    except OSError as exc:
+        raise ScenarioError([f"{path}: cannot be read ({exc.strerror})"]) from exc
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"{path}: not valid TOML: {exc}"]) from exc
+    return path, text, raw
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    path, text, raw = read_scenario_table(name_or_path)
+    return scenario_from_table(raw, path, text)
+
+
+def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
+    """A Scenario from a parsed scenario table (``text``: what the log attaches as the scenario),
+    with every check of :func:`load_scenario`."""
     where = str(path)
     problems: list[str] = []
     for key in sorted(set(raw) - TOP_KEYS):

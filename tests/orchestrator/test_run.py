@@ -211,7 +211,7 @@ def test_killing_every_process_of_a_run_leaves_a_log_whose_completed_chunks_are_
 
 
 def test_a_diverging_run_exits_3_and_still_writes_its_log_and_report(built_fmus, tmp_path):
-    scenario = short_scenario(tmp_path, "paper-6dof", built_fmus, stop_time_s=0.2)
+    scenario = short_scenario(tmp_path, "paper-6dof-literal", built_fmus, stop_time_s=0.2)
     result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
                              "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert result.returncode == 3, result.stdout + result.stderr

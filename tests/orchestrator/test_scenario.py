@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 
 from orchestrator.errors import ScenarioError
@@ -17,7 +18,7 @@ def _wire(scenario):
 
 
 def test_packaged_scenarios_load_and_wire(built_fmus, tmp_path):
-    for name in ("paper-6dof", "paper-6dof-honest", "prototype-1dof", "ablation"):
+    for name in ("paper-6dof", "paper-6dof-literal", "paper-6dof-honest", "prototype-1dof", "ablation"):
         links = _wire(load_scenario(short_scenario(tmp_path, name, built_fmus)))
         assert len(links) >= 19  # 3 x 6 reference + pose + torques ...
 
@@ -76,7 +77,23 @@ def test_disturbance_options_that_are_not_finite_numbers_are_named():
     for options, named in (({"scale": "big"}, r"components\.disturbance\.scale = 'big' must be a finite number"),
                            ({"coefficients": [1.0, "x", 3.0]}, r"components\.disturbance\.coefficients = 'x' must be a finite"),
                            ({"coefficients": [1.0, 2.0]}, r"components\.disturbance\.coefficients = \[1\.0, 2\.0\] must be 3"),
-                           ({"mass_kg": float("nan")}, r"components\.disturbance\.mass_kg = nan must be a finite number")):
+                           ({"mass_kg": float("nan")}, r"components\.disturbance\.mass_kg = nan must be a finite number"),
+                           ({"mass_kg": -1.0}, r"components\.disturbance\.mass_kg = -1\.0 must be a finite number of kg >= 0"),
+                           ({"moment_scale": None}, r"components\.disturbance\.moment_scale = None must be a finite"),
+                           ({"axis_scales": [1.0] * 5}, r"components\.disturbance\.axis_scales = .* must be 6 numbers"),
+                           ({"axis_scales": [1.0] * 6, "force_scale": 0.1}, r"either axis_scales or force_scale")):
         with pytest.raises(ScenarioError, match=named):
             DisturbanceBlock("disturbance", options)
-    assert DisturbanceBlock("disturbance", {"scale": 0.1}).scale == 0.1
+    assert DisturbanceBlock("disturbance", {"scale": 0.1}).scales.tolist() == [0.1] * 6
+
+
+def test_disturbance_scales_act_axis_by_axis():
+    from orchestrator.components import DisturbanceBlock
+
+    block = DisturbanceBlock("disturbance", {"scale": 2.0, "force_scale": 0.1, "moment_scale": 0.01})
+    block.in_values[12:18] = [1e-3, 0, 0, 0, 0, 0]  # X - Xd = 1 mm on x: delta = 1 + 2e-3 on every axis
+    block.advance(0.0, 5e-4)
+    np.testing.assert_allclose(block.out_values, 2.0 * 1.002 * np.array([0.1, 0.1, 0.1, 0.01, 0.01, 0.01]))
+    axis = DisturbanceBlock("disturbance", {"axis_scales": [1, 2, 3, 4, 5, 6]})
+    axis.advance(0.0, 5e-4)
+    np.testing.assert_allclose(axis.out_values, [1, 2, 3, 4, 5, 6])
