@@ -20,9 +20,9 @@ For each scenario:
   the master the slower side?).
 Start-up = instantiating and initialising the FMUs with their compiled kernels cached (warm),
 and with the log also the writer's start, which overlaps it. The first run in a process (as a
-`wdpr-cosim run` is) also loads the FMUs' code and kernels into it: its line is printed apart. paper-6dof diverges after 73 ms
-with the disturbance of eq. (34) read literally, so it is timed here with the disturbance at 0.1
-(the cost of a step does not depend on it). The runs take turns within each repeat, and a ratio
+`wdpr-cosim run` is) also loads the FMUs' code and kernels into it: its line is printed apart. Both scenarios run
+as shipped (paper-6dof with eq. 34 literally, paper-6dof-honest with the moments at 0.1); the direct loops copy
+their controllers (ADAPTATION, NOMINAL, SCENARIOS below). The runs take turns within each repeat, and a ratio
 is the median of the repeats' ratios: the machine's noise changes over minutes, and a ratio of
 runs minutes apart measures that too.
 Targets (issue 5): >= 30x real time, ratio <= 2, warm start-up <= 3 s.
@@ -53,21 +53,25 @@ from wdpr.disturbance import PAPER_COEFFICIENTS, disturbance_into, paper_disturb
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
-from wdpr.params import load_physical_params
+from wdpr.params import load_physical_params, with_overrides
 from wdpr.plant import Plant, step_with_outputs
 from wdpr.trajectories import paper_6dof, sine_into
 from wdpr.uncertainty import new_memory
 
-SCENARIOS = {"paper-6dof": dict(geometry="table1", rigid=True, handling="pseudo_inverse", limit=100.0, kv=0.0, sigma=0.0),
-             "paper-6dof-honest": dict(geometry="feasible", rigid=False, handling="bounded", limit=0.64, kv=0.1, sigma=10.0)}
-DISTURBANCE_SCALE = 0.1
+# The direct loops' copies of the shipped scenarios' controllers (their parameters, by hand: the
+# direct loops have no scenario reader), and each scenario's disturbance scales per axis.
+ADAPTATION = dict(gamma=300.0, q_rate_weight=10.0, rbf_inputs="normalised", compensate_gravity=False)
+NOMINAL = {"end_effector.mass_kg": 1.2, "end_effector.inertia_xx_kg_m2": 0.008, "end_effector.inertia_yy_kg_m2": 0.04,
+           "end_effector.inertia_zz_kg_m2": 0.048, "drive.motor_inertia_kg_m2": 3.9e-5}
+SCENARIOS = {"paper-6dof": dict(geometry="feasible", rigid=True, handling="bounded", limit=0.64, kv=0.0, sigma=0.0,
+                                mode="rbf_pd", scales=np.ones(6)),
+             "paper-6dof-honest": dict(geometry="feasible", rigid=False, handling="bounded", limit=0.64, kv=0.1, sigma=10.0,
+                                       mode="rbf_pd_composite", scales=np.r_[np.ones(3), np.full(3, 0.1)])}
 
 
 def scenario_for(name: str, seconds: float, log_every: int = 1):
     s = load_scenario(name)
-    spec = s.components["disturbance"]
-    spec = dataclasses.replace(spec, options={**spec.options, "scale": DISTURBANCE_SCALE})
-    return dataclasses.replace(s, stop_time_s=seconds, components={**s.components, "disturbance": spec}, log_every=log_every)
+    return dataclasses.replace(s, stop_time_s=seconds, log_every=log_every)
 
 
 def _core(name: str):
@@ -80,16 +84,19 @@ def _core(name: str):
     set_initial_rate(y0, model, cfg["rigid"], paper_6dof().evaluate(0.0)[1])
     substep = params.integration.rigid_substep_s if cfg["rigid"] else params.integration.elastic_substep_s
     plant = Plant(model, y0, eq.rest0_m, cfg["rigid"], substep)
-    gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, cfg["sigma"], cfg["limit"], "rbf_pd",
-                       cfg["handling"], 5.0, 500.0, motor_damping_N_m_s_per_rad=cfg["kv"])
-    return plant, gains, model
+    adaptation = dict(ADAPTATION)
+    gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 3.0), adaptation.pop("gamma"), cfg["sigma"],
+                       cfg["limit"], cfg["mode"], cfg["handling"], 5.0, 500.0, motor_damping_N_m_s_per_rad=cfg["kv"],
+                       **adaptation)
+    nominal = build_model(load_geometry(cfg["geometry"]), with_overrides(params, NOMINAL))
+    return plant, gains, nominal
 
 
 def direct_core(name: str, scenario) -> float:
     plant, gains, model = _core(name)
     start = time.perf_counter()
     run_closed_loop(plant, gains, model, paper_6dof(), scenario.step_s, scenario.stop_time_s,
-                    disturbance=lambda e, de: DISTURBANCE_SCALE * paper_disturbance(e, de, 1.5, 9.81))
+                    disturbance=lambda e, de: SCENARIOS[name]["scales"] * paper_disturbance(e, de, 1.5, 9.81))
     return time.perf_counter() - start
 
 
@@ -124,7 +131,7 @@ def compiled_core(name: str, scenario) -> float:
         return _compiled_loop(steps, scenario.step_s, trajectory.centre, trajectory.amplitude, trajectory.omega_rad_per_s,
                               np.zeros(18), np.zeros((5, 6)), new_memory(), np.zeros(6), gains, model, tau, T_cmd, np.zeros(6), np.zeros(6), plant.y,
                               held_tau, held_w, plant.model, plant.rest0_m, plant.rigid, plant.max_substep_s,
-                              plant.tension_N, out, PAPER_COEFFICIENTS, np.full(6, DISTURBANCE_SCALE))
+                              plant.tension_N, out, PAPER_COEFFICIENTS, SCENARIOS[name]["scales"])
 
     run(0)
     steps = int(round(scenario.stop_time_s / scenario.step_s))
