@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import build_command, feasibility_command, pmac_command, run_command
+from . import build_command, feasibility_command, pmac_command, run_command, sweep_command
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -15,6 +15,7 @@ def build_parser() -> argparse.ArgumentParser:
     build_command.add_parser(sub)
     run_command.add_parsers(sub)
     pmac_command.add_parser(sub)
+    sweep_command.add_parsers(sub)
     return parser
 
 

@@ -14,12 +14,15 @@ from pathlib import Path
 from typing import Callable
 
 from fmu_runtime.build import REPO
+from wdpr.errors import WdprError
 
 from .components import DisturbanceBlock, TrajectoryBlock
 from .errors import ScenarioError
 from .fmu_component import FmuComponent
 from .master import Master
 from .log_process import LogProcess
+from .log_reader import RunData
+from .memory_log import MemoryLog
 from .scenario import Scenario, check_wiring
 
 DIST = REPO / "dist"
@@ -29,10 +32,12 @@ PACKAGES = ("wdpr-cosim", "numpy", "scipy", "numba", "fmpy", "pythonfmu", "mcap"
 
 @dataclass
 class RunResult:
-    mcap_path: Path
+    mcap_path: Path | None  # None: the run was kept in memory (run_data)
     steps: int
     wall_s: float
     startup_s: float
+    run_data: RunData | None = None  # what the log reader would give back, for a run kept in memory
+    error: Exception | None = None  # kept in memory: why the run stopped (raised otherwise)
 
 
 def fmu_path(name_or_path: str) -> Path:
@@ -124,10 +129,32 @@ class _StopRequest:
             signal.signal(signal.SIGINT, self._previous)
 
 
-def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
+def run_scenario(scenario: Scenario, out_mcap: Path | None, variant: str | None = None,
                  on_message: Callable[[str, int, str], None] | None = None,
                  on_progress: Callable[[float], None] | None = None) -> RunResult:
+    """Run ``scenario`` (its ``variant``) and log it to ``out_mcap``, or, when that is None, keep
+    the log in memory (orchestrator.memory_log): RunResult.run_data is then what the log reader
+    would have read back. A failing component raises (CosimError) after the log is closed; kept
+    in memory, the run returns instead, its error in RunResult.error (Ctrl-C still raises)."""
     start = time.perf_counter()
+    if out_mcap is None:
+        return _run_in_memory(scenario, variant, on_message, on_progress, start)
+    return _run(scenario, out_mcap, variant, on_message, on_progress, start)
+
+
+def _run_in_memory(scenario, variant, on_message, on_progress, start) -> RunResult:
+    holder: dict = {}
+    try:
+        return _run(scenario, None, variant, on_message, on_progress, start, holder)
+    except WdprError as exc:
+        log = holder.get("log")
+        data = log.run_data() if log is not None else None
+        steps = max(0, len(data.topics.get("/plant/state", {}).get("t", [])) - 1) if data is not None else 0
+        return RunResult(None, steps, time.perf_counter() - start, holder.get("startup", time.perf_counter() - start),
+                         data, exc)
+
+
+def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: dict | None = None) -> RunResult:
     components = make_components(scenario, variant, on_message)
     links = check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
     master = Master(scenario, components, links)
@@ -139,14 +166,21 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
             "parameters": {n: json.dumps(p) for n, p in params.items()},
             "versions": _versions()}
     attachments = {scenario.path.name: ("application/toml", scenario.text.encode())}
-    with LogProcess(out_mcap, meta, attachments, components, scenario.step_s, scenario.log_every,
-                    scenario.log_compression) as log:
+    log_cm = (MemoryLog(meta, attachments, components, scenario.step_s, scenario.log_every, master.steps)
+              if out_mcap is None else
+              LogProcess(out_mcap, meta, attachments, components, scenario.step_s, scenario.log_every,
+                         scenario.log_compression))
+    if holder is not None:
+        holder["log"] = log_cm
+    with log_cm as log:
         try:
             master.initialize(0.0)
             log.keep_off(set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values())))
             log.wait_ready()
             log.record(0, 0.0, initial=True)
             startup = time.perf_counter() - start
+            if holder is not None:
+                holder["startup"] = startup
             check_every = max(1, min(STOP_CHECK_STEPS, master.steps // 100))
             next_progress = 0.01  # the progress bar moves in steps of 1 %
 
@@ -176,4 +210,6 @@ def run_scenario(scenario: Scenario, out_mcap: Path, variant: str | None = None,
                     if hasattr(comp, "run_report"):
                         log.metadata(f"component.{name}", comp.run_report())
                 log.metadata("outcome", locals().get("outcome", {"status": "failed", "detail": "before the first step"}))
+    if out_mcap is None:
+        return RunResult(None, steps, time.perf_counter() - start, startup, log_cm.run_data())
     return RunResult(Path(out_mcap), steps, time.perf_counter() - start, startup)

@@ -1,0 +1,113 @@
+"""A sweep's figures from its folder alone (results.parquet and sweep.toml): for a 1-D grid the
+metric over the swept value, for a 2-D grid a heatmap, for samples a histogram of the metric and
+its scatter against each sampled parameter. The claim's bound is drawn where the metric is a
+claim's measured value; runs that did not complete are marked (red x)."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pyarrow.parquet as pq  # noqa: E402
+
+from .spec import DEFAULT_METRIC  # noqa: E402
+
+
+def _column(rows: list[dict], key: str) -> np.ndarray:
+    return np.array([r.get(key) if isinstance(r.get(key), (int, float)) and not isinstance(r.get(key), bool) else math.nan
+                     for r in rows], dtype=float)
+
+
+def _bound(rows: list[dict], metric: str) -> float | None:
+    if not metric.endswith(".measured"):
+        return None
+    values = [r.get(metric[: -len("measured")] + "bound") for r in rows]
+    values = [v for v in values if isinstance(v, float) and math.isfinite(v)]
+    return values[0] if values else None
+
+
+def _save(fig, path: Path, written: list[Path]) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+
+
+def write_sweep_figures(folder: Path) -> list[Path]:
+    rows = pq.read_table(folder / "results.parquet").to_pylist()
+    spec = tomllib.loads((folder / "sweep.toml").read_text())
+    metric = spec.get("metric", DEFAULT_METRIC)
+    grid = list(spec.get("grid", {})) + (["case"] if spec.get("cases") else [])
+    sampled = sorted(spec.get("samples", {}).get("parameters", {}))
+    y = _column(rows, metric)
+    stopped = np.array([r.get("outcome") != "completed" for r in rows])
+    bound = _bound(rows, metric)
+    written: list[Path] = []
+    numeric_grid = [k for k in grid if np.isfinite(_column(rows, k)).any()]
+    if len(grid) == 1 and not sampled:
+        key = grid[0]
+        x = _column(rows, key) if key in numeric_grid else None
+        labels = [str(r.get(key)) for r in rows]
+        fig, ax = plt.subplots(figsize=(7, 4))
+        pos = x if x is not None else np.arange(len(rows))
+        order = np.argsort(pos)
+        ax.plot(pos[order], y[order], "o-")
+        ax.plot(pos[stopped], np.where(np.isfinite(y[stopped]), y[stopped], np.nanmax(y) if np.isfinite(y).any() else 0),
+                "rx", ms=10, label="did not complete")
+        if x is None:
+            ax.set_xticks(pos, labels, rotation=30)
+        if bound is not None:
+            ax.axhline(bound, color="r", ls="--", lw=1, label="the paper's bound")
+        ax.set_xlabel(key)
+        ax.set_ylabel(metric)
+        ax.set_yscale("log" if np.nanmin(y) > 0 and np.nanmax(y) / max(np.nanmin(y), 1e-300) > 100 else "linear")
+        ax.legend()
+        _save(fig, folder / "sweep_metric.png", written)
+    elif len(grid) == 2 and not sampled:
+        a, b = grid
+        xs = sorted({r.get(a) for r in rows}, key=str)
+        ys = sorted({r.get(b) for r in rows}, key=str)
+        image = np.full((len(ys), len(xs)), np.nan)
+        for r, v, s in zip(rows, y, stopped):
+            image[ys.index(r.get(b)), xs.index(r.get(a))] = np.nan if s else v
+        fig, ax = plt.subplots(figsize=(7, 5))
+        shown = ax.imshow(image, origin="lower", aspect="auto", cmap="viridis")
+        fig.colorbar(shown, ax=ax, label=metric + (f" (bound {bound:g})" if bound is not None else ""))
+        for r, s in zip(rows, stopped):
+            if s:
+                ax.plot(xs.index(r.get(a)), ys.index(r.get(b)), "rx", ms=12)
+        ax.set_xticks(range(len(xs)), [f"{v:g}" if isinstance(v, float) else str(v) for v in xs])
+        ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v) for v in ys])
+        ax.set_xlabel(a)
+        ax.set_ylabel(b)
+        ax.set_title("red x: did not complete")
+        _save(fig, folder / "sweep_heatmap.png", written)
+    if sampled:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        finite = np.isfinite(y) & ~stopped
+        ax.hist(y[finite], bins=30)
+        if bound is not None:
+            ax.axvline(bound, color="r", ls="--", lw=1, label="the paper's bound")
+            ax.legend()
+        ax.set_xlabel(metric)
+        ax.set_ylabel("runs")
+        ax.set_title(f"{finite.sum()} completed runs ({stopped.sum()} did not complete)")
+        _save(fig, folder / "sweep_histogram.png", written)
+        fig, axes = plt.subplots(len(sampled), 1, figsize=(7, 2.6 * len(sampled)), squeeze=False)
+        for ax, key in zip(axes[:, 0], sampled):
+            x = _column(rows, key)
+            ax.plot(x[~stopped], y[~stopped], ".", ms=4)
+            ax.plot(x[stopped], np.where(np.isfinite(y[stopped]), y[stopped], np.nanmax(y) if np.isfinite(y).any() else 0),
+                    "rx", label="did not complete")
+            if bound is not None:
+                ax.axhline(bound, color="r", ls="--", lw=1)
+            ax.set_xlabel(key)
+            ax.set_ylabel(metric.split(".")[-2] if "." in metric else metric)
+        _save(fig, folder / "sweep_scatter.png", written)
+    return written
