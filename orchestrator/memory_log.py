@@ -71,6 +71,8 @@ class MemoryLog:
             if comp is None or group.component not in columns:
                 continue
             take = np.ones(len(rows), dtype=bool) if group.at_end else ~initial
+            if not take.any():  # no message of this topic: the reader would not know the topic
+                continue
             fields: dict[str, np.ndarray] = {"t": (end if group.at_end else t)[take]}
             for name in group.fields:
                 idx, scalar = _indices(comp.outputs, name)

@@ -150,8 +150,8 @@ def compute_metrics(run: RunData) -> dict:
                  "log_complete": run.complete, "outcome": outcome,
                  "components": {k.removeprefix("component."): v for k, v in run.metadata.items() if k.startswith("component.")}}
     ref, state = run.topics.get("/reference"), run.topics.get("/plant/state")
-    if ref is not None and state is not None:
-        i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    i_r, i_s, t = aligned(run, "/reference", "/plant/state") if ref is not None and state is not None else ((), (), ())
+    if len(t):
         e = state["X"][i_s] - ref["Xd"][i_r]
         de = state["dX"][i_s] - ref["dXd"][i_r]
         amplitude, rate_amplitude = reference_amplitude(run)
@@ -170,14 +170,14 @@ def compute_metrics(run: RunData) -> dict:
                                float(t[np.flatnonzero(outside)[-1] + 1]) if np.flatnonzero(outside)[-1] + 1 < len(t) else None)
         out["stopped_early"] = outcome.get("status") != "completed"
     ctrl = run.topics.get("/controller/output")
-    if ctrl is not None:
+    if ctrl is not None and len(ctrl["t"]):
         limit = float(run.parameters("controller").get("torque_limit_N_m", load_physical_params().drive.torque_limit_N_m))
         peak = float(np.max(np.abs(ctrl["tau"])))
         out["torque"] = {"peak_N_m": peak, "limit_N_m": limit, "peak_over_limit": peak / limit,
                          "saturated_share": float(np.mean(ctrl["saturated"] > 0)),
                          "infeasible_tension_share": float(np.mean(ctrl["tensions_feasible"] < 0.5))}
     tens = run.topics.get("/plant/tensions")
-    if tens is not None:
+    if tens is not None and len(tens["t"]):
         wire_model = run.parameters("plant").get("wire_model", "elastic")
         out["tension"] = {"min_N": float(np.min(tens["T"])), "max_N": float(np.max(tens["T"])),
                           "share_of_time_slack_or_negative": float(np.mean(tens["n_slack"] > 0)),
@@ -229,7 +229,7 @@ def judge_claims(run: RunData, metrics: dict, comp) -> dict:
     section = {"paper-6dof": "simulation", "prototype-1dof": "prototype"}.get(trajectory or "")
     verdicts: list[cl.Verdict] = []
     ref, state, ctrl = run.topics.get("/reference"), run.topics.get("/plant/state"), run.topics.get("/controller/output")
-    if section is None or ref is None or state is None:
+    if section is None or ref is None or state is None or not len(aligned(run, "/reference", "/plant/state")[2]):
         return {"section": section, "trajectory": trajectory, "verdicts": [], "definitions": cl.__doc__.split("Definitions (also in metrics.json):")[1].strip()}
     i_r, i_s, t = aligned(run, "/reference", "/plant/state")
     e, de = state["X"][i_s] - ref["Xd"][i_r], state["dX"][i_s] - ref["dXd"][i_r]
@@ -243,7 +243,7 @@ def judge_claims(run: RunData, metrics: dict, comp) -> dict:
         if ctrl is not None and len(ctrl["t"]):
             verdicts += cl.torque_verdicts(ctrl["t"], ctrl["tau"], completed)
         tens = run.topics.get("/plant/tensions")
-        if tens is not None:
+        if tens is not None and len(tens["t"]):
             verdicts.append(cl.tension_verdict(tens["t"], tens["T"], tens["n_slack"],
                                                metrics.get("tension", {}).get("meaning", ""), completed))
     else:
