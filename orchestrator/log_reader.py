@@ -1,7 +1,9 @@
 """Read a run's MCAP back into arrays: {topic: {"t": (n,), field: (n,) or (n, k)}}.
 
-Reads through the stream reader, so a file cut short by a killed process still yields every
-message of its completed chunks (``complete`` tells whether the file ended properly).
+In bulk, chunk by chunk (orchestrator.log_scan), or, for a file that reader does not take,
+through the `mcap` package's stream reader, message by message (``read_run_by_message``; the
+two give the same arrays, tested). Either way a file cut short by a killed process still yields
+every message of its completed chunks (``complete`` tells whether the file ended properly).
 """
 
 from __future__ import annotations
@@ -28,6 +30,15 @@ class RunData:
 
 
 def read_run(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
+    from .log_scan import read_topics
+
+    bulk = read_topics(path, skip_topics_prefix)
+    if bulk is not None:
+        return RunData(*bulk)
+    return read_run_by_message(path, skip_topics_prefix)
+
+
+def read_run_by_message(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
     channels: dict[int, str] = {}
     rows: dict[str, list[dict]] = {}
     metadata, attachments, complete = {}, {}, False

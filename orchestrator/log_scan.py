@@ -1,0 +1,234 @@
+"""Read a run log's signal topics back in bulk: chunk by chunk, not message by message.
+
+The `mcap` package's readers parse every record in Python: a 10 s run logged at every 0.5 ms
+step is 140,000 messages and as many message-index entries, 6 of the 10 s that `wdpr-cosim
+report` took, and orjson 1.6 s more at one call a message. Here compiled code cuts the file,
+and each chunk once decompressed, into records (:func:`scan_records`), and turns a topic's
+messages into one text of their numbers, keys and brackets dropped (:func:`strip_messages`),
+which numpy parses in one call (``np.fromstring``, the C library's strtod: the same doubles as
+orjson's text read back by Python). The numbers are cut into fields by the layout of the
+topic's first message. A message with another layout makes its topic fall back to one orjson
+call a message, and a file that is not MCAP as this project writes it (no magic, a record that
+cannot be read) returns None, so that the message-by-message reader takes over; either way the
+arrays are what that reader gives (tested field by field). What no library does here, and a
+loop over bytes that only compiled code runs fast: written by hand.
+
+The few records that are not messages (channels, metadata, attachments, the footer) are read
+by the `mcap` package's own record classes. A file cut short is read up to its last whole
+top-level record, as the stream reader does.
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+import warnings
+
+import numpy as np
+import orjson
+from mcap.data_stream import ReadDataStream
+from mcap.records import Attachment, Channel, Metadata
+
+from wdpr.jit import kernel
+
+MAGIC = b"\x89MCAP0\r\n"
+FOOTER, CHANNEL, MESSAGE, CHUNK, ATTACHMENT, METADATA = 0x02, 0x04, 0x05, 0x06, 0x09, 0x0C
+MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
+RECORD_HEAD = 9  # opcode, u64 length
+
+
+@kernel
+def scan_records(buf, opcodes, starts, lengths, status) -> int:
+    """Cut ``buf`` into records: each one's opcode, content start and length; returns how many.
+    status[0] = 1 if the last one runs past the end (a file cut short), else 0. The arrays need
+    room for len(buf) // 9 + 1 records."""
+    n, i, end = 0, 0, buf.shape[0]
+    status[0] = 0
+    while i + RECORD_HEAD <= end:
+        length = 0
+        for b in range(8):
+            length |= np.int64(buf[i + 1 + b]) << (8 * b)
+        if length < 0 or i + RECORD_HEAD + length > end:
+            status[0] = 1
+            return n
+        opcodes[n], starts[n], lengths[n] = buf[i], i + RECORD_HEAD, length
+        n += 1
+        i += RECORD_HEAD + length
+    return n
+
+
+@kernel
+def strip_messages(buf, starts, lengths, out) -> int:
+    """The numbers of the JSON messages buf[start + 22 : start + length] as one comma-separated
+    text in ``out`` (keys, brackets and braces dropped, null as nan); returns its length."""
+    k = 0
+    for m in range(starts.shape[0]):
+        if m > 0:
+            out[k] = 44  # ,
+            k += 1
+        i, end = starts[m] + MESSAGE_HEAD, starts[m] + lengths[m]
+        while i < end:
+            c = buf[i]
+            if c == 34:  # a key: skip to its closing quote and the colon after it
+                i += 1
+                while i < end and buf[i] != 34:
+                    i += 1
+                i += 2
+                continue
+            if c == 123 or c == 125 or c == 91 or c == 93:  # { } [ ]
+                i += 1
+                continue
+            if c == 110:  # null -> nan
+                out[k], out[k + 1], out[k + 2] = 110, 97, 110
+                k += 3
+                i += 4
+                continue
+            out[k] = c
+            k += 1
+            i += 1
+    return k
+
+
+def _records(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    room = len(buf) // RECORD_HEAD + 1
+    opcodes, starts, lengths = np.empty(room, np.uint8), np.empty(room, np.int64), np.empty(room, np.int64)
+    status = np.zeros(1, np.int64)
+    n = scan_records(buf, opcodes, starts, lengths, status)
+    return opcodes[:n], starts[:n], lengths[:n], bool(status[0])
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "":
+        return data
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    raise ValueError(f"chunk compression {compression!r}")
+
+
+def _read(cls, data: bytes, start: int, length: int):
+    return cls.read(ReadDataStream(io.BytesIO(data[start:start + length])))
+
+
+def _layout(first: dict) -> list[tuple[str, int]] | None:
+    """(field, size) of a message's numbers in order (size 0: a scalar), or None if not all numbers."""
+    def number(v) -> bool:
+        return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+    out = []
+    for key, value in first.items():
+        if isinstance(value, list) and all(number(v) for v in value):
+            out.append((key, len(value)))
+        elif number(value):
+            out.append((key, 0))
+        else:
+            return None
+    return out
+
+
+class _Topic:
+    """One channel's messages: stripped number texts per chunk, and the raw messages for a fallback."""
+
+    def __init__(self) -> None:
+        self.texts: list[bytes] = []
+        self.sources: list[tuple[bytes, np.ndarray, np.ndarray]] = []  # (records, starts, lengths), for a fallback
+        self.count = 0
+        self.layout: list[tuple[str, int]] | None = None
+        self.first: dict | None = None
+
+    def add(self, data: bytes, buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> None:
+        if self.first is None:
+            s = int(starts[0])
+            self.first = orjson.loads(data[s + MESSAGE_HEAD:s + int(lengths[0])])
+            self.layout = _layout(self.first)
+        self.sources.append((data, starts, lengths))
+        out = np.empty(int(lengths.sum()) + len(starts), np.uint8)
+        self.texts.append(out[:strip_messages(buf, starts, lengths, out)].tobytes())
+        self.count += len(starts)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        if self.layout is not None:
+            width = sum(max(size, 1) for _, size in self.layout)
+            try:
+                with warnings.catch_warnings():  # text numpy cannot parse to its end (a warning before
+                    warnings.simplefilter("ignore")  # numpy 2.4, an error since): another layout
+                    numbers = np.fromstring(b",".join(self.texts), dtype=np.float64, sep=",")
+            except ValueError:
+                numbers = np.zeros(0)
+            if numbers.size == width * self.count:
+                rows, out, col = numbers.reshape(self.count, width), {}, 0
+                for key, size in self.layout:
+                    out[key] = rows[:, col] if size == 0 else rows[:, col:col + size]
+                    col += max(size, 1)
+                order = np.argsort(out["t"], kind="stable")
+                return {k: np.ascontiguousarray(v[order]) for k, v in out.items()}
+        msgs = sorted((orjson.loads(data[s + MESSAGE_HEAD:s + n]) for data, starts, lengths in self.sources
+                       for s, n in zip(starts.tolist(), lengths.tolist())), key=lambda m: m["t"])  # another layout
+        return {k: np.array([m[k] for m in msgs], dtype=float) for k in msgs[0]}
+
+
+def read_topics(path, skip_topics_prefix: str):
+    """(topics, metadata, attachments, complete) of an MCAP file, or None if it is not one this
+    reader can read in bulk (see the module docstring)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    if not data.startswith(MAGIC):
+        return None
+    top = np.frombuffer(data, dtype=np.uint8)[len(MAGIC):]
+    opcodes, starts, lengths, cut = _records(top)
+    starts = starts + len(MAGIC)
+    channels: dict[int, str] = {}
+    found: dict[int, _Topic] = {}
+    metadata, attachments, complete = {}, {}, False
+    try:
+        for opcode, start, length in zip(opcodes.tolist(), starts.tolist(), lengths.tolist()):
+            if opcode == CHUNK:
+                _, _, size, _, name_length = struct.unpack_from("<QQQII", data, start)
+                compression = data[start + 32:start + 32 + name_length].decode()
+                (records_length,) = struct.unpack_from("<Q", data, start + 32 + name_length)
+                body = start + 40 + name_length
+                chunk = _decompress(compression, data[body:body + records_length], size)
+                _add_records(chunk, channels, found)
+            elif opcode == CHANNEL:
+                channel = _read(Channel, data, start, length)
+                channels[channel.id] = channel.topic
+            elif opcode == MESSAGE:
+                _add_records(data[start - RECORD_HEAD:start + length], channels, found)
+            elif opcode == METADATA:
+                record = _read(Metadata, data, start, length)
+                metadata[record.name] = dict(record.metadata)
+            elif opcode == ATTACHMENT:
+                record = _read(Attachment, data, start, length)
+                attachments[record.name] = record.data
+            elif opcode == FOOTER:
+                complete = not cut
+    except (ValueError, struct.error, UnicodeDecodeError, orjson.JSONDecodeError, IndexError):
+        return None  # not as this project writes it: the message-by-message reader decides
+    topics = {}
+    for channel_id in sorted(found):
+        topic = channels.get(channel_id)
+        if topic is not None and not topic.startswith(skip_topics_prefix) and found[channel_id].count:
+            topics[topic] = found[channel_id].arrays()
+    return topics, metadata, attachments, complete
+
+
+def _add_records(data: bytes, channels: dict[int, str], found: dict[int, _Topic]) -> None:
+    """The channels and messages of a run of records (a decompressed chunk, or one record)."""
+    buf = np.frombuffer(data, dtype=np.uint8)
+    opcodes, starts, lengths, cut = _records(buf)
+    if cut:
+        raise ValueError("a chunk record runs past the chunk's end")
+    for s, n in zip(starts[opcodes == CHANNEL].tolist(), lengths[opcodes == CHANNEL].tolist()):
+        channel = _read(Channel, data, s, n)
+        channels[channel.id] = channel.topic
+    messages = opcodes == MESSAGE
+    m_starts, m_lengths = starts[messages], lengths[messages]
+    ids = buf[m_starts].astype(np.int64) | (buf[m_starts + 1].astype(np.int64) << 8)
+    for channel_id in np.unique(ids).tolist():
+        picked = ids == channel_id
+        found.setdefault(channel_id, _Topic()).add(data, buf, m_starts[picked], m_lengths[picked])
