@@ -120,15 +120,24 @@ def project_folders(script: Path) -> list[Path]:
     return [REPO / "wdpr", REPO / "fmu_runtime", script.parent]
 
 
+_DIGESTS: dict[tuple, str] = {}  # (every source's path, mtime and size) -> its digest, for this process
+
+
 def build_inputs_digest(script: Path) -> str:
     """Digest of everything an FMU built from ``script`` depends on: the files of its project
-    folders (the C layer is one of them) and the interpreter it links and records."""
+    folders (the C layer is one of them) and the interpreter it links and records. Remembered
+    for as long as no source's modification time or size changes (a sweep asks once a run; the
+    files' stat is a tenth of reading and hashing them)."""
+    sources = [path for folder in project_folders(script) for path in sorted(folder.rglob("*"))
+               if path.is_file() and "__pycache__" not in path.parts and path.suffix not in _NOT_SOURCES]
+    key = tuple((str(path), (st := path.stat()).st_mtime_ns, st.st_size) for path in sources)
+    if key in _DIGESTS:
+        return _DIGESTS[key]
     digest = hashlib.sha256(f"{sys.version}\0{sys.base_prefix}\0{sysconfig.get_paths()['purelib']}\0".encode())
-    for folder in project_folders(script):
-        for path in sorted(folder.rglob("*")):
-            if path.is_file() and "__pycache__" not in path.parts and path.suffix not in _NOT_SOURCES:
-                digest.update(str(path.relative_to(REPO)).encode() + b"\0" + path.read_bytes() + b"\0")
-    return digest.hexdigest()
+    for path in sources:
+        digest.update(str(path.relative_to(REPO)).encode() + b"\0" + path.read_bytes() + b"\0")
+    _DIGESTS[key] = digest.hexdigest()
+    return _DIGESTS[key]
 
 
 def is_current(fmu: Path, script: Path) -> bool:

@@ -52,12 +52,14 @@ def gap_shares(results: dict[str, dict]) -> dict[str, dict]:
             out[group] = {"defined": False, "why": why, "shares": {}}
             continue
         pd, ct = _rms(modes["pd"]), _rms(modes["computed_torque"])
-        shares = {}
+        shares, torque_cost = {}, {}
+        pd_peak = modes["pd"].get("torque", {}).get("peak_N_m", math.nan)
         for mode in NETWORK_MODES:
             if mode in modes and _completed(modes[mode]):
                 rms = _rms(modes[mode])
                 shares[mode] = [(p - r) / (p - c) if abs(p - c) > 0 else math.nan for p, r, c in zip(pd, rms, ct)]
-        out[group] = {"defined": True, "why": "", "shares": shares}
+                torque_cost[mode] = modes[mode].get("torque", {}).get("peak_N_m", math.nan) / pd_peak - 1.0
+        out[group] = {"defined": True, "why": "", "shares": shares, "torque_peak_vs_pd": torque_cost}
     return out
 
 
@@ -74,7 +76,9 @@ def ablation_lines(results: dict[str, dict]) -> list[str]:
         if not share["defined"]:
             lines.append(f"share of the pd / computed_torque gap recovered ({label}): not defined: {share['why']}")
             continue
-        lines.append(f"share of the pd / computed_torque gap recovered ({label}), per axis:")
+        lines.append(f"share of the pd / computed_torque gap recovered ({label}), per axis "
+                     f"({', '.join(AXES)}), and the torque peak against pd's:")
         for mode, values in share["shares"].items():
-            lines.append(f"  {mode:<28}" + "".join(f"{100 * v:10.0f} %" for v in values))
+            lines.append(f"  {mode:<28}" + "".join(f"{100 * v:10.0f} %" for v in values)
+                         + f"   torque {100 * share['torque_peak_vs_pd'][mode]:+.1f} %")
     return lines

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from . import build_command, feasibility_command, pmac_command, run_command, sweep_command
@@ -28,6 +29,10 @@ def main(argv: list[str] | None = None) -> int:
     except WdprError as exc:
         print(f"wdpr-cosim {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader of our output went away (`| head`): nothing left to say
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

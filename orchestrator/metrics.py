@@ -107,11 +107,9 @@ def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return t, z_hat, zeta, amplitude
 
 
-def reference_amplitude(run: RunData) -> np.ndarray:
-    """Per-axis amplitude of the desired pose and of its rate."""
+def trajectory_spec(run: RunData) -> dict | None:
+    """The trajectory component's table of the scenario attached to the log, if any."""
     import tomllib
-
-    from wdpr.trajectories import trajectory_by_name
 
     for text in run.attachments.values():
         try:
@@ -120,8 +118,18 @@ def reference_amplitude(run: RunData) -> np.ndarray:
             continue
         for spec in scenario.get("components", {}).values():
             if spec.get("type") == "trajectory":
-                traj = trajectory_by_name(spec.get("trajectory", "paper-6dof"), **spec.get("amplitudes", {}))
-                return np.abs(traj.amplitude), np.abs(traj.amplitude * traj.omega_rad_per_s)
+                return spec
+    return None
+
+
+def reference_amplitude(run: RunData) -> np.ndarray:
+    """Per-axis amplitude of the desired pose and of its rate."""
+    from wdpr.trajectories import trajectory_by_name
+
+    spec = trajectory_spec(run)
+    if spec is not None:
+        traj = trajectory_by_name(spec.get("trajectory", "paper-6dof"), **spec.get("amplitudes", {}))
+        return np.abs(traj.amplitude), np.abs(traj.amplitude * traj.omega_rad_per_s)
     Xd, dXd = run.topics["/reference"]["Xd"], run.topics["/reference"]["dXd"]
     return 0.5 * (Xd.max(axis=0) - Xd.min(axis=0)), 0.5 * (dXd.max(axis=0) - dXd.min(axis=0))
 
@@ -208,24 +216,12 @@ def compute_metrics(run: RunData) -> dict:
     return out
 
 
-def _trajectory_name(run: RunData) -> str | None:
-    import tomllib
-
-    for text in run.attachments.values():
-        try:
-            scenario = tomllib.loads(text.decode())
-        except (UnicodeDecodeError, tomllib.TOMLDecodeError):
-            continue
-        for spec in scenario.get("components", {}).values():
-            if spec.get("type") == "trajectory":
-                return str(spec.get("trajectory", "paper-6dof"))
-    return None
-
 
 def judge_claims(run: RunData, metrics: dict, comp) -> dict:
     """The verdicts of the claims that apply to this run (orchestrator.claims)."""
     completed = metrics.get("outcome", {}).get("status") == "completed"
-    trajectory = _trajectory_name(run)
+    spec = trajectory_spec(run)
+    trajectory = None if spec is None else str(spec.get("trajectory", "paper-6dof"))
     section = {"paper-6dof": "simulation", "prototype-1dof": "prototype"}.get(trajectory or "")
     verdicts: list[cl.Verdict] = []
     ref, state, ctrl = run.topics.get("/reference"), run.topics.get("/plant/state"), run.topics.get("/controller/output")

@@ -64,8 +64,13 @@ def _client(scheduler: str | None, workers: int | None):
             return Client(scheduler, timeout="10s"), None
         except (OSError, TimeoutError) as exc:
             raise SweepError([f"--scheduler {scheduler}: no Dask scheduler answers there ({exc})"]) from exc
+    import dask
+
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+    # the workers' statistical profiler samples the running task's stack every 10 ms (about 10 %
+    # of a run's time here, measured); a sweep has no dashboard to show it on
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
     return Client(cluster), cluster
 
 
@@ -95,7 +100,8 @@ def run_sweep(sweep: Sweep, out_dir: Path, scheduler: str | None = None, workers
             log = str(out_dir / "logs" / f"{run.run_id}.mcap") if keep_logs else None
             futures.append(client.submit(run_task, run.run_id, run.overrides, scenario, variant, log,
                                          key=f"wdpr-run-{sweep.name}-{run.run_id}-{os.getpid()}", pure=False))
-        bar.update(0)
+        slots = sum(client.nthreads().values())  # runs that can be running at once
+        bar.update(min(slots, len(todo)))
         seen: set[str] = set(done)
         for future in as_completed(futures):
             try:
@@ -115,11 +121,12 @@ def run_sweep(sweep: Sweep, out_dir: Path, scheduler: str | None = None, workers
                 failed += 1
             if on_row is not None:
                 on_row(row)
-            bar.update(max(0, min(len(todo) - bar.done, sum(len(v) for v in client.processing().values()))))
+            bar.update(max(0, min(len(todo) - bar.done, slots)))
     except KeyboardInterrupt:
         client.cancel(futures)
         raise
     finally:
+        table.flush()
         bar.close()
         client.close()
         if cluster is not None:

@@ -12,6 +12,10 @@
     "components.controller.parameters.gamma" = [100.0, 300.0]
     variant = ["pd", "rbf_pd"]           # the variant itself may be swept
 
+    [scales.Kd_scale]                    # a name that scales several keys at once (sweep it by name)
+    keys = ["components.controller.parameters.Kd[1]", "components.controller.parameters.Kd[2]"]
+    base = [150.0, 1900.0]               # the value of each key at scale 1
+
     [cases]                              # named sets of values, one run each (a reading study)
     default = {}
     "moments at 0.1" = { "components.disturbance.moment_scale" = 0.1 }
@@ -44,7 +48,7 @@ import numpy as np
 
 from wdpr.errors import WdprError
 
-TOP_KEYS = {"name", "description", "scenario", "variant", "metric", "set", "grid", "cases", "samples"}
+TOP_KEYS = {"name", "description", "scenario", "variant", "metric", "set", "grid", "cases", "samples", "scales"}
 CASE_KEY = "case"
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "log-uniform": ("low", "high")}
 DEFAULT_METRIC = "claims.pose_relative_error.measured"
@@ -75,6 +79,7 @@ class Sweep:
     fixed: dict[str, Any]
     swept_keys: list[str]
     runs: list[RunSpec] = field(repr=False)
+    scales: dict[str, tuple[list[str], list[float]]] = field(default_factory=dict)  # name -> (keys, base values)
 
 
 def _is_number(value: Any) -> bool:
@@ -145,6 +150,17 @@ def load_sweep(path: str | Path) -> Sweep:
     if not isinstance(fixed, dict):
         problems.append(f"{where}: set must be a table of key = value")
         fixed = {}
+    scales: dict[str, tuple[list[str], list[float]]] = {}
+    for name, spec in (raw.get("scales") or {}).items():
+        keys, base = (spec.get("keys"), spec.get("base")) if isinstance(spec, dict) else (None, None)
+        if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
+            problems.append(f"{where}: scales.{name}.keys = {keys!r} must be a non-empty list of keys")
+        elif not isinstance(base, list) or len(base) != len(keys) or not all(_is_number(b) for b in base):
+            problems.append(f"{where}: scales.{name}.base = {base!r} must be {len(keys)} finite numbers, one a key")
+        else:
+            extra = sorted(set(spec) - {"keys", "base"})
+            problems += [f"{where}: scales.{name}: unknown key {k!r} (allowed: ['base', 'keys'])" for k in extra]
+            scales[name] = (keys, [float(b) for b in base])
     grid = raw.get("grid", {})
     if not isinstance(grid, dict):
         problems.append(f"{where}: grid must be a table of key = [values]")
@@ -206,4 +222,9 @@ def load_sweep(path: str | Path) -> Sweep:
                 run_id = (f"g{gi:04d}" if grid else "") + (f"c{ci:03d}" if cases else "") + (f"s{si:05d}" if draws else "")
                 runs.append(RunSpec(run_id, overrides))
     swept = list(grid) + ([CASE_KEY] if cases else []) + sorted(draws)
-    return Sweep(str(raw.get("name", path.stem)), path, text, scenario, variant, metric, dict(fixed), swept, runs)
+    for key, values in grid.items():
+        if key in scales and not all(_is_number(v) for v in values):
+            problems.append(f"{where}: grid.{key} = {values!r}: a scale takes finite numbers")
+    if problems:
+        raise SweepError(problems)
+    return Sweep(str(raw.get("name", path.stem)), path, text, scenario, variant, metric, dict(fixed), swept, runs, scales)

@@ -1,6 +1,9 @@
 """The results table: one row per run, kept as one Parquet file (pyarrow) that is rewritten,
-atomically, each time a run finishes: a sweep stopped by Ctrl-C or killed keeps every finished
-row, the file is never half written, and pandas and polars read it as it is.
+atomically, as runs finish (at most once a second, and at the end, also after Ctrl-C or an
+error): the file is never half written, pandas and polars read it as it is, and a sweep whose
+client is killed outright loses at most the last second's rows, which --resume runs again.
+(Rewriting after every row cost the client 7-11 ms a row, taken from the workers on a 2-core
+machine.)
 
 Columns are the union of every row's keys, in order of first appearance. A swept value keeps
 its type (int, float, string, bool); every other number is a float (NaN where a run has no
@@ -13,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +24,15 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 
+WRITE_EVERY_S = 1.0
+
+
 class ResultsTable:
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
         self.rows: list[dict[str, Any]] = []
+        self._written_at = -float("inf")
+        self._unwritten = 0
 
     def load(self) -> None:
         """The rows already in the file (for --resume)."""
@@ -34,8 +43,16 @@ class ResultsTable:
         return {str(r["run_id"]) for r in self.rows}
 
     def append(self, row: dict[str, Any]) -> None:
+        """Add a row; the file is rewritten if the last write is a second old (see ``flush``)."""
         self.rows.append(row)
-        self.write()
+        self._unwritten += 1
+        if time.monotonic() - self._written_at >= WRITE_EVERY_S:
+            self.write()
+
+    def flush(self) -> None:
+        """Write the rows not yet in the file, if any."""
+        if self._unwritten:
+            self.write()
 
     def table(self) -> pa.Table:
         keys: dict[str, None] = {}
@@ -61,3 +78,4 @@ class ResultsTable:
         partial = self.path.with_name(self.path.name + ".partial")
         pq.write_table(self.table(), partial)
         os.replace(partial, self.path)
+        self._written_at, self._unwritten = time.monotonic(), 0

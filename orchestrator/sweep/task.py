@@ -4,16 +4,27 @@ one row of the results table.
 
 A worker process runs many tasks: the FMUs are extracted once into the content-keyed cache
 (fmu_runtime.extract), their Python and the compiled kernels stay loaded in the worker, so a run
-after the first pays no compile. A run that diverges or whose component fails is a row
+after the first pays no compile.
+
+Dask's nanny starts its workers with MALLOC_TRIM_THRESHOLD_=65536 (distributed's
+``nanny.pre-spawn-environ``), which turns off glibc's dynamic mmap threshold: every allocation
+above 128 KiB is then an mmap and a page-faulting munmap, and a run here took 1.8-2.2 times as
+long as in a plain process (0.23-0.29 s against 0.12-0.14 s for a 2 s run; measured). The first
+task in a process therefore sets the thresholds back to what a plain process ends up with after
+its first large allocations (``_restore_malloc``: trim at 128 MiB, mmap from 32 MiB): memory is
+returned to the system less eagerly, which is harmless for a worker that runs one
+simulation at a time. A run that diverges or whose component fails is a row
 (``outcome``, ``stopped_at_s``, ``error``), never an exception out of the task.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import re
 import socket
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -64,6 +75,24 @@ def flatten(metrics: dict) -> dict[str, Any]:
     return out
 
 
+_MALLOC_RESTORED = False
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
+
+
+def _restore_malloc() -> None:
+    """Undo the nanny's MALLOC_TRIM_THRESHOLD_ (see the module docstring), once per process."""
+    global _MALLOC_RESTORED
+    if _MALLOC_RESTORED or "MALLOC_TRIM_THRESHOLD_" not in os.environ or not sys.platform.startswith("linux"):
+        return
+    _MALLOC_RESTORED = True
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(M_TRIM_THRESHOLD, 128 * 2**20)
+        libc.mallopt(M_MMAP_THRESHOLD, 32 * 2**20)
+    except (OSError, AttributeError):  # not glibc: nothing to undo
+        pass
+
+
 def worker_name() -> str:
     try:
         from distributed import get_worker
@@ -76,6 +105,7 @@ def worker_name() -> str:
 def run_task(run_id: str, overrides: dict[str, Any], scenario: Scenario, variant: str | None,
              log_path: str | None = None) -> dict[str, Any]:
     """Run one scenario and return its row (see the module docstring)."""
+    _restore_malloc()
     start = time.perf_counter()
     error = ""
     if log_path is None:

@@ -145,6 +145,7 @@ def test_a_running_scheduler_gets_every_row_once_when_a_worker_is_killed_mid_swe
         sweep = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "sweep", str(path), "--scheduler", address,
                                   "--out", str(out), "--quiet"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                  text=True)
+        procs.append(sweep)
         deadline = time.monotonic() + 240
         while not (out / "results.parquet").exists() and time.monotonic() < deadline and sweep.poll() is None:
             time.sleep(0.05)
@@ -158,11 +159,32 @@ def test_a_running_scheduler_gets_every_row_once_when_a_worker_is_killed_mid_swe
         assert "a local cluster" not in stdout and address in stdout
     finally:
         for proc in procs:
-            with_signal = proc.poll() is None
-            if with_signal:
+            if proc.poll() is None:
                 proc.send_signal(signal.SIGTERM)
         for proc in procs:
             try:
                 proc.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 proc.kill()
+                proc.wait()
+            for stream in (proc.stdout, proc.stderr):
+                if stream is not None:
+                    stream.close()
+
+
+def test_a_scale_sets_each_of_its_keys_to_its_base_times_the_swept_value(literal, tmp_path):
+    from orchestrator.sweep.runs import check_runs
+
+    body = """
+[scales.Kp_scale]
+keys = ["components.controller.parameters.Kp[1]", "components.controller.parameters.Kp[3]"]
+base = [3000.0, 12000.0]
+[grid]
+Kp_scale = [0.5, 2.0]
+"""
+    checked = check_runs(load_sweep(write_sweep(tmp_path, literal, body)))
+    assert [(s.components["controller"].parameters["Kp[1]"], s.components["controller"].parameters["Kp[3]"])
+            for _, s, _ in checked] == [(1500.0, 6000.0), (6000.0, 24000.0)]
+    with pytest.raises(SweepError, match=r"scales\.bad\.base = \[1\.0\] must be 2 finite numbers"):
+        load_sweep(write_sweep(tmp_path, literal, '[scales.bad]\nkeys = ["step_s", "stop_time_s"]\nbase = [1.0]\n'
+                                                  '[grid]\nbad = [1.0]', "bad"))
