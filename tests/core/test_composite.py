@@ -1,5 +1,7 @@
 """The measured uncertainty zeta, the composite law (wdpr.uncertainty) and normalised RBF inputs,
-on the rigid plant through the core (no FMI), with the default scenario's uncertainty."""
+on the rigid plant through the core (no FMI), with the default scenario's nominal model and
+adaptation and the disturbance of eq. (34) in N and N.m (the default's moments are 10 times
+smaller: this is the harder case)."""
 
 import numpy as np
 import pytest
