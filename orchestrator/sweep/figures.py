@@ -77,7 +77,13 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         for r, v, s in zip(rows, y, stopped):
             image[ys.index(r.get(b)), xs.index(r.get(a))] = np.nan if s else v
         fig, ax = plt.subplots(figsize=(7, 5))
-        shown = ax.imshow(image, origin="lower", aspect="auto", cmap="viridis")
+        finite = image[np.isfinite(image)]
+        wide = finite.size and finite.min() > 0 and finite.max() / finite.min() > 100
+        norm = matplotlib.colors.LogNorm() if wide else None  # values over decades: a log scale shows them all
+        shown = ax.imshow(image, origin="lower", aspect="auto", cmap="viridis", norm=norm)
+        for (row, col), value in np.ndenumerate(image):
+            if np.isfinite(value):
+                ax.text(col, row, f"{value:.3g}", ha="center", va="center", color="w", fontsize=8)
         fig.colorbar(shown, ax=ax, label=metric + (f" (bound {bound:g})" if bound is not None else ""))
         for r, s in zip(rows, stopped):
             if s:
