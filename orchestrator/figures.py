@@ -1,4 +1,11 @@
-"""PNG figures of a run that correspond to the paper's Figures 6-13 (simulation)."""
+"""PNG figures of a run that correspond to the paper's Figures 6-13 (simulation) and 17-23
+(prototype).
+
+Lines of more than PLOT_POINTS samples are drawn through :func:`_plot`, which keeps each
+bucket's first, lowest, highest and last sample (in time order): the figure, 880 pixels wide,
+looks the same, peaks included, and a 10 s run's figures take less time (20,000 samples a
+line at 0.5 ms).
+"""
 
 from __future__ import annotations
 
@@ -15,6 +22,33 @@ from .claims import COMPENSATION_BOUND, COMPENSATION_FROM_S  # noqa: E402
 from .metrics import AXES, aligned, compensation_series, motor_speed_reference, reference_amplitude  # noqa: E402
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
+PLOT_POINTS = 4000
+BUCKETS = 1000
+
+
+def _envelope(y: np.ndarray) -> np.ndarray:
+    """Indices of each bucket's first, lowest, highest and last sample, in order (the samples
+    past the last whole bucket are all kept; a non-finite sample is kept where it is)."""
+    n = len(y)
+    size = n // BUCKETS
+    whole = size * BUCKETS
+    buckets = np.where(np.isfinite(y[:whole]), y[:whole], 0.0).reshape(BUCKETS, size)
+    starts = np.arange(BUCKETS) * size
+    keep = [starts, starts + size - 1, starts + np.argmin(buckets, axis=1), starts + np.argmax(buckets, axis=1),
+            np.arange(whole, n), np.flatnonzero(~np.isfinite(y))]
+    return np.unique(np.concatenate(keep))
+
+
+def _plot(ax, t: np.ndarray, y: np.ndarray, *args, **kwargs) -> None:
+    """ax.plot(t, y, ...) with long lines thinned to their envelope (see the module docstring);
+    a 2-D y is one line a column, as ax.plot draws it."""
+    if len(t) <= PLOT_POINTS:
+        ax.plot(t, y, *args, **kwargs)
+        return
+    columns = y.reshape(len(t), -1)
+    for c in range(columns.shape[1]):
+        idx = _envelope(columns[:, c])
+        ax.plot(t[idx], columns[idx, c], *args, **(kwargs if c == 0 else {k: v for k, v in kwargs.items() if k != "label"}))
 
 
 def _save(fig, folder: Path, name: str, written: list[Path]) -> None:
@@ -30,8 +64,8 @@ def _tracking(run, axes, title, folder, name, written):
     Xd, X = run.topics["/reference"]["Xd"][i_r], run.topics["/plant/state"]["X"][i_s]
     fig, ax = plt.subplots(len(axes), 1, figsize=(8, 2.2 * len(axes)), sharex=True)
     for a, k in zip(ax, axes):
-        a.plot(t, Xd[:, k], "k--", lw=1, label="desired")
-        a.plot(t, X[:, k], lw=1, label="actual")
+        _plot(a, t, Xd[:, k], "k--", lw=1, label="desired")
+        _plot(a, t, X[:, k], lw=1, label="actual")
         a.set_ylabel(f"{AXES[k]} ({UNITS[k]})")
     ax[0].legend(loc="upper right")
     ax[0].set_title(title)
@@ -52,7 +86,7 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(8, 4))
         for k in range(6):
             if amplitude[k] > 1e-9:
-                ax.plot(t, 100 * e[:, k] / amplitude[k], lw=1, label=AXES[k])
+                _plot(ax, t, 100 * e[:, k] / amplitude[k], lw=1, label=AXES[k])
         ax.set_ylabel("relative error (% of the axis' amplitude)")
         ax.set_xlabel("t (s)")
         ax.set_title("Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion")
@@ -61,7 +95,7 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
     ctrl = run.topics.get("/controller/output")
     if ctrl is not None:
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(ctrl["t"], 1e3 * ctrl["tau"], lw=0.8)
+        _plot(ax, ctrl["t"], 1e3 * ctrl["tau"], lw=0.8)
         limit = 1e3 * float(run.parameters("controller").get("torque_limit_N_m", 0.64))
         if limit < 5e3:
             ax.axhline(limit, color="r", ls="--", lw=1)
@@ -76,15 +110,15 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
         t_c, z_hat, zeta, amplitude = comp
         fig, ax = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
         for k in range(6):
-            ax[k].plot(t_c, zeta[:, k], "k--", lw=1, label="zeta (uncertainty, measured over each step)")
-            ax[k].plot(t_c, z_hat[:, k], lw=1, label="z_hat (compensation)")
+            _plot(ax[k], t_c, zeta[:, k], "k--", lw=1, label="zeta (uncertainty, measured over each step)")
+            _plot(ax[k], t_c, z_hat[:, k], lw=1, label="z_hat (compensation)")
             ax[k].set_ylabel(AXES[k])
         ax[0].legend(loc="upper right")
         ax[0].set_title("Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
         ax[-1].set_xlabel("t (s)")
         _save(fig, folder, "fig10_uncertainty_vs_compensation.png", written)
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(t_c, (z_hat - zeta) / amplitude, lw=0.8)
+        _plot(ax, t_c, (z_hat - zeta) / amplitude, lw=0.8)
         for bound in (-COMPENSATION_BOUND, COMPENSATION_BOUND):
             ax.axhline(bound, color="r", ls="--", lw=1)
         ax.axvline(COMPENSATION_FROM_S, color="0.5", ls=":", lw=1)
@@ -95,8 +129,8 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
         ax.set_title("Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)")
         _save(fig, folder, "fig11_compensation_relative_error.png", written)
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
-        ax.plot(t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
+        _plot(ax, t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
+        _plot(ax, t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
         ax.set_xlabel("t (s)")
         ax.set_title("RBF approximation of |z| (cf. paper Fig. 13)")
         ax.legend()
@@ -104,7 +138,7 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
     tens = run.topics.get("/plant/tensions")
     if tens is not None:
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(tens["t"], tens["T"], lw=0.8)
+        _plot(ax, tens["t"], tens["T"], lw=0.8)
         ax.axhline(0.0, color="k", lw=0.5)
         ax.set_ylabel("wire tension (N)")
         ax.set_xlabel("t (s)")
@@ -126,7 +160,7 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
             ("fig17_actual_pose.png", "Actual pose of the end effector (cf. paper Fig. 17)", X, ""),
             ("fig18_absolute_pose_error.png", "Absolute pose error (cf. paper Fig. 18)", 1e3 * (X - Xd), " (mm, mrad)")):
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(t, values, lw=0.8)
+        _plot(ax, t, values, lw=0.8)
         ax.legend(AXES, ncol=6, fontsize=8)
         ax.set_xlabel("t (s)")
         ax.set_ylabel("pose" + unit if unit else "pose (m, rad)")
@@ -135,7 +169,7 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 4))
     for k in range(6):
         if amplitude[k] > 1e-9:
-            ax.plot(t, 100 * (X[:, k] - Xd[:, k]) / amplitude[k], lw=0.8, label=AXES[k])
+            _plot(ax, t, 100 * (X[:, k] - Xd[:, k]) / amplitude[k], lw=0.8, label=AXES[k])
     ax.legend(fontsize=8)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("relative error (% of amplitude)")
@@ -151,7 +185,7 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
                 ("fig22_motor1_speed_rel_error.png", "Relative error of motor #1 angular velocity (cf. paper Fig. 22)", [(100 * (measured[:, 0] - desired[:, 0]) / amp, "-", None)], "% of its amplitude")):
             fig, ax = plt.subplots(figsize=(8, 4))
             for values, style, label in series:
-                ax.plot(ts, values, style, lw=0.8, label=label)
+                _plot(ax, ts, values, style, lw=0.8, label=label)
             if series[0][2]:
                 ax.legend()
             ax.set_xlabel("t (s)")
@@ -161,7 +195,7 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
     ctrl = run.topics.get("/controller/output")
     if ctrl is not None:
         fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(ctrl["t"], ctrl["tau"][:, 0], lw=0.8)
+        _plot(ax, ctrl["t"], ctrl["tau"][:, 0], lw=0.8)
         ax.set_xlabel("t (s)")
         ax.set_ylabel("torque (N.m)")
         ax.set_title("Output torque of motor #1 (cf. paper Fig. 23)")
