@@ -58,10 +58,10 @@ def run_scenario_of(sweep: Sweep, run: RunSpec, base: tuple[Path, str, dict]) ->
     values = {**sweep.fixed, **run.overrides}
     values.pop(CASE_KEY, None)  # a name, not a scenario key
     variant = values.pop(VARIANT_KEY, sweep.variant) or None
-    for name, (keys, base) in sweep.scales.items():  # a scale stands for its keys, each at base x scale
+    for name, (keys, unit_values) in sweep.scales.items():  # a scale stands for its keys, each at base x scale
         if name in values:
             factor = float(values.pop(name))
-            values.update({key: b * factor for key, b in zip(keys, base)})
+            values.update({key: b * factor for key, b in zip(keys, unit_values)})
     problems = [f"{sweep.path}: run {run.run_id}: {p}" for key, value in values.items() if (p := put(table, key, value, variant))]
     if variant is not None and variant not in table.get("variants", {}):
         problems.append(f"{sweep.path}: run {run.run_id}: variant = {variant!r} is not a variant of {path.name} "
