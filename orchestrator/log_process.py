@@ -10,8 +10,10 @@ Nothing is lost: metadata and the outcome go through the same ordered pipe; if t
 without closing the log, the writer sees the pipe's end, records the outcome "aborted" and
 finishes the file. In a real-time run the writer keeps off the real-time component's core and
 runs under SCHED_IDLE (``keep_off``): at normal priority its bursts of a block's work cost the
-loop 1-4 ms ticks; it catches up while the loop waits. The writer ignores SIGINT: Ctrl-C
-reaches the master, which stops the loop and closes the log. If the writer fails (a full disk),
+loop 1-4 ms ticks; it catches up while the loop waits. The writer ignores SIGINT and SIGTERM:
+Ctrl-C, or a SIGTERM sent to the whole process group (systemd, a CI runner), reaches the master,
+which stops the loop and closes the log; if the master dies instead, the writer finishes the file
+when the pipe ends. If the writer fails (a full disk),
 the master's next hand-over raises LogError with the writer's own message, so a run never
 continues without its log.
 
@@ -276,7 +278,8 @@ def serve(stream) -> None:
 
 
 if __name__ == "__main__":
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the master's to handle
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C and SIGTERM are the master's to handle: sent to the
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # whole group, they would otherwise end the writer before the master closes the log
     serve(PipeReader(sys.stdin.fileno()))
     # The file is closed and complete. Skip the interpreter's teardown (unloading numpy, numba,
     # llvmlite: 0.1-0.2 s), which the master would otherwise wait for at the end of every run.

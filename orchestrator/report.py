@@ -21,8 +21,9 @@ def write_report(mcap_path: Path, out_dir: Path) -> tuple[dict, list[Path]]:
     return metrics, write_figures(run, out_dir)
 
 
-def export_csv(mcap_path: Path, out_dir: Path) -> list[Path]:
-    """One CSV per topic: column t, then one column per scalar (arrays as name[1], name[2], ...)."""
+def export_csv(mcap_path: Path, out_dir: Path) -> tuple[list[Path], bool, float | None]:
+    """One CSV per topic: column t, then one column per scalar (arrays as name[1], name[2], ...).
+    Returns the files, whether the log was complete, and the last time it holds."""
     run = read_run(Path(mcap_path))
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
@@ -41,4 +42,5 @@ def export_csv(mcap_path: Path, out_dir: Path) -> list[Path]:
             writer.writerow(names)
             writer.writerows(np.column_stack(columns).tolist())
         written.append(path)
-    return written
+    times = [float(fields["t"][-1]) for fields in run.topics.values() if len(fields["t"])]
+    return written, run.complete, max(times) if times else None

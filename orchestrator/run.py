@@ -108,25 +108,39 @@ def _versions() -> dict[str, str]:
     return versions
 
 
+class Stopped(KeyboardInterrupt):
+    """The run was stopped by a signal between two steps: SIGINT (Ctrl-C) or SIGTERM (``kill``,
+    systemd, CI). A KeyboardInterrupt, so that everything that cleans up after Ctrl-C does so
+    after SIGTERM too; ``signal_number`` says which, for the exit status (128 + it)."""
+
+    def __init__(self, text: str, signal_number: int) -> None:
+        super().__init__(text)
+        self.signal_number = signal_number
+
+
 class _StopRequest:
-    """Ctrl-C sets a flag instead of raising wherever Python happens to be (often inside an FMU's
-    own code, which would turn it into an fmi2Error); the loop stops between two steps."""
+    """Ctrl-C and SIGTERM set a flag instead of raising wherever Python happens to be (often
+    inside an FMU's own code, which would turn it into an fmi2Error); the loop stops between two
+    steps. SIGTERM's default would end the process at once, with no report and the log left to
+    the writer alone."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self) -> None:
-        self.requested = False
-        self._previous = None
+        self.requested: int | None = None  # the signal that asked
+        self._previous: dict[int, object] = {}
 
     def __enter__(self) -> "_StopRequest":
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+            self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
         return self
 
     def _handle(self, signum, frame) -> None:
-        self.requested = True
+        self.requested = signum
 
     def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for s, previous in self._previous.items():
+            signal.signal(s, previous)
 
 
 def run_scenario(scenario: Scenario, out_mcap: Path | None, variant: str | None = None,
@@ -172,28 +186,29 @@ def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: di
                          scenario.log_compression))
     if holder is not None:
         holder["log"] = log_cm
-    with log_cm as log:
-        try:
-            master.initialize(0.0)
-            log.keep_off(set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values())))
-            log.wait_ready()
-            log.record(0, 0.0, initial=True)
-            startup = time.perf_counter() - start
-            if holder is not None:
-                holder["startup"] = startup
-            check_every = max(1, min(STOP_CHECK_STEPS, master.steps // 100))
-            next_progress = 0.01  # the progress bar moves in steps of 1 %
+    with _StopRequest() as stop:  # from before start-up: a SIGTERM then stops the run at its first step
+        with log_cm as log:
+            try:
+                master.initialize(0.0)
+                log.keep_off(set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values())))
+                log.wait_ready()
+                log.record(0, 0.0, initial=True)
+                startup = time.perf_counter() - start
+                if holder is not None:
+                    holder["startup"] = startup
+                check_every = max(1, min(STOP_CHECK_STEPS, master.steps // 100))
+                next_progress = 0.01  # the progress bar moves in steps of 1 %
 
-            def on_every(k: int, t: float) -> None:
-                nonlocal next_progress
-                if stop.requested:
-                    raise KeyboardInterrupt(f"stopped by the user after {k + 1} steps (t = {t + scenario.step_s:.4f} s)")
-                if on_progress is not None and ((done := (k + 1) / master.steps) >= next_progress or k + 1 == master.steps):
-                    on_progress(done)
-                    next_progress = done + 0.01
+                def on_every(k: int, t: float) -> None:
+                    nonlocal next_progress
+                    if stop.requested is not None:
+                        who = "the user (Ctrl-C)" if stop.requested == signal.SIGINT else signal.Signals(stop.requested).name
+                        raise Stopped(f"stopped by {who} after {k + 1} steps (t = {t + scenario.step_s:.4f} s)", stop.requested)
+                    if on_progress is not None and ((done := (k + 1) / master.steps) >= next_progress or k + 1 == master.steps):
+                        on_progress(done)
+                        next_progress = done + 0.01
 
-            outcome = {"status": "completed", "detail": ""}
-            with _StopRequest() as stop:
+                outcome = {"status": "completed", "detail": ""}
                 try:
                     steps = master.run(log.record, on_every, check_every)
                 except KeyboardInterrupt as exc:
@@ -202,14 +217,14 @@ def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: di
                 except Exception as exc:
                     outcome = {"status": "failed", "detail": str(exc).splitlines()[0]}
                     raise
-        finally:
-            try:
-                master.terminate()
             finally:
-                for name, comp in components.items():  # what a component reports of its run (real-time timing)
-                    if hasattr(comp, "run_report"):
-                        log.metadata(f"component.{name}", comp.run_report())
-                log.metadata("outcome", locals().get("outcome", {"status": "failed", "detail": "before the first step"}))
+                try:
+                    master.terminate()
+                finally:
+                    for name, comp in components.items():  # what a component reports of its run (real-time timing)
+                        if hasattr(comp, "run_report"):
+                            log.metadata(f"component.{name}", comp.run_report())
+                    log.metadata("outcome", locals().get("outcome", {"status": "failed", "detail": "before the first step"}))
     if out_mcap is None:
         return RunResult(None, steps, time.perf_counter() - start, startup, log_cm.run_data())
     return RunResult(Path(out_mcap), steps, time.perf_counter() - start, startup)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import signal
 import sys
 import time
 from pathlib import Path
@@ -36,6 +37,9 @@ def add_parsers(sub) -> None:
     r.add_argument("mcap", type=Path)
     r.add_argument("--out", type=Path, help="output folder (default: the log's folder)")
     r.set_defaults(handler=report)
+    c = sub.add_parser("recover", help="rewrite a log cut short (the run killed) as a complete MCAP file")
+    c.add_argument("mcap", type=Path)
+    c.set_defaults(handler=recover)
     e = sub.add_parser("export", help="CSV files (one per topic) from a run log")
     e.add_argument("mcap", type=Path)
     e.add_argument("--out", type=Path, help="output folder (default: <log folder>/csv)")
@@ -137,10 +141,11 @@ def _run_one(scenario, out: Path, variant: str | None, quiet: bool) -> tuple[int
         _end_bar()
         print(f"  STOPPED: {exc}".splitlines()[0])
         code = EXIT_DIVERGED
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (orchestrator.run.Stopped), between two steps
         _end_bar()
-        print("  interrupted: the log was closed properly; reporting what ran")
-        code = 130
+        number = getattr(exc, "signal_number", signal.SIGINT)
+        print(f"  interrupted by {signal.Signals(number).name}: the log was closed properly; reporting what ran")
+        code = 128 + number
     metrics, figures = write_report(mcap_path, out)
     for line in _summary(label, metrics):
         print(line)
@@ -170,17 +175,52 @@ def run(args: argparse.Namespace) -> int:
     return worst
 
 
+def _readable_log(path: Path) -> None:
+    """A one-line error for a log that is missing or not MCAP (before anything is written)."""
+    if not path.is_file():
+        raise WdprError(f"{path}: no such file")
+    with open(path, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise WdprError(f"{path}: not an MCAP file (no MCAP magic at its start)")
+
+
+def _cut_short_note(path: Path, complete: bool, duration_s: float | None) -> list[str]:
+    if complete:
+        return []
+    reach = f"t = 0 .. {duration_s:.4f} s" if duration_s is not None else "no step"
+    return [f"note: {path} was cut short (not closed): read what its completed chunks hold ({reach}); "
+            f"`wdpr-cosim recover {path}` rewrites it as a complete log"]
+
+
 def report(args: argparse.Namespace) -> int:
+    _readable_log(args.mcap)
     out = args.out or args.mcap.parent
     metrics, figures = write_report(args.mcap, out)
-    for line in _summary(args.mcap.name, metrics):
+    for line in _cut_short_note(args.mcap, metrics["log_complete"], metrics.get("duration_s")) + _summary(args.mcap.name,
+                                                                                                       metrics):
         print(line)
     print(f"wrote {out / 'metrics.json'} and {len(figures)} figures")
     return 0
 
 
 def export(args: argparse.Namespace) -> int:
+    _readable_log(args.mcap)
     out = args.out or args.mcap.parent / "csv"
-    for path in export_csv(args.mcap, out):
+    written, complete, duration = export_csv(args.mcap, out)
+    for line in _cut_short_note(args.mcap, complete, duration):
+        print(line)
+    for path in written:
         print(f"wrote {path}")
+    return 0
+
+
+def recover(args: argparse.Namespace) -> int:
+    from .recover import recover_log
+
+    result = recover_log(args.mcap)
+    reach = "no message" if result.covers_s is None else f"t = {result.covers_s[0]:.4f} .. {result.covers_s[1]:.4f} s"
+    if result.kept_as is None:
+        print(f"{args.mcap} is complete ({result.messages} messages, {reach}): nothing to recover")
+    else:
+        print(f"recovered {result.messages} messages ({reach}) into {result.path}; the cut original is {result.kept_as}")
     return 0

@@ -59,3 +59,16 @@ def test_fmu_messages_that_differ_only_in_their_numbers_are_one_kind():
     assert message_kind("plant", 1, "t = 0.1 s: wire(s) [8] slack") not in same
     assert message_kind("plant", 3, "t = 0.000000 s: wire(s) [8] negative tension (rigid wires push)") not in same
     assert message_kind("controller", 1, "t = 0.000000 s: wire(s) [8] negative tension (rigid wires push)") not in same
+
+
+@pytest.mark.parametrize("command", ["report", "export", "recover"])
+@pytest.mark.parametrize("content, named", [(None, "no such file"), (b"", "not an MCAP file"),
+                                            (b"t,x\n0,1\n", "not an MCAP file")])
+def test_a_log_command_on_a_missing_or_foreign_file_is_one_line_and_exit_2(tmp_path, capsys, command, content, named):
+    path = tmp_path / "run.mcap"
+    if content is not None:
+        path.write_bytes(content)
+    assert main([command, str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and named in err and str(path) in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ([] if content is None else ["run.mcap"])  # nothing written

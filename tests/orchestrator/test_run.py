@@ -113,7 +113,8 @@ def test_report_and_csv_come_from_the_log_alone(prototype_run, tmp_path):
     assert {"fig06_position_tracking.png", "fig09_motor_torques.png", "fig12_wire_tensions.png"} <= {p.name for p in figures}
     assert all(p.stat().st_size > 5000 for p in figures)
     assert metrics["torque"]["peak_N_m"] <= metrics["torque"]["limit_N_m"] + 1e-12
-    csvs = export_csv(result.mcap_path, tmp_path / "csv")
+    csvs, complete, _ = export_csv(result.mcap_path, tmp_path / "csv")
+    assert complete
     state = np.loadtxt(next(p for p in csvs if p.name == "plant_state.csv"), delimiter=",", skiprows=1)
     np.testing.assert_allclose(state[:, 1:7], read_run(result.mcap_path).topics["/plant/state"]["X"])
 
@@ -162,7 +163,7 @@ def test_ctrl_c_stops_the_run_and_still_closes_the_log(built_fmus, tmp_path):
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, out + err
-    assert "interrupted: the log was closed properly" in out
+    assert "interrupted by SIGINT: the log was closed properly" in out
     run = read_run(log)
     assert run.complete and len(run.topics["/plant/state"]["t"]) > 100
     with open(log, "rb") as f:
@@ -200,7 +201,21 @@ def test_a_frame_cut_short_by_a_killed_master_still_ends_the_log_as_aborted(buil
 
 
 @pytest.mark.slow
-def test_killing_every_process_of_a_run_leaves_a_log_whose_completed_chunks_are_readable(built_fmus, tmp_path):
+def test_sigterm_to_the_whole_group_stops_the_run_like_ctrl_c_and_exits_143(built_fmus, tmp_path):
+    proc, log = _start_long_run(built_fmus, tmp_path, start_new_session=True)
+    os.killpg(proc.pid, signal.SIGTERM)  # as systemd or a CI runner sends it: master and log writer
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, out + err
+    assert "interrupted by SIGTERM: the log was closed properly" in out and "Traceback" not in err
+    run = read_run(log)
+    assert run.complete and run.metadata["outcome"]["status"] == "interrupted"
+    assert "SIGTERM" in run.metadata["outcome"]["detail"]
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert metrics["duration_s"] > 0.05 and metrics["claims"]["verdicts"]
+
+
+@pytest.mark.slow
+def test_killing_every_process_of_a_run_leaves_a_log_that_recover_makes_complete(built_fmus, tmp_path):
     proc, log = _start_long_run(built_fmus, tmp_path, start_new_session=True)
     os.killpg(proc.pid, signal.SIGKILL)  # master and log writer at once
     proc.communicate(timeout=60)
@@ -208,6 +223,36 @@ def test_killing_every_process_of_a_run_leaves_a_log_whose_completed_chunks_are_
     assert not run.complete
     t = run.topics["/plant/state"]["t"]
     assert len(t) > 100 and np.all(np.diff(t) > 0)
+    with open(log, "rb") as f:  # what the stream reader gets back of the cut file, message by message
+        from mcap.stream_reader import StreamReader
+        from mcap.records import Message
+
+        cut_messages = []
+        try:
+            for record in StreamReader(f).records:
+                if isinstance(record, Message):
+                    cut_messages.append((record.channel_id, record.log_time, record.data))
+        except Exception:  # noqa: BLE001 - the cut
+            pass
+    cli = [sys.executable, "-m", "orchestrator.cli"]
+    report = subprocess.run(cli + ["report", str(log), "--out", str(tmp_path / "cut-report")], cwd=REPO,
+                            capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0 and f"note: {log} was cut short (not closed)" in report.stdout, report.stderr
+    assert f"t = 0 .. {t[-1]:.4f} s" in report.stdout
+    fixed = subprocess.run(cli + ["recover", str(log)], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert fixed.returncode == 0 and f"recovered {len(cut_messages)} messages" in fixed.stdout, fixed.stdout + fixed.stderr
+    assert log.with_name("run.mcap.cut").exists()
+    with open(log, "rb") as f:
+        reader = make_reader(f)  # the summary and indexes are there: the seeking reader opens it
+        assert reader.get_summary() is not None
+        recovered = [(c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages()]
+    assert len(recovered) == len(cut_messages)
+    assert sorted(r[1:] for r in recovered) == sorted(c[1:] for c in cut_messages)
+    again = read_run(log)
+    assert again.complete and again.metadata["outcome"]["status"] == "aborted"
+    np.testing.assert_array_equal(again.topics["/plant/state"]["t"], t)
+    second = subprocess.run(cli + ["recover", str(log)], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0 and "is complete" in second.stdout
 
 
 def test_a_diverging_run_exits_3_and_still_writes_its_log_and_report(built_fmus, tmp_path):
