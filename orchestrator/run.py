@@ -27,6 +27,7 @@ from .scenario import Scenario, check_wiring
 
 DIST = REPO / "dist"
 STOP_CHECK_STEPS = 64  # Ctrl-C and the progress bar are looked at every so many steps (a few ms at most)
+LIVE_CHECK_STEPS = 16  # with the live view: its 50 Hz need a look every 14 ms even at a real-time 0.885 ms tick
 PACKAGES = ("wdpr-cosim", "numpy", "scipy", "numba", "fmpy", "pythonfmu", "mcap")
 
 
@@ -145,15 +146,18 @@ class _StopRequest:
 
 def run_scenario(scenario: Scenario, out_mcap: Path | None, variant: str | None = None,
                  on_message: Callable[[str, int, str], None] | None = None,
-                 on_progress: Callable[[float], None] | None = None) -> RunResult:
+                 on_progress: Callable[[float], None] | None = None,
+                 live: tuple[str, int] | None = None, on_live: Callable[[str], None] | None = None) -> RunResult:
     """Run ``scenario`` (its ``variant``) and log it to ``out_mcap``, or, when that is None, keep
     the log in memory (orchestrator.memory_log): RunResult.run_data is then what the log reader
     would have read back. A failing component raises (CosimError) after the log is closed; kept
-    in memory, the run returns instead, its error in RunResult.error (Ctrl-C still raises)."""
+    in memory, the run returns instead, its error in RunResult.error (Ctrl-C still raises).
+    ``live`` = (host, port): serve the run on a Foxglove WebSocket while it goes
+    (orchestrator.live_view); ``on_live`` is told its URL once it listens."""
     start = time.perf_counter()
     if out_mcap is None:
         return _run_in_memory(scenario, variant, on_message, on_progress, start)
-    return _run(scenario, out_mcap, variant, on_message, on_progress, start)
+    return _run(scenario, out_mcap, variant, on_message, on_progress, start, live=live, on_live=on_live)
 
 
 def _run_in_memory(scenario, variant, on_message, on_progress, start) -> RunResult:
@@ -168,7 +172,8 @@ def _run_in_memory(scenario, variant, on_message, on_progress, start) -> RunResu
                          data, exc)
 
 
-def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: dict | None = None) -> RunResult:
+def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: dict | None = None,
+         live: tuple[str, int] | None = None, on_live: Callable[[str], None] | None = None) -> RunResult:
     components = make_components(scenario, variant, on_message)
     links = check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
     master = Master(scenario, components, links)
@@ -186,6 +191,21 @@ def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: di
                          scenario.log_compression))
     if holder is not None:
         holder["log"] = log_cm
+    view = None
+    if live is not None:
+        from .live_view import LiveView
+
+        view = LiveView(components, scenario.step_s, *live)
+        if on_live is not None:
+            on_live(view.url)
+    try:
+        return _steps(scenario, master, components, log_cm, out_mcap, start, holder, view, on_progress)
+    finally:
+        if view is not None:
+            view.close()
+
+
+def _steps(scenario, master, components, log_cm, out_mcap, start, holder, view, on_progress) -> RunResult:
     with _StopRequest() as stop:  # from before start-up: a SIGTERM then stops the run at its first step
         with log_cm as log:
             try:
@@ -193,10 +213,12 @@ def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: di
                 log.keep_off(set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values())))
                 log.wait_ready()
                 log.record(0, 0.0, initial=True)
+                if view is not None:
+                    view.publish(0.0, initial=True)
                 startup = time.perf_counter() - start
                 if holder is not None:
                     holder["startup"] = startup
-                check_every = max(1, min(STOP_CHECK_STEPS, master.steps // 100))
+                check_every = max(1, min(STOP_CHECK_STEPS if view is None else LIVE_CHECK_STEPS, master.steps // 100))
                 next_progress = 0.01  # the progress bar moves in steps of 1 %
 
                 def on_every(k: int, t: float) -> None:
@@ -204,6 +226,8 @@ def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: di
                     if stop.requested is not None:
                         who = "the user (Ctrl-C)" if stop.requested == signal.SIGINT else signal.Signals(stop.requested).name
                         raise Stopped(f"stopped by {who} after {k + 1} steps (t = {t + scenario.step_s:.4f} s)", stop.requested)
+                    if view is not None:
+                        view.maybe_publish(t)
                     if on_progress is not None and ((done := (k + 1) / master.steps) >= next_progress or k + 1 == master.steps):
                         on_progress(done)
                         next_progress = done + 0.01

@@ -32,6 +32,9 @@ def add_parsers(sub) -> None:
     p.add_argument("--out", type=Path, help="output folder (default results/<scenario>-<timestamp>/)")
     p.add_argument("--variant", help="run only this variant of a scenario that has variants")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no FMU messages")
+    p.add_argument("--live", action="store_true", help="serve the run on a Foxglove WebSocket while it goes")
+    p.add_argument("--live-port", type=_port, default=8765, help="its port (default 8765, the app's; 0: any free port)")
+    p.add_argument("--live-host", default="127.0.0.1", help="its address (default 127.0.0.1; another needs saying)")
     p.set_defaults(handler=run)
     r = sub.add_parser("report", help="figures and metrics.json from a run log alone")
     r.add_argument("mcap", type=Path)
@@ -44,6 +47,16 @@ def add_parsers(sub) -> None:
     e.add_argument("mcap", type=Path)
     e.add_argument("--out", type=Path, help="output folder (default: <log folder>/csv)")
     e.set_defaults(handler=export)
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r}: a TCP port is an integer in 0..65535 (0: any free port)")
+    return value
 
 
 def _first_line(text: str) -> str:
@@ -72,6 +85,12 @@ def _end_bar() -> None:
     if _bar["open"]:
         sys.stderr.write("\n")
         _bar["open"] = False
+
+
+def _stdout_line(line: str) -> None:
+    """A line on stdout now (below the progress bar if it is showing), for a reader that waits on it."""
+    _end_bar()
+    print(line, flush=True)
 
 
 def _message_line(line: str) -> None:
@@ -113,7 +132,8 @@ def _summary(name: str, metrics: dict) -> list[str]:
     return lines
 
 
-def _run_one(scenario, out: Path, variant: str | None, quiet: bool) -> tuple[int, dict]:
+def _run_one(scenario, out: Path, variant: str | None, quiet: bool,
+             live: tuple[str, int] | None = None) -> tuple[int, dict]:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -134,7 +154,9 @@ def _run_one(scenario, out: Path, variant: str | None, quiet: bool) -> tuple[int
             _message_line(f"  [{component} {STATUS.get(status, status)}] {_first_line(text)}{more}")
 
     try:
-        result = run_scenario(scenario, mcap_path, variant, on_message, None if quiet else _progress)
+        result = run_scenario(scenario, mcap_path, variant, on_message, None if quiet else _progress, live,
+                              lambda url: _stdout_line(f"  live view: {url} (Foxglove app: Open connection, "
+                                                       "Foxglove WebSocket)"))
         print(f"  {result.steps} steps in {result.wall_s:.2f} s (start-up {result.startup_s:.2f} s), "
               f"real-time factor {scenario.stop_time_s / max(result.wall_s - result.startup_s, 1e-9):.1f}")
     except CosimError as exc:
@@ -163,7 +185,8 @@ def run(args: argparse.Namespace) -> int:
     results = {}
     worst = 0
     for variant in variants:
-        code, metrics = _run_one(scenario, out / variant if variant and len(variants) > 1 else out, variant, args.quiet)
+        code, metrics = _run_one(scenario, out / variant if variant and len(variants) > 1 else out, variant, args.quiet,
+                                 (args.live_host, args.live_port) if args.live else None)
         results[variant] = metrics
         worst = max(worst, code)
     if len(variants) > 1:

@@ -1,0 +1,107 @@
+"""The live view: a Foxglove WebSocket server (`foxglove-sdk`) that serves a run while it goes.
+
+The same topics, schemas and message texts as the run's log (orchestrator.recorder, the JSON of
+docs/log-format.md): every signal group of the components, and the 3D scene (the end effector's
+FrameTransform and the wires as a SceneUpdate) when the plant has a geometry. What a viewer can
+draw, not every step: the messages of one step are published at most every ``period_s`` of wall
+time (50 Hz by default), each at its simulation time, so that the Foxglove app shows the robot
+moving in real time and plots the signals as they come, whatever the run's real-time factor. A
+message is byte for byte the log's message of the same topic and time (tested).
+
+The master looks at the clock in the callback it already makes every few steps (every
+CHECK_EVERY steps at most with the live view on), and does the messages' work only when they are
+due (``benchmarks/bench_live.py`` measures it). The server listens on 127.0.0.1 unless told
+otherwise; port 0 takes any free port (``url`` says which).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import orjson
+
+from wdpr.attitude import rotation_matrix
+from wdpr.errors import WdprError
+from wdpr.geometry import load_geometry
+from wdpr.kinematics import wire_vectors
+
+from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, SceneText, frame_transform
+from .mcap_log import OPTIONS, number_array_schema
+from .recorder import GROUPS, _indices
+
+PERIOD_S = 0.02
+CHECK_EVERY = 16  # steps between two looks at the clock
+
+
+class LiveView:
+    def __init__(self, components: dict, step_s: float, host: str = "127.0.0.1", port: int = 8765,
+                 period_s: float = PERIOD_S) -> None:
+        import foxglove
+
+        self.step_s, self.period_s = step_s, period_s
+        self._context = foxglove.Context()
+        try:
+            self.server = foxglove.start_server(context=self._context, host=host, port=port, name="wdpr-cosim")
+        except Exception as exc:  # the SDK's own error type: a port in use, an address not ours
+            raise WdprError(f"live view: cannot listen on {host}:{port} ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from exc
+        self.url = f"ws://{host}:{self.server.port}"
+
+        def channel(topic: str, schema_name: str, schema: bytes):
+            return foxglove.Channel(topic, schema=foxglove.Schema(name=schema_name, encoding="jsonschema", data=schema),
+                                    message_encoding="json", context=self._context)
+
+        self._groups = []  # (channel, at_end, component's out_values, [(field, indices, scalar)])
+        for g in GROUPS:
+            comp = components.get(g.component)
+            if comp is None:
+                continue
+            fields = [(f, *_indices(comp.outputs, f)) for f in g.fields]
+            fields = [(f, idx, scalar) for f, idx, scalar in fields if len(idx)]
+            if fields:
+                schema = number_array_schema(g.topic, {f: 0 if scalar else len(idx) for f, idx, scalar in fields})
+                self._groups.append((channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema), g.at_end,
+                                     comp.out_values, fields))
+        plant = components.get("plant")
+        geometry = getattr(plant, "geometry", None)
+        self._scene = None
+        if geometry:
+            geo = load_geometry(geometry)
+            pose_idx, tension_idx = _indices(plant.outputs, "X")[0], _indices(plant.outputs, "T")[0]
+            self._scene = (geo, plant.out_values, pose_idx, tension_idx, SceneText(geo.frame_points_m, OPTIONS),
+                           channel("/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA),
+                           channel("/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA))
+        self._due = 0.0
+        self.published = 0  # steps published
+
+    def maybe_publish(self, t: float) -> None:
+        """After the step that began at t: publish it if ``period_s`` of wall time has passed."""
+        now = time.perf_counter()
+        if now >= self._due:
+            self._due = now + self.period_s
+            self.publish(t)
+
+    def publish(self, t: float, initial: bool = False) -> None:
+        """The messages of the step that began at t (the state at t before any step: ``initial``)."""
+        end = t if initial else t + self.step_s
+        for channel, at_end, values, fields in self._groups:
+            if initial and not at_end:
+                continue
+            stamp = end if at_end else t
+            message = {"t": stamp}
+            for name, idx, scalar in fields:
+                message[name] = values[idx[0]] if scalar else values[idx]
+            channel.log(orjson.dumps(message, option=OPTIONS), log_time=int(round(stamp * 1e9)))
+        if self._scene is not None:
+            geo, values, pose_idx, tension_idx, scene_text, transform, wires = self._scene
+            pose = values[pose_idx]
+            if np.all(np.isfinite(pose)):
+                r, _, _ = wire_vectors(geo.frame_points_m, geo.platform_points_m, pose)
+                stamp_ns = int(round(end * 1e9))
+                transform.log(orjson.dumps(frame_transform(end, pose, rotation_matrix(*pose[3:])), option=OPTIONS),
+                              log_time=stamp_ns)
+                wires.log(scene_text(end, pose[:3] + r, values[tension_idx]), log_time=stamp_ns)
+        self.published += 1
+
+    def close(self) -> None:
+        self.server.stop()
