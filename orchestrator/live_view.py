@@ -8,15 +8,14 @@ time (50 Hz by default), each at its simulation time, so that the Foxglove app s
 moving in real time and plots the signals as they come, whatever the run's real-time factor. A
 message is byte for byte the log's message of the same topic and time (tested).
 
-The master looks at the clock in the callback it already makes every few steps (every
-CHECK_EVERY steps at most with the live view on), and does the messages' work only when they are
-due (``benchmarks/bench_live.py`` measures it). The server listens on 127.0.0.1 unless told
+It runs in a process of its own (orchestrator.live_process): the master looks at the clock in
+the callback it already makes every few steps (every 16 steps at most with the live view on)
+and, when a publication is due, hands the process one row of the components' outputs
+(``benchmarks/bench_live.py`` measures the cost). The server listens on 127.0.0.1 unless told
 otherwise; port 0 takes any free port (``url`` says which).
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 import orjson
@@ -31,7 +30,6 @@ from .mcap_log import OPTIONS, number_array_schema
 from .recorder import GROUPS, _indices
 
 PERIOD_S = 0.02
-CHECK_EVERY = 16  # steps between two looks at the clock
 
 
 class LiveView:
@@ -68,18 +66,12 @@ class LiveView:
         if geometry:
             geo = load_geometry(geometry)
             pose_idx, tension_idx = _indices(plant.outputs, "X")[0], _indices(plant.outputs, "T")[0]
+            wire_vectors(geo.frame_points_m, geo.platform_points_m, np.zeros(6))  # load the compiled kernels now,
+            rotation_matrix(0.0, 0.0, 0.0)  # not in the first publication (0.5 s of a fresh process's time)
             self._scene = (geo, plant.out_values, pose_idx, tension_idx, SceneText(geo.frame_points_m, OPTIONS),
                            channel("/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA),
                            channel("/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA))
-        self._due = 0.0
         self.published = 0  # steps published
-
-    def maybe_publish(self, t: float) -> None:
-        """After the step that began at t: publish it if ``period_s`` of wall time has passed."""
-        now = time.perf_counter()
-        if now >= self._due:
-            self._due = now + self.period_s
-            self.publish(t)
 
     def publish(self, t: float, initial: bool = False) -> None:
         """The messages of the step that began at t (the state at t before any step: ``initial``)."""

@@ -120,16 +120,7 @@ class LogProcess:
         the cores it shares with the master a waking master preempts it at once. (Not for other
         runs: an idle-policy writer woken on the master's core waits there for the master
         instead of moving to the free core; the log then cost 2.2 times the core, not 1.7.)"""
-        if not cpus:
-            return
-        allowed = os.sched_getaffinity(self._process.pid) - set(cpus)
-        if not allowed:
-            return
-        os.sched_setaffinity(self._process.pid, allowed)
-        try:
-            os.sched_setscheduler(self._process.pid, os.SCHED_IDLE, os.sched_param(0))
-        except (AttributeError, OSError):
-            os.setpriority(os.PRIO_PROCESS, self._process.pid, 19)
+        place_helper(self._process.pid, cpus)
 
     def _send(self, message: tuple) -> None:
         try:
@@ -195,6 +186,21 @@ class LogProcess:
         self._stderr.close()
         if code and exc[0] is None:
             raise LogError(f"the log writer for {self.path} failed: {error}")
+
+
+def place_helper(pid: int, cpus: set[int]) -> None:
+    """Keep a helper process of a real-time run (the log writer, the live view) off ``cpus``, and
+    under SCHED_IDLE (or nice 19) on the cores it shares with the master (see LogProcess.keep_off)."""
+    if not cpus:
+        return
+    allowed = os.sched_getaffinity(pid) - set(cpus)
+    if not allowed:
+        return
+    os.sched_setaffinity(pid, allowed)
+    try:
+        os.sched_setscheduler(pid, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        os.setpriority(os.PRIO_PROCESS, pid, 19)
 
 
 def _read_frame(stream) -> tuple | None:

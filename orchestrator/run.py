@@ -193,9 +193,10 @@ def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: di
         holder["log"] = log_cm
     view = None
     if live is not None:
-        from .live_view import LiveView
+        from .live_process import LivePublisher
 
-        view = LiveView(components, scenario.step_s, *live)
+        view = LivePublisher(components, scenario.step_s, *live)
+        view.start()
         if on_live is not None:
             on_live(view.url)
     try:
@@ -210,11 +211,14 @@ def _steps(scenario, master, components, log_cm, out_mcap, start, holder, view, 
         with log_cm as log:
             try:
                 master.initialize(0.0)
-                log.keep_off(set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values())))
+                reserved = set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values()))
+                log.keep_off(reserved)
+                if view is not None:
+                    view.keep_off(reserved)
                 log.wait_ready()
                 log.record(0, 0.0, initial=True)
                 if view is not None:
-                    view.publish(0.0, initial=True)
+                    view.publish(0, 0.0, initial=True)
                 startup = time.perf_counter() - start
                 if holder is not None:
                     holder["startup"] = startup
@@ -227,7 +231,7 @@ def _steps(scenario, master, components, log_cm, out_mcap, start, holder, view, 
                         who = "the user (Ctrl-C)" if stop.requested == signal.SIGINT else signal.Signals(stop.requested).name
                         raise Stopped(f"stopped by {who} after {k + 1} steps (t = {t + scenario.step_s:.4f} s)", stop.requested)
                     if view is not None:
-                        view.maybe_publish(t)
+                        view.maybe_publish(k, t)
                     if on_progress is not None and ((done := (k + 1) / master.steps) >= next_progress or k + 1 == master.steps):
                         on_progress(done)
                         next_progress = done + 0.01

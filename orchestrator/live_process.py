@@ -1,0 +1,127 @@
+"""The live view in its own process, as the log writer is: the master hands it one row of every
+component's outputs when a publication is due (about 50 a second), and the process
+(``python -m orchestrator.live_process``) turns it into the messages and serves them
+(orchestrator.live_view, in the process: foxglove-sdk's server and its sending threads).
+
+Why a process: in the master, the server's threads ran on the master's core; in a real-time
+PMAC run with a client subscribed, 3.5 % of the ticks were late against 0.26 % without a client
+(one 10 s run each, `realtime`). Here, as the log writer, the process keeps off a real-time
+component's cores and runs under SCHED_IDLE there (``keep_off``), and costs the master a row
+copy and a pipe write per publication. It ignores SIGINT and SIGTERM (the master's to handle)
+and ends with the pipe.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+from fmu_runtime.build import REPO
+from wdpr.errors import WdprError
+
+from .log_process import HEAD, PipeReader, _read_frame, encode_frame, place_helper
+from .live_view import PERIOD_S
+
+
+class LivePublisher:
+    """Master side: ``maybe_publish(t)`` after a step; ``url`` once ``start`` returns."""
+
+    def __init__(self, components: dict, step_s: float, host: str, port: int, period_s: float = PERIOD_S) -> None:
+        self._order = [c for c in components.values() if len(c.outputs)]
+        self._spans, offset = [], HEAD
+        for comp in self._order:
+            self._spans.append((offset, offset + len(comp.outputs)))
+            offset += len(comp.outputs)
+        self._row = np.zeros(offset)
+        layout = [(c.name, list(c.outputs), getattr(c, "geometry", None), a, b) for c, (a, b) in zip(self._order, self._spans)]
+        self._opening = ("open", layout, offset, step_s, host, port, period_s)
+        self.period_s, self._due = period_s, 0.0
+        self.url = ""
+        self._process: subprocess.Popen | None = None
+
+    def start(self) -> str:
+        self._process = subprocess.Popen([sys.executable, "-m", "orchestrator.live_process"], cwd=REPO,
+                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        self._process.stdin.write(encode_frame(self._opening))
+        self._process.stdin.flush()
+        line = self._process.stdout.readline().decode().strip()
+        if not line.startswith("ready "):
+            self._process.wait(10)
+            error = self._process.stderr.read().decode(errors="replace").strip().splitlines()
+            raise WdprError(error[-1] if error else f"the live view's process did not start (exit {self._process.returncode})")
+        self.url = line.split(" ", 1)[1]
+        return self.url
+
+    def keep_off(self, cpus: set[int]) -> None:
+        if self._process is not None:
+            place_helper(self._process.pid, cpus)
+
+    def publish(self, k: int, t: float, initial: bool = False) -> None:
+        row = self._row
+        row[0], row[1], row[2] = k, t, initial
+        for comp, (a, b) in zip(self._order, self._spans):
+            row[a:b] = comp.out_values
+        try:
+            self._process.stdin.write(encode_frame(("row", row.tobytes())))
+            self._process.stdin.flush()
+        except (BrokenPipeError, OSError):  # the view is gone: the run goes on without it
+            pass
+
+    def maybe_publish(self, k: int, t: float) -> None:
+        now = time.perf_counter()
+        if now >= self._due:
+            self._due = now + self.period_s
+            self.publish(k, t)
+
+    def close(self) -> None:
+        if self._process is None:
+            return
+        try:
+            self._process.stdin.close()
+        except OSError:
+            pass
+        try:
+            self._process.wait(10)
+        except subprocess.TimeoutExpired:
+            self._process.kill()
+            self._process.wait()
+        for stream in (self._process.stdout, self._process.stderr):
+            stream.close()
+
+
+def serve(stream) -> None:
+    from .live_view import LiveView
+
+    _, layout, width, step_s, host, port, period_s = _read_frame(stream)
+    row = np.zeros(width)
+    components = {name: SimpleNamespace(name=name, outputs=outputs, geometry=geometry, out_values=row[a:b])
+                  for name, outputs, geometry, a, b in layout}
+    view = LiveView(components, step_s, host, port, period_s)
+    sys.stdout.write(f"ready {view.url}\n")
+    sys.stdout.flush()
+    try:
+        while (message := _read_frame(stream)) is not None:
+            if message[0] == "row":
+                row[:] = np.frombuffer(message[1])
+                view.publish(float(row[1]), bool(row[2]))
+    finally:
+        view.close()
+
+
+if __name__ == "__main__":
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the master's to handle (see the module docstring)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        serve(PipeReader(sys.stdin.fileno()))
+    except WdprError as exc:
+        sys.stderr.write(f"{exc}\n")
+        sys.exit(2)
+    sys.stdout.flush()
+    os._exit(0)
