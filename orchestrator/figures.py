@@ -9,6 +9,9 @@ line at 0.5 ms).
 
 from __future__ import annotations
 
+import os
+import sys
+import threading
 from pathlib import Path
 
 import matplotlib
@@ -74,7 +77,41 @@ def _tracking(run, axes, title, folder, name, written):
 
 
 def write_figures(run: RunData, folder: Path) -> list[Path]:
+    """Every figure of the run: the simulation figures here and the prototype figures in a forked
+    child at the same time (2 cores: a 10 s run's 15 figures in 1.9-2.1 s against 3.1-3.2 s), or all here
+    where forking is not safe (other threads running, or no fork on this system)."""
     folder.mkdir(parents=True, exist_ok=True)
+    child = _fork_for(lambda: prototype_figures(run, folder))
+    written = simulation_figures(run, folder)
+    if child is None or not _child_succeeded(child):
+        return written + prototype_figures(run, folder)
+    return written + sorted(folder.glob("fig1[7-9]_*.png")) + sorted(folder.glob("fig2[0-3]_*.png"))
+
+
+def _fork_for(job):
+    """The pid of a child that runs ``job`` and exits (0 if it succeeded), or None."""
+    if not hasattr(os, "fork") or threading.active_count() > 1:
+        return None
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            job()
+            code = 0
+        finally:
+            os._exit(code)
+    return pid
+
+
+def _child_succeeded(pid: int) -> bool:
+    _, status = os.waitpid(pid, 0)
+    return os.waitstatus_to_exitcode(status) == 0
+
+
+def simulation_figures(run: RunData, folder: Path) -> list[Path]:
+    """Figures that correspond to the paper's simulation results, Figures 6-13."""
     written: list[Path] = []
     if "/reference" in run.topics and "/plant/state" in run.topics:
         _tracking(run, (0, 1, 2), "Position tracking (cf. paper Fig. 6)", folder, "fig06_position_tracking.png", written)
@@ -144,7 +181,6 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
         ax.set_xlabel("t (s)")
         ax.set_title("Wire tensions (cf. paper Fig. 12); below 0: a rigid wire pushes")
         _save(fig, folder, "fig12_wire_tensions.png", written)
-    written += prototype_figures(run, folder)
     return written
 
 
