@@ -154,8 +154,9 @@ def _range(a: np.ndarray) -> list[float] | None:
 
 def compute_metrics(run: RunData) -> dict:
     outcome = run.metadata.get("outcome", {"status": "unknown (log cut short)", "detail": ""})
+    reaches = [float(fields["t"][-1]) for fields in run.topics.values() if len(fields.get("t", ()))]
     out: dict = {"definitions": __doc__.split("Definitions (also written into metrics.json):")[1].strip(),
-                 "log_complete": run.complete, "outcome": outcome,
+                 "log_complete": run.complete, "log_reaches_s": max(reaches) if reaches else None, "outcome": outcome,
                  "components": {k.removeprefix("component."): v for k, v in run.metadata.items() if k.startswith("component.")}}
     ref, state = run.topics.get("/reference"), run.topics.get("/plant/state")
     i_r, i_s, t = aligned(run, "/reference", "/plant/state") if ref is not None and state is not None else ((), (), ())

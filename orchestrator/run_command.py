@@ -219,8 +219,8 @@ def report(args: argparse.Namespace) -> int:
     _readable_log(args.mcap)
     out = args.out or args.mcap.parent
     metrics, figures = write_report(args.mcap, out)
-    for line in _cut_short_note(args.mcap, metrics["log_complete"], metrics.get("duration_s")) + _summary(args.mcap.name,
-                                                                                                       metrics):
+    for line in _cut_short_note(args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")) + _summary(args.mcap.name,
+                                                                                                           metrics):
         print(line)
     print(f"wrote {out / 'metrics.json'} and {len(figures)} figures")
     return 0
