@@ -85,9 +85,11 @@ def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarra
     rbf = run.topics.get("/controller/rbf")
     if rbf is None or "z_hat" not in rbf:
         return None
-    if "zeta" in rbf:  # row k + 1's zeta is the step that z_hat of row k was applied over
-        t, z_hat, zeta = rbf["t"][:-1], rbf["z_hat"][:-1], rbf["zeta"][1:]
-    else:
+    step_s = float(run.metadata.get("run", {}).get("step_s", "nan"))
+    consecutive = np.isclose(np.diff(rbf["t"]), step_s, rtol=1e-6, atol=1e-12) if len(rbf["t"]) > 1 else np.zeros(0, bool)
+    if "zeta" in rbf and consecutive.any():  # row k + 1's zeta is of the step that z_hat of row k was applied over
+        t, z_hat, zeta = rbf["t"][:-1][consecutive], rbf["z_hat"][:-1][consecutive], rbf["zeta"][1:][consecutive]
+    else:  # no zeta logged, or not every step (log_every > 1): the same quantity from the logged rates
         if not np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1)))):
             return None
         offline = zeta_of_run(run)
@@ -120,6 +122,13 @@ def trajectory_spec(run: RunData) -> dict | None:
             if spec.get("type") == "trajectory":
                 return spec
     return None
+
+
+def log_every_step(run: RunData) -> bool:
+    """Whether the controller's messages come at every step (log_every = 1)."""
+    rbf = run.topics.get("/controller/rbf")
+    step_s = float(run.metadata.get("run", {}).get("step_s", "nan"))
+    return rbf is not None and len(rbf["t"]) > 1 and bool(np.isclose(np.diff(rbf["t"][:2]), step_s, rtol=1e-6)[0])
 
 
 def reference_amplitude(run: RunData) -> np.ndarray:
@@ -212,7 +221,7 @@ def compute_metrics(run: RunData) -> dict:
                                "zeta_amplitude_per_axis": dict(zip(AXES, amplitude.tolist())),
                                "normalised_by": "max |zeta| of that axis from 1 s on (half the run if under 2 s)",
                                "zeta_source": "logged by the controller" if "zeta" in run.topics["/controller/rbf"]
-                               else "computed from the logged rates"}
+                               and len(t_c) and log_every_step(run) else "computed from the logged rates"}
     out["claims"] = judge_claims(run, out, comp)
     return out
 
