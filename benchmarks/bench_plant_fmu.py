@@ -5,12 +5,22 @@
 "raw" passes preallocated ctypes arrays of value references and values straight to
 fmi2SetReal / fmi2DoStep / fmi2GetReal (what the orchestrator does); "FMPy API" uses
 FMU2Slave.setReal/getReal with Python lists, for comparison. Target (issue 3): raw <= 40 us.
+
+Then the start of the FMU as an external importer meets it: unpacked into a fresh temporary
+folder by FMPy, fmi2Instantiate to fmi2ExitInitializationMode, in a new process, with an empty
+compiled-kernel cache the first time and the same cache from another fresh folder the second
+and third (the cache is keyed by the sources' content: wdpr.jit). Target (issue 19): the second
+<= 3 s.
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
+import os
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 from fmu_runtime.build_all import build_all
@@ -18,6 +28,35 @@ from timing import open_initialized_fmu, repeat_medians_us, summary
 
 REPO = Path(__file__).resolve().parents[1]
 STEP_S = 1e-3
+
+
+FRESH_START = """
+import sys, tempfile, time
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+path = sys.argv[1]
+folder = extract(path, tempfile.mkdtemp(prefix="importer-"))
+md = read_model_description(path)
+start = time.perf_counter()
+fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="x")
+fmu.instantiate()
+fmu.setupExperiment(startTime=0.0)
+fmu.enterInitializationMode()
+fmu.exitInitializationMode()
+print(time.perf_counter() - start)
+fmu.terminate()
+fmu.freeInstance()
+"""
+
+
+def fresh_folder_starts(path: Path, runs: int = 3) -> list[float]:
+    """Seconds from fmi2Instantiate to fmi2ExitInitializationMode, each run in a new process
+    from a new unpack folder, all sharing one cache that starts empty."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "XDG_CACHE_HOME": cache}
+        env.pop("NUMBA_CACHE_DIR", None)
+        return [float(subprocess.run([sys.executable, "-c", FRESH_START, str(path)], env=env, capture_output=True,
+                                     text=True, check=True, timeout=600).stdout.split()[-1]) for _ in range(runs)]
 
 
 def main() -> None:
@@ -63,6 +102,9 @@ def main() -> None:
         print(summary(name, repeat_medians_us(fn, args.repeats, args.steps), width=28))
     fmu.terminate()
     fmu.freeInstance()
+    first, *later = fresh_folder_starts(path)
+    print(f"start from a fresh unpack folder (instantiate to exitInitializationMode): {first:.1f} s with an empty "
+          f"kernel cache, then {', '.join(f'{s:.2f}' for s in later)} s from other fresh folders (target <= 3 s)")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,18 @@ packages add with :func:`key_kernel_cache_on` before defining theirs), under
 ``$XDG_CACHE_HOME/wdpr-cosim/numba/`` or, if set, under ``$NUMBA_CACHE_DIR``. An edit of any
 of them starts a fresh cache; the first run after it compiles again. (This is numba's one
 cache setting, so kernels of other packages compiled later in the same process go there too.)
+
+Inside that folder, numba would file each source's compiled code under a name made from the
+source's folder path, and take a cached entry as current only if the source's modification
+time and size are those it was compiled from. An FMU unpacked into a fresh folder (as every
+external importer does, into a temporary folder of its own) therefore compiled every kernel
+again, 27-55 s on each run. :class:`ContentKeyedLocator` files the code under the source's
+file name and a digest of its content, and takes the content's digest as its stamp: the same
+sources, from any folder, reuse the same compiled code; different sources never do. It goes
+first in numba's list of cache locators (``numba.core.caching.CacheImpl._locator_classes``:
+the extension point numba has for where a cache lives, not a public API; checked at import,
+and without it numba's own locators stay in use) and serves only the kernels cached in this
+module's folder.
 """
 
 from __future__ import annotations
@@ -23,6 +35,7 @@ from pathlib import Path
 from typing import Callable
 
 from numba import config, njit, typeof
+from numba.core import caching
 
 _KEY_SOURCES: list[Path] = sorted(Path(__file__).resolve().parent.glob("*.py"))
 _USER_CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "")
@@ -60,6 +73,35 @@ def key_kernel_cache_on(*paths: str | Path) -> None:
     if folder is not None:
         config.CACHE_DIR = str(folder)
 
+
+def _content_digest(path: str) -> str:
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()[:20]
+
+
+class ContentKeyedLocator(caching.UserProvidedCacheLocator):
+    """numba's locator for a user-provided cache folder, keyed by the source's content instead
+    of its path and modification time (see the module docstring)."""
+
+    def __init__(self, py_func, py_file):
+        super().__init__(py_func, py_file)
+        self._digest = _content_digest(py_file)
+        self._cache_path = os.path.join(config.CACHE_DIR, f"{Path(py_file).stem}_{self._digest}")
+
+    def get_source_stamp(self):
+        return self._digest
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        folder = kernel_cache_dir()
+        if folder is None or config.CACHE_DIR != str(folder):  # another package's cache setting: numba's own rules
+            return None
+        return super().from_function(py_func, py_file)
+
+
+_LOCATORS = getattr(getattr(caching, "CacheImpl", None), "_locator_classes", None)
+if isinstance(_LOCATORS, list) and ContentKeyedLocator not in _LOCATORS:
+    _LOCATORS.insert(0, ContentKeyedLocator)
 
 key_kernel_cache_on()
 

@@ -65,3 +65,37 @@ def test_a_cached_caller_sees_an_edited_callee_in_another_file(tmp_path):
     assert any(cache.rglob("*.nbi")), "nothing was cached"
     (folder / "callee.py").write_text((folder / "callee.py").read_text().replace("return 1", "return 2"))
     assert _run(folder, cache) == "12"  # with numba's own check alone, f's cache would still say 11
+
+
+KERNEL_MODULE = textwrap.dedent("""
+    from wdpr.jit import kernel
+
+    @kernel
+    def f():
+        return 41 + 1
+""")
+REPORT = "import mod; mod.f(); print(mod.f(), sum(mod.f.stats.cache_hits.values()), sum(mod.f.stats.cache_misses.values()))"
+
+
+def _run_module(folder: Path, cache: Path) -> tuple[str, int, int]:
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "PYTHONPATH": f"{folder}{os.pathsep}{REPO}"}
+    env.pop("NUMBA_CACHE_DIR", None)
+    env.pop("NUMBA_DISABLE_JIT", None)
+    out = subprocess.run([sys.executable, "-c", REPORT], cwd=folder, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    value, hits, misses = out.stdout.split()
+    return value, int(hits), int(misses)
+
+
+def test_the_same_sources_in_a_fresh_folder_reuse_the_compiled_code_and_other_sources_do_not(tmp_path):
+    """As an FMU unpacked by an importer into a new temporary folder each time: the copy of the
+    same file, somewhere else and written later, loads the compiled code instead of compiling."""
+    cache = tmp_path / "cache"
+    first, second, edited = (tmp_path / name for name in ("unpack-1", "unpack-2", "unpack-3"))
+    for folder, text in ((first, KERNEL_MODULE), (second, KERNEL_MODULE), (edited, KERNEL_MODULE.replace("41", "40"))):
+        folder.mkdir()
+        (folder / "mod.py").write_text(text)
+    assert _run_module(first, cache) == ("42", 0, 1)  # compiled
+    os.utime(second / "mod.py", (1e9, 1e9))  # another modification time: numba's own stamp would differ
+    assert _run_module(second, cache) == ("42", 1, 0)  # loaded, from another folder
+    assert _run_module(edited, cache) == ("41", 0, 1)  # other content: compiled, never the cached 42
