@@ -166,6 +166,9 @@ def _run_one(scenario, out: Path, variant: str | None, quiet: bool,
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (orchestrator.run.Stopped), between two steps
         _end_bar()
         number = getattr(exc, "signal_number", signal.SIGINT)
+        if not mcap_path.exists():  # stopped during start-up, before the log was opened
+            print(f"  interrupted by {signal.Signals(number).name} during start-up: no step ran, no log to report")
+            return 128 + number, {}
         print(f"  interrupted by {signal.Signals(number).name}: the log was closed properly; reporting what ran")
         code = 128 + number
     metrics, figures = write_report(mcap_path, out)

@@ -22,6 +22,7 @@ names that do not exist (with close matches suggested), and every input driven e
 from __future__ import annotations
 
 import difflib
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -135,15 +136,19 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
     if not components:
         problems.append(f"{where}: no [components]")
     stop, step = raw.get("stop_time_s"), raw.get("step_s")
+    valid = {}
     for key, value in (("stop_time_s", stop), ("step_s", step)):
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0:
-            problems.append(f"{where}: {key} = {value!r} must be a number > 0")
-    if isinstance(stop, (int, float)) and isinstance(step, (int, float)) and step > 0 and step > stop:
+        valid[key] = isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < math.inf
+        if not valid[key]:
+            problems.append(f"{where}: {key} = {value!r} must be a finite number > 0")
+    if valid["stop_time_s"] and valid["step_s"] and step > stop:
         problems.append(f"{where}: step_s = {step} is longer than stop_time_s = {stop}")
     algorithm = raw.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
         problems.append(f"{where}: algorithm = {algorithm!r} is not one of {ALGORITHMS}{_suggest(str(algorithm), ALGORITHMS)}")
     order = list(raw.get("order", components))
+    for name in sorted({n for n in order if order.count(n) > 1}, key=str):
+        problems.append(f"{where}: order names {name!r} {order.count(name)} times; each component steps once a step")
     for name in order:
         if name not in components:
             problems.append(f"{where}: order names {name!r}, which is not a component{_suggest(name, components)}")

@@ -72,3 +72,23 @@ def test_a_log_command_on_a_missing_or_foreign_file_is_one_line_and_exit_2(tmp_p
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and named in err and str(path) in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ([] if content is None else ["run.mcap"])  # nothing written
+
+
+@pytest.mark.parametrize("port", ["70000", "-1", "x"])
+def test_pmac_sim_refuses_a_port_outside_0_to_65535(port):
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", port], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 2 and "a TCP port is an integer in 0..65535" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_pmac_sim_on_a_port_in_use_is_one_line_and_exit_2():
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--host", "127.0.0.1", "--port", str(port),
+                              "--lockstep"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and f"cannot listen on 127.0.0.1 port {port}" in out.stderr, out.stdout + out.stderr
+    assert "Traceback" not in out.stderr

@@ -50,7 +50,7 @@ def test_port_names_are_checked_with_suggestions(built_fmus, tmp_path):
 def test_bad_values_are_refused(built_fmus, tmp_path):
     with pytest.raises(ScenarioError, match=r"algorithm = 'seidel' is not one of \('gauss-seidel', 'jacobi'\)"):
         _load(tmp_path, built_fmus, **{'algorithm = "gauss-seidel"': 'algorithm = "seidel"'})
-    with pytest.raises(ScenarioError, match=r"step_s = -0.001 must be a number > 0"):
+    with pytest.raises(ScenarioError, match=r"step_s = -0.001 must be a finite number > 0"):
         _load(tmp_path, built_fmus, **{"step_s = 5e-4": "step_s = -0.001"})
     with pytest.raises(ScenarioError, match=r"'mass' is not a parameter of WDPRPlant \(did you mean 'mass_kg'\?\)"):
         make_components(_load(tmp_path, built_fmus, **{'geometry = "feasible", wire_model = "rigid"': 'mass = 2.0, wire_model = "rigid"'}), None, None)
@@ -97,3 +97,18 @@ def test_disturbance_scales_act_axis_by_axis():
     axis = DisturbanceBlock("disturbance", {"axis_scales": [1, 2, 3, 4, 5, 6]})
     axis.advance(0.0, 5e-4)
     np.testing.assert_allclose(axis.out_values, [1, 2, 3, 4, 5, 6])
+
+
+@pytest.mark.parametrize("replace, named, not_named", [
+    ({"stop_time_s = 0.2": "stop_time_s = inf"}, "stop_time_s = inf must be a finite number > 0", None),
+    ({"stop_time_s = 0.2": "stop_time_s = -1.0"}, "stop_time_s = -1.0 must be a finite number > 0", "is longer than"),
+    ({"step_s = 5e-4": "step_s = nan"}, "step_s = nan must be a finite number > 0", None),
+    ({'order = ["trajectory", "controller", "plant"]': 'order = ["trajectory", "controller", "plant", "plant"]'},
+     "order names 'plant' 2 times; each component steps once a step", None),
+])
+def test_scenario_times_and_order_are_checked_with_one_line_each(built_fmus, tmp_path, replace, named, not_named):
+    with pytest.raises(ScenarioError) as info:
+        _load(tmp_path, built_fmus, **replace)
+    assert named in str(info.value)
+    if not_named:
+        assert not_named not in str(info.value)

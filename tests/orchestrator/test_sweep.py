@@ -108,7 +108,7 @@ std = 0.01
     ('[grid]\n"components.nothing.x" = [1]', "no component 'nothing'"),
     ('[samples]\nn = 3\n[samples.parameters."step_s"]\ndistribution = "gauss"', "distribution = 'gauss' is not one of"),
     ('[samples]\nn = 0\n[samples.parameters."step_s"]\ndistribution = "uniform"\nlow = 1\nhigh = 2', "samples.n = 0 must be an integer >= 1"),
-    ('[grid]\nstop_time_s = [-1.0]', "stop_time_s = -1.0 must be a number > 0"),
+    ('[grid]\nstop_time_s = [-1.0]', "stop_time_s = -1.0 must be a finite number > 0"),
     ('', "nothing to sweep"),
 ])
 def test_a_bad_sweep_file_is_one_line_per_problem_exit_2_before_anything_runs(literal, tmp_path, body, named):
