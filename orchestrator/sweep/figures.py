@@ -95,15 +95,20 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         ax.set_title("red x: did not complete")
         _save(fig, folder / "sweep_heatmap.png", written)
     if sampled:
-        fig, ax = plt.subplots(figsize=(7, 4))
-        finite = np.isfinite(y) & ~stopped
-        ax.hist(y[finite], bins=30)
-        if bound is not None:
-            ax.axvline(bound, color="r", ls="--", lw=1, label="the paper's bound")
-            ax.legend()
-        ax.set_xlabel(metric)
-        ax.set_ylabel("runs")
-        ax.set_title(f"{finite.sum()} completed runs ({stopped.sum()} did not complete)")
+        measured = [k for k in (rows[0] if rows else {}) if k.startswith("claims.") and k.endswith(".measured")]
+        metrics = [metric] + [k for k in measured if k != metric]  # the sweep's metric, then every claim's
+        fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 2.4 * len(metrics)), squeeze=False)
+        for ax, name in zip(axes[:, 0], metrics):
+            values = _column(rows, name)
+            finite = np.isfinite(values) & ~stopped
+            ax.hist(values[finite], bins=30)
+            line = _bound(rows, name)
+            if line is not None:
+                ax.axvline(line, color="r", ls="--", lw=1, label="the paper's bound")
+                ax.legend(fontsize=8)
+            ax.set_xlabel(name)
+            ax.set_ylabel("runs")
+        axes[0, 0].set_title(f"{(~stopped).sum()} completed runs ({stopped.sum()} did not complete)")
         _save(fig, folder / "sweep_histogram.png", written)
         fig, axes = plt.subplots(len(sampled), 1, figsize=(7, 2.6 * len(sampled)), squeeze=False)
         for ax, key in zip(axes[:, 0], sampled):
