@@ -13,7 +13,7 @@ class ScenarioError(WdprError, ValueError):
 
     def __init__(self, problems: list[str]) -> None:
         self.problems = list(problems)
-        super().__init__(f"{len(self.problems)} scenario problem(s):\n  - " + "\n  - ".join(self.problems))
+        super().__init__("\n".join(self.problems))  # one line a problem, each naming its file and key
 
 
 class CosimError(WdprError, RuntimeError):

@@ -16,8 +16,8 @@ from .ablation import ablation_lines, gap_shares
 from .claims import format_table
 from .errors import CosimError
 from .report import export_csv, write_report
-from .run import run_scenario
-from .scenario import load_scenario
+from .run import make_components, run_scenario
+from .scenario import check_wiring, load_scenario
 
 DEFAULT_SCENARIO = "paper-6dof"
 EXIT_DIVERGED = 3
@@ -185,6 +185,9 @@ def run(args: argparse.Namespace) -> int:
     variants = [args.variant] if args.variant else (list(scenario.variants) or [None])
     if args.variant and args.variant not in scenario.variants:
         raise WdprError(f"scenario {scenario.name} has no variant {args.variant!r}; variants: {sorted(scenario.variants)}")
+    for variant in variants:  # every component built (not started) and wired: a bad parameter is exit 2, before
+        components = make_components(scenario, variant, None)  # any output folder or "running" line
+        check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
     results = {}
     worst = 0
     for variant in variants:

@@ -288,3 +288,19 @@ def test_ctrl_c_during_start_up_exits_130_without_a_traceback(built_fmus, tmp_pa
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, out + err
     assert "Traceback" not in err and "Traceback" not in out
+
+
+@pytest.mark.parametrize("replace, named", [
+    ({'wire_model = "rigid"': 'wire_model = "rigid", mass_kg = -2.0'},
+     "components.plant.parameters.mass_kg = -2.0 is outside the allowed range [0.001, 1000.0] kg"),
+    ({'wire_model = "rigid"': 'wire_model = "rigid", gravity_m_per_s2 = "strong"'},
+     "components.plant.parameters.gravity_m_per_s2 = 'strong' must be a number"),
+])
+def test_a_bad_fmu_parameter_is_one_line_and_exit_2_before_any_output(built_fmus, tmp_path, replace, named):
+    scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, **replace)
+    out = tmp_path / "out"
+    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(out), "--quiet"],
+                            cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.strip().splitlines() == [f"wdpr-cosim run: error: {named}"]
+    assert "running" not in result.stdout and not out.exists()
