@@ -8,6 +8,11 @@ from typing import Any
 from wdpr.errors import WdprError
 
 
+def one_line(text: str) -> str:
+    """A message of several lines (an FMU's list of problems) as one: its lines joined by spaces."""
+    return " ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
 class ScenarioError(WdprError, ValueError):
     """A scenario file is wrong; ``problems`` lists every problem, each naming file and key."""
 

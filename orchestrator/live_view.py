@@ -22,7 +22,6 @@ import orjson
 
 from wdpr.attitude import rotation_matrix
 from wdpr.errors import WdprError
-from wdpr.geometry import load_geometry
 from wdpr.kinematics import wire_vectors
 
 from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, SceneText, frame_transform
@@ -61,10 +60,11 @@ class LiveView:
                 self._groups.append((channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema), g.at_end,
                                      comp.out_values, fields))
         plant = components.get("plant")
-        geometry = getattr(plant, "geometry", None)
+        from .recorder import _geometry_or_none
+
+        geo = _geometry_or_none(getattr(plant, "geometry", None))
         self._scene = None
-        if geometry:
-            geo = load_geometry(geometry)
+        if geo is not None:
             pose_idx, tension_idx = _indices(plant.outputs, "X")[0], _indices(plant.outputs, "T")[0]
             wire_vectors(geo.frame_points_m, geo.platform_points_m, np.zeros(6))  # load the compiled kernels now,
             rotation_matrix(0.0, 0.0, 0.0)  # not in the first publication (0.5 s of a fresh process's time)

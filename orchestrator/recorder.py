@@ -13,6 +13,7 @@ import numpy as np
 import orjson
 
 from wdpr.attitude import rotation_matrix
+from wdpr.errors import WdprError
 from wdpr.geometry import load_geometry
 from wdpr.kinematics import wire_vectors
 
@@ -48,6 +49,18 @@ def _indices(outputs: list[str], field: str) -> tuple[np.ndarray, bool]:
         return np.array([outputs.index(field)]), True
     idx = [i for i, n in enumerate(outputs) if n.startswith(field + "[")]
     return np.array(idx), False
+
+
+def _geometry_or_none(name: str | None):
+    """The plant's geometry for the 3D scene, or None: without a geometry, or with one that does
+    not exist (the plant refuses it at initialisation and the run stops with that message; the
+    log must still get the run's outcome, not end with a writer that failed here)."""
+    if not name:
+        return None
+    try:
+        return load_geometry(name)
+    except WdprError:
+        return None
 
 
 END_STAMP, START_STAMP = 0, 1  # the columns of a block's numbers that hold a message's "t" (see record_block)
@@ -96,7 +109,7 @@ class Recorder:
         self._plant = components.get("plant")
         self._fox_every = max(1, int(round(FOXGLOVE_PERIOD_S / step_s)))
         plant_geometry = getattr(self._plant, "geometry", None)  # the variant name a plant component reports
-        self._geometry = load_geometry(plant_geometry) if plant_geometry else None
+        self._geometry = _geometry_or_none(plant_geometry)
         if self._geometry is not None:
             self._pose_cols = self._plant.column + _indices(self._plant.outputs, "X")[0]
             self._tension_cols = self._plant.column + _indices(self._plant.outputs, "T")[0]

@@ -17,7 +17,7 @@ from fmu_runtime.build import REPO
 from wdpr.errors import WdprError
 
 from .components import DisturbanceBlock, TrajectoryBlock
-from .errors import ScenarioError
+from .errors import ScenarioError, one_line
 from .fmu_component import FmuComponent
 from .master import Master
 from .log_process import LogProcess
@@ -243,7 +243,7 @@ def _steps(scenario, master, components, log_cm, out_mcap, start, holder, view, 
                     outcome = {"status": "interrupted", "detail": str(exc)}
                     raise
                 except Exception as exc:
-                    outcome = {"status": "failed", "detail": str(exc).splitlines()[0]}
+                    outcome = {"status": "failed", "detail": one_line(exc)}
                     raise
             finally:
                 try:
@@ -252,7 +252,9 @@ def _steps(scenario, master, components, log_cm, out_mcap, start, holder, view, 
                     for name, comp in components.items():  # what a component reports of its run (real-time timing)
                         if hasattr(comp, "run_report"):
                             log.metadata(f"component.{name}", comp.run_report())
-                    log.metadata("outcome", locals().get("outcome", {"status": "failed", "detail": "before the first step"}))
+                    failed = sys.exc_info()[1]
+                    before = {"status": "failed", "detail": "before the first step" + (f": {one_line(failed)}" if failed else "")}
+                    log.metadata("outcome", locals().get("outcome", before))
     if out_mcap is None:
         return RunResult(None, steps, time.perf_counter() - start, startup, log_cm.run_data())
     return RunResult(Path(out_mcap), steps, time.perf_counter() - start, startup)

@@ -14,7 +14,7 @@ from wdpr.errors import WdprError
 
 from .ablation import ablation_lines, gap_shares
 from .claims import format_table
-from .errors import CosimError
+from .errors import CosimError, one_line
 from .report import export_csv, write_report
 from .run import make_components, run_scenario
 from .scenario import check_wiring, load_scenario
@@ -161,7 +161,7 @@ def _run_one(scenario, out: Path, variant: str | None, quiet: bool,
               f"real-time factor {scenario.stop_time_s / max(result.wall_s - result.startup_s, 1e-9):.1f}")
     except CosimError as exc:
         _end_bar()
-        print(f"  STOPPED: {exc}".splitlines()[0])
+        print(f"  STOPPED: {one_line(exc)}")
         code = EXIT_DIVERGED
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (orchestrator.run.Stopped), between two steps
         _end_bar()

@@ -304,3 +304,18 @@ def test_a_bad_fmu_parameter_is_one_line_and_exit_2_before_any_output(built_fmus
     assert result.returncode == 2, result.stdout + result.stderr
     assert result.stderr.strip().splitlines() == [f"wdpr-cosim run: error: {named}"]
     assert "running" not in result.stdout and not out.exists()
+
+
+def test_an_fmu_that_refuses_its_parameters_at_initialisation_names_them_and_the_log_keeps_the_outcome(built_fmus, tmp_path):
+    """The plant's geometry is a string the FMU checks when it initialises (the model description
+    cannot list the variants): the message is whole on one line, and the log writer, which draws
+    the plant's geometry, no longer fails on it and leaves the log without its outcome."""
+    scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, **{'geometry = "feasible", wire_model': 'geometry = "nope", wire_model'})
+    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
+                             "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 3, result.stdout + result.stderr
+    stopped = next(line for line in result.stdout.splitlines() if "STOPPED" in line)
+    assert "geometry 'nope' is unknown; available: ['feasible', 'table1', 'table1-corrected']" in stopped
+    run = read_run(tmp_path / "out" / "run.mcap")
+    assert run.complete and run.metadata["outcome"]["status"] == "failed"
+    assert "geometry 'nope' is unknown" in run.metadata["outcome"]["detail"]
