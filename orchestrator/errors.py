@@ -8,6 +8,19 @@ from typing import Any
 from wdpr.errors import WdprError
 
 
+def tcp_port(text: str) -> int:
+    """A command-line TCP port (argparse ``type``): an integer in 0..65535, 0 for any free port."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r}: a TCP port is an integer in 0..65535 (0: any free port)")
+    return value
+
+
 def one_line(text: str) -> str:
     """A message of several lines (an FMU's list of problems) as one: its lines joined by spaces."""
     return " ".join(line.strip() for line in str(text).splitlines() if line.strip())

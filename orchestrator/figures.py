@@ -144,7 +144,7 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
         _save(fig, folder, "fig09_motor_torques.png", written)
     comp = compensation_series(run)
     if comp is not None:
-        t_c, z_hat, zeta, amplitude = comp
+        t_c, z_hat, zeta, amplitude, _ = comp
         fig, ax = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
         for k in range(6):
             _plot(ax[k], t_c, zeta[:, k], "k--", lw=1, label="zeta (uncertainty, measured over each step)")

@@ -25,8 +25,26 @@ class RunData:
     attachments: dict[str, bytes]
     complete: bool
 
+    def reaches_s(self) -> float | None:
+        """The last time any of the log's messages holds, or None if it has none."""
+        times = [float(fields["t"][-1]) for fields in self.topics.values() if len(fields.get("t", ()))]
+        return max(times) if times else None
+
     def parameters(self, component: str) -> dict:
         return json.loads(self.metadata.get("parameters", {}).get(component, "{}"))
+
+
+def check_mcap_file(path: Path) -> None:
+    """A WdprError naming ``path`` if it is missing or does not start as an MCAP file."""
+    from wdpr.errors import WdprError
+
+    from .log_scan import MAGIC
+
+    if not Path(path).is_file():
+        raise WdprError(f"{path}: no such file")
+    with open(path, "rb") as f:
+        if f.read(len(MAGIC)) != MAGIC:
+            raise WdprError(f"{path}: not an MCAP file (no MCAP magic at its start)")
 
 
 def read_run(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:

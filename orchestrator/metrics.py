@@ -79,9 +79,10 @@ def zeta_of_run(run: RunData) -> tuple[np.ndarray, np.ndarray] | None:
     return t, zeta
 
 
-def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """(t, z_hat, zeta, Z): per step from t, the compensation applied and the uncertainty measured
-    over it, and the normaliser Z (6,) of the compensation relative error (see the definitions)."""
+def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str] | None:
+    """(t, z_hat, zeta, Z, source): per step from t, the compensation applied and the uncertainty
+    measured over it, the normaliser Z (6,) of the compensation relative error (see the
+    definitions), and where zeta came from."""
     rbf = run.topics.get("/controller/rbf")
     if rbf is None or "z_hat" not in rbf:
         return None
@@ -89,6 +90,7 @@ def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarra
     consecutive = np.isclose(np.diff(rbf["t"]), step_s, rtol=1e-6, atol=1e-12) if len(rbf["t"]) > 1 else np.zeros(0, bool)
     if "zeta" in rbf and consecutive.any():  # row k + 1's zeta is of the step that z_hat of row k was applied over
         t, z_hat, zeta = rbf["t"][:-1][consecutive], rbf["z_hat"][:-1][consecutive], rbf["zeta"][1:][consecutive]
+        source = "logged by the controller"
     else:  # no zeta logged, or not every step (log_every > 1): the same quantity from the logged rates
         if not np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1)))):
             return None
@@ -99,6 +101,7 @@ def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarra
         _, iz, ir = np.intersect1d(np.round(t_z * 1e9).astype(np.int64), np.round(rbf["t"] * 1e9).astype(np.int64),
                                    return_indices=True)
         t, z_hat, zeta = t_z[iz], rbf["z_hat"][ir], z[iz]
+        source = "computed from the logged rates"
     keep = np.all(np.isfinite(zeta), axis=1) & np.all(np.isfinite(z_hat), axis=1)
     t, z_hat, zeta = t[keep], z_hat[keep], zeta[keep]
     if not len(t):
@@ -106,7 +109,7 @@ def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarra
     from_s = cl.ZETA_AMPLITUDE_FROM_S if t[-1] >= 2 * cl.ZETA_AMPLITUDE_FROM_S else 0.5 * t[-1]
     late = t >= from_s
     amplitude = np.maximum(np.max(np.abs(zeta[late] if late.any() else zeta), axis=0), 1e-300)
-    return t, z_hat, zeta, amplitude
+    return t, z_hat, zeta, amplitude, source
 
 
 def trajectory_spec(run: RunData) -> dict | None:
@@ -122,13 +125,6 @@ def trajectory_spec(run: RunData) -> dict | None:
             if spec.get("type") == "trajectory":
                 return spec
     return None
-
-
-def log_every_step(run: RunData) -> bool:
-    """Whether the controller's messages come at every step (log_every = 1)."""
-    rbf = run.topics.get("/controller/rbf")
-    step_s = float(run.metadata.get("run", {}).get("step_s", "nan"))
-    return rbf is not None and len(rbf["t"]) > 1 and bool(np.isclose(np.diff(rbf["t"][:2]), step_s, rtol=1e-6)[0])
 
 
 def reference_amplitude(run: RunData) -> np.ndarray:
@@ -163,16 +159,17 @@ def _range(a: np.ndarray) -> list[float] | None:
 
 def compute_metrics(run: RunData) -> dict:
     outcome = run.metadata.get("outcome", {"status": "unknown (log cut short)", "detail": ""})
-    reaches = [float(fields["t"][-1]) for fields in run.topics.values() if len(fields.get("t", ()))]
     out: dict = {"definitions": __doc__.split("Definitions (also written into metrics.json):")[1].strip(),
-                 "log_complete": run.complete, "log_reaches_s": max(reaches) if reaches else None, "outcome": outcome,
+                 "log_complete": run.complete, "log_reaches_s": run.reaches_s(), "outcome": outcome,
                  "components": {k.removeprefix("component."): v for k, v in run.metadata.items() if k.startswith("component.")}}
     ref, state = run.topics.get("/reference"), run.topics.get("/plant/state")
     i_r, i_s, t = aligned(run, "/reference", "/plant/state") if ref is not None and state is not None else ((), (), ())
+    tracking = None  # (t, e, e', amplitude, rate amplitude), for the claims too
     if len(t):
         e = state["X"][i_s] - ref["Xd"][i_r]
         de = state["dX"][i_s] - ref["dXd"][i_r]
         amplitude, rate_amplitude = reference_amplitude(run)
+        tracking = (t, e, de, amplitude, rate_amplitude)
         out["duration_s"] = float(t[-1]) if t.size else 0.0
         axes = {}
         for k, axis in enumerate(AXES):
@@ -213,38 +210,37 @@ def compute_metrics(run: RunData) -> dict:
                                "desired_amplitude_rad_per_s": amp}
     comp = compensation_series(run)
     if comp is not None:
-        t_c, z_hat, zeta, amplitude = comp
+        t_c, z_hat, zeta, amplitude, source = comp
         rel = (z_hat - zeta) / amplitude
         late = t_c >= cl.COMPENSATION_FROM_S
         out["compensation"] = {"after_s": cl.COMPENSATION_FROM_S,
                                "relative_error_range_per_axis": {a: _range(rel[late, k]) for k, a in enumerate(AXES)},
                                "zeta_amplitude_per_axis": dict(zip(AXES, amplitude.tolist())),
                                "normalised_by": "max |zeta| of that axis from 1 s on (half the run if under 2 s)",
-                               "zeta_source": "logged by the controller" if "zeta" in run.topics["/controller/rbf"]
-                               and len(t_c) and log_every_step(run) else "computed from the logged rates"}
-    out["claims"] = judge_claims(run, out, comp)
+                               "zeta_source": source}
+    out["claims"] = judge_claims(run, out, comp, tracking, speeds)
     return out
 
 
 
-def judge_claims(run: RunData, metrics: dict, comp) -> dict:
-    """The verdicts of the claims that apply to this run (orchestrator.claims)."""
+def judge_claims(run: RunData, metrics: dict, comp, tracking, speeds) -> dict:
+    """The verdicts of the claims that apply to this run (orchestrator.claims), from what
+    compute_metrics has already computed: the compensation series, the tracking errors
+    (t, e, e', amplitudes) and the motor speeds."""
     completed = metrics.get("outcome", {}).get("status") == "completed"
     spec = trajectory_spec(run)
     trajectory = None if spec is None else str(spec.get("trajectory", "paper-6dof"))
     section = {"paper-6dof": "simulation", "prototype-1dof": "prototype"}.get(trajectory or "")
     verdicts: list[cl.Verdict] = []
-    ref, state, ctrl = run.topics.get("/reference"), run.topics.get("/plant/state"), run.topics.get("/controller/output")
-    if section is None or ref is None or state is None or not len(aligned(run, "/reference", "/plant/state")[2]):
+    ctrl = run.topics.get("/controller/output")
+    if section is None or tracking is None:
         return {"section": section, "trajectory": trajectory, "verdicts": [], "definitions": cl.__doc__.split("Definitions (also in metrics.json):")[1].strip()}
-    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
-    e, de = state["X"][i_s] - ref["Xd"][i_r], state["dX"][i_s] - ref["dXd"][i_r]
-    amplitude, rate_amplitude = reference_amplitude(run)
+    t, e, de, amplitude, rate_amplitude = tracking
     if section == "simulation":
         verdicts += cl.pose_verdicts(t, e, de, amplitude, rate_amplitude, completed)
         mode = run.parameters("controller").get("mode", "rbf_pd")
         if comp is not None and mode in cl.LEARNING_MODES:
-            t_c, z_hat, zeta, Z = comp
+            t_c, z_hat, zeta, Z, _ = comp
             verdicts.append(cl.compensation_verdict(t_c, (z_hat - zeta) / Z, completed))
         if ctrl is not None and len(ctrl["t"]):
             verdicts += cl.torque_verdicts(ctrl["t"], ctrl["tau"], completed)
@@ -254,7 +250,6 @@ def judge_claims(run: RunData, metrics: dict, comp) -> dict:
                                                metrics.get("tension", {}).get("meaning", ""), completed))
     else:
         verdicts += cl.prototype_verdicts(t, e, amplitude, completed)
-        speeds = motor_speed_reference(run)
         if speeds is not None and len(speeds[0]):
             ts, desired, measured = speeds
             verdicts += cl.motor_speed_verdicts(ts, measured[:, 0] - desired[:, 0], float(np.max(np.abs(desired[:, 0]))),

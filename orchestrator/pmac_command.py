@@ -9,15 +9,17 @@ import logging
 import selectors
 import sys
 
+from .errors import tcp_port
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("pmac-sim", help="run the simulated Turbo PMAC (servo core + Ethernet protocol) on TCP")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-    p.add_argument("--port", type=_port, default=1025, help="PMAC Ethernet port (default 1025; 0: any free port)")
+    p.add_argument("--port", type=tcp_port, default=1025, help="PMAC Ethernet port (default 1025; 0: any free port)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--realtime", action="store_true", help="advance the servo loop on the wall clock (default)")
     mode.add_argument("--lockstep", action="store_true", help="advance only when asked on the side channel")
-    p.add_argument("--lockstep-port", type=_port, default=1026,
+    p.add_argument("--lockstep-port", type=tcp_port, default=1026,
                    help="side channel port: ADVANCE in lock-step mode, FAULT in both (default 1026)")
     p.add_argument("--servo-clock", choices=("spin", "sleep"), default="spin",
                    help="real-time mode: between servo cycles, spin (poll without blocking; cycles on time, one "
@@ -82,12 +84,6 @@ def run(args: argparse.Namespace) -> int:
     finally:
         loop.close()
     return 0
-
-
-def _port(text: str) -> int:
-    from .run_command import _port as port
-
-    return port(text)
 
 
 def _check_rt_priority(args: argparse.Namespace) -> None:

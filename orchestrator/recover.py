@@ -19,7 +19,7 @@ from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from wdpr.errors import WdprError
+from .log_reader import check_mcap_file
 
 
 @dataclass
@@ -54,11 +54,7 @@ def _read_all(path: Path):
 
 def recover_log(path: Path) -> Recovered:
     path = Path(path)
-    if not path.exists():
-        raise WdprError(f"{path}: no such file")
-    with open(path, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
-            raise WdprError(f"{path}: not an MCAP file (no MCAP magic at its start)")
+    check_mcap_file(path)
     schemas, channels, messages, metadata, attachments, complete = _read_all(path)
     times = [m.log_time for m in messages]
     covers = (min(times) * 1e-9, max(times) * 1e-9) if times else None

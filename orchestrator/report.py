@@ -42,5 +42,4 @@ def export_csv(mcap_path: Path, out_dir: Path) -> tuple[list[Path], bool, float 
             writer.writerow(names)
             writer.writerows(np.column_stack(columns).tolist())
         written.append(path)
-    times = [float(fields["t"][-1]) for fields in run.topics.values() if len(fields["t"])]
-    return written, run.complete, max(times) if times else None
+    return written, run.complete, run.reaches_s()

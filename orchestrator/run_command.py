@@ -14,7 +14,8 @@ from wdpr.errors import WdprError
 
 from .ablation import ablation_lines, gap_shares
 from .claims import format_table
-from .errors import CosimError, one_line
+from .errors import CosimError, one_line, tcp_port
+from .log_reader import check_mcap_file
 from .report import export_csv, write_report
 from .run import make_components, run_scenario
 from .scenario import check_wiring, load_scenario
@@ -33,7 +34,7 @@ def add_parsers(sub) -> None:
     p.add_argument("--variant", help="run only this variant of a scenario that has variants")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no FMU messages")
     p.add_argument("--live", action="store_true", help="serve the run on a Foxglove WebSocket while it goes")
-    p.add_argument("--live-port", type=_port, default=8765, help="its port (default 8765, the app's; 0: any free port)")
+    p.add_argument("--live-port", type=tcp_port, default=8765, help="its port (default 8765, the app's; 0: any free port)")
     p.add_argument("--live-host", default="127.0.0.1", help="its address (default 127.0.0.1; another needs saying)")
     p.set_defaults(handler=run)
     r = sub.add_parser("report", help="figures and metrics.json from a run log alone")
@@ -47,16 +48,6 @@ def add_parsers(sub) -> None:
     e.add_argument("mcap", type=Path)
     e.add_argument("--out", type=Path, help="output folder (default: <log folder>/csv)")
     e.set_defaults(handler=export)
-
-
-def _port(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r}: a TCP port is an integer in 0..65535 (0: any free port)")
-    return value
 
 
 def _first_line(text: str) -> str:
@@ -204,15 +195,6 @@ def run(args: argparse.Namespace) -> int:
     return worst
 
 
-def _readable_log(path: Path) -> None:
-    """A one-line error for a log that is missing or not MCAP (before anything is written)."""
-    if not path.is_file():
-        raise WdprError(f"{path}: no such file")
-    with open(path, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
-            raise WdprError(f"{path}: not an MCAP file (no MCAP magic at its start)")
-
-
 def _cut_short_note(path: Path, complete: bool, duration_s: float | None) -> list[str]:
     if complete:
         return []
@@ -222,7 +204,7 @@ def _cut_short_note(path: Path, complete: bool, duration_s: float | None) -> lis
 
 
 def report(args: argparse.Namespace) -> int:
-    _readable_log(args.mcap)
+    check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent
     metrics, figures = write_report(args.mcap, out)
     for line in _cut_short_note(args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")) + _summary(args.mcap.name,
@@ -233,7 +215,7 @@ def report(args: argparse.Namespace) -> int:
 
 
 def export(args: argparse.Namespace) -> int:
-    _readable_log(args.mcap)
+    check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent / "csv"
     written, complete, duration = export_csv(args.mcap, out)
     for line in _cut_short_note(args.mcap, complete, duration):
