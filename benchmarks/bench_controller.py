@@ -16,8 +16,9 @@ import ctypes
 from pathlib import Path
 
 import numpy as np
-from fmu_runtime.build_all import build_all
 from timing import open_initialized_fmu, repeat_medians_us, summary
+
+from fmu_runtime.build_all import build_all
 from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
 from wdpr.geometry import load_geometry
 from wdpr.jit import specialized
@@ -42,23 +43,93 @@ def main() -> None:
     tau, T, z, e, dtheta = np.zeros(8), np.zeros(8), np.zeros(6), np.zeros(6), np.zeros(8)
     print(f"{args.repeats} repeats of {args.steps} steps, medians")
     for handling in ("pseudo_inverse", "bounded"):
-        gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
-                           handling, 5.0, 500.0)
-        direct = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, STEP_S, tau, T, z, e,
-                             zeta)
+        gains = make_gains(
+            PAPER_KP,
+            PAPER_KD,
+            50.0,
+            2e-3,
+            2e-2,
+            np.full(5, 0.05),
+            20.0,
+            0.0,
+            0.64,
+            "rbf_pd",
+            handling,
+            5.0,
+            500.0,
+        )
+        direct = specialized(
+            control_step,
+            Xd,
+            dXd,
+            ddXd,
+            X,
+            dX,
+            dtheta,
+            xi,
+            memory,
+            gains,
+            model,
+            STEP_S,
+            tau,
+            T,
+            z,
+            e,
+            zeta,
+        )
         for how, fn in (("", control_step), (" (entry point)", direct)):
-            def step():
+
+            def step(fn=fn, gains=gains):
                 xi[:] = 0.0  # fixed inputs would otherwise make the weights grow without bound
-                fn(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, STEP_S, tau, T, z, e, zeta)
+                fn(
+                    Xd,
+                    dXd,
+                    ddXd,
+                    X,
+                    dX,
+                    dtheta,
+                    xi,
+                    memory,
+                    gains,
+                    model,
+                    STEP_S,
+                    tau,
+                    T,
+                    z,
+                    e,
+                    zeta,
+                )
 
-            print(summary(f"in-process control step, {handling}{how}", repeat_medians_us(step, args.repeats, args.steps),
-                          width=52))
+            print(
+                summary(
+                    f"in-process control step, {handling}{how}",
+                    repeat_medians_us(step, args.repeats, args.steps),
+                    width=52,
+                )
+            )
 
-    gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd",
-                       "bounded", 200.0, 201.0)
-    m = repeat_medians_us(lambda: control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, STEP_S, tau, T, z,
-                                               e, zeta),
-                          args.repeats, args.steps)
+    gains = make_gains(
+        PAPER_KP,
+        PAPER_KD,
+        50.0,
+        2e-3,
+        2e-2,
+        np.full(5, 0.05),
+        20.0,
+        0.0,
+        0.64,
+        "rbf_pd",
+        "bounded",
+        200.0,
+        201.0,
+    )
+    m = repeat_medians_us(
+        lambda: control_step(
+            Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, STEP_S, tau, T, z, e, zeta
+        ),
+        args.repeats,
+        args.steps,
+    )
     print(summary("in-process, bounded, infeasible", m, width=52))
 
     path = next(p for p in build_all(REPO / "dist") if p.stem == "RBFAdaptivePD")
@@ -79,7 +150,13 @@ def main() -> None:
         dll.fmi2GetReal(c, out_vr, len(outs), out_val)
         clock["t"] += STEP_S
 
-    print(summary("FMU doStep + I/O (bounded, raw ctypes)", repeat_medians_us(fmu_step, args.repeats, args.steps), width=52))
+    print(
+        summary(
+            "FMU doStep + I/O (bounded, raw ctypes)",
+            repeat_medians_us(fmu_step, args.repeats, args.steps),
+            width=52,
+        )
+    )
     fmu.terminate()
     fmu.freeInstance()
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
 from timing import repeat_medians_us, summary
+
 from wdpr.dynamics_elastic import elastic_rhs
 from wdpr.equilibrium import static_equilibrium
 from wdpr.geometry import load_geometry
@@ -50,12 +50,20 @@ def main() -> None:
             elastic_rhs(y, tau, w_ext, mdl, rest0, dy, T, f, R)
 
     cases = {
-        "elastic window (1 ms)": lambda: integrate_window(y_e, eq_e.tau0_N_m, w, model, eq_e.rest0_m, False, WINDOW_S, h, T),
-        "rigid window (1 ms, one RK4 step)": lambda: integrate_window(y_r, eq_r.tau0_N_m, w, model, eq_r.rest0_m, True, WINDOW_S, WINDOW_S, T),
-        "elastic right-hand side": lambda: many_rhs(rhs_batch, y_e, eq_e.tau0_N_m, w, model, eq_e.rest0_m, dy, T, f, R),
+        "elastic window (1 ms)": lambda: integrate_window(
+            y_e, eq_e.tau0_N_m, w, model, eq_e.rest0_m, False, WINDOW_S, h, T
+        ),
+        "rigid window (1 ms, one RK4 step)": lambda: integrate_window(
+            y_r, eq_r.tau0_N_m, w, model, eq_r.rest0_m, True, WINDOW_S, WINDOW_S, T
+        ),
+        "elastic right-hand side": lambda: many_rhs(
+            rhs_batch, y_e, eq_e.tau0_N_m, w, model, eq_e.rest0_m, dy, T, f, R
+        ),
     }
-    print(f"elastic sub-step {h * 1e6:.0f} us -> {int(np.ceil(WINDOW_S / h))} RK4 steps, "
-          f"{4 * int(np.ceil(WINDOW_S / h)) + 1} right-hand sides per window; {args.repeats} repeats")
+    print(
+        f"elastic sub-step {h * 1e6:.0f} us -> {int(np.ceil(WINDOW_S / h))} RK4 steps, "
+        f"{4 * int(np.ceil(WINDOW_S / h)) + 1} right-hand sides per window; {args.repeats} repeats"
+    )
     for name, fn in cases.items():
         per_repeat = repeat_medians_us(fn, args.repeats, args.windows if "window" in name else 200)
         if "right-hand" in name:

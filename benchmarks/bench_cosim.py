@@ -44,8 +44,8 @@ import numpy as np
 from numba import njit
 
 from orchestrator.log_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
-from orchestrator.run import make_components, run_scenario
 from orchestrator.master import Master
+from orchestrator.run import make_components, run_scenario
 from orchestrator.scenario import check_wiring, load_scenario
 from wdpr.closed_loop import run_closed_loop
 from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
@@ -60,13 +60,41 @@ from wdpr.uncertainty import new_memory
 
 # The direct loops' copies of the shipped scenarios' controllers (their parameters, by hand: the
 # direct loops have no scenario reader), and each scenario's disturbance scales per axis.
-ADAPTATION = dict(gamma=300.0, q_rate_weight=10.0, rbf_inputs="normalised", compensate_gravity=False)
-NOMINAL = {"end_effector.mass_kg": 1.2, "end_effector.inertia_xx_kg_m2": 0.008, "end_effector.inertia_yy_kg_m2": 0.04,
-           "end_effector.inertia_zz_kg_m2": 0.048, "drive.motor_inertia_kg_m2": 3.9e-5}
-SCENARIOS = {"paper-6dof": dict(geometry="feasible", rigid=True, handling="bounded", limit=0.64, kv=0.0, sigma=0.0,
-                                mode="rbf_pd", scales=np.ones(6)),
-             "paper-6dof-honest": dict(geometry="feasible", rigid=False, handling="bounded", limit=0.64, kv=0.1, sigma=10.0,
-                                       mode="rbf_pd_composite", scales=np.r_[np.ones(3), np.full(3, 0.1)])}
+ADAPTATION = {
+    "gamma": 300.0,
+    "q_rate_weight": 10.0,
+    "rbf_inputs": "normalised",
+    "compensate_gravity": False,
+}
+NOMINAL = {
+    "end_effector.mass_kg": 1.2,
+    "end_effector.inertia_xx_kg_m2": 0.008,
+    "end_effector.inertia_yy_kg_m2": 0.04,
+    "end_effector.inertia_zz_kg_m2": 0.048,
+    "drive.motor_inertia_kg_m2": 3.9e-5,
+}
+SCENARIOS = {
+    "paper-6dof": {
+        "geometry": "feasible",
+        "rigid": True,
+        "handling": "bounded",
+        "limit": 0.64,
+        "kv": 0.0,
+        "sigma": 0.0,
+        "mode": "rbf_pd",
+        "scales": np.ones(6),
+    },
+    "paper-6dof-honest": {
+        "geometry": "feasible",
+        "rigid": False,
+        "handling": "bounded",
+        "limit": 0.64,
+        "kv": 0.1,
+        "sigma": 10.0,
+        "mode": "rbf_pd_composite",
+        "scales": np.r_[np.ones(3), np.full(3, 0.1)],
+    },
+}
 
 
 def scenario_for(name: str, seconds: float, log_every: int = 1):
@@ -82,12 +110,28 @@ def _core(name: str):
     eq = static_equilibrium(model, paper_6dof().centre, cfg["rigid"], 5.0, 500.0)
     y0 = eq.y0.copy()
     set_initial_rate(y0, model, cfg["rigid"], paper_6dof().evaluate(0.0)[1])
-    substep = params.integration.rigid_substep_s if cfg["rigid"] else params.integration.elastic_substep_s
+    substep = (
+        params.integration.rigid_substep_s if cfg["rigid"] else params.integration.elastic_substep_s
+    )
     plant = Plant(model, y0, eq.rest0_m, cfg["rigid"], substep)
     adaptation = dict(ADAPTATION)
-    gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 3.0), adaptation.pop("gamma"), cfg["sigma"],
-                       cfg["limit"], cfg["mode"], cfg["handling"], 5.0, 500.0, motor_damping_N_m_s_per_rad=cfg["kv"],
-                       **adaptation)
+    gains = make_gains(
+        PAPER_KP,
+        PAPER_KD,
+        50.0,
+        2e-3,
+        2e-2,
+        np.full(5, 3.0),
+        adaptation.pop("gamma"),
+        cfg["sigma"],
+        cfg["limit"],
+        cfg["mode"],
+        cfg["handling"],
+        5.0,
+        500.0,
+        motor_damping_N_m_s_per_rad=cfg["kv"],
+        **adaptation,
+    )
     nominal = build_model(load_geometry(cfg["geometry"]), with_overrides(params, NOMINAL))
     return plant, gains, nominal
 
@@ -95,23 +139,60 @@ def _core(name: str):
 def direct_core(name: str, scenario) -> float:
     plant, gains, model = _core(name)
     start = time.perf_counter()
-    run_closed_loop(plant, gains, model, paper_6dof(), scenario.step_s, scenario.stop_time_s,
-                    disturbance=lambda e, de: SCENARIOS[name]["scales"] * paper_disturbance(e, de, 1.5, 9.81))
+    run_closed_loop(
+        plant,
+        gains,
+        model,
+        paper_6dof(),
+        scenario.step_s,
+        scenario.stop_time_s,
+        disturbance=lambda e, de: SCENARIOS[name]["scales"] * paper_disturbance(e, de, 1.5, 9.81),
+    )
     return time.perf_counter() - start
 
 
 @njit(cache=True)
-def _compiled_loop(steps, h, centre, amplitude, omega, reference, xi, memory, zeta, gains, nominal, tau, T_cmd, z_hat, e,
-                   y, held_tau, held_w, model, rest0, rigid, max_substep, T, out, coefficients, scale) -> int:
+def _compiled_loop(
+    steps,
+    h,
+    centre,
+    amplitude,
+    omega,
+    reference,
+    xi,
+    memory,
+    zeta,
+    gains,
+    nominal,
+    tau,
+    T_cmd,
+    z_hat,
+    e,
+    y,
+    held_tau,
+    held_w,
+    model,
+    rest0,
+    rigid,
+    max_substep,
+    T,
+    out,
+    coefficients,
+    scale,
+) -> int:
     """The direct loop's physics with no Python at all: trajectory, disturbance, control law and
     plant step, each step; returns the steps done (fewer if the plant diverged)."""
     m = rest0.shape[0]
     for k in range(steps):
         sine_into(centre, amplitude, omega, k * h, reference)
         Xd, dXd, ddXd = reference[:6], reference[6:12], reference[12:]
-        X, dX, dtheta = out[:6], out[6:12], out[12 + m:12 + 2 * m]
-        disturbance_into(Xd, dXd, X, dX, coefficients[0], coefficients[1], coefficients[2], 0.0, scale, held_w)
-        control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, nominal, h, tau, T_cmd, z_hat, e, zeta)
+        X, dX, dtheta = out[:6], out[6:12], out[12 + m : 12 + 2 * m]
+        disturbance_into(
+            Xd, dXd, X, dX, coefficients[0], coefficients[1], coefficients[2], 0.0, scale, held_w
+        )
+        control_step(
+            Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, nominal, h, tau, T_cmd, z_hat, e, zeta
+        )
         held_tau[:] = tau
         if step_with_outputs(y, held_tau, held_w, model, rest0, rigid, h, max_substep, T, out) < 0:
             return k
@@ -128,10 +209,34 @@ def compiled_core(name: str, scenario) -> float:
     trajectory = paper_6dof()
 
     def run(steps: int) -> int:
-        return _compiled_loop(steps, scenario.step_s, trajectory.centre, trajectory.amplitude, trajectory.omega_rad_per_s,
-                              np.zeros(18), np.zeros((5, 6)), new_memory(), np.zeros(6), gains, model, tau, T_cmd, np.zeros(6), np.zeros(6), plant.y,
-                              held_tau, held_w, plant.model, plant.rest0_m, plant.rigid, plant.max_substep_s,
-                              plant.tension_N, out, PAPER_COEFFICIENTS, SCENARIOS[name]["scales"])
+        return _compiled_loop(
+            steps,
+            scenario.step_s,
+            trajectory.centre,
+            trajectory.amplitude,
+            trajectory.omega_rad_per_s,
+            np.zeros(18),
+            np.zeros((5, 6)),
+            new_memory(),
+            np.zeros(6),
+            gains,
+            model,
+            tau,
+            T_cmd,
+            np.zeros(6),
+            np.zeros(6),
+            plant.y,
+            held_tau,
+            held_w,
+            plant.model,
+            plant.rest0_m,
+            plant.rigid,
+            plant.max_substep_s,
+            plant.tension_N,
+            out,
+            PAPER_COEFFICIENTS,
+            SCENARIOS[name]["scales"],
+        )
 
     run(0)
     steps = int(round(scenario.stop_time_s / scenario.step_s))
@@ -139,14 +244,20 @@ def compiled_core(name: str, scenario) -> float:
     done = run(steps)
     elapsed = time.perf_counter() - start
     if done != steps:
-        raise RuntimeError(f"{name}: the compiled loop's plant diverged after {done} of {steps} steps")
+        raise RuntimeError(
+            f"{name}: the compiled loop's plant diverged after {done} of {steps} steps"
+        )
     return elapsed
 
 
 def master_only(scenario) -> tuple[float, float]:
     start = time.perf_counter()
     comps = make_components(scenario, None, None)
-    master = Master(scenario, comps, check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()}))
+    master = Master(
+        scenario,
+        comps,
+        check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()}),
+    )
     master.initialize(0.0)
     startup = time.perf_counter() - start
     t0 = time.perf_counter()
@@ -170,8 +281,13 @@ def master_beside_busy_core(scenario) -> float:
 def run_rows(scenario, steps: int) -> tuple[LogProcess, np.ndarray]:
     """The rows the master hands the log writer in the first ``steps`` steps of a run."""
     comps = make_components(scenario, None, None)
-    master = Master(scenario, comps, check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()}))
-    log = LogProcess(Path("unused.mcap"), {}, {}, comps, scenario.step_s, 1)  # not entered: its row layout only
+    master = Master(
+        scenario,
+        comps,
+        check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in comps.items()}),
+    )
+    # not entered: its row layout only
+    log = LogProcess(Path("unused.mcap"), {}, {}, comps, scenario.step_s, 1)
     rows = np.zeros((steps, log.width))
     master.initialize(0.0)
     h = scenario.step_s
@@ -186,8 +302,11 @@ def writer_only(log: LogProcess, rows: np.ndarray) -> float:
     """Seconds the log writer alone needs for these rows (fed from memory, no master)."""
     with tempfile.TemporaryDirectory() as tmp:
         opening = ("open", str(Path(tmp) / "w.mcap"), *log.opening[2:])
-        frames = [opening] + [("rows", rows[i:i + ROWS_PER_BLOCK].tobytes()) for i in range(0, len(rows), ROWS_PER_BLOCK)]
-        data = b"".join(encode_frame(m) for m in frames + [("close",)])
+        frames = [opening] + [
+            ("rows", rows[i : i + ROWS_PER_BLOCK].tobytes())
+            for i in range(0, len(rows), ROWS_PER_BLOCK)
+        ]
+        data = b"".join(encode_frame(m) for m in [*frames, ("close",)])
         with contextlib.redirect_stdout(io.StringIO()):  # the writer's "ready" line
             start = time.perf_counter()
             serve(io.BytesIO(data))
@@ -207,8 +326,10 @@ def main() -> None:
         lz4 = dataclasses.replace(scenario, log_compression="lz4")
         loop, loop_lz4, loop_1k, bare, busy, core, floor = [], [], [], [], [], [], []
         with tempfile.TemporaryDirectory() as tmp:
-            first = run_scenario(scenario, Path(tmp) / "warm.mcap")  # loads the caches into this process
-            for i in range(args.repeats):  # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
+            # loads the caches into this process
+            # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
+            first = run_scenario(scenario, Path(tmp) / "warm.mcap")
+            for i in range(args.repeats):
                 r = run_scenario(scenario, Path(tmp) / f"r{i}.mcap")
                 loop.append((r.wall_s - r.startup_s, r.startup_s))
                 r = run_scenario(lz4, Path(tmp) / f"z{i}.mcap")
@@ -219,49 +340,92 @@ def main() -> None:
                 busy.append(master_beside_busy_core(scenario))
                 core.append(direct_core(name, scenario))
                 floor.append(compiled_core(name, scenario))
-        ratio_log = [l[0] / c for l, c in zip(loop, core)]
-        ratio_1k = [l / c for l, c in zip(loop_1k, core)]
-        ratio_lz4 = [l / c for l, c in zip(loop_lz4, core)]
-        ratio_bare = [b[1] / c for b, c in zip(bare, core)]
+        ratio_log = [row[0] / c for row, c in zip(loop, core, strict=True)]
+        ratio_1k = [t / c for t, c in zip(loop_1k, core, strict=True)]
+        ratio_lz4 = [t / c for t, c in zip(loop_lz4, core, strict=True)]
+        ratio_bare = [b[1] / c for b, c in zip(bare, core, strict=True)]
         log, rows = run_rows(scenario, min(steps, 20000))
         writer = np.median([writer_only(log, rows) for _ in range(args.repeats)]) / len(rows)
-        m_loop, m_bare, m_core = np.median([l[0] for l in loop]), np.median([b[1] for b in bare]), np.median(core)
-        print(f"{name}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms ({steps} steps), medians of {args.repeats}")
-        print(f"  co-simulation with MCAP log : {m_loop:7.2f} s  real-time factor {scenario.stop_time_s / m_loop:6.2f}  "
-              f"{1e6 * m_loop / steps:6.1f} us/step  start-up {np.median([l[1] for l in loop]):.2f} s")
+        m_loop, m_bare, m_core = (
+            np.median([row[0] for row in loop]),
+            np.median([b[1] for b in bare]),
+            np.median(core),
+        )
+        print(
+            f"{name}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms ({steps} "
+            f"steps), medians of {args.repeats}"
+        )
+        print(
+            f"  co-simulation with MCAP log : {m_loop:7.2f} s  real-time factor {scenario.stop_time_s / m_loop:6.2f}  "
+            f"{1e6 * m_loop / steps:6.1f} us/step  start-up {np.median([row[1] for row in loop]):.2f} s"
+        )
         first_loop = first.wall_s - first.startup_s
-        print(f"  the same, first in a process: {first_loop:7.2f} s  real-time factor {scenario.stop_time_s / first_loop:6.2f}  "
-              f"{1e6 * first_loop / steps:6.1f} us/step  start-up {first.startup_s:.2f} s  (as `wdpr-cosim run` starts)")
+        print(
+            f"  the same, first in a process: {first_loop:7.2f} s  real-time factor "
+            f"{scenario.stop_time_s / first_loop:6.2f}  "
+            f"{1e6 * first_loop / steps:6.1f} us/step  start-up {first.startup_s:.2f} s  (as `wdpr-cosim run` starts)"
+        )
         m_lz4 = np.median(loop_lz4)
-        print(f"  co-simulation, log in lz4   : {m_lz4:7.2f} s  real-time factor {scenario.stop_time_s / m_lz4:6.2f}  "
-              f"{1e6 * m_lz4 / steps:6.1f} us/step  (log_compression = \"lz4\")")
+        print(
+            f"  co-simulation, log in lz4   : {m_lz4:7.2f} s  real-time factor {scenario.stop_time_s / m_lz4:6.2f}  "
+            f'{1e6 * m_lz4 / steps:6.1f} us/step  (log_compression = "lz4")'
+        )
         m_1k = np.median(loop_1k)
-        print(f"  co-simulation, log at 1 kHz : {m_1k:7.2f} s  real-time factor {scenario.stop_time_s / m_1k:6.2f}  "
-              f"{1e6 * m_1k / steps:6.1f} us/step  (log_every = {every_ms})")
-        print(f"  co-simulation, no log       : {m_bare:7.2f} s  real-time factor {scenario.stop_time_s / m_bare:6.2f}  "
-              f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s")
+        print(
+            f"  co-simulation, log at 1 kHz : {m_1k:7.2f} s  real-time factor {scenario.stop_time_s / m_1k:6.2f}  "
+            f"{1e6 * m_1k / steps:6.1f} us/step  (log_every = {every_ms})"
+        )
+        print(
+            f"  co-simulation, no log       : {m_bare:7.2f} s  real-time factor {scenario.stop_time_s / m_bare:6.2f}  "
+            f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s"
+        )
         m_busy = np.median(busy)
-        print(f"  no log, beside a busy core  : {m_busy:7.2f} s  real-time factor {scenario.stop_time_s / m_busy:6.2f}  "
-              f"{1e6 * m_busy / steps:6.1f} us/step  (another process spinning on the other core)")
-        print(f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
-              f"{1e6 * m_core / steps:6.1f} us/step")
+        print(
+            f"  no log, beside a busy core  : {m_busy:7.2f} s  real-time factor {scenario.stop_time_s / m_busy:6.2f}  "
+            f"{1e6 * m_busy / steps:6.1f} us/step  (another process spinning on the other core)"
+        )
+        print(
+            f"  direct core loop            : {m_core:7.2f} s  real-time factor {scenario.stop_time_s / m_core:6.2f}  "
+            f"{1e6 * m_core / steps:6.1f} us/step"
+        )
         m_floor = np.median(floor)
-        print(f"  compiled core loop          : {m_floor:7.2f} s  real-time factor {scenario.stop_time_s / m_floor:6.2f}  "
-              f"{1e6 * m_floor / steps:6.1f} us/step  (the same physics with no Python in the loop: the floor)")
-        print(f"  log writer process alone    : {1e6 * writer:6.1f} us/row (7 messages a row; a run's first {len(rows)} rows)")
-        print(f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, {np.median(ratio_lz4):.2f} with it in lz4, "
-              f"{np.median(ratio_1k):.2f} with the log at 1 kHz, {np.median(ratio_bare):.2f} without (medians of the repeats' ratios; with log "
-              f"{min(ratio_log):.2f} .. {max(ratio_log):.2f})")
-        floor_ratios = [np.median([a / f for a, f in zip(x, floor)]) for x in ([l[0] for l in loop], [b[1] for b in bare], core)]
-        print(f"  ratio to the compiled loop  : {floor_ratios[0]:.2f} with log, {floor_ratios[1]:.2f} without, "
-              f"{floor_ratios[2]:.2f} for the direct core loop")
-        if SCENARIOS[name]["rigid"]:  # one RK4 step per window of up to 1 ms: a 1 ms step would cost what this one does
-            print(f"  at 1 kHz (the issue's rate) the steps would cost about the same and the real-time factors be "
-                  f"{1e-3 / scenario.step_s:g} times higher, but eq. (33)'s gains are unstable above a 0.952 ms step")
+        print(
+            f"  compiled core loop          : {m_floor:7.2f} s  real-time factor "
+            f"{scenario.stop_time_s / m_floor:6.2f}  "
+            f"{1e6 * m_floor / steps:6.1f} us/step  (the same physics with no Python in the loop: the floor)"
+        )
+        print(
+            f"  log writer process alone    : {1e6 * writer:6.1f} us/row (7 messages a row; a "
+            f"run's first {len(rows)} rows)"
+        )
+        print(
+            f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, "
+            f"{np.median(ratio_lz4):.2f} with it in lz4, "
+            f"{np.median(ratio_1k):.2f} with the log at 1 kHz, {np.median(ratio_bare):.2f} "
+            "without (medians of the repeats' ratios; with log "
+            f"{min(ratio_log):.2f} .. {max(ratio_log):.2f})"
+        )
+        floor_ratios = [
+            np.median([a / f for a, f in zip(x, floor, strict=True)])
+            for x in ([row[0] for row in loop], [b[1] for b in bare], core)
+        ]
+        print(
+            f"  ratio to the compiled loop  : {floor_ratios[0]:.2f} with log, {floor_ratios[1]:.2f} without, "
+            f"{floor_ratios[2]:.2f} for the direct core loop"
+        )
+        # one RK4 step per window of up to 1 ms: a 1 ms step would cost what this one does
+        if SCENARIOS[name]["rigid"]:
+            print(
+                f"  at 1 kHz (the issue's rate) the steps would cost about the same and the real-time factors be "
+                f"{1e-3 / scenario.step_s:g} times higher, but eq. (33)'s gains are unstable above a 0.952 ms step"
+            )
         else:
             h_max = 2.0 * load_physical_params().drive.motor_inertia_kg_m2 / SCENARIOS[name]["kv"]
-            print(f"  not at 1 kHz (the issue's rate): the motor-speed damping needs Kv h / M0 < 2, h < {h_max * 1e3:.2f} ms; "
-                  f"the scenario runs at {scenario.step_s * 1e3:g} ms")
+            print(
+                "  not at 1 kHz (the issue's rate): the motor-speed damping needs Kv h / M0 < "
+                f"2, h < {h_max * 1e3:.2f} ms; "
+                f"the scenario runs at {scenario.step_s * 1e3:g} ms"
+            )
 
 
 if __name__ == "__main__":

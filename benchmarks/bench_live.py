@@ -39,8 +39,17 @@ def _client(url_box: list, stop: threading.Event, counts: list) -> None:
                 async for frame in ws:
                     if isinstance(frame, str) and json.loads(frame).get("op") == "advertise":
                         channels = json.loads(frame)["channels"]
-                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                            {"id": i + 1, "channelId": c["id"]} for i, c in enumerate(channels)]}))
+                        await ws.send(
+                            json.dumps(
+                                {
+                                    "op": "subscribe",
+                                    "subscriptions": [
+                                        {"id": i + 1, "channelId": c["id"]}
+                                        for i, c in enumerate(channels)
+                                    ],
+                                }
+                            )
+                        )
                     elif isinstance(frame, bytes):
                         counts[0] += 1
             except websockets.ConnectionClosed:
@@ -55,17 +64,25 @@ def stepping_s(live: bool, folder: Path) -> tuple[float, int]:
     counts = [0]
     thread = None
     if live:
-        thread = threading.Thread(target=_client, args=(url_box, threading.Event(), counts), daemon=True)
+        thread = threading.Thread(
+            target=_client, args=(url_box, threading.Event(), counts), daemon=True
+        )
         thread.start()
-    result = run_scenario(scenario, folder / "run.mcap", live=("127.0.0.1", 0) if live else None,
-                          on_live=url_box.append)
+    result = run_scenario(
+        scenario,
+        folder / "run.mcap",
+        live=("127.0.0.1", 0) if live else None,
+        on_live=url_box.append,
+    )
     if thread is not None:
         thread.join(timeout=10)
     return result.wall_s - result.startup_s, counts[0]
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     times: dict[bool, list[float]] = {False: [], True: []}
@@ -81,7 +98,9 @@ def main() -> None:
     plain, live = statistics.median(times[False]), statistics.median(times[True])
     print(f"paper-6dof, 10 s logged at every step, medians of {args.repeats}")
     print(f"  without the live view : {plain:.3f} s stepping")
-    print(f"  with it, one client   : {live:.3f} s stepping ({statistics.median(received):.0f} messages received)")
+    print(
+        f"  with it, one client   : {live:.3f} s stepping ({statistics.median(received):.0f} messages received)"
+    )
     print(f"  cost                  : {100 * (live / plain - 1):+.1f} % (target <= 5 %)")
 
 

@@ -23,8 +23,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from fmu_runtime.build_all import build_all
 from timing import open_initialized_fmu, repeat_medians_us, summary
+
+from fmu_runtime.build_all import build_all
 
 REPO = Path(__file__).resolve().parents[1]
 STEP_S = 1e-3
@@ -55,8 +56,19 @@ def fresh_folder_starts(path: Path, runs: int = 3) -> list[float]:
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "XDG_CACHE_HOME": cache}
         env.pop("NUMBA_CACHE_DIR", None)
-        return [float(subprocess.run([sys.executable, "-c", FRESH_START, str(path)], env=env, capture_output=True,
-                                     text=True, check=True, timeout=600).stdout.split()[-1]) for _ in range(runs)]
+        return [
+            float(
+                subprocess.run(
+                    [sys.executable, "-c", FRESH_START, str(path)],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                    timeout=600,
+                ).stdout.split()[-1]
+            )
+            for _ in range(runs)
+        ]
 
 
 def main() -> None:
@@ -96,15 +108,23 @@ def main() -> None:
         dll.fmi2SetReal(c, in_vr, len(in_names), in_val)
         dll.fmi2GetReal(c, out_vr, len(out_names), out_val)
 
-    print(f"plant FMU: {len(in_names)} inputs set, {len(out_names)} outputs read per step, elastic wires, "
-          f"{args.repeats} repeats of {args.steps} steps")
-    for name, fn in (("raw ctypes, preallocated", raw_step), ("FMPy API", api_step), ("raw set + get only", raw_io_only)):
+    print(
+        f"plant FMU: {len(in_names)} inputs set, {len(out_names)} outputs read per step, elastic wires, "
+        f"{args.repeats} repeats of {args.steps} steps"
+    )
+    for name, fn in (
+        ("raw ctypes, preallocated", raw_step),
+        ("FMPy API", api_step),
+        ("raw set + get only", raw_io_only),
+    ):
         print(summary(name, repeat_medians_us(fn, args.repeats, args.steps), width=28))
     fmu.terminate()
     fmu.freeInstance()
     first, *later = fresh_folder_starts(path)
-    print(f"start from a fresh unpack folder (instantiate to exitInitializationMode): {first:.1f} s with an empty "
-          f"kernel cache, then {', '.join(f'{s:.2f}' for s in later)} s from other fresh folders (target <= 3 s)")
+    print(
+        f"start from a fresh unpack folder (instantiate to exitInitializationMode): {first:.1f} s with an empty "
+        f"kernel cache, then {', '.join(f'{s:.2f}' for s in later)} s from other fresh folders (target <= 3 s)"
+    )
 
 
 if __name__ == "__main__":

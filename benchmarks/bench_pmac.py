@@ -38,7 +38,13 @@ from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from hw_adapter.adapter import QUERY  # the adapter's own per-tick query
 from hw_adapter.clock import TICK_CLOCKS, wait_until
-from hw_adapter.realtime_priority import RT_RUNTIME_PATH, check_priority, restore, set_fifo, tick_loop_priority
+from hw_adapter.realtime_priority import (
+    RT_RUNTIME_PATH,
+    check_priority,
+    restore,
+    set_fifo,
+    tick_loop_priority,
+)
 from hw_adapter.servo import GLOBAL_VARIABLE_DEFAULTS, I10_UNITS_PER_MS
 from hw_adapter.simulator_process import SimulatorStartError, start_simulator
 
@@ -85,15 +91,19 @@ def steal_s() -> float:
 
 def machine_tuning() -> str:
     """The settings that decide real-time behaviour here, as found (this benchmark changes none)."""
+
     def read(path: str) -> str:
         try:
             with open(path) as f:
                 return f.read().strip()
         except OSError:
             return "n/a"
-    return (f"kernel.sched_rt_runtime_us = {read(RT_RUNTIME_PATH)}, cpuidle governor "
-            f"{read('/sys/devices/system/cpu/cpuidle/current_governor')} (guest_halt_poll_ns = "
-            f"{read('/sys/module/haltpoll/parameters/guest_halt_poll_ns')})")
+
+    return (
+        f"kernel.sched_rt_runtime_us = {read(RT_RUNTIME_PATH)}, cpuidle governor "
+        f"{read('/sys/devices/system/cpu/cpuidle/current_governor')} (guest_halt_poll_ns = "
+        f"{read('/sys/module/haltpoll/parameters/guest_halt_poll_ns')})"
+    )
 
 
 @dataclass(frozen=True)
@@ -109,7 +119,9 @@ class RealTimeFigures:
     round_trip_p99_s: float
 
 
-def real_time_run(seconds: float, tick: float, rt_priority: int | None, tick_clock: str = "sleep-spin") -> RealTimeFigures:
+def real_time_run(
+    seconds: float, tick: float, rt_priority: int | None, tick_clock: str = "sleep-spin"
+) -> RealTimeFigures:
     """The adapter's traffic at one tick per ``tick`` for ``seconds`` against pmac-sim --realtime."""
     n = int(seconds / tick)
     try:
@@ -136,20 +148,32 @@ def real_time_run(seconds: float, tick: float, rt_priority: int | None, tick_clo
             restore(before)
         _stop(simulator, pmac)
     missed = starts > tick
-    first = np.flatnonzero(missed & ~np.concatenate(([False], missed[:-1])))  # the first missed tick of each stall
+    # the first missed tick of each stall
     # what started each stall: the tick before it waited over a tick for its replies (the
     # simulator was off its core), or not (this client itself was late, mostly waking from its sleep)
+    first = np.flatnonzero(missed & ~np.concatenate(([False], missed[:-1])))
     slow_reply = sum(1 for k in first if k > 0 and latency[k - 1].sum() > tick)
-    return RealTimeFigures(float(missed.mean()), len(first), float(starts.max()), float(np.percentile(starts, 50)),
-                           float(np.percentile(starts, 99)), slow_reply, stolen,
-                           float(np.percentile(latency, 50)), float(np.percentile(latency, 99)))
+    return RealTimeFigures(
+        float(missed.mean()),
+        len(first),
+        float(starts.max()),
+        float(np.percentile(starts, 50)),
+        float(np.percentile(starts, 99)),
+        slow_reply,
+        stolen,
+        float(np.percentile(latency, 50)),
+        float(np.percentile(latency, 99)),
+    )
 
 
 def lockstep_real_time_factor(tick: float, seconds: float = 2.0) -> float:
     """Simulated over wall time of the adapter's lock-step traffic, two servo cycles a tick."""
     simulator, pmac = _start(lockstep=True)
     try:
-        with socket.create_connection(("127.0.0.1", simulator.side_port)) as s, s.makefile("rwb") as f:
+        with (
+            socket.create_connection(("127.0.0.1", simulator.side_port)) as s,
+            s.makefile("rwb") as f,
+        ):
             start = time.perf_counter()
             ticks = int(seconds / tick)
             for _ in range(ticks):
@@ -161,17 +185,32 @@ def lockstep_real_time_factor(tick: float, seconds: float = 2.0) -> float:
             wall = time.perf_counter() - start
     finally:
         _stop(simulator, pmac)
-    return ticks * 2 * GLOBAL_VARIABLE_DEFAULTS[10] / I10_UNITS_PER_MS * 1e-3 / wall  # the default servo period
+    # the default servo period
+    return ticks * 2 * GLOBAL_VARIABLE_DEFAULTS[10] / I10_UNITS_PER_MS * 1e-3 / wall
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--tick-ms", type=float, default=1.0)
-    parser.add_argument("--rt-priority", type=int, metavar="N", help="SCHED_FIFO: the simulator at N, this client at N - 1")
-    parser.add_argument("--tick-clock", choices=tuple(TICK_CLOCKS), default="sleep-spin",
-                        help="how this client waits for each tick, as the adapter's tick_clock (default sleep-spin)")
-    parser.add_argument("--repeats", type=int, default=1, help="real-time runs, each with its own simulator (default 1)")
+    parser.add_argument(
+        "--rt-priority",
+        type=int,
+        metavar="N",
+        help="SCHED_FIFO: the simulator at N, this client at N - 1",
+    )
+    parser.add_argument(
+        "--tick-clock",
+        choices=tuple(TICK_CLOCKS),
+        default="sleep-spin",
+        help="how this client waits for each tick, as the adapter's tick_clock (default sleep-spin)",
+    )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        help="real-time runs, each with its own simulator (default 1)",
+    )
     args = parser.parse_args()
     if args.rt_priority is not None:
         try:
@@ -184,28 +223,43 @@ def main() -> None:
 
     print(f"machine: {machine_tuning()}")
     share, longest, count = machine_stalls(args.seconds)
-    print(f"machine baseline, one process reading the clock for {args.seconds:g} s: {100 * share:.3f} % of the time in "
-          f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms")
-    scheduling = "default scheduling" if args.rt_priority is None else \
-        f"SCHED_FIFO {args.rt_priority} (simulator), {tick_loop_priority(args.rt_priority)} (client)"
-    print(f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s ({int(args.seconds / tick)} ticks), {scheduling}, "
-          f"the client's tick clock {args.tick_clock}:")
+    print(
+        f"machine baseline, one process reading the clock for {args.seconds:g} s: {100 * share:.3f} % of the time in "
+        f"{count} gaps over 1 ms, the longest {longest * 1e3:.1f} ms"
+    )
+    scheduling = (
+        "default scheduling"
+        if args.rt_priority is None
+        else f"SCHED_FIFO {args.rt_priority} (simulator), {tick_loop_priority(args.rt_priority)} (client)"
+    )
+    print(
+        f"real-time mode, {args.tick_ms:g} ms tick, {args.seconds:g} s "
+        f"({int(args.seconds / tick)} ticks), {scheduling}, "
+        f"the client's tick clock {args.tick_clock}:"
+    )
     runs = []
     for _ in range(args.repeats):
         r = real_time_run(args.seconds, tick, args.rt_priority, args.tick_clock)
         runs.append(r)
-        print(f"  missed ticks {100 * r.missed_share:.3f} % (in {r.stalls} stalls, {r.stalls_after_slow_replies} after "
-              f"replies that took over a tick, the others the client itself late; the longest "
-              f"{r.longest_late_s * 1e3:.1f} ms late)  tick jitter p50 {r.jitter_p50_s * 1e6:.1f} us  p99 "
-              f"{r.jitter_p99_s * 1e6:.1f} us  round trip p50 {r.round_trip_p50_s * 1e6:.1f} us  p99 "
-              f"{r.round_trip_p99_s * 1e6:.1f} us  steal {r.stolen_s * 1e3:.0f} ms (10 ms steps)")
+        print(
+            f"  missed ticks {100 * r.missed_share:.3f} % (in {r.stalls} stalls, {r.stalls_after_slow_replies} after "
+            f"replies that took over a tick, the others the client itself late; the longest "
+            f"{r.longest_late_s * 1e3:.1f} ms late)  tick jitter p50 {r.jitter_p50_s * 1e6:.1f} us  p99 "
+            f"{r.jitter_p99_s * 1e6:.1f} us  round trip p50 {r.round_trip_p50_s * 1e6:.1f} us  p99 "
+            f"{r.round_trip_p99_s * 1e6:.1f} us  steal {r.stolen_s * 1e3:.0f} ms (10 ms steps)"
+        )
     if args.repeats > 1:
         missed = [r.missed_share for r in runs]
-        print(f"  over {args.repeats} runs: missed ticks median {100 * float(np.median(missed)):.3f} % "
-              f"(target <= 0.1 %: met in {sum(m <= 1e-3 for m in missed)} of {args.repeats}), jitter p99 median "
-              f"{float(np.median([r.jitter_p99_s for r in runs])) * 1e6:.1f} us (target <= 200 us: met in "
-              f"{sum(r.jitter_p99_s <= 200e-6 for r in runs)} of {args.repeats})")
-    print(f"lock-step mode, {args.tick_ms:g} ms ticks of 2 servo cycles: real-time factor {lockstep_real_time_factor(tick):.2f}")
+        print(
+            f"  over {args.repeats} runs: missed ticks median {100 * float(np.median(missed)):.3f} % "
+            f"(target <= 0.1 %: met in {sum(m <= 1e-3 for m in missed)} of {args.repeats}), jitter p99 median "
+            f"{float(np.median([r.jitter_p99_s for r in runs])) * 1e6:.1f} us (target <= 200 us: met in "
+            f"{sum(r.jitter_p99_s <= 200e-6 for r in runs)} of {args.repeats})"
+        )
+    print(
+        f"lock-step mode, {args.tick_ms:g} ms ticks of 2 servo cycles: real-time factor "
+        f"{lockstep_real_time_factor(tick):.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -47,8 +47,13 @@ def timed_sweep(sweep, workers: int) -> tuple[float, float, float]:
     finished: list[float] = []
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
-        run_sweep(sweep, Path(folder) / "out", workers=workers, progress=False,
-                  on_row=lambda row: finished.append(time.perf_counter()))
+        run_sweep(
+            sweep,
+            Path(folder) / "out",
+            workers=workers,
+            progress=False,
+            on_row=lambda row: finished.append(time.perf_counter()),
+        )
         whole = time.perf_counter() - start
     return whole, finished[0] - start, finished[-1] - finished[0]
 
@@ -69,7 +74,9 @@ def in_process(sweep) -> tuple[float, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
@@ -84,19 +91,27 @@ def main() -> None:
     per_run = statistics.median(r[0] for r in results["in-process"])
     metrics_s = statistics.median(r[1] for r in results["in-process"])
     print(f"{RUNS} runs of 2 s (paper-6dof), medians of {args.repeats} repeats")
-    print(f"  in-process, no log       : {per_run:6.3f} s a run with its metrics ({metrics_s:.3f} s of it), "
-          f"{60 / per_run:6.1f} runs/min")
+    print(
+        f"  in-process, no log       : {per_run:6.3f} s a run with its metrics ({metrics_s:.3f} s of it), "
+        f"{60 / per_run:6.1f} runs/min"
+    )
     steady = {}
     for workers in (1, 2):
         whole = statistics.median(r[0] for r in results[str(workers)])
         first = statistics.median(r[1] for r in results[str(workers)])
         steady[workers] = statistics.median(r[2] / (RUNS - 1) for r in results[str(workers)])
-        print(f"  sweep, {workers} worker{'s' if workers > 1 else ' '}         : {60 * RUNS / whole:6.1f} runs/min whole "
-              f"({whole:5.1f} s), first run after {first:4.1f} s, steady {60 / steady[workers]:6.1f} runs/min")
-    print(f"  throughput 2 / 1 workers : {steady[1] / steady[2]:.2f} steady (target >= 1.8), "
-          f"{statistics.median(r[0] for r in results['1']) / statistics.median(r[0] for r in results['2']):.2f} whole")
-    print(f"  per-run overhead         : {100 * (steady[1] / per_run - 1):+.1f} % with 1 worker, "
-          f"{100 * (2 * steady[2] / per_run - 1):+.1f} % a worker with 2 (target <= 10 %)")
+        print(
+            f"  sweep, {workers} worker{'s' if workers > 1 else ' '}         : {60 * RUNS / whole:6.1f} runs/min whole "
+            f"({whole:5.1f} s), first run after {first:4.1f} s, steady {60 / steady[workers]:6.1f} runs/min"
+        )
+    print(
+        f"  throughput 2 / 1 workers : {steady[1] / steady[2]:.2f} steady (target >= 1.8), "
+        f"{statistics.median(r[0] for r in results['1']) / statistics.median(r[0] for r in results['2']):.2f} whole"
+    )
+    print(
+        f"  per-run overhead         : {100 * (steady[1] / per_run - 1):+.1f} % with 1 worker, "
+        f"{100 * (2 * steady[2] / per_run - 1):+.1f} % a worker with 2 (target <= 10 %)"
+    )
 
 
 if __name__ == "__main__":

@@ -29,16 +29,22 @@ def repeat_medians_us(fn, repeats: int, calls: int) -> list[float]:
 
 
 def summary(label: str, medians: list[float], width: int = 36, digits: int = 2) -> str:
-    return (f"{label:<{width}} median {np.median(medians):8.{digits}f} us   "
-            f"(repeats {min(medians):.{digits}f} .. {max(medians):.{digits}f})")
+    return (
+        f"{label:<{width}} median {np.median(medians):8.{digits}f} us   "
+        f"(repeats {min(medians):.{digits}f} .. {max(medians):.{digits}f})"
+    )
 
 
 def open_initialized_fmu(path: Path, parameters: dict[str, float] | None = None):
     """(FMU2Slave after initialisation, model description, value references by name)."""
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(extract_cached(path)),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=str(extract_cached(path)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="bench",
+    )
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     for name, value in (parameters or {}).items():

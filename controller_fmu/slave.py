@@ -18,11 +18,14 @@ from wdpr.uncertainty import MEMORY_SIZE, new_memory
 from .variables import VARIABLES
 
 NOMINAL_PARAMETERS = {  # FMU parameter -> parameter-file key of the controller's own model (also read by the report)
-    "nominal_mass_kg": "end_effector.mass_kg", "nominal_inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
-    "nominal_inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2", "nominal_inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
+    "nominal_mass_kg": "end_effector.mass_kg",
+    "nominal_inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
+    "nominal_inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2",
+    "nominal_inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
     "nominal_motor_inertia_kg_m2": "drive.motor_inertia_kg_m2",
     "nominal_motor_damping_N_m_s_per_rad": "drive.motor_damping_N_m_s_per_rad",
-    "nominal_screw_lead_m": "drive.screw_lead_m", "nominal_gravity_m_per_s2": "environment.gravity_m_per_s2",
+    "nominal_screw_lead_m": "drive.screw_lead_m",
+    "nominal_gravity_m_per_s2": "environment.gravity_m_per_s2",
 }
 
 
@@ -30,7 +33,9 @@ class RBFAdaptivePD(ArraySlave):
     """tau = (J^T)^+ [A0 (Xd'' - Kd e' - Kp e) + B0 X' + C0 - z_hat], z_hat = Xi^T Theta([e; e'])."""
 
     VARIABLES = VARIABLES
-    description = "RBF-neural-network adaptive PD controller for the 8-wire WDPR (eq. 11-15, 26-27, 33)"
+    description = (
+        "RBF-neural-network adaptive PD controller for the 8-wire WDPR (eq. 11-15, 26-27, 33)"
+    )
     author = "wdpr-cosim"
     version = "0.1.0"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=5e-4)
@@ -49,24 +54,60 @@ class RBFAdaptivePD(ArraySlave):
         self._results = tuple(self.view(n) for n in ("tau", "T_cmd", "z_hat", "e", "zeta"))
         self._tau = self._results[0]
         real, boolean = self.values[VarType.real], self.values[VarType.boolean]
-        kinds = [self._dense[self.position[n]] for n in ("weight_norm", "tension_margin_N", "tensions_feasible", "saturated")]
-        assert [k for k, _ in kinds] == [VarType.real, VarType.real, VarType.boolean, VarType.boolean], kinds
-        self._scalar_outputs = [(real, kinds[0][1]), (real, kinds[1][1]), (boolean, kinds[2][1]), (boolean, kinds[3][1])]
-        self._last = np.zeros(5)  # the law's results when a compiled step leaves the rest to finish_step
+        kinds = [
+            self._dense[self.position[n]]
+            for n in ("weight_norm", "tension_margin_N", "tensions_feasible", "saturated")
+        ]
+        assert [k for k, _ in kinds] == [
+            VarType.real,
+            VarType.real,
+            VarType.boolean,
+            VarType.boolean,
+        ], kinds
+        self._scalar_outputs = [
+            (real, kinds[0][1]),
+            (real, kinds[1][1]),
+            (boolean, kinds[2][1]),
+            (boolean, kinds[3][1]),
+        ]
+        # the law's results when a compiled step leaves the rest to finish_step
+        self._last = np.zeros(5)
         self.native, self._control = None, None
         if native_steps_enabled():
             from .native_step import argument_table, controller_step
 
             at = np.array([i for _, i in kinds], dtype=np.float64)
-            self.native = (controller_step.address, argument_table(self._inputs, self.xi, self.memory, self._results, real,
-                                                                    boolean, at,
-                                                                    self._counters, self._last, self.gains, self.model))
+            self.native = (
+                controller_step.address,
+                argument_table(
+                    self._inputs,
+                    self.xi,
+                    self.memory,
+                    self._results,
+                    real,
+                    boolean,
+                    at,
+                    self._counters,
+                    self._last,
+                    self.gains,
+                    self.model,
+                ),
+            )
         else:
             self._control = self._python_entry()
 
     def _python_entry(self):
         """The law's compiled entry point for the Python step (20 ms from numba's cache)."""
-        return specialized(control_step, *self._inputs, self.xi, self.memory, self.gains, self.model, 1e-3, *self._results)
+        return specialized(
+            control_step,
+            *self._inputs,
+            self.xi,
+            self.memory,
+            self.gains,
+            self.model,
+            1e-3,
+            *self._results,
+        )
 
     def _build(self):
         problems = []
@@ -78,21 +119,39 @@ class RBFAdaptivePD(ArraySlave):
         if handling not in TENSION_HANDLING:
             problems.append(f"tension_handling = {handling!r} is not one of {TENSION_HANDLING}")
         if self.value("tension_min_N") >= self.value("tension_max_N"):
-            problems.append(f"tension_min_N = {self.value('tension_min_N')} must be below "
-                            f"tension_max_N = {self.value('tension_max_N')}")
+            problems.append(
+                f"tension_min_N = {self.value('tension_min_N')} must be below "
+                f"tension_max_N = {self.value('tension_max_N')}"
+            )
         geometry, params = self.core_inputs(NOMINAL_PARAMETERS, problems)
         self.refuse(problems)
-        gains = make_gains(self.view("Kp"), self.view("Kd"), self.value("q_lyapunov"), self.value("rbf_pose_scale"),
-                           self.value("rbf_rate_scale"), self._widths(), self.value("gamma"),
-                           self.value("sigma_emod"), self.value("torque_limit_N_m"), mode, handling,
-                           self.value("tension_min_N"), self.value("tension_max_N"),
-                           bool(self.value("compensate_gravity")), self.value("q_rate_weight"),
-                           self.value("motor_damping_N_m_s_per_rad"), self.value("rbf_inputs"),
-                           self.value("gamma_composite"), self.value("composite_filter_rate_per_s"))
+        gains = make_gains(
+            self.view("Kp"),
+            self.view("Kd"),
+            self.value("q_lyapunov"),
+            self.value("rbf_pose_scale"),
+            self.value("rbf_rate_scale"),
+            self._widths(),
+            self.value("gamma"),
+            self.value("sigma_emod"),
+            self.value("torque_limit_N_m"),
+            mode,
+            handling,
+            self.value("tension_min_N"),
+            self.value("tension_max_N"),
+            bool(self.value("compensate_gravity")),
+            self.value("q_rate_weight"),
+            self.value("motor_damping_N_m_s_per_rad"),
+            self.value("rbf_inputs"),
+            self.value("gamma_composite"),
+            self.value("composite_filter_rate_per_s"),
+        )
         if not np.all(np.linalg.eigvalsh(gains.P) > 0):
-            raise FmiCallError("fmi2ExitInitializationMode: Kp and Kd must make the error dynamics stable "
-                               f"(P of the Lyapunov equation is not positive definite for Kp = "
-                               f"{self.view('Kp').tolist()}, Kd = {self.view('Kd').tolist()})")
+            raise FmiCallError(
+                "fmi2ExitInitializationMode: Kp and Kd must make the error dynamics stable "
+                f"(P of the Lyapunov equation is not positive definite for Kp = "
+                f"{self.view('Kp').tolist()}, Kd = {self.view('Kd').tolist()})"
+            )
         return gains, build_model(geometry, params)
 
     def _widths(self) -> np.ndarray:
@@ -104,28 +163,51 @@ class RBFAdaptivePD(ArraySlave):
     def step(self, t: float, h: float) -> None:
         if self._control is None:  # the compiled step serves doStep; the C layer came here anyway
             self._control = self._python_entry()
-        self._finish(t, *self._control(*self._inputs, self.xi, self.memory, self.gains, self.model, h, *self._results))
+        self._finish(
+            t,
+            *self._control(
+                *self._inputs, self.xi, self.memory, self.gains, self.model, h, *self._results
+            ),
+        )
 
     def finish_step(self, t: float, h: float) -> None:
         saturated, feasible, margin, weight_norm, finite = self._last
-        self._finish(t, bool(saturated), bool(feasible), float(margin), float(weight_norm), bool(finite))
+        self._finish(
+            t, bool(saturated), bool(feasible), float(margin), float(weight_norm), bool(finite)
+        )
 
-    def _finish(self, t: float, saturated: bool, feasible: bool, margin: float, weight_norm: float, finite: bool) -> None:
+    def _finish(
+        self,
+        t: float,
+        saturated: bool,
+        feasible: bool,
+        margin: float,
+        weight_norm: float,
+        finite: bool,
+    ) -> None:
         """The law's results: outputs, counters, and the messages they call for."""
         if not finite:
-            raise FmiCallError(f"fmi2DoStep: the control law gave non-finite torques at t = {t:.6f} s "
-                               f"(pose error {self.view('e').tolist()})")
-        for (store, i), value in zip(self._scalar_outputs, (weight_norm, margin, feasible, saturated)):
+            raise FmiCallError(
+                f"fmi2DoStep: the control law gave non-finite torques at t = {t:.6f} s "
+                f"(pose error {self.view('e').tolist()})"
+            )
+        for (store, i), value in zip(
+            self._scalar_outputs, (weight_norm, margin, feasible, saturated), strict=True
+        ):
             store[i] = value
         saturations, infeasible = self._counters
         if saturated and not saturations:
-            self.warn(f"t = {t:.6f} s: torque limit {self.value('torque_limit_N_m')} N.m reached "
-                      f"(further saturations are counted, not logged)")
+            self.warn(
+                f"t = {t:.6f} s: torque limit {self.value('torque_limit_N_m')} N.m reached "
+                f"(further saturations are counted, not logged)"
+            )
         self._counters[0] += int(saturated)
         if not feasible and not infeasible:
-            self.warn(f"t = {t:.6f} s: no tensions within [{self.value('tension_min_N')}, "
-                      f"{self.value('tension_max_N')}] N give the commanded wrench (margin {margin:.3f} N); "
-                      f"the max-margin tensions are used until a feasible step")
+            self.warn(
+                f"t = {t:.6f} s: no tensions within [{self.value('tension_min_N')}, "
+                f"{self.value('tension_max_N')}] N give the commanded wrench (margin {margin:.3f} N); "
+                f"the max-margin tensions are used until a feasible step"
+            )
         elif feasible and infeasible:
             self.warn(f"t = {t:.6f} s: commanded tensions feasible again")
         self._counters[1] = float(not feasible)
@@ -144,4 +226,3 @@ class RBFAdaptivePD(ArraySlave):
         self.memory = arrays["memory"].reshape(MEMORY_SIZE).astype(np.float64).copy()
         self._counters = arrays["counters"].astype(np.float64).copy()
         self._bind()
-

@@ -31,9 +31,16 @@ from .variables import Causality, Var
 
 HERE = Path(__file__).parent
 REPO = HERE.parent
-C_SOURCES = [HERE / "pyfmi2.c", HERE / "pyfmi2_values.c", HERE / "pyfmi2_plans.c", HERE / "pyfmi2_step.c"]
+C_SOURCES = [
+    HERE / "pyfmi2.c",
+    HERE / "pyfmi2_values.c",
+    HERE / "pyfmi2_plans.c",
+    HERE / "pyfmi2_step.c",
+]
 PLATFORM = "linux64"
-SOURCES_FILE = "wdpr_build_inputs.sha256"  # in resources/: the digest of what the FMU was built from
+SOURCES_FILE = (
+    "wdpr_build_inputs.sha256"  # in resources/: the digest of what the FMU was built from
+)
 _NOT_SOURCES = {".pyc", ".nbi", ".nbc"}  # compiled caches, which the build does not depend on
 
 
@@ -44,8 +51,10 @@ class BuildError(RuntimeError):
 def libpython() -> tuple[Path, str]:
     """(directory, library name) of the running interpreter's shared libpython."""
     if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
-        raise BuildError(f"{sys.executable} has no shared libpython (built without --enable-shared); "
-                         "the FMU binary must link one")
+        raise BuildError(
+            f"{sys.executable} has no shared libpython (built without --enable-shared); "
+            "the FMU binary must link one"
+        )
     libdir = Path(sysconfig.get_config_var("LIBDIR"))
     name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
     if not (libdir / name).exists():
@@ -56,13 +65,33 @@ def libpython() -> tuple[Path, str]:
 def compile_c_layer(out: Path) -> Path:
     libdir, name = libpython()
     headers = Path(fmpy.__file__).parent / "c-code"
-    cmd = ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(out), *map(str, C_SOURCES),
-           f"-I{headers}", f"-I{sysconfig.get_paths()['include']}", f"-L{libdir}", f"-l:{name}",
-           f"-Wl,-rpath,{libdir}", "-Wl,--no-undefined", "-lpthread", "-ldl", "-lm",
-           f'-DWDPR_LIBPYTHON="{libdir / name}"']
+    cmd = [
+        "cc",
+        "-shared",
+        "-fPIC",
+        "-O2",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-o",
+        str(out),
+        *map(str, C_SOURCES),
+        f"-I{headers}",
+        f"-I{sysconfig.get_paths()['include']}",
+        f"-L{libdir}",
+        f"-l:{name}",
+        f"-Wl,-rpath,{libdir}",
+        "-Wl,--no-undefined",
+        "-lpthread",
+        "-ldl",
+        "-lm",
+        f'-DWDPR_LIBPYTHON="{libdir / name}"',
+    ]
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
-        raise BuildError(f"compiling {[c.name for c in C_SOURCES]} failed:\n{' '.join(cmd)}\n{result.stderr}")
+        raise BuildError(
+            f"compiling {[c.name for c in C_SOURCES]} failed:\n{' '.join(cmd)}\n{result.stderr}"
+        )
     return out
 
 
@@ -120,7 +149,8 @@ def project_folders(script: Path) -> list[Path]:
     return [REPO / "wdpr", REPO / "fmu_runtime", script.parent]
 
 
-_DIGESTS: dict[tuple, str] = {}  # (every source's path, mtime and size) -> its digest, for this process
+# (every source's path, mtime and size) -> its digest, for this process
+_DIGESTS: dict[tuple, str] = {}
 
 
 def build_inputs_digest(script: Path) -> str:
@@ -128,12 +158,18 @@ def build_inputs_digest(script: Path) -> str:
     folders (the C layer is one of them) and the interpreter it links and records. Remembered
     for as long as no source's modification time or size changes (a sweep asks once a run; the
     files' stat is a tenth of reading and hashing them)."""
-    sources = [path for folder in project_folders(script) for path in sorted(folder.rglob("*"))
-               if path.is_file() and "__pycache__" not in path.parts and path.suffix not in _NOT_SOURCES]
+    sources = [
+        path
+        for folder in project_folders(script)
+        for path in sorted(folder.rglob("*"))
+        if path.is_file() and "__pycache__" not in path.parts and path.suffix not in _NOT_SOURCES
+    ]
     key = tuple((str(path), (st := path.stat()).st_mtime_ns, st.st_size) for path in sources)
     if key in _DIGESTS:
         return _DIGESTS[key]
-    digest = hashlib.sha256(f"{sys.version}\0{sys.base_prefix}\0{sysconfig.get_paths()['purelib']}\0".encode())
+    digest = hashlib.sha256(
+        f"{sys.version}\0{sys.base_prefix}\0{sysconfig.get_paths()['purelib']}\0".encode()
+    )
     for path in sources:
         digest.update(str(path.relative_to(REPO)).encode() + b"\0" + path.read_bytes() + b"\0")
     _DIGESTS[key] = digest.hexdigest()
@@ -150,7 +186,9 @@ def is_current(fmu: Path, script: Path) -> bool:
     return recorded == build_inputs_digest(script)
 
 
-def build_fmu(script: Path, table: list[Var], dest_dir: Path, documentation: Path | None = None) -> Path:
+def build_fmu(
+    script: Path, table: list[Var], dest_dir: Path, documentation: Path | None = None
+) -> Path:
     """Build ``<class name>.fmu`` from ``script`` into ``dest_dir``; returns its path."""
     dest_dir.mkdir(parents=True, exist_ok=True)
     inputs = build_inputs_digest(script)  # before building: an edit during the build makes it stale
@@ -158,13 +196,23 @@ def build_fmu(script: Path, table: list[Var], dest_dir: Path, documentation: Pat
         tmp = Path(tmp)
         binary = compile_c_layer(tmp / "layer.so")
         packed = FmuBuilder.build_FMU(
-            script, dest=tmp, project_files=project_folders(script),
-            documentation_folder=documentation, needsExecutionTool=False,
-            canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+            script,
+            dest=tmp,
+            project_files=project_folders(script),
+            documentation_folder=documentation,
+            needsExecutionTool=False,
+            canHandleVariableCommunicationStepSize=True,
+            canGetAndSetFMUstate=True,
+            canSerializeFMUstate=True,
+        )
         model_id = packed.stem
         out = dest_dir / packed.name
-        partial = out.with_suffix(f".fmu.{os.getpid()}.part")  # its own: another process may be building it too
-        with zipfile.ZipFile(packed) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
+        # its own: another process may be building it too
+        partial = out.with_suffix(f".fmu.{os.getpid()}.part")
+        with (
+            zipfile.ZipFile(packed) as src,
+            zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst,
+        ):
             guid = content_guid(src, binary.read_bytes(), table)
             for item in src.infolist():
                 if item.filename.startswith("binaries/"):
@@ -177,7 +225,10 @@ def build_fmu(script: Path, table: list[Var], dest_dir: Path, documentation: Pat
             dst.writestr(f"resources/{GUID_FILE}", guid + "\n")
             dst.writestr(f"resources/{SOURCES_FILE}", inputs + "\n")
             dst.writestr("resources/python_home.txt", sys.base_prefix + "\n")
-            site_dirs = dict.fromkeys([sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])
+            site_dirs = dict.fromkeys(
+                [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]]
+            )
             dst.writestr(f"resources/{PYTHON_PATHS_FILE}", "\n".join(site_dirs) + "\n")
-        os.replace(partial, out)  # atomic: a process beside this one sees the old FMU or the new, never half
+        # atomic: a process beside this one sees the old FMU or the new, never half
+        os.replace(partial, out)
     return out

@@ -13,12 +13,21 @@ def catalog():
     from controller_fmu.variables import VARIABLES as CONTROLLER
     from plant_fmu.variables import VARIABLES as PLANT
 
-    return [(REPO / "plant_fmu" / "WDPRPlant.py", PLANT, REPO / "plant_fmu" / "documentation"),
-            (REPO / "controller_fmu" / "RBFAdaptivePD.py", CONTROLLER, REPO / "controller_fmu" / "documentation")]
+    return [
+        (REPO / "plant_fmu" / "WDPRPlant.py", PLANT, REPO / "plant_fmu" / "documentation"),
+        (
+            REPO / "controller_fmu" / "RBFAdaptivePD.py",
+            CONTROLLER,
+            REPO / "controller_fmu" / "documentation",
+        ),
+    ]
 
 
 def build_all(dest: Path) -> list[Path]:
-    return [build_fmu(script, table, dest, docs if docs.exists() else None) for script, table, docs in catalog()]
+    return [
+        build_fmu(script, table, dest, docs if docs.exists() else None)
+        for script, table, docs in catalog()
+    ]
 
 
 def main(argv: list[str] | None = None) -> None:

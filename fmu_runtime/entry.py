@@ -25,7 +25,11 @@ GUID_FILE = "fmu_guid.txt"
 MODULE_FILE = "slavemodule.txt"  # written by pythonfmu's builder
 
 
-PACKAGE_FILES = ("*.py", "*.toml")  # what a package's behaviour depends on (data included, caches not)
+# what a package's behaviour depends on (data included, caches not)
+PACKAGE_FILES = (
+    "*.py",
+    "*.toml",
+)
 
 
 def first_difference(ours: Path, theirs: Path) -> str | None:
@@ -53,10 +57,12 @@ def check_one_build(resources: Path) -> None:
         differs = None if theirs == ours.resolve() else first_difference(ours, theirs)
         if differs is None:
             continue
-        raise FmiCallError(f"fmi2Instantiate: this FMU's {ours.name} ({ours}) is not the {ours.name} already loaded in "
-                           f"this process ({theirs}; {differs} differs): two FMUs built from different sources cannot "
-                           "share one Python interpreter; load them in separate processes, or build both from the same "
-                           "sources")
+        raise FmiCallError(
+            f"fmi2Instantiate: this FMU's {ours.name} ({ours}) is not the {ours.name} already loaded in "
+            f"this process ({theirs}; {differs} differs): two FMUs built from different sources cannot "
+            "share one Python interpreter; load them in separate processes, or build both from the same "
+            "sources"
+        )
 
 
 def create(resources: str, instance_name: str, guid: str):
@@ -69,13 +75,21 @@ def create(resources: str, instance_name: str, guid: str):
                 site.addsitedir(line.strip())
     expected = (folder / GUID_FILE).read_text().strip()
     if guid != expected:
-        raise FmiCallError(f"fmi2Instantiate: fmuGUID {guid!r} does not match this FMU ({expected!r})")
+        raise FmiCallError(
+            f"fmi2Instantiate: fmuGUID {guid!r} does not match this FMU ({expected!r})"
+        )
     from .slave_base import ArraySlave
 
     module = importlib.import_module((folder / MODULE_FILE).read_text().strip())
-    classes = [c for _, c in inspect.getmembers(module, inspect.isclass) if issubclass(c, ArraySlave) and c is not ArraySlave]
+    classes = [
+        c
+        for _, c in inspect.getmembers(module, inspect.isclass)
+        if issubclass(c, ArraySlave) and c is not ArraySlave
+    ]
     if len(classes) != 1:
-        raise FmiCallError(f"fmi2Instantiate: {module.__name__} must define one slave class, found {classes}")
+        raise FmiCallError(
+            f"fmi2Instantiate: {module.__name__} must define one slave class, found {classes}"
+        )
     return classes[0](instance_name=instance_name, resources=resources)
 
 

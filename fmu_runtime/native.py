@@ -60,11 +60,17 @@ class ArgumentTable:
         are allowed: the model's are, and compiled code never writes into them.)"""
         if isinstance(value, (bool, int, float, np.bool_, np.floating)):
             value = np.array([float(value)])
-        if not (isinstance(value, np.ndarray) and value.dtype in (np.float64, np.int64, np.uint8)
-                and value.ndim in (1, 2) and value.flags.c_contiguous):
-            raise ValueError(f"argument table slot {len(self._slots)}: needs a float, a bool or a contiguous "
-                             f"float64/int64/uint8 array of 1 or 2 dimensions, got {type(value).__name__} "
-                             f"{getattr(value, 'dtype', '')} {getattr(value, 'shape', '')}")
+        if not (
+            isinstance(value, np.ndarray)
+            and value.dtype in (np.float64, np.int64, np.uint8)
+            and value.ndim in (1, 2)
+            and value.flags.c_contiguous
+        ):
+            raise ValueError(
+                f"argument table slot {len(self._slots)}: needs a float, a bool or a contiguous "
+                f"float64/int64/uint8 array of 1 or 2 dimensions, got {type(value).__name__} "
+                f"{getattr(value, 'dtype', '')} {getattr(value, 'shape', '')}"
+            )
         self._keep.append(value)
         shape = value.shape if value.ndim == 2 else (value.shape[0], 1)
         self._slots.append((value.ctypes.data, *shape))
@@ -81,7 +87,9 @@ class ArgumentTable:
     def finish(self) -> np.ndarray:
         """The table's words (made once; adding a slot afterwards makes them again)."""
         if self.words is None:
-            self.words = np.array([len(self._slots), *(w for slot in self._slots for w in slot)], dtype=np.int64)
+            self.words = np.array(
+                [len(self._slots), *(w for slot in self._slots for w in slot)], dtype=np.int64
+            )
         return self.words
 
     @property
@@ -96,6 +104,7 @@ def _pointer_intrinsic(item):
     def at(typingctx, address):
         def codegen(context, builder, signature, args):
             return builder.inttoptr(args[0], context.get_value_type(pointer))
+
         return pointer(types.int64), codegen
 
     return at
@@ -111,8 +120,10 @@ def _read_only(typingctx, array):
     """The same array typed read-only (the data model is the same), so that a model rebuilt
     here has the type of the Python one, whose geometry is read-only, and the kernels compiled
     for that are reused rather than compiled again."""
+
     def codegen(context, builder, signature, args):
         return args[0]
+
     return array.copy(readonly=True)(array), codegen
 
 
@@ -155,7 +166,15 @@ def flag_at(table, k):
 @inline_kernel
 def plant_model_at(table, k):
     """The PlantModel packed by ``add_all(model)`` from slot k (its ten fields in order)."""
-    return PlantModel(_read_only(matrix_at(table, k)), _read_only(matrix_at(table, k + 1)), scalar_at(table, k + 2), vector_at(table, k + 3),
-                      vector_at(table, k + 4), vector_at(table, k + 5), scalar_at(table, k + 6), scalar_at(table, k + 7),
-                      scalar_at(table, k + 8), scalar_at(table, k + 9))
-
+    return PlantModel(
+        _read_only(matrix_at(table, k)),
+        _read_only(matrix_at(table, k + 1)),
+        scalar_at(table, k + 2),
+        vector_at(table, k + 3),
+        vector_at(table, k + 4),
+        vector_at(table, k + 5),
+        scalar_at(table, k + 6),
+        scalar_at(table, k + 7),
+        scalar_at(table, k + 8),
+        scalar_at(table, k + 9),
+    )

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import json
 import math
-from enum import Enum
-from typing import Any, ClassVar, Sequence
+from collections.abc import Sequence
+from enum import StrEnum
+from typing import Any, ClassVar
 
 import numpy as np
 from pythonfmu import Fmi2Slave
@@ -34,18 +35,27 @@ from .variables import Causality, Var, VarType
 TIME_TOLERANCE_S = 1e-9  # currentCommunicationPoint may differ from the FMU's time by this much
 
 
-class Phase(str, Enum):
+class Phase(StrEnum):
     instantiated = "instantiated"
     initialization = "initialization mode"
     stepping = "step complete"
     terminated = "terminated"
 
 
-_PY_VAR = {VarType.real: Real, VarType.integer: Integer, VarType.boolean: Boolean, VarType.string: String}
-_CAUSALITY = {Causality.parameter: Fmi2Causality.parameter, Causality.input: Fmi2Causality.input,
-              Causality.output: Fmi2Causality.output}
+_PY_VAR = {
+    VarType.real: Real,
+    VarType.integer: Integer,
+    VarType.boolean: Boolean,
+    VarType.string: String,
+}
+_CAUSALITY = {
+    Causality.parameter: Fmi2Causality.parameter,
+    Causality.input: Fmi2Causality.input,
+    Causality.output: Fmi2Causality.output,
+}
 _NUMPY = {VarType.real: np.float64, VarType.integer: np.int64, VarType.boolean: np.bool_}
-_BY_VALUE = {t.value: t for t in VarType}  # "Real" -> VarType.real, without Enum's slower call on the hot path
+# "Real" -> VarType.real, without Enum's slower call on the hot path
+_BY_VALUE = {t.value: t for t in VarType}
 
 
 class ArraySlave(Fmi2Slave):
@@ -60,25 +70,44 @@ class ArraySlave(Fmi2Slave):
         self.table = list(self.VARIABLES)
         self.position: dict[str, int] = {v.name: vr for vr, v in enumerate(self.table)}
         self._dense: list[tuple[VarType, int]] = []
-        counts = {t: 0 for t in VarType}
+        counts = dict.fromkeys(VarType, 0)
         for v in self.table:
             self._dense.append((v.type, counts[v.type]))
             counts[v.type] += 1
         self.values: dict[VarType, Any] = {
-            t: (np.zeros(counts[t], dtype=_NUMPY[t]) if t in _NUMPY else [""] * counts[t]) for t in VarType}
+            t: (np.zeros(counts[t], dtype=_NUMPY[t]) if t in _NUMPY else [""] * counts[t])
+            for t in VarType
+        }
         self._start_values()
         self.phase = Phase.instantiated
-        self._clock = np.zeros(1)  # [the FMU's time, s]: an array, so that compiled steps advance it too
+        # [the FMU's time, s]: an array, so that compiled steps advance it too
+        self._clock = np.zeros(1)
         self._plans: dict[tuple[int, VarType], tuple] = {}
         self._views: dict[str, np.ndarray] = {}
         for vr, v in enumerate(self.table):
             kind, i = self._dense[vr]
-            variability = Fmi2Variability.fixed if v.causality == Causality.parameter else (
-                Fmi2Variability.continuous if v.type == VarType.real else Fmi2Variability.discrete)
+            variability = (
+                Fmi2Variability.fixed
+                if v.causality == Causality.parameter
+                else (
+                    Fmi2Variability.continuous
+                    if v.type == VarType.real
+                    else Fmi2Variability.discrete
+                )
+            )
             initial = Fmi2Initial.exact if v.causality == Causality.parameter else None
-            self.register_variable(_PY_VAR[kind](v.name, causality=_CAUSALITY[v.causality], variability=variability,
-                                                 initial=initial, description=v.description or None,
-                                                 getter=self._getter(kind, i), setter=lambda _v: None), nested=False)
+            self.register_variable(
+                _PY_VAR[kind](
+                    v.name,
+                    causality=_CAUSALITY[v.causality],
+                    variability=variability,
+                    initial=initial,
+                    description=v.description or None,
+                    getter=self._getter(kind, i),
+                    setter=lambda _v: None,
+                ),
+                nested=False,
+            )
 
     def to_xml(self, model_options: dict | None = None):
         """pythonfmu reads start values through get_*; allow that while describing the model."""
@@ -95,7 +124,7 @@ class ArraySlave(Fmi2Slave):
         if cached is None:
             first = self._dense[self.position[f"{prefix}[1]"]][1]
             n = sum(1 for v in self.table if v.name.startswith(f"{prefix}["))
-            cached = self._views[prefix] = self.values[VarType.real][first:first + n]
+            cached = self._views[prefix] = self.values[VarType.real][first : first + n]
         return cached
 
     def value(self, name: str) -> Any:
@@ -117,8 +146,13 @@ class ArraySlave(Fmi2Slave):
         from wdpr.params import load_physical_params, with_overrides
 
         try:
-            return (load_geometry(self.value("geometry")),
-                    with_overrides(load_physical_params(), {key: float(self.value(n)) for n, key in overrides.items()}))
+            return (
+                load_geometry(self.value("geometry")),
+                with_overrides(
+                    load_physical_params(),
+                    {key: float(self.value(n)) for n, key in overrides.items()},
+                ),
+            )
         except WdprError as exc:
             problems.append(str(exc))
             return None, None
@@ -153,7 +187,9 @@ class ArraySlave(Fmi2Slave):
         pass
 
     # ---- FMI calls, in the order an importer makes them -----------------------------------
-    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None):
+    def setup_experiment(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ):
         self._require(Phase.instantiated, "fmi2SetupExperiment")
         if not math.isfinite(start_time):
             raise FmiCallError(f"fmi2SetupExperiment: startTime = {start_time} is not finite")
@@ -171,10 +207,16 @@ class ArraySlave(Fmi2Slave):
     def do_step(self, current_time: float, step_size: float) -> bool:
         self._require(Phase.stepping, "fmi2DoStep")
         if not (math.isfinite(step_size) and step_size > 0.0):
-            raise FmiCallError(f"fmi2DoStep: communicationStepSize = {step_size} must be finite and > 0")
-        if not math.isfinite(current_time) or abs(current_time - self.time_s) > TIME_TOLERANCE_S * max(1.0, abs(self.time_s)):
-            raise FmiCallError(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} does not match the "
-                               f"FMU's time {self.time_s!r} (tolerance {TIME_TOLERANCE_S:g} s)")
+            raise FmiCallError(
+                f"fmi2DoStep: communicationStepSize = {step_size} must be finite and > 0"
+            )
+        if not math.isfinite(current_time) or abs(
+            current_time - self.time_s
+        ) > TIME_TOLERANCE_S * max(1.0, abs(self.time_s)):
+            raise FmiCallError(
+                f"fmi2DoStep: currentCommunicationPoint = {current_time!r} does not match the "
+                f"FMU's time {self.time_s!r} (tolerance {TIME_TOLERANCE_S:g} s)"
+            )
         self.step(self.time_s, float(step_size))
         self.time_s += float(step_size)
         return True
@@ -194,8 +236,10 @@ class ArraySlave(Fmi2Slave):
         """For the C layer: the compiled step at ``current_time`` returned ``code`` (see
         fmu_runtime.native); finish it here, then advance the clock."""
         if code == 0:
-            raise FmiCallError(f"fmi2DoStep: the compiled step raised an exception at t = {current_time:.6f} s "
-                               f"(printed on standard error); the state may be partly advanced")
+            raise FmiCallError(
+                f"fmi2DoStep: the compiled step raised an exception at t = {current_time:.6f} s "
+                f"(printed on standard error); the state may be partly advanced"
+            )
         self.finish_step(current_time, step_size)
         self.time_s = current_time + step_size
 
@@ -210,32 +254,47 @@ class ArraySlave(Fmi2Slave):
     # ---- get / set ------------------------------------------------------------------------
     def _lookup(self, vr: int, kind: VarType, function: str) -> int:
         if not isinstance(vr, int) or not 0 <= vr < len(self.table):
-            raise FmiCallError(f"{function}: value reference {vr} is not a variable of {self.modelName} "
-                               f"(valid 0..{len(self.table) - 1})")
+            raise FmiCallError(
+                f"{function}: value reference {vr} is not a variable of {self.modelName} "
+                f"(valid 0..{len(self.table) - 1})"
+            )
         actual, i = self._dense[vr]
         if actual != kind:
-            raise FmiCallError(f"{function}: {self.table[vr].name} (value reference {vr}) is {actual.value}, "
-                               f"not {kind.value}")
+            raise FmiCallError(
+                f"{function}: {self.table[vr].name} (value reference {vr}) is {actual.value}, "
+                f"not {kind.value}"
+            )
         return i
 
     def _get(self, vrs: Sequence[int], kind: VarType) -> list:
         if self.phase == Phase.instantiated:
-            raise FmiCallError(f"fmi2Get{kind.value}: not allowed before fmi2EnterInitializationMode")
+            raise FmiCallError(
+                f"fmi2Get{kind.value}: not allowed before fmi2EnterInitializationMode"
+            )
         store = self.values[kind]
-        return [store[self._lookup(vr, kind, f"fmi2Get{kind.value}")] for vr in vrs] if kind == VarType.string \
+        return (
+            [store[self._lookup(vr, kind, f"fmi2Get{kind.value}")] for vr in vrs]
+            if kind == VarType.string
             else store[[self._lookup(vr, kind, f"fmi2Get{kind.value}") for vr in vrs]].tolist()
+        )
 
     def _set(self, vrs: Sequence[int], values: Sequence[Any], kind: VarType) -> None:
         function = f"fmi2Set{kind.value}"
         checked = []
-        for vr, value in zip(vrs, values):  # check all first: a rejected call changes nothing
+        # check all first: a rejected call changes nothing
+        for vr, value in zip(vrs, values, strict=True):
             i = self._lookup(vr, kind, function)
             var = self.table[vr]
             if var.causality == Causality.output:
                 raise FmiCallError(f"{function}: {var.name} is an output and cannot be set")
-            if var.causality == Causality.parameter and self.phase not in (Phase.instantiated, Phase.initialization):
-                raise FmiCallError(f"{function}: {var.name} is a fixed parameter, settable only before "
-                                   f"fmi2ExitInitializationMode (now: {self.phase.value})")
+            if var.causality == Causality.parameter and self.phase not in (
+                Phase.instantiated,
+                Phase.initialization,
+            ):
+                raise FmiCallError(
+                    f"{function}: {var.name} is a fixed parameter, settable only before "
+                    f"fmi2ExitInitializationMode (now: {self.phase.value})"
+                )
             if self.phase == Phase.terminated:
                 raise FmiCallError(f"{function}: not allowed after fmi2Terminate")
             checked.append((i, self._check_value(var, value, function)))
@@ -254,13 +313,19 @@ class ArraySlave(Fmi2Slave):
         high = math.inf if var.max is None else var.max
         if not low <= value <= high:
             unit = f" {var.unit}" if var.unit else ""
-            raise FmiCallError(f"{function}: {var.name} = {value!r} is out of range; allowed [{low:g}, {high:g}]{unit}")
+            raise FmiCallError(
+                f"{function}: {var.name} = {value!r} is out of range; allowed [{low:g}, {high:g}]{unit}"
+            )
         return value
 
     def _planned_values(self, vrs, kind: VarType) -> np.ndarray | None:
         """The values of a cached plan (the fast path), or None when the checked path must run."""
         plan = self._plan(vrs, kind)
-        return self.values[kind][plan[0]] if plan is not None and self.phase != Phase.instantiated else None
+        return (
+            self.values[kind][plan[0]]
+            if plan is not None and self.phase != Phase.instantiated
+            else None
+        )
 
     def _fast_get(self, vrs, kind: VarType):
         values = self._planned_values(vrs, kind)
@@ -300,21 +365,34 @@ class ArraySlave(Fmi2Slave):
             return None
         index, low, high, allowed = plan
         if direction == 0:
-            return None if self.phase == Phase.instantiated else (self.values[kind], index.tobytes(), b"", b"")
+            return (
+                None
+                if self.phase == Phase.instantiated
+                else (self.values[kind], index.tobytes(), b"", b"")
+            )
         if kind != VarType.real or self.phase not in allowed:
             return None
         return self.values[kind], index.tobytes(), low.tobytes(), high.tobytes()
 
     def set_real(self, vrs, values):
         """``values``: the C layer's raw float64 bytes, or any sequence of numbers."""
-        x = np.frombuffer(values, dtype=np.float64) if isinstance(values, bytes) else np.asarray(values, dtype=np.float64)
+        x = (
+            np.frombuffer(values, dtype=np.float64)
+            if isinstance(values, bytes)
+            else np.asarray(values, dtype=np.float64)
+        )
         plan = self._plan(vrs)
         if plan is not None:
             index, low, high, allowed = plan
-            if self.phase in allowed and x.shape == index.shape and np.all(np.isfinite(x) & (x >= low) & (x <= high)):
+            if (
+                self.phase in allowed
+                and x.shape == index.shape
+                and np.all(np.isfinite(x) & (x >= low) & (x <= high))
+            ):
                 self.values[VarType.real][index] = x
                 return
-        self._set(vrs, x.tolist(), VarType.real)  # slow path: the same checks, one by one, with messages
+        # slow path: the same checks, one by one, with messages
+        self._set(vrs, x.tolist(), VarType.real)
 
     def _plan(self, vrs, kind: VarType = VarType.real):
         """Cached (dense index, low, high, phases that may set) for a list of references of one type.
@@ -326,15 +404,29 @@ class ArraySlave(Fmi2Slave):
         if entry is not None and entry[0] is vrs:
             return entry[1]
         plan = None
-        if all(isinstance(vr, int) and 0 <= vr < len(self.table) and self._dense[vr][0] == kind for vr in vrs):
+        if all(
+            isinstance(vr, int) and 0 <= vr < len(self.table) and self._dense[vr][0] == kind
+            for vr in vrs
+        ):
             vars_ = [self.table[vr] for vr in vrs]
             low = np.array([-math.inf if v.min is None else v.min for v in vars_])
             high = np.array([math.inf if v.max is None else v.max for v in vars_])
             causes = {v.causality for v in vars_}
-            allowed = () if Causality.output in causes else (
-                (Phase.instantiated, Phase.initialization) if Causality.parameter in causes
-                else (Phase.instantiated, Phase.initialization, Phase.stepping))
-            plan = (np.array([self._dense[vr][1] for vr in vrs], dtype=np.int64), low, high, allowed)
+            allowed = (
+                ()
+                if Causality.output in causes
+                else (
+                    (Phase.instantiated, Phase.initialization)
+                    if Causality.parameter in causes
+                    else (Phase.instantiated, Phase.initialization, Phase.stepping)
+                )
+            )
+            plan = (
+                np.array([self._dense[vr][1] for vr in vrs], dtype=np.int64),
+                low,
+                high,
+                allowed,
+            )
         if len(self._plans) > 16:
             self._plans.clear()
         self._plans[(id(vrs), kind)] = (vrs, plan)
@@ -354,27 +446,43 @@ class ArraySlave(Fmi2Slave):
         if self.phase == Phase.instantiated:
             raise FmiCallError("fmi2GetFMUstate: not allowed before fmi2EnterInitializationMode")
         arrays = {f"values.{t.value}": self.values[t] for t in _NUMPY}
-        arrays.update({f"model.{k}": np.asarray(v, dtype=np.float64) for k, v in self.model_state().items()})
-        header = {"model": self.modelName, "time_s": self.time_s, "phase": self.phase.value,
-                  "strings": self.values[VarType.string],
-                  "arrays": [[name, str(a.dtype), list(a.shape)] for name, a in arrays.items()]}
+        arrays.update(
+            {f"model.{k}": np.asarray(v, dtype=np.float64) for k, v in self.model_state().items()}
+        )
+        header = {
+            "model": self.modelName,
+            "time_s": self.time_s,
+            "phase": self.phase.value,
+            "strings": self.values[VarType.string],
+            "arrays": [[name, str(a.dtype), list(a.shape)] for name, a in arrays.items()],
+        }
         blob = json.dumps(header).encode()
-        return len(blob).to_bytes(8, "little") + blob + b"".join(np.ascontiguousarray(a).tobytes() for a in arrays.values())
+        return (
+            len(blob).to_bytes(8, "little")
+            + blob
+            + b"".join(np.ascontiguousarray(a).tobytes() for a in arrays.values())
+        )
 
     def set_fmu_state(self, state: bytes) -> None:
         try:
             n = int.from_bytes(state[:8], "little")
-            header = json.loads(state[8:8 + n])
+            header = json.loads(state[8 : 8 + n])
             offset, arrays = 8 + n, {}
             for name, dtype, shape in header["arrays"]:
                 count = int(np.prod(shape))
-                arrays[name] = np.frombuffer(state, dtype=dtype, count=count, offset=offset).reshape(shape).copy()
+                arrays[name] = (
+                    np.frombuffer(state, dtype=dtype, count=count, offset=offset)
+                    .reshape(shape)
+                    .copy()
+                )
                 offset += count * np.dtype(dtype).itemsize
         except (ValueError, KeyError, TypeError) as exc:
             raise FmiCallError(f"fmi2SetFMUstate: not a state of this FMU ({exc})") from exc
         if header.get("model") != self.modelName or offset != len(state):
-            raise FmiCallError(f"fmi2SetFMUstate: state of {header.get('model')!r} ({len(state)} bytes) "
-                               f"does not fit {self.modelName}")
+            raise FmiCallError(
+                f"fmi2SetFMUstate: state of {header.get('model')!r} ({len(state)} bytes) "
+                f"does not fit {self.modelName}"
+            )
         for t in _NUMPY:
             self.values[t][:] = arrays[f"values.{t.value}"]
         self.values[VarType.string] = list(header["strings"])
@@ -393,8 +501,10 @@ class ArraySlave(Fmi2Slave):
     def _require(self, allowed, function: str) -> None:
         allowed = allowed if isinstance(allowed, tuple) else (allowed,)
         if self.phase not in allowed:
-            raise FmiCallError(f"{function}: not allowed in {self.phase.value} (allowed in: "
-                               f"{', '.join(p.value for p in allowed)})")
+            raise FmiCallError(
+                f"{function}: not allowed in {self.phase.value} (allowed in: "
+                f"{', '.join(p.value for p in allowed)})"
+            )
 
     def _getter(self, kind: VarType, i: int):
         return lambda: self.values[kind][i]

@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 
-class Causality(str, Enum):
+class Causality(StrEnum):
     parameter = "parameter"
     input = "input"
     output = "output"
 
 
-class VarType(str, Enum):
+class VarType(StrEnum):
     real = "Real"
     integer = "Integer"
     boolean = "Boolean"
@@ -33,12 +33,28 @@ class Var:
     max: float | None = None
 
 
-def vector(name: str, size: int, causality: Causality, start: float | None = 0.0, unit: str | None = None,
-           description: str = "", starts: list[float] | None = None, **kw) -> list[Var]:
+def vector(
+    name: str,
+    size: int,
+    causality: Causality,
+    start: float | None = 0.0,
+    unit: str | None = None,
+    description: str = "",
+    starts: list[float] | None = None,
+    **kw,
+) -> list[Var]:
     """``name[1]`` .. ``name[size]`` (FMI structured naming, 1-based as in the paper)."""
-    return [Var(f"{name}[{i + 1}]", causality, start=starts[i] if starts is not None else start, unit=unit,
-                description=f"{description} ({i + 1} of {size})" if description else "", **kw)
-            for i in range(size)]
+    return [
+        Var(
+            f"{name}[{i + 1}]",
+            causality,
+            start=starts[i] if starts is not None else start,
+            unit=unit,
+            description=f"{description} ({i + 1} of {size})" if description else "",
+            **kw,
+        )
+        for i in range(size)
+    ]
 
 
 AXES = "x, y, z, roll, pitch, yaw"
@@ -48,7 +64,18 @@ ACCEL_UNITS = ["m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"]
 WRENCH_UNITS = ["N", "N", "N", "N.m", "N.m", "N.m"]
 
 
-def axes(name: str, causality: Causality, units: list[str], description: str, starts=None, **kw) -> list[Var]:
+def axes(
+    name: str, causality: Causality, units: list[str], description: str, starts=None, **kw
+) -> list[Var]:
     """``name[1..6]`` over the pose axes (x, y, z, roll, pitch, yaw), each with its own unit."""
-    return [Var(f"{name}[{i + 1}]", causality, start=None if starts is None else float(starts[i]), unit=units[i],
-                description=f"{description}, axis {i + 1} ({AXES})", **kw) for i in range(6)]
+    return [
+        Var(
+            f"{name}[{i + 1}]",
+            causality,
+            start=None if starts is None else float(starts[i]),
+            unit=units[i],
+            description=f"{description}, axis {i + 1} ({AXES})",
+            **kw,
+        )
+        for i in range(6)
+    ]

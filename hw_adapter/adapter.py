@@ -55,8 +55,14 @@ from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
 from .clock import TICK_CLOCKS, wait_until
-from .realtime_priority import (RealtimePriorityError, check_priority, restore, set_fifo, throttle_problem,
-                                tick_loop_priority)
+from .realtime_priority import (
+    RealtimePriorityError,
+    check_priority,
+    restore,
+    set_fifo,
+    throttle_problem,
+    tick_loop_priority,
+)
 from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
 from .simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
 
@@ -66,15 +72,29 @@ MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 
 # lock-step, simulated time waits for the reply, so only a controller that hangs should stop the
 # run, not a busy host (a loaded test machine was seen taking 60 ms for one lock-step reply).
 MAX_REPLY_S = {"realtime": 0.05, "lockstep": 0.5}
-MAX_LATE_TICKS_IN_A_ROW = 20  # real-time mode: this many overruns in a row -> the loop cannot keep real time
-OVERRUN_FRACTION = 0.1  # real-time mode: a tick that starts later than this share of a tick is an overrun
-FAULT_COMMANDS = {"amplifier": "FAULT AMP {motor}", "encoder_glitch": "FAULT GLITCH {motor} {counts}",
-                  "following_error": "FAULT FOLLOWING {motor}", "slow": "FAULT SLOW {ms}", "drop": "FAULT DROP"}
+MAX_LATE_TICKS_IN_A_ROW = (
+    20  # real-time mode: this many overruns in a row -> the loop cannot keep real time
+)
+OVERRUN_FRACTION = (
+    0.1  # real-time mode: a tick that starts later than this share of a tick is an overrun
+)
+FAULT_COMMANDS = {
+    "amplifier": "FAULT AMP {motor}",
+    "encoder_glitch": "FAULT GLITCH {motor} {counts}",
+    "following_error": "FAULT FOLLOWING {motor}",
+    "slow": "FAULT SLOW {ms}",
+    "drop": "FAULT DROP",
+}
 AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
 COUNT_RAD = 2 * math.pi / ENCODER_COUNTS_PER_REV
 STATUS_QUERY = "".join(f"#{i}?" for i in range(1, N + 1))
-QUERY = "".join(f"#{i}P" for i in range(1, N + 1)) + "".join(f"#{i}V" for i in range(1, N + 1)) \
-    + STATUS_QUERY + "M0"  # positions, speeds, status words, servo counter
+# positions, speeds, status words, servo counter
+QUERY = (
+    "".join(f"#{i}P" for i in range(1, N + 1))
+    + "".join(f"#{i}V" for i in range(1, N + 1))
+    + STATUS_QUERY
+    + "M0"
+)
 SERVO_CLOCKS = ("auto", "spin", "sleep")
 
 
@@ -84,30 +104,61 @@ class PmacAdapter:
     def __init__(self, name: str, options: dict):
         self.name = name
         self.inputs = port_names("tau", N) + port_names("w_ext", 6)
-        self.outputs = (port_names("X", 6) + port_names("dX", 6) + port_names("theta", N) + port_names("dtheta", N) + port_names("T", N)
-                        + port_names("L", N) + port_names("tau_hold", N) + ["n_slack"])
+        self.outputs = (
+            port_names("X", 6)
+            + port_names("dX", 6)
+            + port_names("theta", N)
+            + port_names("dtheta", N)
+            + port_names("T", N)
+            + port_names("L", N)
+            + port_names("tau_hold", N)
+            + ["n_slack"]
+        )
         self.in_values = np.zeros(len(self.inputs))
         self.out_values = np.zeros(len(self.outputs))
         self.mode = str(options.get("mode", "lockstep"))
         if self.mode not in ("lockstep", "realtime"):
-            raise ScenarioError([f"components.{name}.mode = {self.mode!r} is not 'lockstep' or 'realtime'"])
+            raise ScenarioError(
+                [f"components.{name}.mode = {self.mode!r} is not 'lockstep' or 'realtime'"]
+            )
         self.geometry = str(options.get("geometry", "feasible"))
         self.amp_gain = float(options.get("amp_gain_N_m_per_V", 0.127))
-        self.max_reply_s = option_number(name, "max_reply_s", options.get("max_reply_s", MAX_REPLY_S[self.mode]),
-                                         "seconds", 0.0)
+        self.max_reply_s = option_number(
+            name, "max_reply_s", options.get("max_reply_s", MAX_REPLY_S[self.mode]), "seconds", 0.0
+        )
         self.delay_cycles = int(options.get("command_delay_cycles", 0))
         if self.delay_cycles < 0 or (self.delay_cycles and self.mode != "lockstep"):
-            raise ScenarioError([f"components.{name}.command_delay_cycles = {self.delay_cycles}: allowed 0 or more, "
-                                 "and only in lock-step mode (real time has its own latency)"])
+            raise ScenarioError(
+                [
+                    (
+                        f"components.{name}.command_delay_cycles = {self.delay_cycles}: allowed 0 or more, "
+                        "and only in lock-step mode (real time has its own latency)"
+                    )
+                ]
+            )
         self.servo_clock = str(options.get("servo_clock", "auto"))
         if self.servo_clock not in SERVO_CLOCKS:
-            raise ScenarioError([f"components.{name}.servo_clock = {self.servo_clock!r} is not one of {SERVO_CLOCKS}"])
+            raise ScenarioError(
+                [
+                    f"components.{name}.servo_clock = {self.servo_clock!r} is not one of {SERVO_CLOCKS}"
+                ]
+            )
         self.tick_clock = str(options.get("tick_clock", "sleep-spin"))
         if self.tick_clock not in TICK_CLOCKS:
-            raise ScenarioError([f"components.{name}.tick_clock = {self.tick_clock!r} is not one of {tuple(TICK_CLOCKS)}"])
+            raise ScenarioError(
+                [
+                    f"components.{name}.tick_clock = {self.tick_clock!r} is not one of {tuple(TICK_CLOCKS)}"
+                ]
+            )
         if "tick_clock" in options and self.mode != "realtime":
-            raise ScenarioError([f"components.{name}.tick_clock = {self.tick_clock!r}: only in real-time mode "
-                                 "(lock-step waits for no clock)"])
+            raise ScenarioError(
+                [
+                    (
+                        f"components.{name}.tick_clock = {self.tick_clock!r}: only in real-time mode "
+                        "(lock-step waits for no clock)"
+                    )
+                ]
+            )
         self.rt_priority = options.get("rt_priority")
         if self.rt_priority is not None:
             try:
@@ -115,29 +166,56 @@ class PmacAdapter:
             except (ValueError, RealtimePriorityError) as exc:
                 raise ScenarioError([str(exc)]) from None
             if self.mode != "realtime":
-                raise ScenarioError([f"components.{name}.rt_priority = {self.rt_priority}: only in real-time mode "
-                                     "(lock-step runs on no clock)"])
+                raise ScenarioError(
+                    [
+                        (
+                            f"components.{name}.rt_priority = {self.rt_priority}: only in real-time mode "
+                            "(lock-step runs on no clock)"
+                        )
+                    ]
+                )
         self._scheduling_before = None
-        self.ticks, self.overruns, self.slip_s, self.worst_late_s = 0, 0, 0.0, 0.0  # real time; a run that never started has none
-        self.faults = sorted((dict(f) for f in options.get("faults", [])), key=lambda f: f.get("at_s", 0.0))
+        # real time; a run that never started has none
+        self.ticks, self.overruns, self.slip_s, self.worst_late_s = (
+            0,
+            0,
+            0.0,
+            0.0,
+        )
+        self.faults = sorted(
+            (dict(f) for f in options.get("faults", [])), key=lambda f: f.get("at_s", 0.0)
+        )
         for f in self.faults:
             if f.get("kind") not in FAULT_COMMANDS:
-                raise ScenarioError([f"components.{name}.faults: kind {f.get('kind')!r} is not one of {sorted(FAULT_COMMANDS)}"])
+                raise ScenarioError(
+                    [
+                        f"components.{name}.faults: kind {f.get('kind')!r} is not one of {sorted(FAULT_COMMANDS)}"
+                    ]
+                )
         params = load_physical_params()
         self.model = build_model(load_geometry(self.geometry), params)
-        eq = static_equilibrium(self.model, NOMINAL_POSE, False, params.wire.tension_min_N, params.wire.tension_max_N)
+        eq = static_equilibrium(
+            self.model, NOMINAL_POSE, False, params.wire.tension_min_N, params.wire.tension_max_N
+        )
         self.tau_hold = eq.tau0_N_m
-        self.home_lengths = wire_lengths(self.model.frame_points_m, self.model.platform_points_m, NOMINAL_POSE)
+        self.home_lengths = wire_lengths(
+            self.model.frame_points_m, self.model.platform_points_m, NOMINAL_POSE
+        )
         # The encoders measure rest lengths; the wires stretch by T L / EA (4 mm at 335 N here), and
         # no pose fits lengths that stretch unequally. So forward kinematics may miss by up to the
         # stretch spread of the allowed tensions before the lengths count as inconsistent (a slack
         # wire, lost counts). (Correcting the lengths by tensions estimated from the commanded
         # torques would close a loop through the measurement with a gain far above 1.)
         wire = params.wire
-        self.fk_tolerance_m = (wire.tension_max_N - wire.tension_min_N) * float(self.home_lengths.max()) / wire.axial_stiffness_EA_N
+        self.fk_tolerance_m = (
+            (wire.tension_max_N - wire.tension_min_N)
+            * float(self.home_lengths.max())
+            / wire.axial_stiffness_EA_N
+        )
         self._simulator: SimulatorProcess | None = None
         self._side = None
-        self.reserved_cpus: set[int] = set()  # the simulator's own core in real time (run.py keeps the log off it)
+        # the simulator's own core in real time (run.py keeps the log off it)
+        self.reserved_cpus: set[int] = set()
         self.time_s = 0.0
 
     # ---- connection -----------------------------------------------------------------------
@@ -146,16 +224,26 @@ class PmacAdapter:
         if self.rt_priority is not None and self.tick_clock == "spin":
             problem = throttle_problem("tick loop", "use tick_clock = 'sleep-spin'")
             if problem:
-                raise CosimError(self.name, "tick loop priority", start_time_s,
-                                 f"rt_priority = {self.rt_priority} with tick_clock = 'spin': {problem}")
+                raise CosimError(
+                    self.name,
+                    "tick loop priority",
+                    start_time_s,
+                    f"rt_priority = {self.rt_priority} with tick_clock = 'spin': {problem}",
+                )
         # a spinning servo loop needs a core of its own (see give_it_a_core), until terminate()
         try:
-            simulator = start_simulator(self.geometry, self.mode == "lockstep", clock,
-                                        own_core=self.mode == "realtime" and clock == "spin", rt_priority=self.rt_priority)
+            simulator = start_simulator(
+                self.geometry,
+                self.mode == "lockstep",
+                clock,
+                own_core=self.mode == "realtime" and clock == "spin",
+                rt_priority=self.rt_priority,
+            )
         except SimulatorStartError as exc:
             raise CosimError(self.name, "pmac-sim start", start_time_s, str(exc)) from exc
         self._simulator, self.reserved_cpus = simulator, simulator.own_cpus
-        if self.rt_priority is not None:  # this thread is the tick loop; the simulator's cycle comes first
+        # this thread is the tick loop; the simulator's cycle comes first
+        if self.rt_priority is not None:
             try:
                 self._scheduling_before = set_fifo(tick_loop_priority(self.rt_priority))
             except RealtimePriorityError as exc:
@@ -184,7 +272,8 @@ class PmacAdapter:
         """The simulator's real-time clock: "auto" spins when there are two or more cores to run on."""
         if self.servo_clock != "auto":
             return self.servo_clock
-        if not hasattr(os, "sched_getaffinity"):  # no core placement here (not Linux): a spinning loop would share
+        # no core placement here (not Linux): a spinning loop would share
+        if not hasattr(os, "sched_getaffinity"):
             return "sleep"
         return "spin" if len(os.sched_getaffinity(0)) >= 2 else "sleep"
 
@@ -192,7 +281,11 @@ class PmacAdapter:
         """Connect the client; the error text, or None. (dls-pmaclib leaves the socket of a
         refused connection open.)"""
         error = self.pmac.connect()
-        if error and not self.pmac.isConnectionOpen and getattr(self.pmac, "sock", None) is not None:
+        if (
+            error
+            and not self.pmac.isConnectionOpen
+            and getattr(self.pmac, "sock", None) is not None
+        ):
             self.pmac.sock.close()
         return error
 
@@ -200,16 +293,35 @@ class PmacAdapter:
         start = time.perf_counter()
         try:
             reply, ok = self.pmac.sendCommand(line)
-        except (OSError, IndexError, ValueError) as exc:  # dls-pmaclib indexes an empty reply when the peer closes
+        # dls-pmaclib indexes an empty reply when the peer closes
+        except (
+            OSError,
+            IndexError,
+            ValueError,
+        ) as exc:
             reply, ok = f"{type(exc).__name__}: {exc}", False
         elapsed = time.perf_counter() - start
         if not ok:
-            raise CosimError(self.name, f"PMAC command {line[:40]!r}", self.time_s, f"connection lost or unusable: {reply}")
+            raise CosimError(
+                self.name,
+                f"PMAC command {line[:40]!r}",
+                self.time_s,
+                f"connection lost or unusable: {reply}",
+            )
         if reply.startswith("\x07"):
-            raise CosimError(self.name, f"PMAC command {line[:40]!r}", self.time_s, f"controller error {reply.strip()!r}")
+            raise CosimError(
+                self.name,
+                f"PMAC command {line[:40]!r}",
+                self.time_s,
+                f"controller error {reply.strip()!r}",
+            )
         if elapsed > self.max_reply_s:
-            raise CosimError(self.name, f"PMAC command {line[:40]!r}", self.time_s,
-                             f"reply took {elapsed * 1e3:.1f} ms (limit max_reply_s = {self.max_reply_s * 1e3:.0f} ms)")
+            raise CosimError(
+                self.name,
+                f"PMAC command {line[:40]!r}",
+                self.time_s,
+                f"reply took {elapsed * 1e3:.1f} ms (limit max_reply_s = {self.max_reply_s * 1e3:.0f} ms)",
+            )
         return reply.split("\r")[:-1]
 
     def _side_request(self, text: str) -> str:
@@ -217,7 +329,9 @@ class PmacAdapter:
         self._side_file.flush()
         answer = self._side_file.readline().decode().strip()
         if not answer.startswith("OK"):
-            raise CosimError(self.name, f"side channel {text!r}", self.time_s, answer or "no answer")
+            raise CosimError(
+                self.name, f"side channel {text!r}", self.time_s, answer or "no answer"
+            )
         return answer
 
     def _advance_cycles(self, cycles: int) -> None:
@@ -226,8 +340,13 @@ class PmacAdapter:
     def _inject_due_faults(self, t: float) -> None:
         while self.faults and self.faults[0].get("at_s", 0.0) <= t + 1e-12:
             fault = self.faults.pop(0)
-            self._side_request(FAULT_COMMANDS[fault["kind"]].format(motor=fault.get("motor", 1),
-                                                                   counts=fault.get("counts", 100000), ms=fault.get("ms", 100)))
+            self._side_request(
+                FAULT_COMMANDS[fault["kind"]].format(
+                    motor=fault.get("motor", 1),
+                    counts=fault.get("counts", 100000),
+                    ms=fault.get("ms", 100),
+                )
+            )
 
     # ---- one tick -------------------------------------------------------------------------
     def advance(self, t: float, h: float) -> None:
@@ -237,8 +356,13 @@ class PmacAdapter:
         if self.mode == "lockstep":
             cycles = max(1, round(h / self.servo_period_s))
             if self.delay_cycles > cycles:
-                raise CosimError(self.name, "lock-step tick", t, f"command_delay_cycles = {self.delay_cycles} is longer "
-                                 f"than the tick ({cycles} servo cycles); allowed 0..{cycles}")
+                raise CosimError(
+                    self.name,
+                    "lock-step tick",
+                    t,
+                    f"command_delay_cycles = {self.delay_cycles} is longer "
+                    f"than the tick ({cycles} servo cycles); allowed 0..{cycles}",
+                )
             if self.delay_cycles:
                 self._advance_cycles(self.delay_cycles)
             self._ask(commands)
@@ -269,9 +393,14 @@ class PmacAdapter:
         self._wall0 += late
         self.slip_s += late
         if self._late >= MAX_LATE_TICKS_IN_A_ROW:
-            raise CosimError(self.name, "real-time tick", t, f"{self._late} overruns in a row (ticks of {h * 1e3:.3f} ms "
-                             f"starting over {OVERRUN_FRACTION:.0%} of a tick late): this loop cannot keep real time; "
-                             "use lock-step or a longer step")
+            raise CosimError(
+                self.name,
+                "real-time tick",
+                t,
+                f"{self._late} overruns in a row (ticks of {h * 1e3:.3f} ms "
+                f"starting over {OVERRUN_FRACTION:.0%} of a tick late): this loop cannot keep real time; "
+                "use lock-step or a longer step",
+            )
 
     def _kill_all(self) -> str:
         """Ctrl-K, then every motor's status word read back: what the run reports of its motors.
@@ -286,7 +415,12 @@ class PmacAdapter:
                         return f"NOT CONFIRMED killed: reconnecting to kill them failed ({error})"
                 self.pmac.sendCommand("\x0b")
                 reply, ok = self.pmac.sendCommand(STATUS_QUERY)
-            except (OSError, IndexError, ValueError) as exc:  # dls-pmaclib indexes an empty reply when the peer closes
+            # dls-pmaclib indexes an empty reply when the peer closes
+            except (
+                OSError,
+                IndexError,
+                ValueError,
+            ) as exc:
                 reply, ok = f"{type(exc).__name__}: {exc}", False
             words = reply.split("\r")[:-1] if ok else []
             if len(words) == N and all(len(w) == 12 for w in words):
@@ -301,14 +435,26 @@ class PmacAdapter:
 
     def run_report(self) -> dict[str, str]:
         """How the motors were left, and the timing of the run, for the log's metadata."""
-        motors = getattr(self, "motors_report", "not stopped by the adapter (terminate did not run)")
+        motors = getattr(
+            self, "motors_report", "not stopped by the adapter (terminate did not run)"
+        )
         if self.mode == "lockstep":
             return {"mode": "lockstep", "motors": motors}
-        scheduling = "default" if self.rt_priority is None else \
-            f"SCHED_FIFO {self.rt_priority} (simulator), {tick_loop_priority(self.rt_priority)} (tick loop)"
-        return {"mode": "realtime", "motors": motors, "scheduling": scheduling, "ticks": str(self.ticks), "overruns": str(self.overruns),
-                "overrun_share": f"{self.overruns / max(1, self.ticks):.4%}", "slip_s": f"{self.slip_s:.6f}",
-                "worst_late_s": f"{self.worst_late_s:.6f}"}
+        scheduling = (
+            "default"
+            if self.rt_priority is None
+            else f"SCHED_FIFO {self.rt_priority} (simulator), {tick_loop_priority(self.rt_priority)} (tick loop)"
+        )
+        return {
+            "mode": "realtime",
+            "motors": motors,
+            "scheduling": scheduling,
+            "ticks": str(self.ticks),
+            "overruns": str(self.overruns),
+            "overrun_share": f"{self.overruns / max(1, self.ticks):.4%}",
+            "slip_s": f"{self.slip_s:.6f}",
+            "worst_late_s": f"{self.worst_late_s:.6f}",
+        }
 
     def _torque_commands(self) -> str:
         """``#1O<percent>..#8O<percent>``: the torques, as open-loop DAC output in % of Ixx69."""
@@ -320,9 +466,9 @@ class PmacAdapter:
 
     def _read(self) -> None:
         lines = self._ask(QUERY)
-        values = [float(v) for v in lines[:2 * N]]
+        values = [float(v) for v in lines[: 2 * N]]
         counts, per_cycle = np.array(values[:N]), np.array(values[N:])
-        self._check_status(lines[2 * N:3 * N], counts, int(lines[3 * N]))
+        self._check_status(lines[2 * N : 3 * N], counts, int(lines[3 * N]))
         theta = counts * COUNT_RAD
         if self._theta_home is None:
             self._theta_home = theta.copy()
@@ -331,40 +477,67 @@ class PmacAdapter:
         lengths = self.home_lengths - mu * (theta - self._theta_home)
         guess = self.out_values[:6] if np.any(self.out_values[:6]) else NOMINAL_POSE
         try:
-            pose, _ = forward_kinematics(self.model.frame_points_m, self.model.platform_points_m, lengths, guess,
-                                         residual_tol_m=self.fk_tolerance_m)
+            pose, _ = forward_kinematics(
+                self.model.frame_points_m,
+                self.model.platform_points_m,
+                lengths,
+                guess,
+                residual_tol_m=self.fk_tolerance_m,
+            )
         except ForwardKinematicsError as exc:
-            raise CosimError(self.name, "forward kinematics", self.time_s,
-                             f"{exc}: the encoders' wire lengths fit no pose (a slack wire, or lost counts)") from exc
+            raise CosimError(
+                self.name,
+                "forward kinematics",
+                self.time_s,
+                f"{exc}: the encoders' wire lengths fit no pose (a slack wire, or lost counts)",
+            ) from exc
         J = pose_jacobian(self.model.frame_points_m, self.model.platform_points_m, pose)
         dpose = np.linalg.lstsq(J, -mu * dtheta, rcond=None)[0]
-        self.out_values[:] = np.concatenate([pose, dpose, theta, dtheta, np.zeros(N), lengths, self.tau_hold, [0.0]])
+        self.out_values[:] = np.concatenate(
+            [pose, dpose, theta, dtheta, np.zeros(N), lengths, self.tau_hold, [0.0]]
+        )
 
     def _check_status(self, words: list[str], counts: np.ndarray, servo_counter: int) -> None:
         for i, word in enumerate(words):
             w1, w2 = status_words(word)
             if w2 & AMP_FAULT_BIT:
-                raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1}: amplifier fault")
+                raise CosimError(
+                    self.name, "motor status", self.time_s, f"motor {i + 1}: amplifier fault"
+                )
             if w2 & FATAL_FE_BIT:
-                raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1}: fatal following error")
+                raise CosimError(
+                    self.name, "motor status", self.time_s, f"motor {i + 1}: fatal following error"
+                )
             if self._started and not w1 & AMP_ENABLED_BIT:
-                raise CosimError(self.name, "motor status", self.time_s, f"motor {i + 1} was killed (amplifier off)")
-        if self._last_counts is not None:  # over the servo cycles that really passed (a late tick is longer)
+                raise CosimError(
+                    self.name,
+                    "motor status",
+                    self.time_s,
+                    f"motor {i + 1} was killed (amplifier off)",
+                )
+        # over the servo cycles that really passed (a late tick is longer)
+        if self._last_counts is not None:
             cycles = max(1, (servo_counter - self._last_servo_counter) % 2**24)
             jump = np.abs(counts - self._last_counts)
             limit = MAX_MOTOR_SPEED_RAD_PER_S * cycles * self.servo_period_s / COUNT_RAD + 1.0
             worst = int(np.argmax(jump))
             if jump[worst] > limit:
-                raise CosimError(self.name, "encoder check", self.time_s,
-                                 f"motor {worst + 1}: encoder jumped {jump[worst]:.0f} counts in {cycles} servo cycles "
-                                 f"(at most {limit:.0f} at 6000 rpm): glitch or lost counts")
+                raise CosimError(
+                    self.name,
+                    "encoder check",
+                    self.time_s,
+                    f"motor {worst + 1}: encoder jumped {jump[worst]:.0f} counts in {cycles} servo cycles "
+                    f"(at most {limit:.0f} at 6000 rpm): glitch or lost counts",
+                )
         self._last_counts, self._last_servo_counter = counts, servo_counter
 
     def terminate(self) -> None:
         """Kill every motor (Ctrl-K) and confirm it, then stop the simulator."""
         try:
             if getattr(self, "pmac", None) is None:
-                self.motors_report = "never connected: no command reached the motors (they start killed)"
+                self.motors_report = (
+                    "never connected: no command reached the motors (they start killed)"
+                )
             else:
                 self.motors_report = self._kill_all()
         finally:

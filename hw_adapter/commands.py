@@ -57,7 +57,9 @@ class Session:
     cs: int = 1
 
 
-VARIABLE = re.compile(r"([IPQM])(\d+)(?:\.\.(\d+))?(?:=(\$[0-9A-F]+|[-+]?\d*\.?\d+(?:E[-+]?\d+)?))?")
+VARIABLE = re.compile(
+    r"([IPQM])(\d+)(?:\.\.(\d+))?(?:=(\$[0-9A-F]+|[-+]?\d*\.?\d+(?:E[-+]?\d+)?))?"
+)
 NUMBER = re.compile(r"[-+]?\d*\.?\d+")
 DIGITS = re.compile(r"\d+")
 WORDS = ("VER", "CID", "SAVE", "$$$")
@@ -79,15 +81,21 @@ def execute(line: str, session: Session, device: Device) -> list[str]:
         elif ch in "#&":
             m = DIGITS.match(text, i + 1)
             if not m:
-                raise PmacCommandError(PmacErrorCode.UNRECOGNISED_COMMAND, f"{ch} needs a number at {text[i:]!r}")
+                raise PmacCommandError(
+                    PmacErrorCode.UNRECOGNISED_COMMAND, f"{ch} needs a number at {text[i:]!r}"
+                )
             n = int(m.group())
             if ch == "#":
                 if not 1 <= n <= device.n_motors:
-                    raise PmacCommandError(PmacErrorCode.ILLEGAL_PARAMETER, f"motor #{n} (1..{device.n_motors})")
+                    raise PmacCommandError(
+                        PmacErrorCode.ILLEGAL_PARAMETER, f"motor #{n} (1..{device.n_motors})"
+                    )
                 session.motor = n
             else:
                 if not 1 <= n <= 16:
-                    raise PmacCommandError(PmacErrorCode.ILLEGAL_PARAMETER, f"coordinate system &{n} (1..16)")
+                    raise PmacCommandError(
+                        PmacErrorCode.ILLEGAL_PARAMETER, f"coordinate system &{n} (1..16)"
+                    )
                 session.cs = n
             i += 1 + len(m.group())
         elif ch == "?":
@@ -122,7 +130,9 @@ def execute(line: str, session: Session, device: Device) -> list[str]:
         elif ch == "O":
             m = NUMBER.match(text, i + 1)
             if not m:
-                raise PmacCommandError(PmacErrorCode.UNRECOGNISED_COMMAND, f"O needs a value at {text[i:]!r}")
+                raise PmacCommandError(
+                    PmacErrorCode.UNRECOGNISED_COMMAND, f"O needs a value at {text[i:]!r}"
+                )
             device.open_loop(session.motor, float(m.group()))
             i = m.end()
         elif ch == "K":
@@ -134,7 +144,7 @@ def execute(line: str, session: Session, device: Device) -> list[str]:
 
 
 def _jog(text: str, i: int, session: Session, device: Device) -> int:
-    nxt = text[i + 1:i + 2]
+    nxt = text[i + 1 : i + 2]
     if nxt == "/":
         device.close_loop(session.motor)
         return i + 2
@@ -153,8 +163,10 @@ def _variable(text: str, i: int, out: list[str], device: Device) -> int:
     kind, first = m.group(1), int(m.group(2))
     last = int(m.group(3)) if m.group(3) else first
     if not (0 <= first <= last <= MAX_VARIABLE[kind]) or last - first >= MAX_RANGE:
-        raise PmacCommandError(PmacErrorCode.ILLEGAL_PARAMETER,
-                               f"{kind}{first}..{last} (0..{MAX_VARIABLE[kind]}, at most {MAX_RANGE} at once)")
+        raise PmacCommandError(
+            PmacErrorCode.ILLEGAL_PARAMETER,
+            f"{kind}{first}..{last} (0..{MAX_VARIABLE[kind]}, at most {MAX_RANGE} at once)",
+        )
     if m.group(4) is not None:
         raw = m.group(4)
         value = float(int(raw[1:], 16)) if raw.startswith("$") else float(raw)

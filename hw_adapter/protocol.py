@@ -64,7 +64,10 @@ class Packet:
     payload: bytes = b""
 
     def encode(self) -> bytes:
-        return HEADER.pack(self.request_type, self.request, self.value, self.index, self.length) + self.payload
+        return (
+            HEADER.pack(self.request_type, self.request, self.value, self.index, self.length)
+            + self.payload
+        )
 
     @property
     def text(self) -> str:
@@ -103,8 +106,13 @@ class Decoder:
             except ValueError:
                 bad = self._consumed
                 self._buffer.clear()
-                raise ProtocolError(f"unknown request type 0x{rtype:02X} / request 0x{req:02X}", bad) from None
-            has_payload = rtype == RequestType.DOWNLOAD and req not in (Request.CTRL_RESPONSE, Request.FLUSH)
+                raise ProtocolError(
+                    f"unknown request type 0x{rtype:02X} / request 0x{req:02X}", bad
+                ) from None
+            has_payload = rtype == RequestType.DOWNLOAD and req not in (
+                Request.CTRL_RESPONSE,
+                Request.FLUSH,
+            )
             if has_payload and length > self.max_payload:
                 bad = self._consumed
                 self._buffer.clear()
@@ -112,7 +120,9 @@ class Decoder:
             need = HEADER_BYTES + (length if has_payload else 0)
             if len(self._buffer) < need:
                 break
-            packets.append(Packet(rtype, req, value, index, length, bytes(self._buffer[HEADER_BYTES:need])))
+            packets.append(
+                Packet(rtype, req, value, index, length, bytes(self._buffer[HEADER_BYTES:need]))
+            )
             del self._buffer[:need]
             self._consumed += need
         return packets
@@ -141,7 +151,7 @@ def split_packets(reply: bytes, size: int = MAX_PACKET_BYTES) -> list[bytes]:
     pieces, start = [], 0
     while len(reply) - start > size:
         end = start + size
-        while end < len(reply) and reply[end - 1:end] in (CR, ACK):
+        while end < len(reply) and reply[end - 1 : end] in (CR, ACK):
             end += 1
         pieces.append(reply[start:end])
         start = end

@@ -39,7 +39,9 @@ def check_priority(value, what: str) -> int:
     """``value`` as a SCHED_FIFO priority, or ValueError naming ``what``, the value and the range."""
     low, high = fifo_range()
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ValueError(f"{what} = {value!r}: a SCHED_FIFO priority is an integer in {low}..{high}")
+        raise ValueError(
+            f"{what} = {value!r}: a SCHED_FIFO priority is an integer in {low}..{high}"
+        )
     return value
 
 
@@ -49,8 +51,12 @@ def tick_loop_priority(servo_priority: int) -> int:
     return max(1, servo_priority - 1)
 
 
-def throttle_problem(loop: str = "servo loop", instead: str = "use the sleeping servo clock",
-                     runtime_path: str | None = None, period_path: str | None = None) -> str | None:
+def throttle_problem(
+    loop: str = "servo loop",
+    instead: str = "use the sleeping servo clock",
+    runtime_path: str | None = None,
+    period_path: str | None = None,
+) -> str | None:
     """Why ``loop``, a thread that never sleeps, would be stopped by RT throttling here, or None
     (the kernel's settings, or those files); ``instead``: the other way out."""
     try:
@@ -63,24 +69,33 @@ def throttle_problem(loop: str = "servo loop", instead: str = "use the sleeping 
     if runtime_us < 0 or runtime_us >= period_us:
         return None
     stopped_ms = (period_us - runtime_us) / 1e3
-    return (f"RT throttling is on (kernel.sched_rt_runtime_us = {runtime_us} of kernel.sched_rt_period_us = "
-            f"{period_us}): a spinning {loop} at SCHED_FIFO would be stopped for {stopped_ms:.0f} ms of every "
-            f"{period_us / 1e3:.0f} ms; turn it off (as root: sysctl kernel.sched_rt_runtime_us=-1) or {instead}")
+    return (
+        f"RT throttling is on (kernel.sched_rt_runtime_us = {runtime_us} of kernel.sched_rt_period_us = "
+        f"{period_us}): a spinning {loop} at SCHED_FIFO would be stopped for {stopped_ms:.0f} ms of every "
+        f"{period_us / 1e3:.0f} ms; turn it off (as root: sysctl kernel.sched_rt_runtime_us=-1) or {instead}"
+    )
 
 
 @dataclass(frozen=True)
 class Scheduling:
     """A thread's scheduling policy and priority, to be given back later."""
+
     policy: int
     priority: int
 
     def describe(self) -> str:
         policy = self.policy & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
-        names = {getattr(os, n): n for n in ("SCHED_OTHER", "SCHED_FIFO", "SCHED_RR", "SCHED_BATCH", "SCHED_IDLE")
-                 if hasattr(os, n)}
+        names = {
+            getattr(os, n): n
+            for n in ("SCHED_OTHER", "SCHED_FIFO", "SCHED_RR", "SCHED_BATCH", "SCHED_IDLE")
+            if hasattr(os, n)
+        }
         name = names.get(policy, f"policy {policy}")
-        return f"{name} {self.priority}" if policy in (getattr(os, "SCHED_FIFO", -1), getattr(os, "SCHED_RR", -1)) \
+        return (
+            f"{name} {self.priority}"
+            if policy in (getattr(os, "SCHED_FIFO", -1), getattr(os, "SCHED_RR", -1))
             else name
+        )
 
 
 def current() -> Scheduling:
@@ -109,4 +124,6 @@ def restore(before: Scheduling) -> None:
     """Give the calling thread back the scheduling ``set_fifo`` returned. The reset-on-fork flag
     stays: a thread let in by RLIMIT_RTPRIO alone may not clear it, and at the default policy it
     only keeps a child from inheriting a negative nice value."""
-    os.sched_setscheduler(0, before.policy | os.SCHED_RESET_ON_FORK, os.sched_param(before.priority))
+    os.sched_setscheduler(
+        0, before.policy | os.SCHED_RESET_ON_FORK, os.sched_param(before.priority)
+    )

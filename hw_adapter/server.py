@@ -32,7 +32,13 @@ SLOW = "slow reply"  # a hold on reading while FAULT SLOW delays a reply
 
 
 class PmacServer:
-    def __init__(self, core: ServoCore, host: str = "127.0.0.1", port: int = DEFAULT_PORT, lockstep_port: int | None = None):
+    def __init__(
+        self,
+        core: ServoCore,
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_PORT,
+        lockstep_port: int | None = None,
+    ):
         self.core, self.host, self.port, self.lockstep_port = core, host, port, lockstep_port
         self.overruns = 0
         self.lockstep = lockstep_port is not None
@@ -43,10 +49,14 @@ class PmacServer:
     async def start(self, side_port: int | None = None) -> None:
         """Listen; the side channel on ``lockstep_port`` (lock-step) or ``side_port`` (faults only)."""
         loop = asyncio.get_running_loop()
-        self._servers.append(await loop.create_server(lambda: _PmacConnection(self), self.host, self.port))
+        self._servers.append(
+            await loop.create_server(lambda: _PmacConnection(self), self.host, self.port)
+        )
         port = self.lockstep_port if self.lockstep else side_port
         if port is not None:
-            self._servers.append(await loop.create_server(lambda: _SideConnection(self), self.host, port))
+            self._servers.append(
+                await loop.create_server(lambda: _SideConnection(self), self.host, port)
+            )
             self.side_port = self._servers[1].sockets[0].getsockname()[1]
             if self.lockstep:
                 self.lockstep_port = self.side_port
@@ -239,7 +249,9 @@ class _SideConnection(_Receiving):
         if self._skipping and lines:
             lines.pop(0)  # the end of the over-long line
             self._skipping = False
-        replies = [self.server.side_request(line.decode(errors="replace").split()) for line in lines]
+        replies = [
+            self.server.side_request(line.decode(errors="replace").split()) for line in lines
+        ]
         if len(self._partial) > RECEIVE_BYTES:
             self._partial = b""
             if not self._skipping:

@@ -37,11 +37,29 @@ ENCODER_COUNTS_PER_REV = 2**24
 FIRMWARE_VERSION = "1.947"
 DEFAULT_CID = 602413  # Turbo PMAC2 (the IMAC-HX's own code is unverified)
 N_MOTORS = 8
-MOTOR_VARIABLE_DEFAULTS = {0: 1, 8: 96, 9: 96, 11: 32000 * 16, 12: 16000 * 16, 22: 32.0, 24: 0, 28: 160,
-                           30: 1000.0, 31: 0.0, 32: 0.0, 33: 0.0, 35: 0.0, 57: 0, 58: 0, 69: 20480}
+MOTOR_VARIABLE_DEFAULTS = {
+    0: 1,
+    8: 96,
+    9: 96,
+    11: 32000 * 16,
+    12: 16000 * 16,
+    22: 32.0,
+    24: 0,
+    28: 160,
+    30: 1000.0,
+    31: 0.0,
+    32: 0.0,
+    33: 0.0,
+    35: 0.0,
+    57: 0,
+    58: 0,
+    69: 20480,
+}
 GLOBAL_VARIABLE_DEFAULTS = {3: 1, 6: 3, 10: 3713707, 20: 0x78400, 21: 0, 22: 0, 23: 0}
 HEX_VARIABLES = {20, 21, 22, 23}
-SERVO_COUNTER_M = 0  # M0: the servo cycle counter (defined by default here; on a real card, M0->X:$0,24)
+SERVO_COUNTER_M = (
+    0  # M0: the servo cycle counter (defined by default here; on a real card, M0->X:$0,24)
+)
 
 
 @dataclass
@@ -61,13 +79,25 @@ class Motor:
 class ServoCore:
     n_motors = N_MOTORS
 
-    def __init__(self, geometry: str = "feasible", amp_gain_N_m_per_V: float = 0.127, cid: int = DEFAULT_CID,
-                 pose=NOMINAL_POSE):
+    def __init__(
+        self,
+        geometry: str = "feasible",
+        amp_gain_N_m_per_V: float = 0.127,
+        cid: int = DEFAULT_CID,
+        pose=NOMINAL_POSE,
+    ):
         params = load_physical_params()
         self.model = build_model(load_geometry(geometry), params)
-        eq = static_equilibrium(self.model, np.asarray(pose, dtype=float), False, params.wire.tension_min_N,
-                                params.wire.tension_max_N)
-        self.plant = Plant(self.model, eq.y0, eq.rest0_m, False, params.integration.elastic_substep_s)
+        eq = static_equilibrium(
+            self.model,
+            np.asarray(pose, dtype=float),
+            False,
+            params.wire.tension_min_N,
+            params.wire.tension_max_N,
+        )
+        self.plant = Plant(
+            self.model, eq.y0, eq.rest0_m, False, params.integration.elastic_substep_s
+        )
         self.amp_gain = float(amp_gain_N_m_per_V)
         self.cid = int(cid)
         self.cycles = 0
@@ -76,7 +106,7 @@ class ServoCore:
         for m in range(1, N_MOTORS + 1):
             self.ivars.update({100 * m + k: v for k, v in MOTOR_VARIABLE_DEFAULTS.items()})
         self.pvars: dict[str, dict[int, float]] = {"P": {}, "Q": {}, "M": {}}
-        self._held = self.plant.y[12:12 + N_MOTORS].copy()
+        self._held = self.plant.y[12 : 12 + N_MOTORS].copy()
         self._counts = self._read_encoders()
         self._last_counts = self._counts.copy()
         self._tau = np.zeros(N_MOTORS)
@@ -118,12 +148,15 @@ class ServoCore:
         self._last_counts = self._counts
         self._counts = self._read_encoders()
         for i, m in enumerate(self.motors):
-            if m.mode == "closed" and abs(m.commanded_counts - self.position_counts(i)) > self.ivar(i, 11) / 16.0:
+            if (
+                m.mode == "closed"
+                and abs(m.commanded_counts - self.position_counts(i)) > self.ivar(i, 11) / 16.0
+            ):
                 m.fatal_following_error = True
                 self._kill(i)
 
     def _read_encoders(self) -> np.ndarray:
-        angles = self.plant.y[12:12 + N_MOTORS]
+        angles = self.plant.y[12 : 12 + N_MOTORS]
         return np.floor(angles * ENCODER_COUNTS_PER_REV / (2 * math.pi) + 0.5)
 
     def _dac_torque(self, i: int) -> float:
@@ -135,12 +168,18 @@ class ServoCore:
         elif m.jog_target is not None:
             step = self.ivar(i, 22) * counts_per_ms
             delta = m.jog_target - m.commanded_counts
-            m.commanded_counts = m.jog_target if abs(delta) <= step else m.commanded_counts + math.copysign(step, delta)
+            m.commanded_counts = (
+                m.jog_target
+                if abs(delta) <= step
+                else m.commanded_counts + math.copysign(step, delta)
+            )
         scale = self.ivar(i, 8) * 32
         fe = (m.commanded_counts - self.position_counts(i)) * scale
         m.integrator += self.ivar(i, 33) * fe * 2.0**-23
         velocity = (self._counts[i] - self._last_counts[i]) * scale
-        out = self.ivar(i, 30) * 2.0**-16 * (fe - self.ivar(i, 31) * velocity / 128.0 + m.integrator)
+        out = (
+            self.ivar(i, 30) * 2.0**-16 * (fe - self.ivar(i, 31) * velocity / 128.0 + m.integrator)
+        )
         self._set_dac(i, out)
 
     def _set_dac(self, i: int, value: float) -> None:
@@ -172,30 +211,46 @@ class ServoCore:
             value = self.ivars.get(number, 0)
             return f"${int(value):X}" if number in HEX_VARIABLES else _fmt(value)
         if kind == "M":
-            if number == SERVO_COUNTER_M:  # the Turbo PMAC's suggested M0->X:$0,24: servo cycles, 24 bits
+            # the Turbo PMAC's suggested M0->X:$0,24: servo cycles, 24 bits
+            if number == SERVO_COUNTER_M:
                 return str(self.cycles % 2**24)
             motor, offset = divmod(number, 100)
             if 1 <= motor <= N_MOTORS and offset in (61, 62, 66, 68):
                 i = motor - 1
                 scale = self.ivar(i, 8) * 32
-                value = {61: self.motors[i].commanded_counts * scale, 62: self.position_counts(i) * scale,
-                         66: (self._counts[i] - self._last_counts[i]) * self.ivar(i, 9) * 32, 68: self.motors[i].dac}[offset]
+                value = {
+                    61: self.motors[i].commanded_counts * scale,
+                    62: self.position_counts(i) * scale,
+                    66: (self._counts[i] - self._last_counts[i]) * self.ivar(i, 9) * 32,
+                    68: self.motors[i].dac,
+                }[offset]
                 return _fmt(value)
         return _fmt(self.pvars[kind].get(number, 0))
 
     def set_variable(self, kind: str, number: int, value: float) -> None:
         if kind == "I":
             if number == 10 and not value > 0:
-                raise PmacCommandError(PmacErrorCode.ILLEGAL_PARAMETER, f"I10 = {value} (servo period must be > 0)")
-            if number % 100 == 69 and 100 <= number < 100 * (N_MOTORS + 1) and not 0 <= value <= DAC_FULL_SCALE:
-                raise PmacCommandError(PmacErrorCode.ILLEGAL_PARAMETER, f"I{number} = {value} (0..{DAC_FULL_SCALE})")
+                raise PmacCommandError(
+                    PmacErrorCode.ILLEGAL_PARAMETER, f"I10 = {value} (servo period must be > 0)"
+                )
+            if (
+                number % 100 == 69
+                and 100 <= number < 100 * (N_MOTORS + 1)
+                and not 0 <= value <= DAC_FULL_SCALE
+            ):
+                raise PmacCommandError(
+                    PmacErrorCode.ILLEGAL_PARAMETER, f"I{number} = {value} (0..{DAC_FULL_SCALE})"
+                )
             self.ivars[number] = value
         else:
             self.pvars[kind][number] = value
 
     def _check_motor(self, i: int) -> Motor:
         if not self.ivar(i, 0):
-            raise PmacCommandError(PmacErrorCode.MOTOR_NOT_ACTIVATED, f"motor #{i + 1} is not activated (I{100 * (i + 1)}=0)")
+            raise PmacCommandError(
+                PmacErrorCode.MOTOR_NOT_ACTIVATED,
+                f"motor #{i + 1} is not activated (I{100 * (i + 1)}=0)",
+            )
         return self.motors[i]
 
     def open_loop(self, motor: int, percent: float) -> None:
@@ -221,7 +276,12 @@ class ServoCore:
     def close_loop(self, motor: int) -> None:
         i = motor - 1
         m = self._check_motor(i)
-        m.mode, m.commanded_counts, m.integrator, m.fatal_following_error = "closed", self.position_counts(i), 0.0, False
+        m.mode, m.commanded_counts, m.integrator, m.fatal_following_error = (
+            "closed",
+            self.position_counts(i),
+            0.0,
+            False,
+        )
         m.jog_direction, m.jog_target = 0, None
 
     def jog(self, motor: int, kind: str, target_counts: float | None) -> None:
@@ -232,7 +292,10 @@ class ServoCore:
         if kind in "+-":
             m.jog_direction, m.jog_target = (1 if kind == "+" else -1), None
         else:
-            m.jog_direction, m.jog_target = 0, (m.commanded_counts if target_counts is None else target_counts)
+            m.jog_direction, m.jog_target = (
+                0,
+                (m.commanded_counts if target_counts is None else target_counts),
+            )
 
     def home(self, motor: int) -> None:
         i = motor - 1
@@ -253,11 +316,20 @@ class ServoCore:
     def motor_status(self, motor: int) -> str:
         i = motor - 1
         m = self.motors[i]
-        word1 = (bool(self.ivar(i, 0)) << 23) | ((m.mode != "killed") << 19) | ((m.mode != "closed") << 18) \
+        word1 = (
+            (bool(self.ivar(i, 0)) << 23)
+            | ((m.mode != "killed") << 19)
+            | ((m.mode != "closed") << 18)
             | ((m.jog_direction == 0) << 13)
+        )
         fe = abs(m.commanded_counts - self.position_counts(i)) if m.mode == "closed" else 0.0
-        word2 = (m.home_complete << 10) | (m.amp_fault << 3) | (m.fatal_following_error << 2) \
-            | ((fe > self.ivar(i, 12) / 16.0) << 1) | ((m.mode == "closed" and fe <= self.ivar(i, 28) / 16.0) << 0)
+        word2 = (
+            (m.home_complete << 10)
+            | (m.amp_fault << 3)
+            | (m.fatal_following_error << 2)
+            | ((fe > self.ivar(i, 12) / 16.0) << 1)
+            | ((m.mode == "closed" and fe <= self.ivar(i, 28) / 16.0) << 0)
+        )
         return f"{word1:06X}{word2:06X}"
 
     def cs_status(self, cs: int) -> str:

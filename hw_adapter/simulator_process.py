@@ -29,8 +29,11 @@ class SimulatorProcess:
     port: int
     side_port: int
     stderr: IO[bytes]  # its command log: a file, which no reader has to drain (a pipe could fill)
-    own_cpus: set[int] = field(default_factory=set)  # the core it has to itself (``give_it_a_core``), if any
-    caller_cpus: set[int] | None = None  # this process's cores before it gave one away; restored by stop()
+    # the core it has to itself (``give_it_a_core``), if any
+    own_cpus: set[int] = field(default_factory=set)
+    caller_cpus: set[int] | None = (
+        None  # this process's cores before it gave one away; restored by stop()
+    )
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """Stop it, and give this process back the core it had given the simulator."""
@@ -72,18 +75,37 @@ def free_ports(n: int) -> list[int]:
             s.close()
 
 
-def start_simulator(geometry: str = "feasible", lockstep: bool = False, servo_clock: str = "spin",
-                    own_core: bool = False, rt_priority: int | None = None) -> SimulatorProcess:
+def start_simulator(
+    geometry: str = "feasible",
+    lockstep: bool = False,
+    servo_clock: str = "spin",
+    own_core: bool = False,
+    rt_priority: int | None = None,
+) -> SimulatorProcess:
     """Start pmac-sim and wait for its banner; with ``own_core``, on a core of its own
     (``give_it_a_core``, done while it starts; ``stop`` undoes it); with ``rt_priority``, its
     servo loop at that SCHED_FIFO priority (hw_adapter/realtime_priority.py). Raises
     SimulatorStartError with the banner it got instead, its exit status and its last lines on
     stderr (a refused priority is said there)."""
     port, side = free_ports(2)
-    args = [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", str(port), "--geometry", geometry,
-            "--lockstep-port", str(side)] + (["--lockstep"] if lockstep else ["--servo-clock", servo_clock]) \
+    args = (
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "pmac-sim",
+            "--port",
+            str(port),
+            "--geometry",
+            geometry,
+            "--lockstep-port",
+            str(side),
+        ]
+        + (["--lockstep"] if lockstep else ["--servo-clock", servo_clock])
         + ([] if rt_priority is None else ["--rt-priority", str(rt_priority)])
-    stderr = tempfile.TemporaryFile()
+    )
+    # open for the simulator's whole life (its last words are read from it): no `with`
+    stderr = tempfile.TemporaryFile()  # noqa: SIM115
     process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=stderr, text=True)
     caller_cpus, own_cpus = (give_it_a_core(process) if own_core else None) or (None, set())
     banner = process.stdout.readline()
@@ -100,6 +122,8 @@ def start_simulator(geometry: str = "feasible", lockstep: bool = False, servo_cl
         stderr.close()
         if caller_cpus is not None:
             os.sched_setaffinity(0, caller_cpus)
-        raise SimulatorStartError(f"{banner.strip() or 'no banner'}; exit status {code}; "
-                                  f"its last words: {' | '.join(said) or '(none)'}")
+        raise SimulatorStartError(
+            f"{banner.strip() or 'no banner'}; exit status {code}; "
+            f"its last words: {' | '.join(said) or '(none)'}"
+        )
     return SimulatorProcess(process, port, side, stderr, own_cpus, caller_cpus)

@@ -47,8 +47,13 @@ def gap_shares(results: dict[str, dict]) -> dict[str, dict]:
         missing = [b for b in BASELINES if b not in modes]
         stopped = [b for b in BASELINES if b in modes and not _completed(modes[b])]
         if missing or stopped:
-            why = (f"no {' or '.join(missing)} variant" if missing else
-                   "; ".join(f"{b} stopped at {modes[b].get('duration_s', 0):.3f} s" for b in stopped))
+            why = (
+                f"no {' or '.join(missing)} variant"
+                if missing
+                else "; ".join(
+                    f"{b} stopped at {modes[b].get('duration_s', 0):.3f} s" for b in stopped
+                )
+            )
             out[group] = {"defined": False, "why": why, "shares": {}}
             continue
         pd, ct = _rms(modes["pd"]), _rms(modes["computed_torque"])
@@ -57,28 +62,52 @@ def gap_shares(results: dict[str, dict]) -> dict[str, dict]:
         for mode in NETWORK_MODES:
             if mode in modes and _completed(modes[mode]):
                 rms = _rms(modes[mode])
-                shares[mode] = [(p - r) / (p - c) if abs(p - c) > 0 else math.nan for p, r, c in zip(pd, rms, ct)]
-                torque_cost[mode] = modes[mode].get("torque", {}).get("peak_N_m", math.nan) / pd_peak - 1.0
-        out[group] = {"defined": True, "why": "", "shares": shares, "torque_peak_vs_pd": torque_cost}
+                shares[mode] = [
+                    (p - r) / (p - c) if abs(p - c) > 0 else math.nan
+                    for p, r, c in zip(pd, rms, ct, strict=True)
+                ]
+                torque_cost[mode] = (
+                    modes[mode].get("torque", {}).get("peak_N_m", math.nan) / pd_peak - 1.0
+                )
+        out[group] = {
+            "defined": True,
+            "why": "",
+            "shares": shares,
+            "torque_peak_vs_pd": torque_cost,
+        }
     return out
 
 
 def ablation_lines(results: dict[str, dict]) -> list[str]:
-    lines = [f"\n{'variant':<30}{'outcome':<11}" + "".join(f"{'RMS ' + a:>11}" for a in AXES) + f"{'torque peak':>14}"]
+    lines = [
+        f"\n{'variant':<30}{'outcome':<11}"
+        + "".join(f"{'RMS ' + a:>11}" for a in AXES)
+        + f"{'torque peak':>14}"
+    ]
     for variant, m in results.items():
         status = m.get("outcome", {}).get("status", "?")
         if not _completed(m):
             status = f"stop {m.get('duration_s', 0):.2f}s"
-        lines.append(f"{variant:<30}{status:<11}" + "".join(f"{r:11.2e}" for r in _rms(m))
-                     + f"{1e3 * m.get('torque', {}).get('peak_N_m', math.nan):9.1f} N.mm")
+        lines.append(
+            f"{variant:<30}{status:<11}"
+            + "".join(f"{r:11.2e}" for r in _rms(m))
+            + f"{1e3 * m.get('torque', {}).get('peak_N_m', math.nan):9.1f} N.mm"
+        )
     for group, share in gap_shares(results).items():
         label = group or "the default's uncertainty"
         if not share["defined"]:
-            lines.append(f"share of the pd / computed_torque gap recovered ({label}): not defined: {share['why']}")
+            lines.append(
+                f"share of the pd / computed_torque gap recovered ({label}): not defined: {share['why']}"
+            )
             continue
-        lines.append(f"share of the pd / computed_torque gap recovered ({label}), per axis "
-                     f"({', '.join(AXES)}), and the torque peak against pd's:")
+        lines.append(
+            f"share of the pd / computed_torque gap recovered ({label}), per axis "
+            f"({', '.join(AXES)}), and the torque peak against pd's:"
+        )
         for mode, values in share["shares"].items():
-            lines.append(f"  {mode:<28}" + "".join(f"{100 * v:10.0f} %" for v in values)
-                         + f"   torque {100 * share['torque_peak_vs_pd'][mode]:+.1f} %")
+            lines.append(
+                f"  {mode:<28}"
+                + "".join(f"{100 * v:10.0f} %" for v in values)
+                + f"   torque {100 * share['torque_peak_vs_pd'][mode]:+.1f} %"
+            )
     return lines

@@ -67,87 +67,214 @@ def holds_from(t: np.ndarray, within: np.ndarray) -> float | None:
     return float(t[0]) if not outside.size else float(t[outside[-1] + 1])
 
 
-def bound_verdict(claim: str, bound_text: str, t: np.ndarray, size: np.ndarray, bound: float, unit: str,
-                  from_s: float = 0.0, scale: float = 1.0, completed: bool = True, detail: str = "") -> Verdict:
+def bound_verdict(
+    claim: str,
+    bound_text: str,
+    t: np.ndarray,
+    size: np.ndarray,
+    bound: float,
+    unit: str,
+    from_s: float = 0.0,
+    scale: float = 1.0,
+    completed: bool = True,
+    detail: str = "",
+) -> Verdict:
     """A claim that ``size`` (>= 0, per sample) stays within ``bound`` from ``from_s`` on."""
     late = t >= from_s
     if not late.any():
-        return Verdict(claim, bound_text, None, unit, False, None, "no samples after the claim's start" + detail,
-                       bound * scale)
+        return Verdict(
+            claim,
+            bound_text,
+            None,
+            unit,
+            False,
+            None,
+            "no samples after the claim's start" + detail,
+            bound * scale,
+        )
     finite = np.isfinite(size)
     peak = float(np.max(np.where(finite, size, np.inf)[late]))
     met = bool(completed and peak <= bound)
-    return Verdict(claim, bound_text, peak * scale, unit, met, holds_from(t, finite & (size <= bound)), detail,
-                   bound * scale)
+    return Verdict(
+        claim,
+        bound_text,
+        peak * scale,
+        unit,
+        met,
+        holds_from(t, finite & (size <= bound)),
+        detail,
+        bound * scale,
+    )
 
 
 def pose_verdicts(t, e, de, amplitude, rate_amplitude, completed) -> list[Verdict]:
     moving = amplitude > 1e-9
     rel = np.abs(e[:, moving] / amplitude[moving]).max(axis=1) if moving.any() else np.zeros(len(t))
     rate_moving = rate_amplitude > 1e-9
-    rel_rate = np.abs(de[:, rate_moving] / rate_amplitude[rate_moving]).max(axis=1) if rate_moving.any() else np.zeros(len(t))
-    return [bound_verdict("pose relative error", "+/-5 %", t, rel, POSE_BOUND, "%", scale=100.0, completed=completed),
-            bound_verdict("pose-rate relative error", "+/-5 %", t, rel_rate, POSE_BOUND, "%", scale=100.0,
-                          completed=completed)]
+    rel_rate = (
+        np.abs(de[:, rate_moving] / rate_amplitude[rate_moving]).max(axis=1)
+        if rate_moving.any()
+        else np.zeros(len(t))
+    )
+    return [
+        bound_verdict(
+            "pose relative error",
+            "+/-5 %",
+            t,
+            rel,
+            POSE_BOUND,
+            "%",
+            scale=100.0,
+            completed=completed,
+        ),
+        bound_verdict(
+            "pose-rate relative error",
+            "+/-5 %",
+            t,
+            rel_rate,
+            POSE_BOUND,
+            "%",
+            scale=100.0,
+            completed=completed,
+        ),
+    ]
 
 
 def compensation_verdict(t, rel, completed) -> Verdict:
     """``rel`` (n, 6): the compensation relative error per axis."""
     entries = [holds_from(t, np.abs(rel[:, k]) <= COMPENSATION_BOUND) for k in range(rel.shape[1])]
-    entry_text = ", ".join(f"{a} {'never' if s is None else f'{s:.3f}'}" for a, s in zip(AXES, entries))
-    verdict = bound_verdict(f"compensation relative error after {COMPENSATION_FROM_S} s", "+/-0.025", t,
-                            np.abs(rel).max(axis=1), COMPENSATION_BOUND, "", from_s=COMPENSATION_FROM_S,
-                            completed=completed, detail=f"each axis within the band from (s): {entry_text}")
-    return verdict
+    entry_text = ", ".join(
+        f"{a} {'never' if s is None else f'{s:.3f}'}" for a, s in zip(AXES, entries, strict=True)
+    )
+    return bound_verdict(
+        f"compensation relative error after {COMPENSATION_FROM_S} s",
+        "+/-0.025",
+        t,
+        np.abs(rel).max(axis=1),
+        COMPENSATION_BOUND,
+        "",
+        from_s=COMPENSATION_FROM_S,
+        completed=completed,
+        detail=f"each axis within the band from (s): {entry_text}",
+    )
 
 
 def torque_verdicts(t, tau, completed) -> list[Verdict]:
     size = np.abs(tau).max(axis=1)
-    out = [bound_verdict("motor torques below the rated torque", "640 N.mm", t, size, TORQUE_BOUND_N_M, "N.mm",
-                         scale=1e3, completed=completed)]
+    out = [
+        bound_verdict(
+            "motor torques below the rated torque",
+            "640 N.mm",
+            t,
+            size,
+            TORQUE_BOUND_N_M,
+            "N.mm",
+            scale=1e3,
+            completed=completed,
+        )
+    ]
     second_half = t >= 0.5 * t[-1] if len(t) else np.zeros(0, dtype=bool)
     if second_half.any():
         steady = np.abs(tau[second_half]).max(axis=0)
         beyond = np.any(np.abs(tau) > TORQUE_SETTLING_SHARE * steady, axis=1)
         settled = holds_from(t, ~beyond)
-        out.append(Verdict("motor torques settle", f"after about {TORQUE_SETTLING_PAPER_S} s", settled, "s",
-                           bool(completed and settled is not None and settled <= TORQUE_SETTLING_PAPER_S), settled,
-                           f"the last time a motor's |tau| exceeds {TORQUE_SETTLING_SHARE} x its largest over the "
-                           "second half of the run", TORQUE_SETTLING_PAPER_S))
+        out.append(
+            Verdict(
+                "motor torques settle",
+                f"after about {TORQUE_SETTLING_PAPER_S} s",
+                settled,
+                "s",
+                bool(completed and settled is not None and settled <= TORQUE_SETTLING_PAPER_S),
+                settled,
+                f"the last time a motor's |tau| exceeds {TORQUE_SETTLING_SHARE} x its largest over the "
+                "second half of the run",
+                TORQUE_SETTLING_PAPER_S,
+            )
+        )
     return out
 
 
 def tension_verdict(t, T, n_slack, meaning, completed) -> Verdict:
     share = float(np.mean(n_slack > 0)) if len(t) else 0.0
     minimum = float(np.min(T)) if T.size else float("nan")
-    return Verdict("wire tensions stay positive (change little)", "no slack or negative tension", minimum, "N (min)",
-                   bool(completed and share == 0.0), holds_from(t, n_slack <= 0),
-                   f"{meaning} {100 * share:.1f} % of the time", 0.0)
+    return Verdict(
+        "wire tensions stay positive (change little)",
+        "no slack or negative tension",
+        minimum,
+        "N (min)",
+        bool(completed and share == 0.0),
+        holds_from(t, n_slack <= 0),
+        f"{meaning} {100 * share:.1f} % of the time",
+        0.0,
+    )
 
 
 def prototype_verdicts(t, e, amplitude, completed) -> list[Verdict]:
     x = np.abs(e[:, :3]).max(axis=1)
     moving = amplitude[:3] > 1e-9
     rel = np.abs(e[:, :3][:, moving] / amplitude[:3][moving]).max(axis=1)
-    return [bound_verdict("absolute pose error", "+/-3 mm", t, x, PROTOTYPE_ERROR_BOUND_M, "mm", scale=1e3,
-                          completed=completed),
-            bound_verdict("relative pose error", "+/-1 %", t, rel, PROTOTYPE_RELATIVE_BOUND, "%", scale=100.0,
-                          completed=completed)]
-
+    return [
+        bound_verdict(
+            "absolute pose error",
+            "+/-3 mm",
+            t,
+            x,
+            PROTOTYPE_ERROR_BOUND_M,
+            "mm",
+            scale=1e3,
+            completed=completed,
+        ),
+        bound_verdict(
+            "relative pose error",
+            "+/-1 %",
+            t,
+            rel,
+            PROTOTYPE_RELATIVE_BOUND,
+            "%",
+            scale=100.0,
+            completed=completed,
+        ),
+    ]
 
 
 def motor_speed_verdicts(t, err, amplitude, completed) -> list[Verdict]:
-    out = [bound_verdict("motor #1 speed error", "+/-0.1 rad/s", t, np.abs(err), MOTOR1_SPEED_BOUND_RAD_PER_S,
-                         "rad/s", completed=completed)]
+    out = [
+        bound_verdict(
+            "motor #1 speed error",
+            "+/-0.1 rad/s",
+            t,
+            np.abs(err),
+            MOTOR1_SPEED_BOUND_RAD_PER_S,
+            "rad/s",
+            completed=completed,
+        )
+    ]
     if amplitude > 1e-9:
-        out.append(bound_verdict("motor #1 speed relative error", "+/-1.5 %", t, np.abs(err) / amplitude,
-                                 MOTOR1_SPEED_RELATIVE_BOUND, "%", scale=100.0, completed=completed))
+        out.append(
+            bound_verdict(
+                "motor #1 speed relative error",
+                "+/-1.5 %",
+                t,
+                np.abs(err) / amplitude,
+                MOTOR1_SPEED_RELATIVE_BOUND,
+                "%",
+                scale=100.0,
+                completed=completed,
+            )
+        )
     return out
 
 
 def prototype_torque_verdict(t, tau, completed) -> Verdict:
-    return bound_verdict("motor #1 torque", "+/-0.08 N.m", t, np.abs(tau[:, 0]), PROTOTYPE_TORQUE_BOUND_N_M, "N.m",
-                         completed=completed)
+    return bound_verdict(
+        "motor #1 torque",
+        "+/-0.08 N.m",
+        t,
+        np.abs(tau[:, 0]),
+        PROTOTYPE_TORQUE_BOUND_N_M,
+        "N.m",
+        completed=completed,
+    )
 
 
 def format_table(verdicts: list[dict], title: str) -> list[str]:
@@ -157,7 +284,9 @@ def format_table(verdicts: list[dict], title: str) -> list[str]:
         m = v["measured"]
         measured = "-" if m is None else f"{m:.4g} {v['unit']}".strip()
         since = "never" if v["holds_from_s"] is None else f"{v['holds_from_s']:.3f} s"
-        lines.append(f"  {v['claim']:<44} {v['bound']:<30} {measured:>14}  {'met' if v['met'] else 'NOT MET':<8} {since}")
+        lines.append(
+            f"  {v['claim']:<44} {v['bound']:<30} {measured:>14}  {'met' if v['met'] else 'NOT MET':<8} {since}"
+        )
         if v.get("detail"):
             lines.append(f"  {'':<44} {v['detail']}")
     return lines

@@ -14,7 +14,9 @@ import sys
 def build_parser() -> argparse.ArgumentParser:
     from . import build_command, feasibility_command, pmac_command, run_command, sweep_command
 
-    parser = argparse.ArgumentParser(prog="wdpr-cosim", description="FMI co-simulation of a wire-driven parallel robot")
+    parser = argparse.ArgumentParser(
+        prog="wdpr-cosim", description="FMI co-simulation of a wire-driven parallel robot"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     feasibility_command.add_parser(sub)
     build_command.add_parser(sub)

@@ -54,8 +54,9 @@ class TrajectoryBlock(Block):
     def __init__(self, name: str, options: dict[str, Any]) -> None:
         super().__init__(name, [], port_names("Xd") + port_names("dXd") + port_names("ddXd"))
         try:
-            self.trajectory = trajectory_by_name(str(options.get("trajectory", "paper-6dof")),
-                                                 **dict(options.get("amplitudes", {})))
+            self.trajectory = trajectory_by_name(
+                str(options.get("trajectory", "paper-6dof")), **dict(options.get("amplitudes", {}))
+            )
         except (WdprError, TypeError) as exc:
             raise ScenarioError([f"components.{name}: {exc}"]) from exc
         self._sample = self.trajectory.sampler(self.out_values)
@@ -71,14 +72,23 @@ def disturbance_scales(name: str, options: dict[str, Any]) -> np.ndarray:
     scale = option_number(name, "scale", options.get("scale", 1.0))
     if "axis_scales" in options:
         if "force_scale" in options or "moment_scale" in options:
-            raise ScenarioError([f"components.{name}.axis_scales: give either axis_scales or force_scale / moment_scale"])
+            raise ScenarioError(
+                [
+                    f"components.{name}.axis_scales: give either axis_scales or force_scale / moment_scale"
+                ]
+            )
         axis = options["axis_scales"]
         if not isinstance(axis, (list, tuple)) or len(axis) != AXES:
-            raise ScenarioError([f"components.{name}.axis_scales = {axis!r} must be 6 numbers (x, y, z, roll, pitch, yaw)"])
+            raise ScenarioError(
+                [
+                    f"components.{name}.axis_scales = {axis!r} must be 6 numbers (x, y, z, roll, pitch, yaw)"
+                ]
+            )
         per_axis = [option_number(name, f"axis_scales[{k + 1}]", a) for k, a in enumerate(axis)]
     else:
-        per_axis = ([option_number(name, "force_scale", options.get("force_scale", 1.0))] * 3
-                    + [option_number(name, "moment_scale", options.get("moment_scale", 1.0))] * 3)
+        per_axis = [option_number(name, "force_scale", options.get("force_scale", 1.0))] * 3 + [
+            option_number(name, "moment_scale", options.get("moment_scale", 1.0))
+        ] * 3
     return scale * np.array(per_axis, dtype=np.float64)
 
 
@@ -89,23 +99,45 @@ class DisturbanceBlock(Block):
     kind = "disturbance"
 
     def __init__(self, name: str, options: dict[str, Any]) -> None:
-        super().__init__(name, port_names("Xd") + port_names("dXd") + port_names("X") + port_names("dX"), port_names("w"))
+        super().__init__(
+            name,
+            port_names("Xd") + port_names("dXd") + port_names("X") + port_names("dX"),
+            port_names("w"),
+        )
         params = load_physical_params()
         coefficients = options.get("coefficients", PAPER_COEFFICIENTS)
         if not isinstance(coefficients, (list, tuple)) or len(coefficients) != 3:
-            raise ScenarioError([f"components.{name}.coefficients = {coefficients!r} must be 3 numbers (eq. 34)"])
+            raise ScenarioError(
+                [f"components.{name}.coefficients = {coefficients!r} must be 3 numbers (eq. 34)"]
+            )
         self.coefficients = tuple(option_number(name, "coefficients", c) for c in coefficients)
         self.include_weight = bool(options.get("include_weight", False))
-        self.mass_kg = option_number(name, "mass_kg", options.get("mass_kg", params.end_effector.mass_kg))
-        self.gravity = option_number(name, "gravity_m_per_s2", options.get("gravity_m_per_s2", params.environment.gravity_m_per_s2))
+        self.mass_kg = option_number(
+            name, "mass_kg", options.get("mass_kg", params.end_effector.mass_kg)
+        )
+        self.gravity = option_number(
+            name,
+            "gravity_m_per_s2",
+            options.get("gravity_m_per_s2", params.environment.gravity_m_per_s2),
+        )
         if self.mass_kg < 0:
-            raise ScenarioError([f"components.{name}.mass_kg = {self.mass_kg!r} must be a finite number of kg >= 0"])
+            raise ScenarioError(
+                [f"components.{name}.mass_kg = {self.mass_kg!r} must be a finite number of kg >= 0"]
+            )
         self.scales = disturbance_scales(name, options)
         v = self.in_values
         weight_N = self.mass_kg * self.gravity if self.include_weight else 0.0
-        self._args = (v[:6], v[6:12], v[12:18], v[18:24], *self.coefficients, weight_N, self.scales, self.out_values)
+        self._args = (
+            v[:6],
+            v[6:12],
+            v[12:18],
+            v[18:24],
+            *self.coefficients,
+            weight_N,
+            self.scales,
+            self.out_values,
+        )
         self._evaluate = specialized(disturbance_into, *self._args)
 
     def advance(self, t: float, h: float) -> None:
         self._evaluate(*self._args)
-

@@ -17,7 +17,9 @@ def tcp_port(text: str) -> int:
     except ValueError:
         value = -1
     if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r}: a TCP port is an integer in 0..65535 (0: any free port)")
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: a TCP port is an integer in 0..65535 (0: any free port)"
+        )
     return value
 
 
@@ -31,7 +33,8 @@ class ScenarioError(WdprError, ValueError):
 
     def __init__(self, problems: list[str]) -> None:
         self.problems = list(problems)
-        super().__init__("\n".join(self.problems))  # one line a problem, each naming its file and key
+        # one line a problem, each naming its file and key
+        super().__init__("\n".join(self.problems))
 
 
 class CosimError(WdprError, RuntimeError):
@@ -42,14 +45,24 @@ class CosimError(WdprError, RuntimeError):
         super().__init__(f"{component}: {function} failed at t = {time_s:.6f} s: {detail}")
 
 
-def option_number(component: str, key: str, value: Any, unit: str = "", above: float | None = None) -> float:
+def option_number(
+    component: str, key: str, value: Any, unit: str = "", above: float | None = None
+) -> float:
     """A component option ``value`` as a float, or a ScenarioError naming the option, its value
     and what is allowed: a finite number (of ``unit``), above ``above`` when given."""
     try:
         number = float(value)
     except (TypeError, ValueError):
         number = math.nan
-    if isinstance(value, bool) or not math.isfinite(number) or (above is not None and not number > above):
-        allowed = "a finite number" + (f" of {unit}" if unit else "") + (f" > {above:g}" if above is not None else "")
+    if (
+        isinstance(value, bool)
+        or not math.isfinite(number)
+        or (above is not None and not number > above)
+    ):
+        allowed = (
+            "a finite number"
+            + (f" of {unit}" if unit else "")
+            + (f" > {above:g}" if above is not None else "")
+        )
         raise ScenarioError([f"components.{component}.{key} = {value!r} must be {allowed}"])
     return number

@@ -6,7 +6,11 @@ import argparse
 
 import numpy as np
 
-from wdpr.feasibility import FeasibilityReport, fully_feasible_attitude_ranges_rad, trajectory_feasibility
+from wdpr.feasibility import (
+    FeasibilityReport,
+    fully_feasible_attitude_ranges_rad,
+    trajectory_feasibility,
+)
 from wdpr.geometry import available_geometries, load_geometry
 from wdpr.model import build_model
 from wdpr.params import load_physical_params, with_overrides
@@ -14,18 +18,34 @@ from wdpr.trajectories import TRAJECTORIES, trajectory_by_name
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("feasibility", help="tension feasibility of a trajectory (all geometries when none is named)",
-                       description="Feasible share of the trajectory (LP tension margin >= 0 at each sample), the "
-                                   "minimum tension margin and the condition-number range of the structure matrix.")
-    p.add_argument("--geometry", choices=available_geometries(), help="geometry variant (default: all)")
+    p = sub.add_parser(
+        "feasibility",
+        help="tension feasibility of a trajectory (all geometries when none is named)",
+        description="Feasible share of the trajectory (LP tension margin >= 0 at each sample), the "
+        "minimum tension margin and the condition-number range of the structure matrix.",
+    )
+    p.add_argument(
+        "--geometry", choices=available_geometries(), help="geometry variant (default: all)"
+    )
     p.add_argument("--trajectory", choices=sorted(TRAJECTORIES), help="trajectory (default: both)")
-    p.add_argument("--mass", type=float, metavar="KG", help="end-effector mass (default: parameter file)")
-    p.add_argument("--t-min", type=float, metavar="N", help="lowest allowed tension (default: parameter file)")
-    p.add_argument("--t-max", type=float, metavar="N", help="highest allowed tension (default: parameter file)")
+    p.add_argument(
+        "--mass", type=float, metavar="KG", help="end-effector mass (default: parameter file)"
+    )
+    p.add_argument(
+        "--t-min", type=float, metavar="N", help="lowest allowed tension (default: parameter file)"
+    )
+    p.add_argument(
+        "--t-max", type=float, metavar="N", help="highest allowed tension (default: parameter file)"
+    )
     p.add_argument("--samples", type=int, default=361, help="samples per period (default 361)")
-    p.add_argument("--attitude-amplitude-deg", type=float, help="attitude amplitude of paper-6dof (default 30)")
-    p.add_argument("--attitude-scan", action="store_true",
-                   help="also scan the attitude amplitudes (0..60 deg) at which paper-6dof is 100%% feasible")
+    p.add_argument(
+        "--attitude-amplitude-deg", type=float, help="attitude amplitude of paper-6dof (default 30)"
+    )
+    p.add_argument(
+        "--attitude-scan",
+        action="store_true",
+        help="also scan the attitude amplitudes (0..60 deg) at which paper-6dof is 100%% feasible",
+    )
     p.set_defaults(handler=run)
 
 
@@ -37,8 +57,10 @@ def run(args: argparse.Namespace) -> int:
     t_max = params.wire.tension_max_N if args.t_max is None else args.t_max
     geometries = [args.geometry] if args.geometry else available_geometries()
     trajectories = [args.trajectory] if args.trajectory else sorted(TRAJECTORIES)
-    print(f"mass {params.end_effector.mass_kg:g} kg, {t_min:g} N <= T <= {t_max:g} N, "
-          f"{args.samples} samples per period, gravity along -z")
+    print(
+        f"mass {params.end_effector.mass_kg:g} kg, {t_min:g} N <= T <= {t_max:g} N, "
+        f"{args.samples} samples per period, gravity along -z"
+    )
     header = f"{'geometry':<18} {'trajectory':<15} {'feasible':>9} {'min margin':>11} {'cond(S) range':>17}"
     print(header)
     print("-" * len(header))
@@ -48,12 +70,19 @@ def run(args: argparse.Namespace) -> int:
             amplitudes = {}
             if traj_name == "paper-6dof" and args.attitude_amplitude_deg is not None:
                 amplitudes["attitude_amplitude_rad"] = np.deg2rad(args.attitude_amplitude_deg)
-            report = trajectory_feasibility(model, trajectory_by_name(traj_name, **amplitudes), t_min, t_max, args.samples)
+            report = trajectory_feasibility(
+                model, trajectory_by_name(traj_name, **amplitudes), t_min, t_max, args.samples
+            )
             print(_row(name, report))
         if args.attitude_scan:
             ranges = fully_feasible_attitude_ranges_rad(model, t_min, t_max, samples=args.samples)
-            text = ", ".join(f"{np.rad2deg(lo):.0f}..{np.rad2deg(hi):.0f} deg" for lo, hi in ranges) or "none"
-            print(f"{'':<18} paper-6dof 100 % feasible at attitude amplitudes: {text} (1 deg scan of 0..60)")
+            text = (
+                ", ".join(f"{np.rad2deg(lo):.0f}..{np.rad2deg(hi):.0f} deg" for lo, hi in ranges)
+                or "none"
+            )
+            print(
+                f"{'':<18} paper-6dof 100 % feasible at attitude amplitudes: {text} (1 deg scan of 0..60)"
+            )
     return 0
 
 

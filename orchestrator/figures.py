@@ -17,12 +17,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from .log_reader import RunData  # noqa: E402
-from .claims import COMPENSATION_BOUND, COMPENSATION_FROM_S  # noqa: E402
-from .metrics import AXES, aligned, compensation_series, motor_speed_reference, reference_amplitude  # noqa: E402
+from .claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
+from .log_reader import RunData
+from .metrics import AXES, aligned, compensation_series, motor_speed_reference, reference_amplitude
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 PLOT_POINTS = 4000
@@ -37,8 +37,14 @@ def _envelope(y: np.ndarray) -> np.ndarray:
     whole = size * BUCKETS
     buckets = np.where(np.isfinite(y[:whole]), y[:whole], 0.0).reshape(BUCKETS, size)
     starts = np.arange(BUCKETS) * size
-    keep = [starts, starts + size - 1, starts + np.argmin(buckets, axis=1), starts + np.argmax(buckets, axis=1),
-            np.arange(whole, n), np.flatnonzero(~np.isfinite(y))]
+    keep = [
+        starts,
+        starts + size - 1,
+        starts + np.argmin(buckets, axis=1),
+        starts + np.argmax(buckets, axis=1),
+        np.arange(whole, n),
+        np.flatnonzero(~np.isfinite(y)),
+    ]
     return np.unique(np.concatenate(keep))
 
 
@@ -51,7 +57,12 @@ def _plot(ax, t: np.ndarray, y: np.ndarray, *args, **kwargs) -> None:
     columns = y.reshape(len(t), -1)
     for c in range(columns.shape[1]):
         idx = _envelope(columns[:, c])
-        ax.plot(t[idx], columns[idx, c], *args, **(kwargs if c == 0 else {k: v for k, v in kwargs.items() if k != "label"}))
+        ax.plot(
+            t[idx],
+            columns[idx, c],
+            *args,
+            **(kwargs if c == 0 else {k: v for k, v in kwargs.items() if k != "label"}),
+        )
 
 
 def _save(fig, folder: Path, name: str, written: list[Path]) -> None:
@@ -66,7 +77,7 @@ def _tracking(run, axes, title, folder, name, written):
     i_r, i_s, t = aligned(run, "/reference", "/plant/state")
     Xd, X = run.topics["/reference"]["Xd"][i_r], run.topics["/plant/state"]["X"][i_s]
     fig, ax = plt.subplots(len(axes), 1, figsize=(8, 2.2 * len(axes)), sharex=True)
-    for a, k in zip(ax, axes):
+    for a, k in zip(ax, axes, strict=True):
         _plot(a, t, Xd[:, k], "k--", lw=1, label="desired")
         _plot(a, t, X[:, k], lw=1, label="actual")
         a.set_ylabel(f"{AXES[k]} ({UNITS[k]})")
@@ -114,8 +125,22 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
     """Figures that correspond to the paper's simulation results, Figures 6-13."""
     written: list[Path] = []
     if "/reference" in run.topics and "/plant/state" in run.topics:
-        _tracking(run, (0, 1, 2), "Position tracking (cf. paper Fig. 6)", folder, "fig06_position_tracking.png", written)
-        _tracking(run, (3, 4, 5), "Angle tracking (cf. paper Fig. 7)", folder, "fig07_angle_tracking.png", written)
+        _tracking(
+            run,
+            (0, 1, 2),
+            "Position tracking (cf. paper Fig. 6)",
+            folder,
+            "fig06_position_tracking.png",
+            written,
+        )
+        _tracking(
+            run,
+            (3, 4, 5),
+            "Angle tracking (cf. paper Fig. 7)",
+            folder,
+            "fig07_angle_tracking.png",
+            written,
+        )
         i_r, i_s, t = aligned(run, "/reference", "/plant/state")
         Xd = run.topics["/reference"]["Xd"]
         amplitude = reference_amplitude(run)[0]
@@ -126,7 +151,9 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
                 _plot(ax, t, 100 * e[:, k] / amplitude[k], lw=1, label=AXES[k])
         ax.set_ylabel("relative error (% of the axis' amplitude)")
         ax.set_xlabel("t (s)")
-        ax.set_title("Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion")
+        ax.set_title(
+            "Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion"
+        )
         ax.legend(ncol=6, fontsize=8)
         _save(fig, folder, "fig08_relative_error_pose.png", written)
     ctrl = run.topics.get("/controller/output")
@@ -147,7 +174,14 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
         t_c, z_hat, zeta, amplitude, _ = comp
         fig, ax = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
         for k in range(6):
-            _plot(ax[k], t_c, zeta[:, k], "k--", lw=1, label="zeta (uncertainty, measured over each step)")
+            _plot(
+                ax[k],
+                t_c,
+                zeta[:, k],
+                "k--",
+                lw=1,
+                label="zeta (uncertainty, measured over each step)",
+            )
             _plot(ax[k], t_c, z_hat[:, k], lw=1, label="z_hat (compensation)")
             ax[k].set_ylabel(AXES[k])
         ax[0].legend(loc="upper right")
@@ -163,7 +197,9 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
         ax.legend(AXES, ncol=6, fontsize=8)
         ax.set_ylabel("(z_hat - zeta) / Z")
         ax.set_xlabel("t (s)")
-        ax.set_title("Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)")
+        ax.set_title(
+            "Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)"
+        )
         _save(fig, folder, "fig11_compensation_relative_error.png", written)
         fig, ax = plt.subplots(figsize=(8, 4))
         _plot(ax, t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
@@ -193,8 +229,14 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
     X, Xd = run.topics["/plant/state"]["X"][i_s], run.topics["/reference"]["Xd"][i_r]
     amplitude = reference_amplitude(run)[0]
     for name, title, values, unit in (
-            ("fig17_actual_pose.png", "Actual pose of the end effector (cf. paper Fig. 17)", X, ""),
-            ("fig18_absolute_pose_error.png", "Absolute pose error (cf. paper Fig. 18)", 1e3 * (X - Xd), " (mm, mrad)")):
+        ("fig17_actual_pose.png", "Actual pose of the end effector (cf. paper Fig. 17)", X, ""),
+        (
+            "fig18_absolute_pose_error.png",
+            "Absolute pose error (cf. paper Fig. 18)",
+            1e3 * (X - Xd),
+            " (mm, mrad)",
+        ),
+    ):
         fig, ax = plt.subplots(figsize=(8, 4))
         _plot(ax, t, values, lw=0.8)
         ax.legend(AXES, ncol=6, fontsize=8)
@@ -216,9 +258,25 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
         ts, desired, measured = speeds
         amp = max(float(np.max(np.abs(desired[:, 0]))), 1e-12)
         for name, title, series, ylabel in (
-                ("fig20_motor1_speed.png", "Angular velocity of motor #1 (cf. paper Fig. 20)", [(desired[:, 0], "k--", "desired"), (measured[:, 0], "-", "actual")], "rad/s"),
-                ("fig21_motor1_speed_abs_error.png", "Absolute error of motor #1 angular velocity (cf. paper Fig. 21)", [(measured[:, 0] - desired[:, 0], "-", None)], "rad/s"),
-                ("fig22_motor1_speed_rel_error.png", "Relative error of motor #1 angular velocity (cf. paper Fig. 22)", [(100 * (measured[:, 0] - desired[:, 0]) / amp, "-", None)], "% of its amplitude")):
+            (
+                "fig20_motor1_speed.png",
+                "Angular velocity of motor #1 (cf. paper Fig. 20)",
+                [(desired[:, 0], "k--", "desired"), (measured[:, 0], "-", "actual")],
+                "rad/s",
+            ),
+            (
+                "fig21_motor1_speed_abs_error.png",
+                "Absolute error of motor #1 angular velocity (cf. paper Fig. 21)",
+                [(measured[:, 0] - desired[:, 0], "-", None)],
+                "rad/s",
+            ),
+            (
+                "fig22_motor1_speed_rel_error.png",
+                "Relative error of motor #1 angular velocity (cf. paper Fig. 22)",
+                [(100 * (measured[:, 0] - desired[:, 0]) / amp, "-", None)],
+                "% of its amplitude",
+            ),
+        ):
             fig, ax = plt.subplots(figsize=(8, 4))
             for values, style, label in series:
                 _plot(ax, ts, values, style, lw=0.8, label=label)

@@ -17,13 +17,19 @@ import ctypes
 import difflib
 import functools
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from fmpy import read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 
 from fmu_runtime.extract import extract_cached
 
@@ -74,14 +80,18 @@ def parameter_problem(var, value: Any) -> str:
     low = float(var.min) if var.min is not None else -math.inf
     high = float(var.max) if var.max is not None else math.inf
     if not low <= float(value) <= high:
-        return f"is outside the allowed range [{var.min}, {var.max}]" + (f" {var.unit}" if getattr(var, "unit", None) else "")
+        return f"is outside the allowed range [{var.min}, {var.max}]" + (
+            f" {var.unit}" if getattr(var, "unit", None) else ""
+        )
     return ""
 
 
 class FmuComponent:
     kind = "fmu"
 
-    def __init__(self, name: str, path: Path, parameters: dict[str, Any], on_message: Messenger | None = None):
+    def __init__(
+        self, name: str, path: Path, parameters: dict[str, Any], on_message: Messenger | None = None
+    ):
         self.name, self.path = name, Path(path)
         self.md = _model_description(str(self.path.resolve()), *_file_stamp(self.path))
         self.variables = {v.name: v for v in self.md.modelVariables}
@@ -95,18 +105,28 @@ class FmuComponent:
         self.out_values = np.zeros(len(self.outputs))
         bad = [n for n in self.inputs if self.variables[n].type != "Real"]
         if bad:
-            raise ScenarioError([f"components.{name}: inputs {bad} are not Real; only Real inputs can be connected"])
-        self._in_vr = (ctypes.c_uint * len(self.inputs))(*[self.variables[n].valueReference for n in self.inputs])
+            raise ScenarioError(
+                [f"components.{name}: inputs {bad} are not Real; only Real inputs can be connected"]
+            )
+        self._in_vr = (ctypes.c_uint * len(self.inputs))(
+            *[self.variables[n].valueReference for n in self.inputs]
+        )
         self._in_ptr = self.in_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._groups = {}  # kind -> (output positions, value references)
         for kind in ("Real", "Integer", "Boolean"):
-            idx = np.array([i for i, n in enumerate(self.outputs) if self.variables[n].type == kind], dtype=np.int64)
+            idx = np.array(
+                [i for i, n in enumerate(self.outputs) if self.variables[n].type == kind],
+                dtype=np.int64,
+            )
             if len(idx):
-                vrs = (ctypes.c_uint * len(idx))(*[self.variables[self.outputs[i]].valueReference for i in idx])
+                vrs = (ctypes.c_uint * len(idx))(
+                    *[self.variables[self.outputs[i]].valueReference for i in idx]
+                )
                 self._groups[kind] = (idx, vrs)
         self._fmu: FMU2Slave | None = None
         self._native_step: Callable | None = None
-        self._input_copies: tuple[tuple[np.ndarray, np.ndarray], ...] = ()  # (input view, source view): see take_input_copies
+        # (input view, source view): see take_input_copies
+        self._input_copies: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
         self.time_s = 0.0
 
     @property
@@ -124,8 +144,10 @@ class FmuComponent:
         for n, value in self.parameters.items():
             if n not in known:
                 close = difflib.get_close_matches(n, known, 1)
-                problems.append(f"components.{self.name}.parameters: {n!r} is not a parameter of {self.md.modelName}"
-                                + (f" (did you mean {close[0]!r}?)" if close else ""))
+                problems.append(
+                    f"components.{self.name}.parameters: {n!r} is not a parameter of {self.md.modelName}"
+                    + (f" (did you mean {close[0]!r}?)" if close else "")
+                )
                 continue
             problem = parameter_problem(self.variables[n], value)
             if problem:
@@ -141,8 +163,15 @@ class FmuComponent:
 
     def _check(self, status: int, function: str) -> None:
         if status > FMI2_WARNING:
-            errors = [m for s, m in self.messages[-5:] if s > FMI2_WARNING] or ["(no message logged)"]
-            raise CosimError(self.name, function, self.time_s, f"status {_STATUS_NAMES.get(status, status)}: " + " | ".join(errors))
+            errors = [m for s, m in self.messages[-5:] if s > FMI2_WARNING] or [
+                "(no message logged)"
+            ]
+            raise CosimError(
+                self.name,
+                function,
+                self.time_s,
+                f"status {_STATUS_NAMES.get(status, status)}: " + " | ".join(errors),
+            )
 
     def initialize(self, start_time_s: float) -> None:
         folder = extract_cached(self.path)
@@ -150,13 +179,22 @@ class FmuComponent:
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
-        self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(folder),
-                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=str(folder),
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
         self.time_s = start_time_s
         try:
             self._fmu.instantiate(callbacks=self._callbacks)
         except Exception as exc:
-            raise CosimError(self.name, "fmi2Instantiate", start_time_s, " | ".join(m for _, m in self.messages) or str(exc)) from exc
+            raise CosimError(
+                self.name,
+                "fmi2Instantiate",
+                start_time_s,
+                " | ".join(m for _, m in self.messages) or str(exc),
+            ) from exc
         dll, c = self._fmu.dll, self._fmu.component
         self._dll, self._c = dll, c
         self._c_object = ctypes.c_void_p(c)  # the lean calls convert nothing, so not a Python int
@@ -165,17 +203,32 @@ class FmuComponent:
         self._do_step = _lean(dll.fmi2DoStep)
         self._step_s = (0.0, ctypes.c_double(0.0))  # the last step size and its ctypes double
         self._new_step = ctypes.c_int(1)  # fmi2True: noSetFMUStatePriorToCurrentPoint
-        getters = {"Real": dll.fmi2GetReal, "Integer": dll.fmi2GetInteger, "Boolean": dll.fmi2GetBoolean}
+        getters = {
+            "Real": dll.fmi2GetReal,
+            "Integer": dll.fmi2GetInteger,
+            "Boolean": dll.fmi2GetBoolean,
+        }
         self._reads = []  # (getter, count, references, where it writes, None or its (index, out_values position)s)
         for kind, (idx, vrs) in self._groups.items():
             consecutive = np.array_equal(idx, idx[0] + np.arange(len(idx)))
             if kind == "Real" and consecutive:  # read straight into out_values
-                target = ctypes.cast(self.out_values.ctypes.data + 8 * int(idx[0]), ctypes.POINTER(ctypes.c_double))
-                self._reads.append((_lean(getters[kind]), ctypes.c_size_t(len(idx)), vrs, target, None))
+                target = ctypes.cast(
+                    self.out_values.ctypes.data + 8 * int(idx[0]), ctypes.POINTER(ctypes.c_double)
+                )
+                self._reads.append(
+                    (_lean(getters[kind]), ctypes.c_size_t(len(idx)), vrs, target, None)
+                )
             else:  # Integer and Boolean values (few), or Reals out of order: copied one by one
                 values = ((ctypes.c_double if kind == "Real" else ctypes.c_int) * len(idx))()
-                self._reads.append((_lean(getters[kind]), ctypes.c_size_t(len(idx)), vrs, values,
-                                    tuple(enumerate(idx.tolist()))))
+                self._reads.append(
+                    (
+                        _lean(getters[kind]),
+                        ctypes.c_size_t(len(idx)),
+                        vrs,
+                        values,
+                        tuple(enumerate(idx.tolist())),
+                    )
+                )
         self._native_step = self._plan_native_step()
         self._check(dll.fmi2SetupExperiment(c, 0, 0.0, start_time_s, 0, 0.0), "fmi2SetupExperiment")
         for name, value in self.parameters.items():
@@ -189,11 +242,21 @@ class FmuComponent:
         source's outputs) pairs of float64 views that stay valid for the run: made at the start of
         each advance, by the compiled step when there is one (one Python copy less a link)."""
         for dst, src in copies:
-            if not (dst.dtype == src.dtype == np.float64 and dst.shape == src.shape and dst.ndim == 1
-                    and dst.flags.c_contiguous and src.flags.c_contiguous):
-                described = [f"{a.dtype} {a.shape}{'' if a.flags.c_contiguous else ' strided'}" for a in (dst, src)]
-                raise ValueError(f"{self.name}: an input copy needs two contiguous float64 runs of one length; "
-                                 f"got inputs {described[0]} from source {described[1]}")
+            if not (
+                dst.dtype == src.dtype == np.float64
+                and dst.shape == src.shape
+                and dst.ndim == 1
+                and dst.flags.c_contiguous
+                and src.flags.c_contiguous
+            ):
+                described = [
+                    f"{a.dtype} {a.shape}{'' if a.flags.c_contiguous else ' strided'}"
+                    for a in (dst, src)
+                ]
+                raise ValueError(
+                    f"{self.name}: an input copy needs two contiguous float64 runs of one length; "
+                    f"got inputs {described[0]} from source {described[1]}"
+                )
         self._input_copies = tuple(copies)
         if self._fmu is not None:  # already initialised: plan the step again with them
             self._native_step = self._plan_native_step()
@@ -209,13 +272,24 @@ class FmuComponent:
             return ctypes.cast(function, ctypes.c_void_p).value
 
         dll = self._dll
-        plan = fmu_step.StepPlan(set_real=address(dll.fmi2SetReal), do_step=address(dll.fmi2DoStep),
-                                 get_real=address(dll.fmi2GetReal), get_integer=address(dll.fmi2GetInteger),
-                                 get_boolean=address(dll.fmi2GetBoolean), component=self._c,
-                                 n_inputs=len(self.inputs), input_vr=ctypes.addressof(self._in_vr),
-                                 inputs=self.in_values.ctypes.data, out_values=self.out_values.ctypes.data)
+        plan = fmu_step.StepPlan(
+            set_real=address(dll.fmi2SetReal),
+            do_step=address(dll.fmi2DoStep),
+            get_real=address(dll.fmi2GetReal),
+            get_integer=address(dll.fmi2GetInteger),
+            get_boolean=address(dll.fmi2GetBoolean),
+            component=self._c,
+            n_inputs=len(self.inputs),
+            input_vr=ctypes.addressof(self._in_vr),
+            inputs=self.in_values.ctypes.data,
+            out_values=self.out_values.ctypes.data,
+        )
         copies = (fmu_step.Copy * max(1, len(self._input_copies)))(
-            *[fmu_step.Copy(dst.ctypes.data, src.ctypes.data, len(dst)) for dst, src in self._input_copies])
+            *[
+                fmu_step.Copy(dst.ctypes.data, src.ctypes.data, len(dst))
+                for dst, src in self._input_copies
+            ]
+        )
         plan.n_copies, plan.copies = len(self._input_copies), ctypes.addressof(copies)
         keep = [plan, copies, self._input_copies]
         for kind, field in (("Real", "real"), ("Integer", "integer"), ("Boolean", "boolean")):
@@ -223,8 +297,16 @@ class FmuComponent:
                 idx, vrs = self._groups[kind]
                 buffer = ((ctypes.c_double if kind == "Real" else ctypes.c_int) * len(idx))()
                 positions = np.ascontiguousarray(idx, dtype=np.uintp)
-                setattr(plan, field, fmu_step.Outputs(len(idx), ctypes.addressof(vrs), ctypes.addressof(buffer),
-                                                      positions.ctypes.data))
+                setattr(
+                    plan,
+                    field,
+                    fmu_step.Outputs(
+                        len(idx),
+                        ctypes.addressof(vrs),
+                        ctypes.addressof(buffer),
+                        positions.ctypes.data,
+                    ),
+                )
                 keep += [buffer, positions]
         self._plan, self._plan_pointer, self._plan_keep = plan, ctypes.pointer(plan), keep
         return step
@@ -233,7 +315,9 @@ class FmuComponent:
         var = self.variables[name]
         vr = (ctypes.c_uint * 1)(var.valueReference)
         if var.type == "String":
-            status = self._dll.fmi2SetString(self._c, vr, 1, (ctypes.c_char_p * 1)(str(value).encode()))
+            status = self._dll.fmi2SetString(
+                self._c, vr, 1, (ctypes.c_char_p * 1)(str(value).encode())
+            )
         elif var.type == "Boolean":
             status = self._dll.fmi2SetBoolean(self._c, vr, 1, (ctypes.c_int * 1)(int(bool(value))))
         elif var.type == "Integer":

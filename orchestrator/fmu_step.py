@@ -23,12 +23,24 @@ from fmu_runtime.extract import user_cache_dir
 
 SOURCE = Path(__file__).with_name("fmu_step.c")
 HEADERS = Path(fmpy.__file__).parent / "c-code"
-CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")  # the CALL_ codes of fmu_step.c
+# the CALL_ codes of fmu_step.c
+CALLS = (
+    "fmi2SetReal",
+    "fmi2DoStep",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+)
 DISABLE = "WDPR_COSIM_PYTHON_FMU_CALLS"
 
 
 class Outputs(ctypes.Structure):
-    _fields_ = [("n", ctypes.c_size_t), ("vr", ctypes.c_void_p), ("buffer", ctypes.c_void_p), ("position", ctypes.c_void_p)]
+    _fields_ = [
+        ("n", ctypes.c_size_t),
+        ("vr", ctypes.c_void_p),
+        ("buffer", ctypes.c_void_p),
+        ("position", ctypes.c_void_p),
+    ]
 
 
 class Copy(ctypes.Structure):
@@ -38,12 +50,26 @@ class Copy(ctypes.Structure):
 class StepPlan(ctypes.Structure):
     """fmu_step.c's StepPlan: the FMU's functions and instance, and where every value is."""
 
-    _fields_ = [("set_real", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("get_real", ctypes.c_void_p),
-                ("get_integer", ctypes.c_void_p), ("get_boolean", ctypes.c_void_p), ("component", ctypes.c_void_p),
-                ("n_inputs", ctypes.c_size_t), ("input_vr", ctypes.c_void_p), ("inputs", ctypes.c_void_p),
-                ("n_copies", ctypes.c_size_t), ("copies", ctypes.c_void_p),
-                ("real", Outputs), ("integer", Outputs), ("boolean", Outputs), ("out_values", ctypes.c_void_p),
-                ("t", ctypes.c_double), ("h", ctypes.c_double), ("failed", ctypes.c_int)]
+    _fields_ = [
+        ("set_real", ctypes.c_void_p),
+        ("do_step", ctypes.c_void_p),
+        ("get_real", ctypes.c_void_p),
+        ("get_integer", ctypes.c_void_p),
+        ("get_boolean", ctypes.c_void_p),
+        ("component", ctypes.c_void_p),
+        ("n_inputs", ctypes.c_size_t),
+        ("input_vr", ctypes.c_void_p),
+        ("inputs", ctypes.c_void_p),
+        ("n_copies", ctypes.c_size_t),
+        ("copies", ctypes.c_void_p),
+        ("real", Outputs),
+        ("integer", Outputs),
+        ("boolean", Outputs),
+        ("out_values", ctypes.c_void_p),
+        ("t", ctypes.c_double),
+        ("h", ctypes.c_double),
+        ("failed", ctypes.c_int),
+    ]
 
 
 def _cache_root() -> Path:
@@ -67,22 +93,28 @@ def load():
     if cc is None:
         return None
     library = library_path(cc)
-    for attempt in range(2):  # a library that does not load (cut short by a crash) is built again, once
-        if attempt or not library.exists():
-            if not _compile(cc, library):
-                return None
+    # a library that does not load (cut short by a crash) is built again, once
+    for attempt in range(2):
+        if (attempt or not library.exists()) and not _compile(cc, library):
+            return None
         try:
             _loaded.append(ctypes.CDLL(str(library)))
         except OSError:
             continue
-        return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value)
+        return ctypes.CFUNCTYPE(ctypes.c_int)(
+            ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value
+        )
     return None
 
 
 def library_path(cc: str) -> Path:
     """Where the library built by ``cc`` is cached: named by a digest of its inputs."""
-    digest = hashlib.sha256(SOURCE.read_bytes() + (HEADERS / "fmi2FunctionTypes.h").read_bytes()
-                            + (HEADERS / "fmi2TypesPlatform.h").read_bytes() + cc.encode()).hexdigest()[:16]
+    digest = hashlib.sha256(
+        SOURCE.read_bytes()
+        + (HEADERS / "fmi2FunctionTypes.h").read_bytes()
+        + (HEADERS / "fmi2TypesPlatform.h").read_bytes()
+        + cc.encode()
+    ).hexdigest()[:16]
     return _cache_root() / digest / "fmu_step.so"
 
 
@@ -92,8 +124,24 @@ def _compile(cc: str, library: Path) -> bool:
     try:
         library.parent.mkdir(parents=True, exist_ok=True)
         partial = library.with_suffix(f".{os.getpid()}.part")
-        result = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", f"-I{HEADERS}",
-                                 "-o", str(partial), str(SOURCE)], capture_output=True, text=True, timeout=120)
+        result = subprocess.run(
+            [
+                cc,
+                "-O2",
+                "-shared",
+                "-fPIC",
+                "-Wall",
+                "-Wextra",
+                "-Werror",
+                f"-I{HEADERS}",
+                "-o",
+                str(partial),
+                str(SOURCE),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         if result.returncode != 0:
             return False
         os.replace(partial, library)

@@ -24,16 +24,29 @@ def _vec3(name: str) -> dict:
 
 
 _TIME = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
-FRAME_TRANSFORM_SCHEMA = json.dumps({
-    "title": "foxglove.FrameTransform", "type": "object",
-    "properties": {"timestamp": _TIME, "parent_frame_id": {"type": "string"}, "child_frame_id": {"type": "string"},
-                   "translation": _vec3("foxglove.Vector3"),
-                   "rotation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}},
-}).encode()
-SCENE_UPDATE_SCHEMA = json.dumps({
-    "title": "foxglove.SceneUpdate", "type": "object",
-    "properties": {"deletions": {"type": "array"}, "entities": {"type": "array", "items": {"type": "object"}}},
-}).encode()
+FRAME_TRANSFORM_SCHEMA = json.dumps(
+    {
+        "title": "foxglove.FrameTransform",
+        "type": "object",
+        "properties": {
+            "timestamp": _TIME,
+            "parent_frame_id": {"type": "string"},
+            "child_frame_id": {"type": "string"},
+            "translation": _vec3("foxglove.Vector3"),
+            "rotation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}},
+        },
+    }
+).encode()
+SCENE_UPDATE_SCHEMA = json.dumps(
+    {
+        "title": "foxglove.SceneUpdate",
+        "type": "object",
+        "properties": {
+            "deletions": {"type": "array"},
+            "entities": {"type": "array", "items": {"type": "object"}},
+        },
+    }
+).encode()
 
 
 def quaternion(R: np.ndarray) -> dict:
@@ -41,25 +54,53 @@ def quaternion(R: np.ndarray) -> dict:
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0:
         s = 2.0 * np.sqrt(tr + 1.0)
-        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+        w, x, y, z = (
+            0.25 * s,
+            (R[2, 1] - R[1, 2]) / s,
+            (R[0, 2] - R[2, 0]) / s,
+            (R[1, 0] - R[0, 1]) / s,
+        )
     elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
         s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        w, x, y, z = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
+        w, x, y, z = (
+            (R[2, 1] - R[1, 2]) / s,
+            0.25 * s,
+            (R[0, 1] + R[1, 0]) / s,
+            (R[0, 2] + R[2, 0]) / s,
+        )
     elif R[1, 1] > R[2, 2]:
         s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        w, x, y, z = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s
+        w, x, y, z = (
+            (R[0, 2] - R[2, 0]) / s,
+            (R[0, 1] + R[1, 0]) / s,
+            0.25 * s,
+            (R[1, 2] + R[2, 1]) / s,
+        )
     else:
         s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        w, x, y, z = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s
+        w, x, y, z = (
+            (R[1, 0] - R[0, 1]) / s,
+            (R[0, 2] + R[2, 0]) / s,
+            (R[1, 2] + R[2, 1]) / s,
+            0.25 * s,
+        )
     return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}
 
 
 def frame_transform(t_s: float, pose: np.ndarray, R: np.ndarray) -> dict:
-    return {"timestamp": _time(t_s), "parent_frame_id": "world", "child_frame_id": "end_effector",
-            "translation": {"x": float(pose[0]), "y": float(pose[1]), "z": float(pose[2])}, "rotation": quaternion(R)}
+    return {
+        "timestamp": _time(t_s),
+        "parent_frame_id": "world",
+        "child_frame_id": "end_effector",
+        "translation": {"x": float(pose[0]), "y": float(pose[1]), "z": float(pose[2])},
+        "rotation": quaternion(R),
+    }
 
 
-_ORIGIN_POSE = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}
+_ORIGIN_POSE = {
+    "position": {"x": 0.0, "y": 0.0, "z": 0.0},
+    "orientation": {"x": 0, "y": 0, "z": 0, "w": 1},
+}
 _SPHERE_SIZE = {"x": FRAME_POINT_SIZE_M, "y": FRAME_POINT_SIZE_M, "z": FRAME_POINT_SIZE_M}
 _SPHERE_COLOUR = {"r": 0.8, "g": 0.8, "b": 0.8, "a": 1.0}
 
@@ -69,15 +110,48 @@ def _xyz(v: list[float]) -> dict:
 
 
 def _scene(timestamp: dict, frame: list, attachments: list, red: list, blue: list) -> dict:
-    lines = [{"type": 0, "pose": _ORIGIN_POSE, "thickness": WIRE_THICKNESS_PX, "scale_invariant": True,
-              "points": [_xyz(b), _xyz(a)], "color": {"r": r, "g": 0.2, "b": bl, "a": 1.0}, "colors": [], "indices": []}
-             for b, a, r, bl in zip(frame, attachments, red, blue)]
-    spheres = [{"pose": {"position": _xyz(b), "orientation": _ORIGIN_POSE["orientation"]}, "size": _SPHERE_SIZE,
-                "color": _SPHERE_COLOUR} for b in frame]
-    return {"deletions": [], "entities": [{"timestamp": timestamp, "frame_id": "world", "id": "wdpr", "lifetime": {"sec": 0, "nsec": 0},
-                                          "frame_locked": False, "metadata": [], "arrows": [], "cubes": [],
-                                          "spheres": spheres, "cylinders": [], "lines": lines, "triangles": [],
-                                          "texts": [], "models": []}]}
+    lines = [
+        {
+            "type": 0,
+            "pose": _ORIGIN_POSE,
+            "thickness": WIRE_THICKNESS_PX,
+            "scale_invariant": True,
+            "points": [_xyz(b), _xyz(a)],
+            "color": {"r": r, "g": 0.2, "b": bl, "a": 1.0},
+            "colors": [],
+            "indices": [],
+        }
+        for b, a, r, bl in zip(frame, attachments, red, blue, strict=True)
+    ]
+    spheres = [
+        {
+            "pose": {"position": _xyz(b), "orientation": _ORIGIN_POSE["orientation"]},
+            "size": _SPHERE_SIZE,
+            "color": _SPHERE_COLOUR,
+        }
+        for b in frame
+    ]
+    return {
+        "deletions": [],
+        "entities": [
+            {
+                "timestamp": timestamp,
+                "frame_id": "world",
+                "id": "wdpr",
+                "lifetime": {"sec": 0, "nsec": 0},
+                "frame_locked": False,
+                "metadata": [],
+                "arrows": [],
+                "cubes": [],
+                "spheres": spheres,
+                "cylinders": [],
+                "lines": lines,
+                "triangles": [],
+                "texts": [],
+                "models": [],
+            }
+        ],
+    }
 
 
 def _shares(tensions: np.ndarray) -> np.ndarray:
@@ -85,11 +159,19 @@ def _shares(tensions: np.ndarray) -> np.ndarray:
     return np.clip(np.asarray(tensions, dtype=float) / TENSION_FULL_SCALE_N, 0.0, 1.0)
 
 
-def scene_update(t_s: float, frame_points: np.ndarray, attachments: np.ndarray, tensions: np.ndarray) -> dict:
+def scene_update(
+    t_s: float, frame_points: np.ndarray, attachments: np.ndarray, tensions: np.ndarray
+) -> dict:
     """One entity: a line per wire from its frame point to its platform point, coloured by its
     tension, and a sphere per frame point. (Numbers leave numpy as one list each.)"""
     share = _shares(tensions)
-    return _scene(_time(t_s), frame_points.tolist(), attachments.tolist(), share.tolist(), (1.0 - share).tolist())
+    return _scene(
+        _time(t_s),
+        frame_points.tolist(),
+        attachments.tolist(),
+        share.tolist(),
+        (1.0 - share).tolist(),
+    )
 
 
 class SceneText:
@@ -101,10 +183,20 @@ class SceneText:
     def __init__(self, frame_points: np.ndarray, option: int = 0) -> None:
         self.n, self._option = len(frame_points), option
         holes = [[f"@{i}{k}" for k in "xyz"] for i in range(self.n)]
-        text = orjson.dumps(_scene({"sec": "@sec", "nsec": "@nsec"}, frame_points.tolist(), holes,
-                                   [f"@{i}r" for i in range(self.n)], [f"@{i}b" for i in range(self.n)]), option=option)
+        text = orjson.dumps(
+            _scene(
+                {"sec": "@sec", "nsec": "@nsec"},
+                frame_points.tolist(),
+                holes,
+                [f"@{i}r" for i in range(self.n)],
+                [f"@{i}b" for i in range(self.n)],
+            ),
+            option=option,
+        )
         text = text.replace(b"%", b"%%")
-        order = ["@sec", "@nsec"] + [h for i in range(self.n) for h in (*holes[i], f"@{i}r", f"@{i}b")]
+        order = ["@sec", "@nsec"] + [
+            h for i in range(self.n) for h in (*holes[i], f"@{i}r", f"@{i}b")
+        ]
         for hole in order:
             quoted = orjson.dumps(hole)
             assert text.count(quoted) == 1, hole
@@ -116,5 +208,7 @@ class SceneText:
         share = _shares(tensions)
         numbers = np.empty((self.n, 5))
         numbers[:, :3], numbers[:, 3], numbers[:, 4] = attachments, share, 1.0 - share
-        texts = orjson.dumps(numbers.ravel(), option=self._option | orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+        texts = orjson.dumps(numbers.ravel(), option=self._option | orjson.OPT_SERIALIZE_NUMPY)[
+            1:-1
+        ].split(b",")
         return self._template % (str(sec).encode(), str(nsec).encode(), *texts)

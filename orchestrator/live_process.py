@@ -13,6 +13,7 @@ and ends with the pipe.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -24,36 +25,50 @@ import numpy as np
 from fmu_runtime.build import REPO
 from wdpr.errors import WdprError
 
-from .log_process import HEAD, PipeReader, _read_frame, encode_frame, place_helper
 from .live_view import PERIOD_S
+from .log_process import HEAD, PipeReader, _read_frame, encode_frame, place_helper
 
 
 class LivePublisher:
     """Master side: ``maybe_publish(t)`` after a step; ``url`` once ``start`` returns."""
 
-    def __init__(self, components: dict, step_s: float, host: str, port: int, period_s: float = PERIOD_S) -> None:
+    def __init__(
+        self, components: dict, step_s: float, host: str, port: int, period_s: float = PERIOD_S
+    ) -> None:
         self._order = [c for c in components.values() if len(c.outputs)]
         self._spans, offset = [], HEAD
         for comp in self._order:
             self._spans.append((offset, offset + len(comp.outputs)))
             offset += len(comp.outputs)
         self._row = np.zeros(offset)
-        layout = [(c.name, list(c.outputs), getattr(c, "geometry", None), a, b) for c, (a, b) in zip(self._order, self._spans)]
+        layout = [
+            (c.name, list(c.outputs), getattr(c, "geometry", None), a, b)
+            for c, (a, b) in zip(self._order, self._spans, strict=True)
+        ]
         self._opening = ("open", layout, offset, step_s, host, port, period_s)
         self.period_s, self._due = period_s, 0.0
         self.url = ""
         self._process: subprocess.Popen | None = None
 
     def start(self) -> str:
-        self._process = subprocess.Popen([sys.executable, "-m", "orchestrator.live_process"], cwd=REPO,
-                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", "orchestrator.live_process"],
+            cwd=REPO,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
         self._process.stdin.write(encode_frame(self._opening))
         self._process.stdin.flush()
         line = self._process.stdout.readline().decode().strip()
         if not line.startswith("ready "):
             self._process.wait(10)
             error = self._process.stderr.read().decode(errors="replace").strip().splitlines()
-            raise WdprError(error[-1] if error else f"the live view's process did not start (exit {self._process.returncode})")
+            raise WdprError(
+                error[-1]
+                if error
+                else f"the live view's process did not start (exit {self._process.returncode})"
+            )
         self.url = line.split(" ", 1)[1]
         return self.url
 
@@ -64,7 +79,7 @@ class LivePublisher:
     def publish(self, k: int, t: float, initial: bool = False) -> None:
         row = self._row
         row[0], row[1], row[2] = k, t, initial
-        for comp, (a, b) in zip(self._order, self._spans):
+        for comp, (a, b) in zip(self._order, self._spans, strict=True):
             row[a:b] = comp.out_values
         try:
             self._process.stdin.write(encode_frame(("row", row.tobytes())))
@@ -81,10 +96,8 @@ class LivePublisher:
     def close(self) -> None:
         if self._process is None:
             return
-        try:
+        with contextlib.suppress(OSError):
             self._process.stdin.close()
-        except OSError:
-            pass
         try:
             self._process.wait(10)
         except subprocess.TimeoutExpired:
@@ -99,8 +112,10 @@ def serve(stream) -> None:
 
     _, layout, width, step_s, host, port, period_s = _read_frame(stream)
     row = np.zeros(width)
-    components = {name: SimpleNamespace(name=name, outputs=outputs, geometry=geometry, out_values=row[a:b])
-                  for name, outputs, geometry, a, b in layout}
+    components = {
+        name: SimpleNamespace(name=name, outputs=outputs, geometry=geometry, out_values=row[a:b])
+        for name, outputs, geometry, a, b in layout
+    }
     view = LiveView(components, step_s, host, port, period_s)
     sys.stdout.write(f"ready {view.url}\n")
     sys.stdout.flush()
@@ -116,7 +131,8 @@ def serve(stream) -> None:
 if __name__ == "__main__":
     import signal
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the master's to handle (see the module docstring)
+    # the master's to handle (see the module docstring)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
         serve(PipeReader(sys.stdin.fileno()))

@@ -32,21 +32,36 @@ PERIOD_S = 0.02
 
 
 class LiveView:
-    def __init__(self, components: dict, step_s: float, host: str = "127.0.0.1", port: int = 8765,
-                 period_s: float = PERIOD_S) -> None:
+    def __init__(
+        self,
+        components: dict,
+        step_s: float,
+        host: str = "127.0.0.1",
+        port: int = 8765,
+        period_s: float = PERIOD_S,
+    ) -> None:
         import foxglove
 
         self.step_s, self.period_s = step_s, period_s
         self._context = foxglove.Context()
         try:
-            self.server = foxglove.start_server(context=self._context, host=host, port=port, name="wdpr-cosim")
+            self.server = foxglove.start_server(
+                context=self._context, host=host, port=port, name="wdpr-cosim"
+            )
         except Exception as exc:  # the SDK's own error type: a port in use, an address not ours
-            raise WdprError(f"live view: cannot listen on {host}:{port} ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from exc
+            raise WdprError(
+                f"live view: cannot listen on {host}:{port} "
+                f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
+            ) from exc
         self.url = f"ws://{host}:{self.server.port}"
 
         def channel(topic: str, schema_name: str, schema: bytes):
-            return foxglove.Channel(topic, schema=foxglove.Schema(name=schema_name, encoding="jsonschema", data=schema),
-                                    message_encoding="json", context=self._context)
+            return foxglove.Channel(
+                topic,
+                schema=foxglove.Schema(name=schema_name, encoding="jsonschema", data=schema),
+                message_encoding="json",
+                context=self._context,
+            )
 
         self._groups = []  # (channel, at_end, component's out_values, [(field, indices, scalar)])
         for g in GROUPS:
@@ -56,9 +71,17 @@ class LiveView:
             fields = [(f, *_indices(comp.outputs, f)) for f in g.fields]
             fields = [(f, idx, scalar) for f, idx, scalar in fields if len(idx)]
             if fields:
-                schema = number_array_schema(g.topic, {f: 0 if scalar else len(idx) for f, idx, scalar in fields})
-                self._groups.append((channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema), g.at_end,
-                                     comp.out_values, fields))
+                schema = number_array_schema(
+                    g.topic, {f: 0 if scalar else len(idx) for f, idx, scalar in fields}
+                )
+                self._groups.append(
+                    (
+                        channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema),
+                        g.at_end,
+                        comp.out_values,
+                        fields,
+                    )
+                )
         plant = components.get("plant")
         from .recorder import _geometry_or_none
 
@@ -66,11 +89,21 @@ class LiveView:
         self._scene = None
         if geo is not None:
             pose_idx, tension_idx = _indices(plant.outputs, "X")[0], _indices(plant.outputs, "T")[0]
-            wire_vectors(geo.frame_points_m, geo.platform_points_m, np.zeros(6))  # load the compiled kernels now,
-            rotation_matrix(0.0, 0.0, 0.0)  # not in the first publication (0.5 s of a fresh process's time)
-            self._scene = (geo, plant.out_values, pose_idx, tension_idx, SceneText(geo.frame_points_m, OPTIONS),
-                           channel("/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA),
-                           channel("/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA))
+            # load the compiled kernels now,
+            # not in the first publication (0.5 s of a fresh process's time)
+            wire_vectors(geo.frame_points_m, geo.platform_points_m, np.zeros(6))
+            rotation_matrix(0.0, 0.0, 0.0)
+            self._scene = (
+                geo,
+                plant.out_values,
+                pose_idx,
+                tension_idx,
+                SceneText(geo.frame_points_m, OPTIONS),
+                channel(
+                    "/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA
+                ),
+                channel("/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA),
+            )
         self.published = 0  # steps published
 
     def publish(self, t: float, initial: bool = False) -> None:
@@ -90,8 +123,12 @@ class LiveView:
             if np.all(np.isfinite(pose)):
                 r, _, _ = wire_vectors(geo.frame_points_m, geo.platform_points_m, pose)
                 stamp_ns = int(round(end * 1e9))
-                transform.log(orjson.dumps(frame_transform(end, pose, rotation_matrix(*pose[3:])), option=OPTIONS),
-                              log_time=stamp_ns)
+                transform.log(
+                    orjson.dumps(
+                        frame_transform(end, pose, rotation_matrix(*pose[3:])), option=OPTIONS
+                    ),
+                    log_time=stamp_ns,
+                )
                 wires.log(scene_text(end, pose[:3] + r, values[tension_idx]), log_time=stamp_ns)
         self.published += 1
 

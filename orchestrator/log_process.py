@@ -49,8 +49,9 @@ from wdpr.errors import WdprError
 from .mcap_log import DEFAULT_COMPRESSION
 
 ROWS_PER_BLOCK = 128  # a killed master loses at most this many steps (0.06 s at 0.5 ms)
-PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux's default 64 KiB holds less than a block): the master
+# the pipe's buffer (Linux's default 64 KiB holds less than a block): the master
 # can run ahead of the writer by several blocks while the writer is briefly slower
+PIPE_BYTES = 1 << 20
 COALESCED_BLOCKS = 4  # the most blocks the writer takes together when they wait for it (see serve)
 HEAD = 3  # row = [k, t, initial] + every component's outputs
 _LEN = struct.Struct("<I")
@@ -79,30 +80,64 @@ class LoggedComponent:
 class LogProcess:
     """Master side: ``with LogProcess(...) as log: log.record(k, t); log.metadata(name, values)``."""
 
-    def __init__(self, path: Path, metadata: dict, attachments: dict, components: dict, step_s: float, log_every: int,
-                 compression: str = DEFAULT_COMPRESSION):
+    def __init__(
+        self,
+        path: Path,
+        metadata: dict,
+        attachments: dict,
+        components: dict,
+        step_s: float,
+        log_every: int,
+        compression: str = DEFAULT_COMPRESSION,
+    ):
         self.path = Path(path)
         self._order = [c for c in components.values() if len(c.outputs)]
         self._spans, offset = [], HEAD
         for comp in self._order:
             self._spans.append((offset, offset + len(comp.outputs)))
             offset += len(comp.outputs)
-        layout = [(c.name, list(c.outputs), getattr(c, "geometry", None), a, b) for c, (a, b) in zip(self._order, self._spans)]
+        layout = [
+            (c.name, list(c.outputs), getattr(c, "geometry", None), a, b)
+            for c, (a, b) in zip(self._order, self._spans, strict=True)
+        ]
         self.width = offset  # floats in a row
-        self.opening = ("open", str(self.path), metadata, attachments, layout, offset, step_s, log_every,
-                        compression)  # the first frame
+        self.opening = (
+            "open",
+            str(self.path),
+            metadata,
+            attachments,
+            layout,
+            offset,
+            step_s,
+            log_every,
+            compression,
+        )  # the first frame
         self._block = np.zeros((ROWS_PER_BLOCK, offset))
         # each row of the block as views, made once: (its [k, t, initial], its (slice, outputs) pairs)
-        self._row_views = [(row[:HEAD], tuple((row[a:b], c.out_values) for c, (a, b) in zip(self._order, self._spans)))
-                           for row in self._block]
+        self._row_views = [
+            (
+                row[:HEAD],
+                tuple(
+                    (row[a:b], c.out_values)
+                    for c, (a, b) in zip(self._order, self._spans, strict=True)
+                ),
+            )
+            for row in self._block
+        ]
         self._rows, self._log_every = 0, log_every
         self._process: subprocess.Popen | None = None
 
-    def __enter__(self) -> "LogProcess":
+    def __enter__(self) -> LogProcess:
         self._stderr = tempfile.TemporaryFile()
-        self._process = subprocess.Popen([sys.executable, "-m", "orchestrator.log_process"], cwd=REPO,
-                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr)
-        with contextlib.suppress(AttributeError, OSError):  # Linux: room for ten blocks, not half of one
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", "orchestrator.log_process"],
+            cwd=REPO,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._stderr,
+        )
+        # Linux: room for ten blocks, not half of one
+        with contextlib.suppress(AttributeError, OSError):
             fcntl.fcntl(self._process.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
         self._send(self.opening)
         self._process.stdin.flush()
@@ -126,7 +161,9 @@ class LogProcess:
         try:
             self._process.stdin.write(encode_frame(message))
         except (BrokenPipeError, OSError) as exc:
-            raise LogError(f"the log writer for {self.path} stopped: {self._writer_error() or exc}") from exc
+            raise LogError(
+                f"the log writer for {self.path} stopped: {self._writer_error() or exc}"
+            ) from exc
 
     def _writer_error(self) -> str:
         try:
@@ -153,12 +190,12 @@ class LogProcess:
         """Write the writer's row (``width`` floats) for step k into ``row``: [k, t, initial] and
         every component's current outputs."""
         row[0], row[1], row[2] = k, t, initial
-        for comp, (a, b) in zip(self._order, self._spans):
+        for comp, (a, b) in zip(self._order, self._spans, strict=True):
             row[a:b] = comp.out_values
 
     def flush(self) -> None:
         if self._rows:
-            self._send(("rows", self._block[:self._rows].tobytes()))
+            self._send(("rows", self._block[: self._rows].tobytes()))
             self._rows = 0
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
@@ -171,11 +208,11 @@ class LogProcess:
             self._send(("close",))
         except (LogError, OSError):
             pass  # reported below from the exit status
-        try:
+        # the writer is gone: what was buffered for it cannot be flushed
+        with contextlib.suppress(OSError):
             self._process.stdin.close()
-        except OSError:  # the writer is gone: what was buffered for it cannot be flushed
-            pass
-        if self._process.stdout.readline() == b"closed\n":  # the file is complete; its exit is not waited for
+        # the file is complete; its exit is not waited for
+        if self._process.stdout.readline() == b"closed\n":
             threading.Thread(target=self._process.wait, name="log writer exit", daemon=True).start()
             self._process.stdout.close()
             self._stderr.close()
@@ -232,11 +269,12 @@ class PipeReader:
             data = os.read(self._fd, max(PIPE_BYTES, n))
             if not data:
                 break
-            del self._buffer[:self._pos]
+            del self._buffer[: self._pos]
             self._pos = 0
             self._buffer += data
-        with memoryview(self._buffer) as view:  # one copy, not a bytearray slice and then bytes of it
-            out = bytes(view[self._pos:self._pos + n])
+        # one copy, not a bytearray slice and then bytes of it
+        with memoryview(self._buffer) as view:
+            out = bytes(view[self._pos : self._pos + n])
         self._pos += len(out)
         return out
 
@@ -258,8 +296,13 @@ def serve(stream) -> None:
     from .mcap_log import RunLogger
     from .recorder import Recorder
 
-    _, path, metadata, attachments, layout, width, step_s, log_every, compression = _read_frame(stream)
-    components = {name: LoggedComponent(name, outputs, geometry, a) for name, outputs, geometry, a, _ in layout}
+    _, path, metadata, attachments, layout, width, step_s, log_every, compression = _read_frame(
+        stream
+    )
+    components = {
+        name: LoggedComponent(name, outputs, geometry, a)
+        for name, outputs, geometry, a, _ in layout
+    }
     with RunLogger(Path(path), metadata, attachments, compression) as log:
         recorder = Recorder(log, components, step_s, log_every)
         sys.stdout.write("ready\n")
@@ -280,12 +323,17 @@ def serve(stream) -> None:
                 log.metadata(message[1], message[2])
             elif message[0] == "close":
                 return
-        log.metadata("outcome", {"status": "aborted", "detail": "the master process ended without closing the log"})
+        log.metadata(
+            "outcome",
+            {"status": "aborted", "detail": "the master process ended without closing the log"},
+        )
 
 
 if __name__ == "__main__":
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C and SIGTERM are the master's to handle: sent to the
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # whole group, they would otherwise end the writer before the master closes the log
+    # Ctrl-C and SIGTERM are the master's to handle: sent to the
+    # whole group, they would otherwise end the writer before the master closes the log
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     serve(PipeReader(sys.stdin.fileno()))
     # The file is closed and complete. Skip the interpreter's teardown (unloading numpy, numba,
     # llvmlite: 0.1-0.2 s), which the master would otherwise wait for at the end of every run.

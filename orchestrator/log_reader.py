@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import orjson
-from mcap.stream_reader import StreamReader
 from mcap.records import Attachment, Channel, Footer, Message, Metadata
+from mcap.stream_reader import StreamReader
 
 
 @dataclass
@@ -27,7 +27,9 @@ class RunData:
 
     def reaches_s(self) -> float | None:
         """The last time any of the log's messages holds, or None if it has none."""
-        times = [float(fields["t"][-1]) for fields in self.topics.values() if len(fields.get("t", ()))]
+        times = [
+            float(fields["t"][-1]) for fields in self.topics.values() if len(fields.get("t", ()))
+        ]
         return max(times) if times else None
 
     def parameters(self, component: str) -> dict:
@@ -75,7 +77,7 @@ def read_run_by_message(path: Path, skip_topics_prefix: str = "/foxglove") -> Ru
                     attachments[record.name] = record.data
                 elif isinstance(record, Footer):
                     complete = True
-        except Exception:  # noqa: BLE001 - a truncated file ends in a partial record: keep what was read
+        except Exception:
             complete = False
     topics = {}
     for topic, msgs in rows.items():

@@ -91,7 +91,11 @@ def strip_messages(buf, starts, lengths, out) -> int:
 
 def _records(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     room = len(buf) // RECORD_HEAD + 1
-    opcodes, starts, lengths = np.empty(room, np.uint8), np.empty(room, np.int64), np.empty(room, np.int64)
+    opcodes, starts, lengths = (
+        np.empty(room, np.uint8),
+        np.empty(room, np.int64),
+        np.empty(room, np.int64),
+    )
     status = np.zeros(1, np.int64)
     n = scan_records(buf, opcodes, starts, lengths, status)
     return opcodes[:n], starts[:n], lengths[:n], bool(status[0])
@@ -112,11 +116,12 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
 
 
 def _read(cls, data: bytes, start: int, length: int):
-    return cls.read(ReadDataStream(io.BytesIO(data[start:start + length])))
+    return cls.read(ReadDataStream(io.BytesIO(data[start : start + length])))
 
 
 def _layout(first: dict) -> list[tuple[str, int]] | None:
     """(field, size) of a message's numbers in order (size 0: a scalar), or None if not all numbers."""
+
     def number(v) -> bool:
         return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
@@ -136,7 +141,8 @@ class _Topic:
 
     def __init__(self) -> None:
         self.texts: list[bytes] = []
-        self.sources: list[tuple[bytes, np.ndarray, np.ndarray]] = []  # (records, starts, lengths), for a fallback
+        # (records, starts, lengths), for a fallback
+        self.sources: list[tuple[bytes, np.ndarray, np.ndarray]] = []
         self.count = 0
         self.layout: list[tuple[str, int]] | None = None
         self.first: dict | None = None
@@ -144,18 +150,19 @@ class _Topic:
     def add(self, data: bytes, buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> None:
         if self.first is None:
             s = int(starts[0])
-            self.first = orjson.loads(data[s + MESSAGE_HEAD:s + int(lengths[0])])
+            self.first = orjson.loads(data[s + MESSAGE_HEAD : s + int(lengths[0])])
             self.layout = _layout(self.first)
         self.sources.append((data, starts, lengths))
         out = np.empty(int(lengths.sum()) + len(starts), np.uint8)
-        self.texts.append(out[:strip_messages(buf, starts, lengths, out)].tobytes())
+        self.texts.append(out[: strip_messages(buf, starts, lengths, out)].tobytes())
         self.count += len(starts)
 
     def arrays(self) -> dict[str, np.ndarray]:
         if self.layout is not None:
             width = sum(max(size, 1) for _, size in self.layout)
             try:
-                with warnings.catch_warnings():  # text numpy cannot parse to its end (a warning before
+                # text numpy cannot parse to its end (a warning before
+                with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # numpy 2.4, an error since): another layout
                     numbers = np.fromstring(b",".join(self.texts), dtype=np.float64, sep=",")
             except ValueError:
@@ -163,12 +170,18 @@ class _Topic:
             if numbers.size == width * self.count:
                 rows, out, col = numbers.reshape(self.count, width), {}, 0
                 for key, size in self.layout:
-                    out[key] = rows[:, col] if size == 0 else rows[:, col:col + size]
+                    out[key] = rows[:, col] if size == 0 else rows[:, col : col + size]
                     col += max(size, 1)
                 order = np.argsort(out["t"], kind="stable")
                 return {k: np.ascontiguousarray(v[order]) for k, v in out.items()}
-        msgs = sorted((orjson.loads(data[s + MESSAGE_HEAD:s + n]) for data, starts, lengths in self.sources
-                       for s, n in zip(starts.tolist(), lengths.tolist())), key=lambda m: m["t"])  # another layout
+        msgs = sorted(
+            (
+                orjson.loads(data[s + MESSAGE_HEAD : s + n])
+                for data, starts, lengths in self.sources
+                for s, n in zip(starts.tolist(), lengths.tolist(), strict=True)
+            ),
+            key=lambda m: m["t"],
+        )  # another layout
         return {k: np.array([m[k] for m in msgs], dtype=float) for k in msgs[0]}
 
 
@@ -179,26 +192,28 @@ def read_topics(path, skip_topics_prefix: str):
         data = f.read()
     if not data.startswith(MAGIC):
         return None
-    top = np.frombuffer(data, dtype=np.uint8)[len(MAGIC):]
+    top = np.frombuffer(data, dtype=np.uint8)[len(MAGIC) :]
     opcodes, starts, lengths, cut = _records(top)
     starts = starts + len(MAGIC)
     channels: dict[int, str] = {}
     found: dict[int, _Topic] = {}
     metadata, attachments, complete = {}, {}, False
     try:
-        for opcode, start, length in zip(opcodes.tolist(), starts.tolist(), lengths.tolist()):
+        for opcode, start, length in zip(
+            opcodes.tolist(), starts.tolist(), lengths.tolist(), strict=True
+        ):
             if opcode == CHUNK:
                 _, _, size, _, name_length = struct.unpack_from("<QQQII", data, start)
-                compression = data[start + 32:start + 32 + name_length].decode()
+                compression = data[start + 32 : start + 32 + name_length].decode()
                 (records_length,) = struct.unpack_from("<Q", data, start + 32 + name_length)
                 body = start + 40 + name_length
-                chunk = _decompress(compression, data[body:body + records_length], size)
+                chunk = _decompress(compression, data[body : body + records_length], size)
                 _add_records(chunk, channels, found)
             elif opcode == CHANNEL:
                 channel = _read(Channel, data, start, length)
                 channels[channel.id] = channel.topic
             elif opcode == MESSAGE:
-                _add_records(data[start - RECORD_HEAD:start + length], channels, found)
+                _add_records(data[start - RECORD_HEAD : start + length], channels, found)
             elif opcode == METADATA:
                 record = _read(Metadata, data, start, length)
                 metadata[record.name] = dict(record.metadata)
@@ -212,7 +227,11 @@ def read_topics(path, skip_topics_prefix: str):
     topics = {}
     for channel_id in sorted(found):
         topic = channels.get(channel_id)
-        if topic is not None and not topic.startswith(skip_topics_prefix) and found[channel_id].count:
+        if (
+            topic is not None
+            and not topic.startswith(skip_topics_prefix)
+            and found[channel_id].count
+        ):
             topics[topic] = found[channel_id].arrays()
     return topics, metadata, attachments, complete
 
@@ -223,7 +242,9 @@ def _add_records(data: bytes, channels: dict[int, str], found: dict[int, _Topic]
     opcodes, starts, lengths, cut = _records(buf)
     if cut:
         raise ValueError("a chunk record runs past the chunk's end")
-    for s, n in zip(starts[opcodes == CHANNEL].tolist(), lengths[opcodes == CHANNEL].tolist()):
+    for s, n in zip(
+        starts[opcodes == CHANNEL].tolist(), lengths[opcodes == CHANNEL].tolist(), strict=True
+    ):
         channel = _read(Channel, data, s, n)
         channels[channel.id] = channel.topic
     messages = opcodes == MESSAGE

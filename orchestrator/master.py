@@ -12,7 +12,7 @@ of its own inputs and makes the copies in its compiled step, just before its FMI
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -36,12 +36,14 @@ def _copies(pairs: list[tuple[int, int]]) -> list[tuple[slice | np.ndarray, slic
     runs = _runs(pairs)
     if len(runs) <= 3:
         return [(d, s) for s, d in runs]
-    src, dst = zip(*pairs)
+    src, dst = zip(*pairs, strict=True)
     return [(np.array(dst), np.array(src))]
 
 
 class Master:
-    def __init__(self, scenario: Scenario, components: dict, links: list[tuple[str, str, str, str]]):
+    def __init__(
+        self, scenario: Scenario, components: dict, links: list[tuple[str, str, str, str]]
+    ):
         self.scenario = scenario
         self.components = components
         self.order = [components[n] for n in scenario.order]
@@ -51,12 +53,19 @@ class Master:
             grouped.setdefault((sc, dc), []).append((src.outputs.index(sp), dst.inputs.index(dp)))
         # Jacobi reads the outputs of the previous step: a copy of every output array, kept here
         self._snapshot = {n: np.zeros(len(c.out_values)) for n, c in components.items()}
-        self._pulls: dict[str, list[tuple]] = {n: [] for n in components}  # name -> [(src name, dst index, src index)]
+        # name -> [(src name, dst index, src index)]
+        self._pulls: dict[str, list[tuple]] = {n: [] for n in components}
         for (sc, dc), pairs in grouped.items():
             self._pulls[dc].extend((sc, d, s) for d, s in _copies(pairs))
-        sources = self._snapshot if scenario.algorithm == "jacobi" else {n: o.out_values for n, o in components.items()}
+        sources = (
+            self._snapshot
+            if scenario.algorithm == "jacobi"
+            else {n: o.out_values for n, o in components.items()}
+        )
         self._plans = [self._plan(c, sources) for c in self.order]
-        self._step = self._step_jacobi if scenario.algorithm == "jacobi" else self._step_gauss_seidel
+        self._step = (
+            self._step_jacobi if scenario.algorithm == "jacobi" else self._step_gauss_seidel
+        )
         self.steps = int(round(scenario.stop_time_s / scenario.step_s))
 
     def _plan(self, comp, sources: dict[str, np.ndarray]) -> tuple[Callable, tuple, tuple]:
@@ -98,11 +107,20 @@ class Master:
                 dst[...] = src
             for dst, d, src, s in gathers:
                 dst[d] = src[s]
-        for advance, _, _ in self._plans:  # (an FMU that took its input copies makes them here, from the snapshot)
+        # (an FMU that took its input copies makes them here, from the snapshot)
+        for (
+            advance,
+            _,
+            _,
+        ) in self._plans:
             advance(t, h)
 
-    def run(self, on_step: Callable[[int, float], None] | None = None,
-            on_every: Callable[[int, float], None] | None = None, every: int = 1) -> int:
+    def run(
+        self,
+        on_step: Callable[[int, float], None] | None = None,
+        on_every: Callable[[int, float], None] | None = None,
+        every: int = 1,
+    ) -> int:
         """Run to stop time; ``on_step(k, t)`` after each step k (which began at t), and
         ``on_every(k, t)`` after every ``every`` steps and the last. Returns the steps."""
         h, step = self.scenario.step_s, self._step
@@ -126,7 +144,7 @@ class Master:
         for comp in self.order:
             try:
                 comp.terminate()
-            except Exception as exc:  # noqa: BLE001 - collected and re-raised below
+            except Exception as exc:
                 failures.append(exc)
         if failures:
             raise failures[0]

@@ -42,31 +42,44 @@ from mcap.data_stream import RecordBuilder
 from mcap.records import Chunk, ChunkIndex
 from mcap.writer import CompressionType, Writer
 
-from .message_records import (MESSAGE_FIXED_BYTES, MESSAGE_HEAD_BYTES, MESSAGE_INDEX_HEAD_BYTES, MESSAGE_OPCODE,
-                              message_index_records)
+from .message_records import (
+    MESSAGE_FIXED_BYTES,
+    MESSAGE_HEAD_BYTES,
+    MESSAGE_INDEX_HEAD_BYTES,
+    MESSAGE_OPCODE,
+    message_index_records,
+)
 
 CHUNK_SIZE_BYTES = 256 * 1024
-CHUNKS_IN_FLIGHT = 2  # closed chunks the chunk thread may still be writing (a killed writer loses them)
+CHUNKS_IN_FLIGHT = (
+    2  # closed chunks the chunk thread may still be writing (a killed writer loses them)
+)
 OPTIONS = orjson.OPT_SERIALIZE_NUMPY
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
+# opcode, record length, channel id, sequence, log time, publish time
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 assert _MESSAGE_HEAD.size == MESSAGE_HEAD_BYTES
 # zstd for our chunks: level 1 (on these logs 42 % faster than the Writer's level 3, and the
 # files 9 % smaller), matching 7 bytes at least instead of its 6 and a 2^13-entry hash table
 # instead of 2^14 (18 % faster again, the same size: what repeats in a chunk of JSON numbers is
 # field names and leading digits), in a window of one chunk (each is compressed on its own).
 # docs/log-format.md has the measurements.
-ZSTD_PARAMETERS = zstandard.ZstdCompressionParameters.from_level(1, min_match=7, hash_log=13,
-                                                                  window_log=(CHUNK_SIZE_BYTES - 1).bit_length())
+ZSTD_PARAMETERS = zstandard.ZstdCompressionParameters.from_level(
+    1, min_match=7, hash_log=13, window_log=(CHUNK_SIZE_BYTES - 1).bit_length()
+)
 
 
 def number_array_schema(title: str, fields: dict[str, int]) -> bytes:
     """JSON schema of a message: 't' plus one array (length n) or number (n = 0) per field."""
     props: dict[str, Any] = {"t": {"type": "number", "description": "simulation time, s"}}
     for name, n in fields.items():
-        props[name] = ({"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}
-                       if n else {"type": "number"})
-    return json.dumps({"title": title, "type": "object", "properties": props,
-                       "required": ["t", *fields]}).encode()
+        props[name] = (
+            {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}
+            if n
+            else {"type": "number"}
+        )
+    return json.dumps(
+        {"title": title, "type": "object", "properties": props, "required": ["t", *fields]}
+    ).encode()
 
 
 def encoded(channel_id: int, t_s: float, message: dict) -> tuple[int, int, bytes]:
@@ -74,47 +87,79 @@ def encoded(channel_id: int, t_s: float, message: dict) -> tuple[int, int, bytes
     return channel_id, int(round(t_s * 1e9)), orjson.dumps(message, option=OPTIONS)
 
 
-COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}  # of the chunks; see docs/log-format.md
+# of the chunks; see docs/log-format.md
+COMPRESSIONS = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+}
 DEFAULT_COMPRESSION = "zstd"  # the smaller files; lz4 writes faster
 
 
 class RunLogger:
-    def __init__(self, path: Path, metadata: dict[str, dict[str, str]], attachments: dict[str, tuple[str, bytes]],
-                 compression: str = DEFAULT_COMPRESSION, zstd_level: int | None = None):
+    def __init__(
+        self,
+        path: Path,
+        metadata: dict[str, dict[str, str]],
+        attachments: dict[str, tuple[str, bytes]],
+        compression: str = DEFAULT_COMPRESSION,
+        zstd_level: int | None = None,
+    ):
         if compression not in COMPRESSIONS:
-            raise ValueError(f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}")
+            raise ValueError(
+                f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}"
+            )
         self.path = Path(path)
-        self._metadata, self._attachments, self._compression = metadata, attachments, COMPRESSIONS[compression]
+        self._metadata, self._attachments, self._compression = (
+            metadata,
+            attachments,
+            COMPRESSIONS[compression],
+        )
         self._compression_name = compression
         # what the Writer calls for a chunk, but zstd at our level
-        zstd = (zstandard.ZstdCompressor(compression_params=ZSTD_PARAMETERS) if zstd_level is None
-                else zstandard.ZstdCompressor(level=zstd_level))  # a level: for comparisons with the Writer's 3
+        # a level: for comparisons with the Writer's 3
+        zstd = (
+            zstandard.ZstdCompressor(compression_params=ZSTD_PARAMETERS)
+            if zstd_level is None
+            else zstandard.ZstdCompressor(level=zstd_level)
+        )
         self._compress = zstd.compress if compression == "zstd" else lz4.frame.compress
 
-    def __enter__(self) -> "RunLogger":
+    def __enter__(self) -> RunLogger:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb")
-        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE_BYTES, compression=self._compression)
+        self._writer = Writer(
+            self._file, chunk_size=CHUNK_SIZE_BYTES, compression=self._compression
+        )
         self._chunk = getattr(self._writer, "_Writer__chunk_builder", None)
         self._stats = getattr(self._writer, "_Writer__statistics", None)
         self._chunk_indexes = getattr(self._writer, "_Writer__chunk_indices", None)
-        self.fast = self._chunk is not None and self._stats is not None and self._chunk_indexes is not None
-        self._index: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # the open chunk's (channels, times, offsets)
+        self.fast = (
+            self._chunk is not None and self._stats is not None and self._chunk_indexes is not None
+        )
+        # the open chunk's (channels, times, offsets)
+        self._index: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._chunk_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcap chunks")
         self._pending: deque[Future] = deque()  # chunks closed, being written
         one = np.zeros(1, dtype=np.int64)
-        self._message_indexes(0, one, one, one)  # loads its compiled kernel now, not when the first chunk closes
+        # loads its compiled kernel now, not when the first chunk closes
+        self._message_indexes(0, one, one, one)
         self._writer.start(profile="", library="wdpr-cosim")
         for name, (media_type, data) in self._attachments.items():
-            self._writer.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
+            self._writer.add_attachment(
+                create_time=0, log_time=0, name=name, media_type=media_type, data=data
+            )
         for name, values in self._metadata.items():
             self._writer.add_metadata(name, values)
         self._file.flush()
         return self
 
     def channel(self, topic: str, schema_name: str, schema: bytes) -> int:
-        schema_id = self._writer.register_schema(name=schema_name, encoding="jsonschema", data=schema)
-        return self._writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
+        schema_id = self._writer.register_schema(
+            name=schema_name, encoding="jsonschema", data=schema
+        )
+        return self._writer.register_channel(
+            topic=topic, message_encoding="json", schema_id=schema_id
+        )
 
     def write_many(self, messages: list[tuple[int, int, bytes]]) -> None:
         """(channel, log time in ns, JSON) messages in this order, publish time = log time: the
@@ -122,17 +167,29 @@ class RunLogger:
         ``add_message`` of each (tested)."""
         if not self.fast:
             for channel_id, t_ns, data in messages:
-                self._writer.add_message(channel_id=channel_id, log_time=t_ns, publish_time=t_ns, data=data)
+                self._writer.add_message(
+                    channel_id=channel_id, log_time=t_ns, publish_time=t_ns, data=data
+                )
             return
         if not messages:
             return
         head, fixed = _MESSAGE_HEAD, MESSAGE_FIXED_BYTES
-        parts = [b for channel_id, t_ns, data in messages
-                 for b in (head.pack(MESSAGE_OPCODE, fixed + len(data), channel_id, 0, t_ns, t_ns), data)]
-        channels, times, sizes = (np.array(c, dtype=np.int64) for c in zip(*[(c, t, head.size + len(d)) for c, t, d in messages]))
-        self.write_records(np.frombuffer(b"".join(parts), dtype=np.uint8), channels, times, np.cumsum(sizes))
+        parts = [
+            b
+            for channel_id, t_ns, data in messages
+            for b in (head.pack(MESSAGE_OPCODE, fixed + len(data), channel_id, 0, t_ns, t_ns), data)
+        ]
+        channels, times, sizes = (
+            np.array(c, dtype=np.int64)
+            for c in zip(*[(c, t, head.size + len(d)) for c, t, d in messages], strict=True)
+        )
+        self.write_records(
+            np.frombuffer(b"".join(parts), dtype=np.uint8), channels, times, np.cumsum(sizes)
+        )
 
-    def write_records(self, records: np.ndarray, channels: np.ndarray, times_ns: np.ndarray, ends: np.ndarray) -> None:
+    def write_records(
+        self, records: np.ndarray, channels: np.ndarray, times_ns: np.ndarray, ends: np.ndarray
+    ) -> None:
         """Message records already encoded, one after another in ``records`` (uint8; record i
         ends at ends[i]), of these channels and log times: appended to the open chunk, a few
         writes per chunk, with the index entries, statistics and chunk boundaries of the mcap
@@ -143,35 +200,48 @@ class RunLogger:
             return
         if not self.fast:
             starts = np.concatenate(([0], ends[:-1]))
-            for c, t, a, b in zip(channels.tolist(), times_ns.tolist(), starts.tolist(), ends.tolist()):
-                self._writer.add_message(channel_id=c, log_time=t, publish_time=t, data=records[a + _MESSAGE_HEAD.size:b].tobytes())
+            for c, t, a, b in zip(
+                channels.tolist(), times_ns.tolist(), starts.tolist(), ends.tolist(), strict=True
+            ):
+                self._writer.add_message(
+                    channel_id=c,
+                    log_time=t,
+                    publish_time=t,
+                    data=records[a + _MESSAGE_HEAD.size : b].tobytes(),
+                )
             return
         stats, chunk = self._stats, self._chunk
         t_min, t_max = int(times_ns.min()), int(times_ns.max())
-        stats.message_start_time = t_min if stats.message_count == 0 else min(stats.message_start_time, t_min)
+        stats.message_start_time = (
+            t_min if stats.message_count == 0 else min(stats.message_start_time, t_min)
+        )
         stats.message_end_time = max(stats.message_end_time, t_max)
-        for channel_id, count in zip(*np.unique(channels, return_counts=True)):
+        for channel_id, count in zip(*np.unique(channels, return_counts=True), strict=True):
             stats.channel_message_counts[int(channel_id)] += int(count)
         stats.message_count += n
         lo, start = 0, 0  # the first message of this chunk's share, and where its record starts
         while lo < n:
             room = CHUNK_SIZE_BYTES - chunk.count + start  # in positions of ``records``
-            hi = max(lo, min(int(np.searchsorted(ends, room, side="right")), n - 1))  # the last message this chunk takes
-            times = times_ns[lo:hi + 1]
+            # the last message this chunk takes
+            hi = max(lo, min(int(np.searchsorted(ends, room, side="right")), n - 1))
+            times = times_ns[lo : hi + 1]
             t_min, t_max = int(times.min()), int(times.max())
-            chunk.message_start_time = t_min if chunk.num_messages == 0 else min(chunk.message_start_time, t_min)
+            chunk.message_start_time = (
+                t_min if chunk.num_messages == 0 else min(chunk.message_start_time, t_min)
+            )
             chunk.message_end_time = max(chunk.message_end_time, t_max)
             chunk.num_messages += hi + 1 - lo
             offsets = chunk.count - start + np.concatenate(([start], ends[lo:hi]))
-            self._index.append((channels[lo:hi + 1], times, offsets))
-            chunk.record_writer.write(memoryview(records[start:ends[hi]]))
+            self._index.append((channels[lo : hi + 1], times, offsets))
+            chunk.record_writer.write(memoryview(records[start : ends[hi]]))
             if chunk.count > CHUNK_SIZE_BYTES:
                 self.close_chunk()
             lo, start = hi + 1, int(ends[hi])
 
     @staticmethod
-    def _message_indexes(index_start: int, channels: np.ndarray, times: np.ndarray,
-                         offsets: np.ndarray) -> tuple[np.ndarray, dict[int, int]]:
+    def _message_indexes(
+        index_start: int, channels: np.ndarray, times: np.ndarray, offsets: np.ndarray
+    ) -> tuple[np.ndarray, dict[int, int]]:
         """A chunk's MessageIndex records, a channel's in the order of its first message in the
         chunk (as the Writer's), and where each begins in the file."""
         n_ids = int(channels.max()) + 1
@@ -179,7 +249,9 @@ class RunLogger:
         order, starts = np.empty(n_ids, dtype=np.int64), np.empty(n_ids, dtype=np.int64)
         n = message_index_records(channels, times, offsets, out, order, starts)
         size = MESSAGE_INDEX_HEAD_BYTES * n + 16 * len(channels)
-        return out[:size], dict(zip(order[:n].tolist(), (index_start + starts[:n]).tolist()))
+        return out[:size], dict(
+            zip(order[:n].tolist(), (index_start + starts[:n]).tolist(), strict=True)
+        )
 
     def close_chunk(self) -> None:
         """Close the open chunk, if it holds a message: the chunk thread compresses and writes
@@ -191,12 +263,14 @@ class RunLogger:
         chunk = self._chunk
         if chunk.num_messages:
             self._stats.chunk_count += 1
-            index = tuple(np.concatenate(a) for a in zip(*self._index))
-            data = chunk.end()  # its CRC here: the chunk thread, with zstd, is the writer's slower half
+            index = tuple(np.concatenate(a) for a in zip(*self._index, strict=True))
+            # its CRC here: the chunk thread, with zstd, is the writer's slower half
+            data = chunk.end()
             job = (data, zlib.crc32(data), chunk.message_start_time, chunk.message_end_time, index)
             chunk.reset()
             self._index = []
-            while len(self._pending) >= CHUNKS_IN_FLIGHT:  # the thread is behind: wait (and see its errors)
+            # the thread is behind: wait (and see its errors)
+            while len(self._pending) >= CHUNKS_IN_FLIGHT:
                 self._pending.popleft().result()
             self._pending.append(self._chunk_thread.submit(self._write_chunk, *job))
 
@@ -205,17 +279,32 @@ class RunLogger:
         the Writer's own chunk finalisation writes them; then the file is flushed."""
         compressed = self._compress(data)
         builder = RecordBuilder()
-        Chunk(compression=self._compression_name, data=compressed, message_start_time=start_ns, message_end_time=end_ns,
-              uncompressed_crc=crc, uncompressed_size=len(data)).write(builder)
+        Chunk(
+            compression=self._compression_name,
+            data=compressed,
+            message_start_time=start_ns,
+            message_end_time=end_ns,
+            uncompressed_crc=crc,
+            uncompressed_size=len(data),
+        ).write(builder)
         record = builder.end()
         chunk_start = self._file.tell()
         self._file.write(record)
         indexes, offsets = self._message_indexes(chunk_start + len(record), *index)
         self._file.write(memoryview(indexes))
-        self._chunk_indexes.append(ChunkIndex(
-            message_start_time=start_ns, message_end_time=end_ns, chunk_start_offset=chunk_start, chunk_length=len(record),
-            message_index_offsets=offsets, message_index_length=len(indexes), compression=self._compression_name,
-            compressed_size=len(compressed), uncompressed_size=len(data)))
+        self._chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=start_ns,
+                message_end_time=end_ns,
+                chunk_start_offset=chunk_start,
+                chunk_length=len(record),
+                message_index_offsets=offsets,
+                message_index_length=len(indexes),
+                compression=self._compression_name,
+                compressed_size=len(compressed),
+                uncompressed_size=len(data),
+            )
+        )
         self._file.flush()
 
     def _drain(self) -> None:

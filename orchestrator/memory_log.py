@@ -21,7 +21,15 @@ HEAD = 3  # k, t, initial
 
 
 class MemoryLog:
-    def __init__(self, metadata: dict, attachments: dict, components: dict, step_s: float, log_every: int, steps: int):
+    def __init__(
+        self,
+        metadata: dict,
+        attachments: dict,
+        components: dict,
+        step_s: float,
+        log_every: int,
+        steps: int,
+    ):
         self._order = [c for c in components.values() if len(c.outputs)]
         self._spans, offset = [], HEAD
         for comp in self._order:
@@ -31,10 +39,12 @@ class MemoryLog:
         self._rows = np.full((steps // log_every + 2, offset), np.nan)
         self._n = 0
         self._step_s, self._log_every = step_s, log_every
-        self._metadata = {name: {str(k): str(v) for k, v in values.items()} for name, values in metadata.items()}
+        self._metadata = {
+            name: {str(k): str(v) for k, v in values.items()} for name, values in metadata.items()
+        }
         self._attachments = {name: data for name, (_, data) in attachments.items()}
 
-    def __enter__(self) -> "MemoryLog":
+    def __enter__(self) -> MemoryLog:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -53,7 +63,7 @@ class MemoryLog:
             self._rows = np.vstack([self._rows, np.full_like(self._rows, np.nan)])
         row = self._rows[self._n]
         row[0], row[1], row[2] = k, t, initial
-        for comp, (a, b) in zip(self._order, self._spans):
+        for comp, (a, b) in zip(self._order, self._spans, strict=True):
             row[a:b] = comp.out_values
         self._n += 1
 
@@ -61,10 +71,10 @@ class MemoryLog:
         self._metadata[name] = {str(k): str(v) for k, v in values.items()}
 
     def run_data(self) -> RunData:
-        rows = self._rows[:self._n]
+        rows = self._rows[: self._n]
         t, initial = rows[:, 1], rows[:, 2] != 0
         end = np.where(initial, t, t + self._step_s)
-        columns = {c.name: a for c, (a, _) in zip(self._order, self._spans)}
+        columns = {c.name: a for c, (a, _) in zip(self._order, self._spans, strict=True)}
         topics: dict[str, dict[str, np.ndarray]] = {}
         for group in GROUPS:
             comp = self._components.get(group.component)

@@ -24,7 +24,9 @@ import numpy as np
 from wdpr.jit import kernel
 
 MESSAGE_OPCODE = 0x05
-MESSAGE_HEAD_BYTES = 31  # opcode 1, record length 8, channel id 2, sequence 4, log time 8, publish time 8
+MESSAGE_HEAD_BYTES = (
+    31  # opcode 1, record length 8, channel id 2, sequence 4, log time 8, publish time 8
+)
 MESSAGE_FIXED_BYTES = 22  # the record length's share of the head: channel id, sequence, two times
 NUMBER_TEXT_MAX_BYTES = 24  # orjson's longest number, "-2.2250738585072014e-308"
 _OPEN, _CLOSE, _COMMA = 91, 93, 44  # "[", "]", ","
@@ -47,7 +49,8 @@ def number_spans(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> int:
     n = 0
     for pos in range(len(text)):
         delimiters[n] = pos
-        n += np.int64(_DELIMITERS[text[pos]])  # (an int64 sum in plain Python too, where uint8 would wrap)
+        # (an int64 sum in plain Python too, where uint8 would wrap)
+        n += np.int64(_DELIMITERS[text[pos]])
     k, room = 0, len(starts)
     for i in range(n - 1):
         a, b = delimiters[i] + 1, delimiters[i + 1]
@@ -113,14 +116,20 @@ class ExtraMessages(NamedTuple):
     times_ns: np.ndarray
 
     @classmethod
-    def pack(cls, messages: list[tuple[int, int, int, bytes]]) -> "ExtraMessages":
+    def pack(cls, messages: list[tuple[int, int, int, bytes]]) -> ExtraMessages:
         """From (row, channel, log time in ns, JSON) tuples, rows ascending."""
+
         def column(i: int) -> np.ndarray:
             return np.array([m[i] for m in messages], dtype=np.int64)
 
         data = b"".join(m[3] for m in messages)
-        return cls(column(0), np.frombuffer(data or b"\0", dtype=np.uint8),
-                   np.cumsum([0] + [len(m[3]) for m in messages]).astype(np.int64), column(1), column(2))
+        return cls(
+            column(0),
+            np.frombuffer(data or b"\0", dtype=np.uint8),
+            np.cumsum([0] + [len(m[3]) for m in messages]).astype(np.int64),
+            column(1),
+            column(2),
+        )
 
 
 class Records(NamedTuple):
@@ -134,7 +143,9 @@ class Records(NamedTuple):
 
 
 @kernel
-def assemble_records(text, starts, ends, n_columns, present, times_ns, channels, templates, extra, out) -> int:
+def assemble_records(
+    text, starts, ends, n_columns, present, times_ns, channels, templates, extra, out
+) -> int:
     """Write the Message records of every row's templates, in row order, a row's templates in
     order, then the extra messages that follow it; returns the number of messages.
 
@@ -157,7 +168,9 @@ def assemble_records(text, starts, ends, n_columns, present, times_ns, channels,
                 if first >= 0:
                     p = _copy(records, p, text, starts[row + first], ends[row + ops[j, 1]])
                 else:
-                    p = _copy(records, p, literals, literal_bounds[-first - 1], literal_bounds[-first])
+                    p = _copy(
+                        records, p, literals, literal_bounds[-first - 1], literal_bounds[-first]
+                    )
             _put_head(records, pos, p - pos - MESSAGE_HEAD_BYTES, channels[g], times_ns[r, g])
             out.channels[m], out.times_ns[m], out.ends[m] = channels[g], times_ns[r, g], p
             pos, m = p, m + 1
@@ -171,7 +184,9 @@ def assemble_records(text, starts, ends, n_columns, present, times_ns, channels,
 
 
 MESSAGE_INDEX_OPCODE = 0x07
-MESSAGE_INDEX_HEAD_BYTES = 15  # opcode 1, record length 8, channel id 2, byte length of the entries 4
+MESSAGE_INDEX_HEAD_BYTES = (
+    15  # opcode 1, record length 8, channel id 2, byte length of the entries 4
+)
 
 
 @kernel
@@ -238,12 +253,24 @@ class Templates:
 
     def arrays(self) -> tuple[TemplateArrays, np.ndarray]:
         """The templates as arrays, and the most bytes a message of each takes."""
-        ops = np.array([op for t in self._templates for op in t] or np.zeros((0, 2)), dtype=np.int64).reshape(-1, 2)
+        ops = np.array(
+            [op for t in self._templates for op in t] or np.zeros((0, 2)), dtype=np.int64
+        ).reshape(-1, 2)
         op_bounds = np.cumsum([0] + [len(t) for t in self._templates]).astype(np.int64)
         pool = list(self._literals)  # in index order (dicts keep insertion order)
         literals = np.frombuffer(b"".join(pool), dtype=np.uint8)
         literal_bounds = np.cumsum([0] + [len(p) for p in pool]).astype(np.int64)
-        most = np.array([MESSAGE_HEAD_BYTES + sum((NUMBER_TEXT_MAX_BYTES + 1) * (last - first + 1) if first >= 0
-                                                  else len(pool[-first - 1]) for first, last in t)
-                         for t in self._templates], dtype=np.int64)
+        most = np.array(
+            [
+                MESSAGE_HEAD_BYTES
+                + sum(
+                    (NUMBER_TEXT_MAX_BYTES + 1) * (last - first + 1)
+                    if first >= 0
+                    else len(pool[-first - 1])
+                    for first, last in t
+                )
+                for t in self._templates
+            ],
+            dtype=np.int64,
+        )
         return TemplateArrays(ops, op_bounds, literals, literal_bounds), most

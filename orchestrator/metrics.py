@@ -53,7 +53,10 @@ def controller_model(run: RunData):
     logged = run.parameters("controller")
     starts = {v.name: v.start for v in PARAMETERS}
     value = lambda n: logged.get(n, starts[n])  # noqa: E731
-    params = with_overrides(load_physical_params(), {key: float(value(name)) for name, key in NOMINAL_PARAMETERS.items()})
+    params = with_overrides(
+        load_physical_params(),
+        {key: float(value(name)) for name, key in NOMINAL_PARAMETERS.items()},
+    )
     return build_model(load_geometry(value("geometry")), params), bool(value("compensate_gravity"))
 
 
@@ -72,14 +75,18 @@ def zeta_of_run(run: RunData) -> tuple[np.ndarray, np.ndarray] | None:
     h = state["t"][i_s + 1] - state["t"][i_s]
     accel = (state["dX"][i_s + 1] - state["dX"][i_s]) / h[:, None]
     zeta = np.empty((len(t), 6))
-    for k, (X, dX, a, tau) in enumerate(zip(state["X"][i_s], state["dX"][i_s], accel, ctrl["tau"][i_c])):
+    for k, (X, dX, a, tau) in enumerate(
+        zip(state["X"][i_s], state["dX"][i_s], accel, ctrl["tau"][i_c], strict=True)
+    ):
         A, B, C, D_g = nominal_model(X, dX, model)
         J = pose_jacobian(model.frame_points_m, model.platform_points_m, X)
         zeta[k] = A @ a + B @ dX + C - (D_g if compensate_gravity else 0.0) - J.T @ tau
     return t, zeta
 
 
-def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str] | None:
+def compensation_series(
+    run: RunData,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str] | None:
     """(t, z_hat, zeta, Z, source): per step from t, the compensation applied and the uncertainty
     measured over it, the normaliser Z (6,) of the compensation relative error (see the
     definitions), and where zeta came from."""
@@ -87,9 +94,18 @@ def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarra
     if rbf is None or "z_hat" not in rbf:
         return None
     step_s = float(run.metadata.get("run", {}).get("step_s", "nan"))
-    consecutive = np.isclose(np.diff(rbf["t"]), step_s, rtol=1e-6, atol=1e-12) if len(rbf["t"]) > 1 else np.zeros(0, bool)
-    if "zeta" in rbf and consecutive.any():  # row k + 1's zeta is of the step that z_hat of row k was applied over
-        t, z_hat, zeta = rbf["t"][:-1][consecutive], rbf["z_hat"][:-1][consecutive], rbf["zeta"][1:][consecutive]
+    consecutive = (
+        np.isclose(np.diff(rbf["t"]), step_s, rtol=1e-6, atol=1e-12)
+        if len(rbf["t"]) > 1
+        else np.zeros(0, bool)
+    )
+    # row k + 1's zeta is of the step that z_hat of row k was applied over
+    if "zeta" in rbf and consecutive.any():
+        t, z_hat, zeta = (
+            rbf["t"][:-1][consecutive],
+            rbf["z_hat"][:-1][consecutive],
+            rbf["zeta"][1:][consecutive],
+        )
         source = "logged by the controller"
     else:  # no zeta logged, or not every step (log_every > 1): the same quantity from the logged rates
         if not np.all(np.isfinite(run.topics.get("/plant/state", {}).get("X", np.zeros(1)))):
@@ -98,8 +114,11 @@ def compensation_series(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarra
         if offline is None:
             return None
         t_z, z = offline
-        _, iz, ir = np.intersect1d(np.round(t_z * 1e9).astype(np.int64), np.round(rbf["t"] * 1e9).astype(np.int64),
-                                   return_indices=True)
+        _, iz, ir = np.intersect1d(
+            np.round(t_z * 1e9).astype(np.int64),
+            np.round(rbf["t"] * 1e9).astype(np.int64),
+            return_indices=True,
+        )
         t, z_hat, zeta = t_z[iz], rbf["z_hat"][ir], z[iz]
         source = "computed from the logged rates"
     keep = np.all(np.isfinite(zeta), axis=1) & np.all(np.isfinite(z_hat), axis=1)
@@ -133,7 +152,9 @@ def reference_amplitude(run: RunData) -> np.ndarray:
 
     spec = trajectory_spec(run)
     if spec is not None:
-        traj = trajectory_by_name(spec.get("trajectory", "paper-6dof"), **spec.get("amplitudes", {}))
+        traj = trajectory_by_name(
+            spec.get("trajectory", "paper-6dof"), **spec.get("amplitudes", {})
+        )
         return np.abs(traj.amplitude), np.abs(traj.amplitude * traj.omega_rad_per_s)
     Xd, dXd = run.topics["/reference"]["Xd"], run.topics["/reference"]["dXd"]
     return 0.5 * (Xd.max(axis=0) - Xd.min(axis=0)), 0.5 * (dXd.max(axis=0) - dXd.min(axis=0))
@@ -148,8 +169,13 @@ def motor_speed_reference(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndar
     model, _ = controller_model(run)
     i_r, i_m, t = aligned(run, "/reference", "/plant/motors")
     ref = run.topics["/reference"]
-    desired = np.array([-(pose_jacobian(model.frame_points_m, model.platform_points_m, X) @ dX) / model.mu_m_per_rad
-                        for X, dX in zip(ref["Xd"][i_r], ref["dXd"][i_r])])
+    desired = np.array(
+        [
+            -(pose_jacobian(model.frame_points_m, model.platform_points_m, X) @ dX)
+            / model.mu_m_per_rad
+            for X, dX in zip(ref["Xd"][i_r], ref["dXd"][i_r], strict=True)
+        ]
+    )
     return t, desired, run.topics["/plant/motors"]["dtheta"][i_m]
 
 
@@ -159,11 +185,23 @@ def _range(a: np.ndarray) -> list[float] | None:
 
 def compute_metrics(run: RunData) -> dict:
     outcome = run.metadata.get("outcome", {"status": "unknown (log cut short)", "detail": ""})
-    out: dict = {"definitions": __doc__.split("Definitions (also written into metrics.json):")[1].strip(),
-                 "log_complete": run.complete, "log_reaches_s": run.reaches_s(), "outcome": outcome,
-                 "components": {k.removeprefix("component."): v for k, v in run.metadata.items() if k.startswith("component.")}}
+    out: dict = {
+        "definitions": __doc__.split("Definitions (also written into metrics.json):")[1].strip(),
+        "log_complete": run.complete,
+        "log_reaches_s": run.reaches_s(),
+        "outcome": outcome,
+        "components": {
+            k.removeprefix("component."): v
+            for k, v in run.metadata.items()
+            if k.startswith("component.")
+        },
+    }
     ref, state = run.topics.get("/reference"), run.topics.get("/plant/state")
-    i_r, i_s, t = aligned(run, "/reference", "/plant/state") if ref is not None and state is not None else ((), (), ())
+    i_r, i_s, t = (
+        aligned(run, "/reference", "/plant/state")
+        if ref is not None and state is not None
+        else ((), (), ())
+    )
     tracking = None  # (t, e, e', amplitude, rate amplitude), for the claims too
     if len(t):
         e = state["X"][i_s] - ref["Xd"][i_r]
@@ -174,53 +212,79 @@ def compute_metrics(run: RunData) -> dict:
         axes = {}
         for k, axis in enumerate(AXES):
             moving = amplitude[k] > 1e-9
-            axes[axis] = {"rms_error": float(np.sqrt(np.mean(e[:, k] ** 2))), "max_abs_error": float(np.max(np.abs(e[:, k]))),
-                          "amplitude": float(amplitude[k]),
-                          "relative_error_range": _range(e[:, k] / amplitude[k]) if moving else None,
-                          "rate_relative_error_range": _range(de[:, k] / rate_amplitude[k]) if rate_amplitude[k] > 1e-9 else None}
+            axes[axis] = {
+                "rms_error": float(np.sqrt(np.mean(e[:, k] ** 2))),
+                "max_abs_error": float(np.max(np.abs(e[:, k]))),
+                "amplitude": float(amplitude[k]),
+                "relative_error_range": _range(e[:, k] / amplitude[k]) if moving else None,
+                "rate_relative_error_range": _range(de[:, k] / rate_amplitude[k])
+                if rate_amplitude[k] > 1e-9
+                else None,
+            }
         out["axes"] = axes
         tolerance = np.where(amplitude > 1e-9, SETTLE_SHARE * amplitude, STATIC_TOLERANCE)
         outside = np.any(np.abs(e) > tolerance, axis=1)
-        out["settled_at_s"] = (float(t[0]) if not outside.any() else
-                               float(t[np.flatnonzero(outside)[-1] + 1]) if np.flatnonzero(outside)[-1] + 1 < len(t) else None)
+        out["settled_at_s"] = (
+            float(t[0])
+            if not outside.any()
+            else float(t[np.flatnonzero(outside)[-1] + 1])
+            if np.flatnonzero(outside)[-1] + 1 < len(t)
+            else None
+        )
         out["stopped_early"] = outcome.get("status") != "completed"
     ctrl = run.topics.get("/controller/output")
     if ctrl is not None and len(ctrl["t"]):
-        limit = float(run.parameters("controller").get("torque_limit_N_m", load_physical_params().drive.torque_limit_N_m))
+        limit = float(
+            run.parameters("controller").get(
+                "torque_limit_N_m", load_physical_params().drive.torque_limit_N_m
+            )
+        )
         peak = float(np.max(np.abs(ctrl["tau"])))
-        out["torque"] = {"peak_N_m": peak, "limit_N_m": limit, "peak_over_limit": peak / limit,
-                         "saturated_share": float(np.mean(ctrl["saturated"] > 0)),
-                         "infeasible_tension_share": float(np.mean(ctrl["tensions_feasible"] < 0.5))}
+        out["torque"] = {
+            "peak_N_m": peak,
+            "limit_N_m": limit,
+            "peak_over_limit": peak / limit,
+            "saturated_share": float(np.mean(ctrl["saturated"] > 0)),
+            "infeasible_tension_share": float(np.mean(ctrl["tensions_feasible"] < 0.5)),
+        }
     tens = run.topics.get("/plant/tensions")
     if tens is not None and len(tens["t"]):
         wire_model = run.parameters("plant").get("wire_model", "elastic")
-        out["tension"] = {"min_N": float(np.min(tens["T"])), "max_N": float(np.max(tens["T"])),
-                          "share_of_time_slack_or_negative": float(np.mean(tens["n_slack"] > 0)),
-                          "meaning": "negative (rigid wires push)" if wire_model == "rigid" else "slack (elastic wires)"}
+        out["tension"] = {
+            "min_N": float(np.min(tens["T"])),
+            "max_N": float(np.max(tens["T"])),
+            "share_of_time_slack_or_negative": float(np.mean(tens["n_slack"] > 0)),
+            "meaning": "negative (rigid wires push)"
+            if wire_model == "rigid"
+            else "slack (elastic wires)",
+        }
     speeds = motor_speed_reference(run)
     if speeds is not None and len(speeds[0]):
         ts, desired, measured = speeds
         err = measured[:, 0] - desired[:, 0]
         amp = float(np.max(np.abs(desired[:, 0])))
         late = ts > 1.0  # the drives start at rest while the desired motion starts moving
-        out["motor1_speed"] = {"abs_error_range_rad_per_s": _range(err),
-                               "relative_error_range": _range(err / amp) if amp > 1e-9 else None,
-                               "after_1s_abs_error_range_rad_per_s": _range(err[late]),
-                               "after_1s_relative_error_range": _range(err[late] / amp) if amp > 1e-9 else None,
-                               "desired_amplitude_rad_per_s": amp}
+        out["motor1_speed"] = {
+            "abs_error_range_rad_per_s": _range(err),
+            "relative_error_range": _range(err / amp) if amp > 1e-9 else None,
+            "after_1s_abs_error_range_rad_per_s": _range(err[late]),
+            "after_1s_relative_error_range": _range(err[late] / amp) if amp > 1e-9 else None,
+            "desired_amplitude_rad_per_s": amp,
+        }
     comp = compensation_series(run)
     if comp is not None:
         t_c, z_hat, zeta, amplitude, source = comp
         rel = (z_hat - zeta) / amplitude
         late = t_c >= cl.COMPENSATION_FROM_S
-        out["compensation"] = {"after_s": cl.COMPENSATION_FROM_S,
-                               "relative_error_range_per_axis": {a: _range(rel[late, k]) for k, a in enumerate(AXES)},
-                               "zeta_amplitude_per_axis": dict(zip(AXES, amplitude.tolist())),
-                               "normalised_by": "max |zeta| of that axis from 1 s on (half the run if under 2 s)",
-                               "zeta_source": source}
+        out["compensation"] = {
+            "after_s": cl.COMPENSATION_FROM_S,
+            "relative_error_range_per_axis": {a: _range(rel[late, k]) for k, a in enumerate(AXES)},
+            "zeta_amplitude_per_axis": dict(zip(AXES, amplitude.tolist(), strict=True)),
+            "normalised_by": "max |zeta| of that axis from 1 s on (half the run if under 2 s)",
+            "zeta_source": source,
+        }
     out["claims"] = judge_claims(run, out, comp, tracking, speeds)
     return out
-
 
 
 def judge_claims(run: RunData, metrics: dict, comp, tracking, speeds) -> dict:
@@ -234,7 +298,12 @@ def judge_claims(run: RunData, metrics: dict, comp, tracking, speeds) -> dict:
     verdicts: list[cl.Verdict] = []
     ctrl = run.topics.get("/controller/output")
     if section is None or tracking is None:
-        return {"section": section, "trajectory": trajectory, "verdicts": [], "definitions": cl.__doc__.split("Definitions (also in metrics.json):")[1].strip()}
+        return {
+            "section": section,
+            "trajectory": trajectory,
+            "verdicts": [],
+            "definitions": cl.__doc__.split("Definitions (also in metrics.json):")[1].strip(),
+        }
     t, e, de, amplitude, rate_amplitude = tracking
     if section == "simulation":
         verdicts += cl.pose_verdicts(t, e, de, amplitude, rate_amplitude, completed)
@@ -246,17 +315,30 @@ def judge_claims(run: RunData, metrics: dict, comp, tracking, speeds) -> dict:
             verdicts += cl.torque_verdicts(ctrl["t"], ctrl["tau"], completed)
         tens = run.topics.get("/plant/tensions")
         if tens is not None and len(tens["t"]):
-            verdicts.append(cl.tension_verdict(tens["t"], tens["T"], tens["n_slack"],
-                                               metrics.get("tension", {}).get("meaning", ""), completed))
+            verdicts.append(
+                cl.tension_verdict(
+                    tens["t"],
+                    tens["T"],
+                    tens["n_slack"],
+                    metrics.get("tension", {}).get("meaning", ""),
+                    completed,
+                )
+            )
     else:
         verdicts += cl.prototype_verdicts(t, e, amplitude, completed)
         if speeds is not None and len(speeds[0]):
             ts, desired, measured = speeds
-            verdicts += cl.motor_speed_verdicts(ts, measured[:, 0] - desired[:, 0], float(np.max(np.abs(desired[:, 0]))),
-                                                completed)
+            verdicts += cl.motor_speed_verdicts(
+                ts, measured[:, 0] - desired[:, 0], float(np.max(np.abs(desired[:, 0]))), completed
+            )
         if ctrl is not None and len(ctrl["t"]):
             verdicts.append(cl.prototype_torque_verdict(ctrl["t"], ctrl["tau"], completed))
-    return {"section": section, "trajectory": trajectory, "completed": completed,
-            "met": sum(v.met for v in verdicts), "of": len(verdicts),
-            "verdicts": [v.as_dict() for v in verdicts],
-            "definitions": cl.__doc__.split("Definitions (also in metrics.json):")[1].strip()}
+    return {
+        "section": section,
+        "trajectory": trajectory,
+        "completed": completed,
+        "met": sum(v.met for v in verdicts),
+        "of": len(verdicts),
+        "verdicts": [v.as_dict() for v in verdicts],
+        "definitions": cl.__doc__.split("Definitions (also in metrics.json):")[1].strip(),
+    }

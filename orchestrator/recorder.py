@@ -19,8 +19,15 @@ from wdpr.kinematics import wire_vectors
 
 from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, SceneText, frame_transform
 from .mcap_log import OPTIONS, RunLogger, encoded, number_array_schema
-from .message_records import (MESSAGE_HEAD_BYTES, TEXT_MAX_BYTES, ExtraMessages, Records, Templates, assemble_records,
-                              number_spans)
+from .message_records import (
+    MESSAGE_HEAD_BYTES,
+    TEXT_MAX_BYTES,
+    ExtraMessages,
+    Records,
+    Templates,
+    assemble_records,
+    number_spans,
+)
 
 FOXGLOVE_PERIOD_S = 0.02  # 50 Hz is plenty for a 3D view
 
@@ -36,7 +43,12 @@ class Group:
 GROUPS = (
     Group("/reference", "trajectory", ("Xd", "dXd", "ddXd"), False),
     Group("/disturbance", "disturbance", ("w",), False),
-    Group("/controller/output", "controller", ("tau", "T_cmd", "e", "tension_margin_N", "saturated", "tensions_feasible"), False),
+    Group(
+        "/controller/output",
+        "controller",
+        ("tau", "T_cmd", "e", "tension_margin_N", "saturated", "tensions_feasible"),
+        False,
+    ),
     Group("/controller/rbf", "controller", ("z_hat", "zeta", "weight_norm"), False),
     Group("/plant/state", "plant", ("X", "dX"), True),
     Group("/plant/tensions", "plant", ("T", "n_slack"), True),
@@ -63,7 +75,11 @@ def _geometry_or_none(name: str | None):
         return None
 
 
-END_STAMP, START_STAMP = 0, 1  # the columns of a block's numbers that hold a message's "t" (see record_block)
+# the columns of a block's numbers that hold a message's "t" (see record_block)
+END_STAMP, START_STAMP = (
+    0,
+    1,
+)
 
 
 class Recorder:
@@ -91,7 +107,9 @@ class Recorder:
                     fields[f] = (comp.column + idx, scalar)
             if not fields:
                 continue
-            schema = number_array_schema(g.topic, {f: 0 if s else len(i) for f, (i, s) in fields.items()})
+            schema = number_array_schema(
+                g.topic, {f: 0 if s else len(i) for f, (i, s) in fields.items()}
+            )
             channels.append(log.channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema))
             at_end.append(g.at_end)
             parts: list[bytes | int] = [b'{"t":', END_STAMP if g.at_end else START_STAMP]
@@ -100,26 +118,38 @@ class Recorder:
                 if scalar:
                     parts += [name, int(cols[0])]
                 else:
-                    parts += [name + b"[", int(cols[0])] + [p for c in cols[1:] for p in (b",", int(c))] + [b"]"]
-            templates.add(parts + [b"}"])
+                    parts += (
+                        [name + b"[", int(cols[0])]
+                        + [p for c in cols[1:] for p in (b",", int(c))]
+                        + [b"]"]
+                    )
+            templates.add([*parts, b"}"])
         self._channels = np.array(channels, dtype=np.int64)
         self._at_end = np.array(at_end, dtype=bool)
         self._templates, self._most_bytes = templates.arrays()
         self._out = np.zeros(0, dtype=np.uint8)
         self._plant = components.get("plant")
         self._fox_every = max(1, int(round(FOXGLOVE_PERIOD_S / step_s)))
-        plant_geometry = getattr(self._plant, "geometry", None)  # the variant name a plant component reports
+        # the variant name a plant component reports
+        plant_geometry = getattr(self._plant, "geometry", None)
         self._geometry = _geometry_or_none(plant_geometry)
         if self._geometry is not None:
             self._pose_cols = self._plant.column + _indices(self._plant.outputs, "X")[0]
             self._tension_cols = self._plant.column + _indices(self._plant.outputs, "T")[0]
-            self._tf = log.channel("/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
-            self._scene = log.channel("/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)
+            self._tf = log.channel(
+                "/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA
+            )
+            self._scene = log.channel(
+                "/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA
+            )
             self._scene_text = SceneText(self._geometry.frame_points_m, OPTIONS)
             # load the compiled kernels now, not inside the first step
-            wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, np.zeros(6))
+            wire_vectors(
+                self._geometry.frame_points_m, self._geometry.platform_points_m, np.zeros(6)
+            )
             rotation_matrix(0.0, 0.0, 0.0)
-        self.record_block(np.zeros((0, 3)))  # compiles (or loads) the record kernels before the first block
+        # compiles (or loads) the record kernels before the first block
+        self.record_block(np.zeros((0, 3)))
 
     def record_block(self, block: np.ndarray) -> None:
         """Rows [k, t, initial, outputs..]: row k after step k (which began at t), or, ``initial``
@@ -127,31 +157,67 @@ class Recorder:
         k, initial = block[:, 0].astype(np.int64), block[:, 2] != 0
         numbers = block[initial | (k % self.log_every == 0)]  # the logged rows (a copy)
         k, t, initial = numbers[:, 0].astype(np.int64), numbers[:, 1].copy(), numbers[:, 2] != 0
-        end = np.where(initial, t, t + self.step_s)  # the stamp of the values that hold at a step's end
+        # the stamp of the values that hold at a step's end
+        end = np.where(initial, t, t + self.step_s)
         numbers[:, END_STAMP], numbers[:, START_STAMP] = end, t
         present = np.ones((len(numbers), len(self._channels)), dtype=bool)
-        present[initial] = self._at_end  # the state before any step: only the values that hold at a step's end
-        times_ns = np.where(self._at_end, np.rint(end * 1e9).astype(np.int64)[:, None], np.rint(t * 1e9).astype(np.int64)[:, None])
-        extra = ExtraMessages.pack([] if self._geometry is None else [
-            (i, *message) for i in np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()
-            for message in self._foxglove(float(end[i]), numbers[i])])
+        # the state before any step: only the values that hold at a step's end
+        present[initial] = self._at_end
+        times_ns = np.where(
+            self._at_end,
+            np.rint(end * 1e9).astype(np.int64)[:, None],
+            np.rint(t * 1e9).astype(np.int64)[:, None],
+        )
+        extra = ExtraMessages.pack(
+            []
+            if self._geometry is None
+            else [
+                (i, *message)
+                for i in np.flatnonzero(initial | (k % self._fox_every == 0)).tolist()
+                for message in self._foxglove(float(end[i]), numbers[i])
+            ]
+        )
         text, starts, ends = self._number_texts(numbers)
-        out = self._records(len(numbers) * int(self._most_bytes.sum()) + len(extra.data) + MESSAGE_HEAD_BYTES * len(extra.rows),
-                            present.size + len(extra.rows))
-        m = assemble_records(text, starts, ends, numbers.shape[1], present, times_ns, self._channels, self._templates, extra, out)
+        out = self._records(
+            len(numbers) * int(self._most_bytes.sum())
+            + len(extra.data)
+            + MESSAGE_HEAD_BYTES * len(extra.rows),
+            present.size + len(extra.rows),
+        )
+        m = assemble_records(
+            text,
+            starts,
+            ends,
+            numbers.shape[1],
+            present,
+            times_ns,
+            self._channels,
+            self._templates,
+            extra,
+            out,
+        )
         if m:
-            self.log.write_records(out.records[:out.ends[m - 1]], out.channels[:m], out.times_ns[:m], out.ends[:m])
+            self.log.write_records(
+                out.records[: out.ends[m - 1]], out.channels[:m], out.times_ns[:m], out.ends[:m]
+            )
 
     @staticmethod
     def _number_texts(numbers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """orjson's text of a 2-D array of numbers, and where each number's text begins and ends."""
         text = np.frombuffer(orjson.dumps(numbers, option=OPTIONS), dtype=np.uint8)
         if len(text) > TEXT_MAX_BYTES:
-            raise ValueError(f"a block of {len(numbers)} logged rows makes {len(text)} bytes of numbers; at most "
-                             f"{TEXT_MAX_BYTES} fit in one record_block call: give fewer rows at a time")
-        starts, ends = np.empty(numbers.size + 1, dtype=np.int64), np.empty(numbers.size + 1, dtype=np.int64)
+            raise ValueError(
+                f"a block of {len(numbers)} logged rows makes {len(text)} bytes of numbers; at most "
+                f"{TEXT_MAX_BYTES} fit in one record_block call: give fewer rows at a time"
+            )
+        starts, ends = (
+            np.empty(numbers.size + 1, dtype=np.int64),
+            np.empty(numbers.size + 1, dtype=np.int64),
+        )
         if number_spans(text, starts, ends) != numbers.size:
-            raise ValueError(f"orjson's text of a {numbers.shape} block does not hold {numbers.size} numbers")
+            raise ValueError(
+                f"orjson's text of a {numbers.shape} block does not hold {numbers.size} numbers"
+            )
         return text, starts, ends
 
     def _records(self, n_bytes: int, n_messages: int) -> Records:
@@ -164,6 +230,14 @@ class Recorder:
         pose = row[self._pose_cols]
         if not np.all(np.isfinite(pose)):
             return []
-        r, _, _ = wire_vectors(self._geometry.frame_points_m, self._geometry.platform_points_m, pose)
-        return [encoded(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:]))),
-                (self._scene, int(round(stamp * 1e9)), self._scene_text(stamp, pose[:3] + r, row[self._tension_cols]))]
+        r, _, _ = wire_vectors(
+            self._geometry.frame_points_m, self._geometry.platform_points_m, pose
+        )
+        return [
+            encoded(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:]))),
+            (
+                self._scene,
+                int(round(stamp * 1e9)),
+                self._scene_text(stamp, pose[:3] + r, row[self._tension_cols]),
+            ),
+        ]

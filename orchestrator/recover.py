@@ -47,7 +47,7 @@ def _read_all(path: Path):
                     attachments.append(record)
                 elif isinstance(record, Footer):
                     complete = True
-        except Exception:  # noqa: BLE001 - the cut: a partial record, whatever the reader makes of it
+        except Exception:
             complete = False
     return schemas, channels, messages, metadata, attachments, complete
 
@@ -64,11 +64,19 @@ def recover_log(path: Path) -> Recovered:
     with open(partial, "wb") as f:
         writer = Writer(f, compression=CompressionType.ZSTD)
         writer.start(profile="", library="wdpr-cosim recover")
-        schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in schemas.items()}
-        channel_ids = {cid: writer.register_channel(c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0),
-                                                    dict(c.metadata)) for cid, c in channels.items()}
+        schema_ids = {
+            sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in schemas.items()
+        }
+        channel_ids = {
+            cid: writer.register_channel(
+                c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), dict(c.metadata)
+            )
+            for cid, c in channels.items()
+        }
         for m in messages:
-            writer.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+            writer.add_message(
+                channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence
+            )
         for a in attachments:
             writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
         names = {record.name for record in metadata}
@@ -76,8 +84,13 @@ def recover_log(path: Path) -> Recovered:
             writer.add_metadata(record.name, dict(record.metadata))
         reach = "no message" if covers is None else f"t = {covers[0]:.4f} .. {covers[1]:.4f} s"
         if "outcome" not in names:
-            writer.add_metadata("outcome", {"status": "aborted", "detail": f"the log was cut short ({reach} recovered)"})
-        writer.add_metadata("recovered", {"from": path.name, "messages": str(len(messages)), "covers": reach})
+            writer.add_metadata(
+                "outcome",
+                {"status": "aborted", "detail": f"the log was cut short ({reach} recovered)"},
+            )
+        writer.add_metadata(
+            "recovered", {"from": path.name, "messages": str(len(messages)), "covers": reach}
+        )
         writer.finish()
     kept = path.with_name(path.name + ".cut")
     os.replace(path, kept)

@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
-import threading
 import sys
+import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import Callable
 
 from fmu_runtime.build import REPO
 from wdpr.errors import WdprError
@@ -19,15 +19,19 @@ from wdpr.errors import WdprError
 from .components import DisturbanceBlock, TrajectoryBlock
 from .errors import ScenarioError, one_line
 from .fmu_component import FmuComponent
-from .master import Master
 from .log_process import LogProcess
 from .log_reader import RunData
+from .master import Master
 from .memory_log import MemoryLog
 from .scenario import Scenario, check_wiring
 
 DIST = REPO / "dist"
-STOP_CHECK_STEPS = 64  # Ctrl-C and the progress bar are looked at every so many steps (a few ms at most)
-LIVE_CHECK_STEPS = 16  # with the live view: its 50 Hz need a look every 14 ms even at a real-time 0.885 ms tick
+STOP_CHECK_STEPS = (
+    64  # Ctrl-C and the progress bar are looked at every so many steps (a few ms at most)
+)
+LIVE_CHECK_STEPS = (
+    16  # with the live view: its 50 Hz need a look every 14 ms even at a real-time 0.885 ms tick
+)
 PACKAGES = ("wdpr-cosim", "numpy", "scipy", "numba", "fmpy", "pythonfmu", "mcap")
 
 
@@ -55,7 +59,9 @@ def fmu_path(name_or_path: str) -> Path:
 
     sources = {script.stem: (script, table, docs) for script, table, docs in catalog()}
     if name_or_path not in sources:
-        raise ScenarioError([f"FMU {name_or_path!r} is not one this project builds ({sorted(sources)})"])
+        raise ScenarioError(
+            [f"FMU {name_or_path!r} is not one this project builds ({sorted(sources)})"]
+        )
     script, table, docs = sources[name_or_path]
     built = DIST / f"{name_or_path}.fmu"
     if not is_current(built, script):
@@ -69,8 +75,13 @@ def component_settings(scenario: Scenario, variant: str | None) -> dict[str, dic
     """Each component's settings with the variant's overrides: an FMU's parameters, another
     component's options. What the components are built from, and what the log records."""
     overrides = scenario.variants.get(variant, {}) if variant else {}
-    return {name: {**(spec.parameters if spec.type == "fmu" else spec.options), **overrides.get(name, {})}
-            for name, spec in scenario.components.items()}
+    return {
+        name: {
+            **(spec.parameters if spec.type == "fmu" else spec.options),
+            **overrides.get(name, {}),
+        }
+        for name, spec in scenario.components.items()
+    }
 
 
 def make_components(scenario: Scenario, variant: str | None, on_message) -> dict:
@@ -79,7 +90,9 @@ def make_components(scenario: Scenario, variant: str | None, on_message) -> dict
     for name, spec in scenario.components.items():
         options = settings[name]
         if spec.type == "fmu":
-            components[name] = FmuComponent(name, fmu_path(spec.options["fmu"]), options, on_message)
+            components[name] = FmuComponent(
+                name, fmu_path(spec.options["fmu"]), options, on_message
+            )
         elif spec.type == "trajectory":
             components[name] = TrajectoryBlock(name, options)
         elif spec.type == "pmac":
@@ -93,7 +106,9 @@ def make_components(scenario: Scenario, variant: str | None, on_message) -> dict
 
 def _git_revision() -> str:
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, timeout=5)
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, timeout=5
+        )
         return out.stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
@@ -131,7 +146,7 @@ class _StopRequest:
         self.requested: int | None = None  # the signal that asked
         self._previous: dict[int, object] = {}
 
-    def __enter__(self) -> "_StopRequest":
+    def __enter__(self) -> _StopRequest:
         if threading.current_thread() is threading.main_thread():
             self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
         return self
@@ -144,10 +159,15 @@ class _StopRequest:
             signal.signal(s, previous)
 
 
-def run_scenario(scenario: Scenario, out_mcap: Path | None, variant: str | None = None,
-                 on_message: Callable[[str, int, str], None] | None = None,
-                 on_progress: Callable[[float], None] | None = None,
-                 live: tuple[str, int] | None = None, on_live: Callable[[str], None] | None = None) -> RunResult:
+def run_scenario(
+    scenario: Scenario,
+    out_mcap: Path | None,
+    variant: str | None = None,
+    on_message: Callable[[str, int, str], None] | None = None,
+    on_progress: Callable[[float], None] | None = None,
+    live: tuple[str, int] | None = None,
+    on_live: Callable[[str], None] | None = None,
+) -> RunResult:
     """Run ``scenario`` (its ``variant``) and log it to ``out_mcap``, or, when that is None, keep
     the log in memory (orchestrator.memory_log): RunResult.run_data is then what the log reader
     would have read back. A failing component raises (CosimError) after the log is closed; kept
@@ -157,7 +177,9 @@ def run_scenario(scenario: Scenario, out_mcap: Path | None, variant: str | None 
     start = time.perf_counter()
     if out_mcap is None:
         return _run_in_memory(scenario, variant, on_message, on_progress, start)
-    return _run(scenario, out_mcap, variant, on_message, on_progress, start, live=live, on_live=on_live)
+    return _run(
+        scenario, out_mcap, variant, on_message, on_progress, start, live=live, on_live=on_live
+    )
 
 
 def _run_in_memory(scenario, variant, on_message, on_progress, start) -> RunResult:
@@ -167,28 +189,65 @@ def _run_in_memory(scenario, variant, on_message, on_progress, start) -> RunResu
     except WdprError as exc:
         log = holder.get("log")
         data = log.run_data() if log is not None else None
-        steps = max(0, len(data.topics.get("/plant/state", {}).get("t", [])) - 1) if data is not None else 0
-        return RunResult(None, steps, time.perf_counter() - start, holder.get("startup", time.perf_counter() - start),
-                         data, exc)
+        steps = (
+            max(0, len(data.topics.get("/plant/state", {}).get("t", [])) - 1)
+            if data is not None
+            else 0
+        )
+        return RunResult(
+            None,
+            steps,
+            time.perf_counter() - start,
+            holder.get("startup", time.perf_counter() - start),
+            data,
+            exc,
+        )
 
 
-def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: dict | None = None,
-         live: tuple[str, int] | None = None, on_live: Callable[[str], None] | None = None) -> RunResult:
+def _run(
+    scenario,
+    out_mcap,
+    variant,
+    on_message,
+    on_progress,
+    start,
+    holder: dict | None = None,
+    live: tuple[str, int] | None = None,
+    on_live: Callable[[str], None] | None = None,
+) -> RunResult:
     components = make_components(scenario, variant, on_message)
     links = check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
     master = Master(scenario, components, links)
     params = component_settings(scenario, variant)
-    meta = {"run": {"scenario": scenario.name, "variant": variant or "", "description": scenario.description,
-                    "step_s": repr(scenario.step_s), "stop_time_s": repr(scenario.stop_time_s),
-                    "algorithm": scenario.algorithm, "order": json.dumps(scenario.order),
-                    "git_revision": _git_revision(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
-            "parameters": {n: json.dumps(p) for n, p in params.items()},
-            "versions": _versions()}
+    meta = {
+        "run": {
+            "scenario": scenario.name,
+            "variant": variant or "",
+            "description": scenario.description,
+            "step_s": repr(scenario.step_s),
+            "stop_time_s": repr(scenario.stop_time_s),
+            "algorithm": scenario.algorithm,
+            "order": json.dumps(scenario.order),
+            "git_revision": _git_revision(),
+            "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        },
+        "parameters": {n: json.dumps(p) for n, p in params.items()},
+        "versions": _versions(),
+    }
     attachments = {scenario.path.name: ("application/toml", scenario.text.encode())}
-    log_cm = (MemoryLog(meta, attachments, components, scenario.step_s, scenario.log_every, master.steps)
-              if out_mcap is None else
-              LogProcess(out_mcap, meta, attachments, components, scenario.step_s, scenario.log_every,
-                         scenario.log_compression))
+    log_cm = (
+        MemoryLog(meta, attachments, components, scenario.step_s, scenario.log_every, master.steps)
+        if out_mcap is None
+        else LogProcess(
+            out_mcap,
+            meta,
+            attachments,
+            components,
+            scenario.step_s,
+            scenario.log_every,
+            scenario.log_compression,
+        )
+    )
     if holder is not None:
         holder["log"] = log_cm
     view = None
@@ -200,61 +259,86 @@ def _run(scenario, out_mcap, variant, on_message, on_progress, start, holder: di
         if on_live is not None:
             on_live(view.url)
     try:
-        return _steps(scenario, master, components, log_cm, out_mcap, start, holder, view, on_progress)
+        return _steps(
+            scenario, master, components, log_cm, out_mcap, start, holder, view, on_progress
+        )
     finally:
         if view is not None:
             view.close()
 
 
-def _steps(scenario, master, components, log_cm, out_mcap, start, holder, view, on_progress) -> RunResult:
-    with _StopRequest() as stop:  # from before start-up: a SIGTERM then stops the run at its first step
-        with log_cm as log:
+def _steps(
+    scenario, master, components, log_cm, out_mcap, start, holder, view, on_progress
+) -> RunResult:
+    # from before start-up: a SIGTERM then stops the run at its first step
+    with _StopRequest() as stop, log_cm as log:
+        try:
+            master.initialize(0.0)
+            reserved = set().union(
+                *(getattr(c, "reserved_cpus", set()) for c in components.values())
+            )
+            log.keep_off(reserved)
+            if view is not None:
+                view.keep_off(reserved)
+            log.wait_ready()
+            log.record(0, 0.0, initial=True)
+            if view is not None:
+                view.publish(0, 0.0, initial=True)
+            startup = time.perf_counter() - start
+            if holder is not None:
+                holder["startup"] = startup
+            check_every = max(
+                1,
+                min(STOP_CHECK_STEPS if view is None else LIVE_CHECK_STEPS, master.steps // 100),
+            )
+            next_progress = 0.01  # the progress bar moves in steps of 1 %
+
+            def on_every(k: int, t: float) -> None:
+                nonlocal next_progress
+                if stop.requested is not None:
+                    who = (
+                        "the user (Ctrl-C)"
+                        if stop.requested == signal.SIGINT
+                        else signal.Signals(stop.requested).name
+                    )
+                    raise Stopped(
+                        f"stopped by {who} after {k + 1} steps (t = {t + scenario.step_s:.4f} s)",
+                        stop.requested,
+                    )
+                if view is not None:
+                    view.maybe_publish(k, t)
+                if on_progress is not None and (
+                    (done := (k + 1) / master.steps) >= next_progress or k + 1 == master.steps
+                ):
+                    on_progress(done)
+                    next_progress = done + 0.01
+
+            outcome = {"status": "completed", "detail": ""}
             try:
-                master.initialize(0.0)
-                reserved = set().union(*(getattr(c, "reserved_cpus", set()) for c in components.values()))
-                log.keep_off(reserved)
-                if view is not None:
-                    view.keep_off(reserved)
-                log.wait_ready()
-                log.record(0, 0.0, initial=True)
-                if view is not None:
-                    view.publish(0, 0.0, initial=True)
-                startup = time.perf_counter() - start
-                if holder is not None:
-                    holder["startup"] = startup
-                check_every = max(1, min(STOP_CHECK_STEPS if view is None else LIVE_CHECK_STEPS, master.steps // 100))
-                next_progress = 0.01  # the progress bar moves in steps of 1 %
-
-                def on_every(k: int, t: float) -> None:
-                    nonlocal next_progress
-                    if stop.requested is not None:
-                        who = "the user (Ctrl-C)" if stop.requested == signal.SIGINT else signal.Signals(stop.requested).name
-                        raise Stopped(f"stopped by {who} after {k + 1} steps (t = {t + scenario.step_s:.4f} s)", stop.requested)
-                    if view is not None:
-                        view.maybe_publish(k, t)
-                    if on_progress is not None and ((done := (k + 1) / master.steps) >= next_progress or k + 1 == master.steps):
-                        on_progress(done)
-                        next_progress = done + 0.01
-
-                outcome = {"status": "completed", "detail": ""}
-                try:
-                    steps = master.run(log.record, on_every, check_every)
-                except KeyboardInterrupt as exc:
-                    outcome = {"status": "interrupted", "detail": str(exc)}
-                    raise
-                except Exception as exc:
-                    outcome = {"status": "failed", "detail": one_line(exc)}
-                    raise
+                steps = master.run(log.record, on_every, check_every)
+            except KeyboardInterrupt as exc:
+                outcome = {"status": "interrupted", "detail": str(exc)}
+                raise
+            except Exception as exc:
+                outcome = {"status": "failed", "detail": one_line(exc)}
+                raise
+        finally:
+            try:
+                master.terminate()
             finally:
-                try:
-                    master.terminate()
-                finally:
-                    for name, comp in components.items():  # what a component reports of its run (real-time timing)
-                        if hasattr(comp, "run_report"):
-                            log.metadata(f"component.{name}", comp.run_report())
-                    failed = sys.exc_info()[1]
-                    before = {"status": "failed", "detail": "before the first step" + (f": {one_line(failed)}" if failed else "")}
-                    log.metadata("outcome", locals().get("outcome", before))
+                for (
+                    name,
+                    comp,
+                    # what a component reports of its run (real-time timing)
+                ) in components.items():
+                    if hasattr(comp, "run_report"):
+                        log.metadata(f"component.{name}", comp.run_report())
+                failed = sys.exc_info()[1]
+                before = {
+                    "status": "failed",
+                    "detail": "before the first step" + (f": {one_line(failed)}" if failed else ""),
+                }
+                log.metadata("outcome", locals().get("outcome", before))
     if out_mcap is None:
         return RunResult(None, steps, time.perf_counter() - start, startup, log_cm.run_data())
     return RunResult(Path(out_mcap), steps, time.perf_counter() - start, startup)

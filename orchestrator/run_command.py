@@ -28,20 +28,39 @@ _NUMBERS = re.compile(r"\[[^\]]*\]|[-+]?\d[\d.eE+-]*")  # lists and numbers
 
 
 def add_parsers(sub) -> None:
-    p = sub.add_parser("run", help=f"run a scenario (default {DEFAULT_SCENARIO}), log it, report it")
-    p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="packaged scenario name or .toml path")
-    p.add_argument("--out", type=Path, help="output folder (default results/<scenario>-<timestamp>/)")
+    p = sub.add_parser(
+        "run", help=f"run a scenario (default {DEFAULT_SCENARIO}), log it, report it"
+    )
+    p.add_argument(
+        "scenario", nargs="?", default=DEFAULT_SCENARIO, help="packaged scenario name or .toml path"
+    )
+    p.add_argument(
+        "--out", type=Path, help="output folder (default results/<scenario>-<timestamp>/)"
+    )
     p.add_argument("--variant", help="run only this variant of a scenario that has variants")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no FMU messages")
-    p.add_argument("--live", action="store_true", help="serve the run on a Foxglove WebSocket while it goes")
-    p.add_argument("--live-port", type=tcp_port, default=8765, help="its port (default 8765, the app's; 0: any free port)")
-    p.add_argument("--live-host", default="127.0.0.1", help="its address (default 127.0.0.1; another needs saying)")
+    p.add_argument(
+        "--live", action="store_true", help="serve the run on a Foxglove WebSocket while it goes"
+    )
+    p.add_argument(
+        "--live-port",
+        type=tcp_port,
+        default=8765,
+        help="its port (default 8765, the app's; 0: any free port)",
+    )
+    p.add_argument(
+        "--live-host",
+        default="127.0.0.1",
+        help="its address (default 127.0.0.1; another needs saying)",
+    )
     p.set_defaults(handler=run)
     r = sub.add_parser("report", help="figures and metrics.json from a run log alone")
     r.add_argument("mcap", type=Path)
     r.add_argument("--out", type=Path, help="output folder (default: the log's folder)")
     r.set_defaults(handler=report)
-    c = sub.add_parser("recover", help="rewrite a log cut short (the run killed) as a complete MCAP file")
+    c = sub.add_parser(
+        "recover", help="rewrite a log cut short (the run killed) as a complete MCAP file"
+    )
     c.add_argument("mcap", type=Path)
     c.set_defaults(handler=recover)
     e = sub.add_parser("export", help="CSV files (one per topic) from a run log")
@@ -97,41 +116,57 @@ def _newtons(value: float) -> str:
 
 def _summary(name: str, metrics: dict) -> list[str]:
     outcome = metrics.get("outcome", {})
-    lines = [f"{name}: {outcome.get('status')} after {metrics.get('duration_s', 0):.4f} s"
-             + (f" ({outcome['detail']})" if outcome.get("detail") else "")
-             + f"; settled at {metrics.get('settled_at_s')} s"]
+    lines = [
+        f"{name}: {outcome.get('status')} after {metrics.get('duration_s', 0):.4f} s"
+        + (f" ({outcome['detail']})" if outcome.get("detail") else "")
+        + f"; settled at {metrics.get('settled_at_s')} s"
+    ]
     for axis, m in metrics.get("axes", {}).items():
         rel = m["relative_error_range"]
-        rel_text = f"{100 * rel[0]:+7.2f} .. {100 * rel[1]:+7.2f} %" if rel else "        (static axis)"
-        lines.append(f"  {axis:<6} RMS {m['rms_error']:.3e}  max {m['max_abs_error']:.3e}  relative {rel_text}")
+        rel_text = (
+            f"{100 * rel[0]:+7.2f} .. {100 * rel[1]:+7.2f} %" if rel else "        (static axis)"
+        )
+        lines.append(
+            f"  {axis:<6} RMS {m['rms_error']:.3e}  max {m['max_abs_error']:.3e}  relative {rel_text}"
+        )
     if "torque" in metrics:
         tq = metrics["torque"]
-        lines.append(f"  torque peak {1e3 * tq['peak_N_m']:.1f} N.mm (limit {1e3 * tq['limit_N_m']:.0f}), "
-                     f"saturated {100 * tq['saturated_share']:.1f} % of steps")
-    for component, report in metrics.get("components", {}).items():  # the PMAC adapter: how it left the motors
+        lines.append(
+            f"  torque peak {1e3 * tq['peak_N_m']:.1f} N.mm (limit {1e3 * tq['limit_N_m']:.0f}), "
+            f"saturated {100 * tq['saturated_share']:.1f} % of steps"
+        )
+    # the PMAC adapter: how it left the motors
+    for component, report in metrics.get("components", {}).items():
         if "motors" in report:
             lines.append(f"  {component}: motors {report['motors']}")
     if "tension" in metrics:
         tn = metrics["tension"]
-        lines.append(f"  tensions {_newtons(tn['min_N'])} .. {_newtons(tn['max_N'])} N, "
-                     f"{tn['meaning']} {100 * tn['share_of_time_slack_or_negative']:.1f} % of the time")
+        lines.append(
+            f"  tensions {_newtons(tn['min_N'])} .. {_newtons(tn['max_N'])} N, "
+            f"{tn['meaning']} {100 * tn['share_of_time_slack_or_negative']:.1f} % of the time"
+        )
     claims = metrics.get("claims", {})
     if claims.get("verdicts"):
-        title = (f"  the paper's {claims['section']} claims: {claims['met']} of {claims['of']} met"
-                 + ("" if claims.get("completed") else " (the run did not complete: none can be met)"))
+        title = (
+            f"  the paper's {claims['section']} claims: {claims['met']} of {claims['of']} met"
+            + ("" if claims.get("completed") else " (the run did not complete: none can be met)")
+        )
         lines += format_table(claims["verdicts"], title)
     return lines
 
 
-def _run_one(scenario, out: Path, variant: str | None, quiet: bool,
-             live: tuple[str, int] | None = None) -> tuple[int, dict]:
+def _run_one(
+    scenario, out: Path, variant: str | None, quiet: bool, live: tuple[str, int] | None = None
+) -> tuple[int, dict]:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise WdprError(f"--out {out}: cannot create the output folder ({exc.strerror})") from exc
     mcap_path = out / "run.mcap"
     label = scenario.name + (f" [{variant}]" if variant else "")
-    print(f"running {label}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms steps -> {mcap_path}")
+    print(
+        f"running {label}: {scenario.stop_time_s:g} s at {scenario.step_s * 1e3:g} ms steps -> {mcap_path}"
+    )
     code = 0
     seen: dict[str, int] = {}  # a kind of message (its text without numbers) -> how many came
 
@@ -141,26 +176,43 @@ def _run_one(scenario, out: Path, variant: str | None, quiet: bool,
         kind = message_kind(component, status, text)
         seen[kind] = count = seen.get(kind, 0) + 1
         if count <= MESSAGES_SHOWN:
-            more = " (further messages like this one are not shown)" if count == MESSAGES_SHOWN else ""
+            more = (
+                " (further messages like this one are not shown)" if count == MESSAGES_SHOWN else ""
+            )
             _message_line(f"  [{component} {STATUS.get(status, status)}] {_first_line(text)}{more}")
 
     try:
-        result = run_scenario(scenario, mcap_path, variant, on_message, None if quiet else _progress, live,
-                              lambda url: _stdout_line(f"  live view: {url} (Foxglove app: Open connection, "
-                                                       "Foxglove WebSocket)"))
-        print(f"  {result.steps} steps in {result.wall_s:.2f} s (start-up {result.startup_s:.2f} s), "
-              f"real-time factor {scenario.stop_time_s / max(result.wall_s - result.startup_s, 1e-9):.1f}")
+        result = run_scenario(
+            scenario,
+            mcap_path,
+            variant,
+            on_message,
+            None if quiet else _progress,
+            live,
+            lambda url: _stdout_line(
+                f"  live view: {url} (Foxglove app: Open connection, Foxglove WebSocket)"
+            ),
+        )
+        print(
+            f"  {result.steps} steps in {result.wall_s:.2f} s (start-up {result.startup_s:.2f} s), "
+            f"real-time factor {scenario.stop_time_s / max(result.wall_s - result.startup_s, 1e-9):.1f}"
+        )
     except CosimError as exc:
         _end_bar()
         print(f"  STOPPED: {one_line(exc)}")
         code = EXIT_DIVERGED
-    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (orchestrator.run.Stopped), between two steps
+    # Ctrl-C or SIGTERM (orchestrator.run.Stopped), between two steps
+    except KeyboardInterrupt as exc:
         _end_bar()
         number = getattr(exc, "signal_number", signal.SIGINT)
         if not mcap_path.exists():  # stopped during start-up, before the log was opened
-            print(f"  interrupted by {signal.Signals(number).name} during start-up: no step ran, no log to report")
+            print(
+                f"  interrupted by {signal.Signals(number).name} during start-up: no step ran, no log to report"
+            )
             return 128 + number, {}
-        print(f"  interrupted by {signal.Signals(number).name}: the log was closed properly; reporting what ran")
+        print(
+            f"  interrupted by {signal.Signals(number).name}: the log was closed properly; reporting what ran"
+        )
         code = 128 + number
     metrics, figures = write_report(mcap_path, out)
     for line in _summary(label, metrics):
@@ -175,23 +227,45 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or Path("results") / f"{scenario.name}-{stamp}"
     variants = [args.variant] if args.variant else (list(scenario.variants) or [None])
     if args.variant and args.variant not in scenario.variants:
-        raise WdprError(f"scenario {scenario.name} has no variant {args.variant!r}; variants: {sorted(scenario.variants)}")
-    for variant in variants:  # every component built (not started) and wired: a bad parameter is exit 2, before
+        raise WdprError(
+            f"scenario {scenario.name} has no variant {args.variant!r}; variants: {sorted(scenario.variants)}"
+        )
+    # every component built (not started) and wired: a bad parameter is exit 2, before
+    for variant in variants:
         components = make_components(scenario, variant, None)  # any output folder or "running" line
         check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
     results = {}
     worst = 0
     for variant in variants:
-        code, metrics = _run_one(scenario, out / variant if variant and len(variants) > 1 else out, variant, args.quiet,
-                                 (args.live_host, args.live_port) if args.live else None)
+        code, metrics = _run_one(
+            scenario,
+            out / variant if variant and len(variants) > 1 else out,
+            variant,
+            args.quiet,
+            (args.live_host, args.live_port) if args.live else None,
+        )
         results[variant] = metrics
         worst = max(worst, code)
     if len(variants) > 1:
         for line in ablation_lines(results):
             print(line)
-        (out / "ablation.json").write_text(json.dumps({"variants": {v: {"outcome": m.get("outcome"), "axes": m.get("axes"),
-                                                                      "torque": m.get("torque")} for v, m in results.items()},
-                                                       "gap_shares": gap_shares(results)}, indent=2) + "\n")
+        (out / "ablation.json").write_text(
+            json.dumps(
+                {
+                    "variants": {
+                        v: {
+                            "outcome": m.get("outcome"),
+                            "axes": m.get("axes"),
+                            "torque": m.get("torque"),
+                        }
+                        for v, m in results.items()
+                    },
+                    "gap_shares": gap_shares(results),
+                },
+                indent=2,
+            )
+            + "\n"
+        )
     return worst
 
 
@@ -199,16 +273,21 @@ def _cut_short_note(path: Path, complete: bool, duration_s: float | None) -> lis
     if complete:
         return []
     reach = f"t = 0 .. {duration_s:.4f} s" if duration_s is not None else "no step"
-    return [f"note: {path} was cut short (not closed): read what its completed chunks hold ({reach}); "
-            f"`wdpr-cosim recover {path}` rewrites it as a complete log"]
+    return [
+        (
+            f"note: {path} was cut short (not closed): read what its completed chunks hold ({reach}); "
+            f"`wdpr-cosim recover {path}` rewrites it as a complete log"
+        )
+    ]
 
 
 def report(args: argparse.Namespace) -> int:
     check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent
     metrics, figures = write_report(args.mcap, out)
-    for line in _cut_short_note(args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")) + _summary(args.mcap.name,
-                                                                                                           metrics):
+    for line in _cut_short_note(
+        args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")
+    ) + _summary(args.mcap.name, metrics):
         print(line)
     print(f"wrote {out / 'metrics.json'} and {len(figures)} figures")
     return 0
@@ -229,9 +308,15 @@ def recover(args: argparse.Namespace) -> int:
     from .recover import recover_log
 
     result = recover_log(args.mcap)
-    reach = "no message" if result.covers_s is None else f"t = {result.covers_s[0]:.4f} .. {result.covers_s[1]:.4f} s"
+    reach = (
+        "no message"
+        if result.covers_s is None
+        else f"t = {result.covers_s[0]:.4f} .. {result.covers_s[1]:.4f} s"
+    )
     if result.kept_as is None:
         print(f"{args.mcap} is complete ({result.messages} messages, {reach}): nothing to recover")
     else:
-        print(f"recovered {result.messages} messages ({reach}) into {result.path}; the cut original is {result.kept_as}")
+        print(
+            f"recovered {result.messages} messages ({reach}) into {result.path}; the cut original is {result.kept_as}"
+        )
     return 0

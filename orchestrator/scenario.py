@@ -34,13 +34,44 @@ from .mcap_log import COMPRESSIONS, DEFAULT_COMPRESSION
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 ALGORITHMS = ("gauss-seidel", "jacobi")
 COMPONENT_TYPES = ("fmu", "trajectory", "disturbance", "pmac")
-TOP_KEYS = {"name", "description", "stop_time_s", "step_s", "algorithm", "order", "connections", "unconnected",
-            "components", "variants", "log_every", "log_compression"}
-COMPONENT_KEYS = {"type", "fmu", "parameters", "trajectory", "amplitudes", "coefficients", "include_weight",
-                  "mass_kg", "gravity_m_per_s2", "scale", "force_scale", "moment_scale",
-                  "axis_scales", "mode", "geometry", "amp_gain_N_m_per_V",
-                  "max_reply_s", "faults", "command_delay_cycles", "servo_clock",
-                  "rt_priority", "tick_clock"}
+TOP_KEYS = {
+    "name",
+    "description",
+    "stop_time_s",
+    "step_s",
+    "algorithm",
+    "order",
+    "connections",
+    "unconnected",
+    "components",
+    "variants",
+    "log_every",
+    "log_compression",
+}
+COMPONENT_KEYS = {
+    "type",
+    "fmu",
+    "parameters",
+    "trajectory",
+    "amplitudes",
+    "coefficients",
+    "include_weight",
+    "mass_kg",
+    "gravity_m_per_s2",
+    "scale",
+    "force_scale",
+    "moment_scale",
+    "axis_scales",
+    "mode",
+    "geometry",
+    "amp_gain_N_m_per_V",
+    "max_reply_s",
+    "faults",
+    "command_delay_cycles",
+    "servo_clock",
+    "rt_priority",
+    "tick_clock",
+}
 
 
 @dataclass(frozen=True)
@@ -72,12 +103,18 @@ class Scenario:
     unconnected: list[str]
     variants: dict[str, dict[str, dict[str, Any]]]  # variant -> component -> parameter overrides
     log_every: int = 1
-    log_compression: str = DEFAULT_COMPRESSION  # of the MCAP chunks (orchestrator.mcap_log.COMPRESSIONS)
+    log_compression: str = (
+        DEFAULT_COMPRESSION  # of the MCAP chunks (orchestrator.mcap_log.COMPRESSIONS)
+    )
 
 
 def _suggest(word: str, options) -> str:
     close = difflib.get_close_matches(word, list(options), n=3)
-    return f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else f" (known: {sorted(options)})"
+    return (
+        f" (did you mean {', '.join(repr(c) for c in close)}?)"
+        if close
+        else f" (known: {sorted(options)})"
+    )
 
 
 def find_scenario(name_or_path: str | Path) -> Path:
@@ -88,7 +125,14 @@ def find_scenario(name_or_path: str | Path) -> Path:
     if candidate.exists():
         return candidate
     known = sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
-    raise ScenarioError([f"scenario {str(name_or_path)!r} is neither a file nor a packaged scenario{_suggest(str(name_or_path), known)}"])
+    raise ScenarioError(
+        [
+            (
+                f"scenario {str(name_or_path)!r} is neither a file nor a packaged "
+                f"scenario{_suggest(str(name_or_path), known)}"
+            )
+        ]
+    )
 
 
 def read_scenario_table(name_or_path: str | Path) -> tuple[Path, str, dict]:
@@ -125,33 +169,49 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
             problems.append(f"{where}: components.{name} must be a table")
             continue
         for key in sorted(set(table) - COMPONENT_KEYS):
-            problems.append(f"{where}: components.{name}: unknown key {key!r}{_suggest(key, COMPONENT_KEYS)}")
+            problems.append(
+                f"{where}: components.{name}: unknown key {key!r}{_suggest(key, COMPONENT_KEYS)}"
+            )
         kind = table.get("type")
         if kind not in COMPONENT_TYPES:
-            problems.append(f"{where}: components.{name}.type = {kind!r} is not one of {COMPONENT_TYPES}")
+            problems.append(
+                f"{where}: components.{name}.type = {kind!r} is not one of {COMPONENT_TYPES}"
+            )
         if kind == "fmu" and not isinstance(table.get("fmu"), str):
-            problems.append(f"{where}: components.{name}.fmu must name an FMU (e.g. 'WDPRPlant') or a path")
+            problems.append(
+                f"{where}: components.{name}.fmu must name an FMU (e.g. 'WDPRPlant') or a path"
+            )
         options = {k: v for k, v in table.items() if k not in ("type", "parameters")}
-        components[name] = ComponentSpec(name, str(kind), options, dict(table.get("parameters") or {}))
+        components[name] = ComponentSpec(
+            name, str(kind), options, dict(table.get("parameters") or {})
+        )
     if not components:
         problems.append(f"{where}: no [components]")
     stop, step = raw.get("stop_time_s"), raw.get("step_s")
     valid = {}
     for key, value in (("stop_time_s", stop), ("step_s", step)):
-        valid[key] = isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < math.inf
+        valid[key] = (
+            isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < math.inf
+        )
         if not valid[key]:
             problems.append(f"{where}: {key} = {value!r} must be a finite number > 0")
     if valid["stop_time_s"] and valid["step_s"] and step > stop:
         problems.append(f"{where}: step_s = {step} is longer than stop_time_s = {stop}")
     algorithm = raw.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
-        problems.append(f"{where}: algorithm = {algorithm!r} is not one of {ALGORITHMS}{_suggest(str(algorithm), ALGORITHMS)}")
+        problems.append(
+            f"{where}: algorithm = {algorithm!r} is not one of {ALGORITHMS}{_suggest(str(algorithm), ALGORITHMS)}"
+        )
     order = list(raw.get("order", components))
     for name in sorted({n for n in order if order.count(n) > 1}, key=str):
-        problems.append(f"{where}: order names {name!r} {order.count(name)} times; each component steps once a step")
+        problems.append(
+            f"{where}: order names {name!r} {order.count(name)} times; each component steps once a step"
+        )
     for name in order:
         if name not in components:
-            problems.append(f"{where}: order names {name!r}, which is not a component{_suggest(name, components)}")
+            problems.append(
+                f"{where}: order names {name!r}, which is not a component{_suggest(name, components)}"
+            )
     for name in components:
         if name not in order:
             problems.append(f"{where}: component {name!r} is missing from order")
@@ -159,35 +219,61 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
     for i, text_conn in enumerate(raw.get("connections", [])):
         parts = [p.strip() for p in str(text_conn).split("->")]
         if len(parts) != 2 or not all("." in p for p in parts):
-            problems.append(f"{where}: connections[{i}] = {text_conn!r} must read 'source.port -> target.port'")
+            problems.append(
+                f"{where}: connections[{i}] = {text_conn!r} must read 'source.port -> target.port'"
+            )
             continue
         for end in parts:
             comp = end.split(".", 1)[0]
             if comp not in components:
-                problems.append(f"{where}: connections[{i}]: no component {comp!r}{_suggest(comp, components)}")
+                problems.append(
+                    f"{where}: connections[{i}]: no component {comp!r}{_suggest(comp, components)}"
+                )
         connections.append(Connection(parts[0], parts[1]))
     variants = raw.get("variants", {})
     for variant, overrides in variants.items():
         for comp, values in overrides.items():
             if comp not in components:
-                problems.append(f"{where}: variants.{variant}: no component {comp!r}{_suggest(comp, components)}")
-            elif components[comp].type != "fmu":  # an FMU's overrides are its parameters, checked when it loads
+                problems.append(
+                    f"{where}: variants.{variant}: no component {comp!r}{_suggest(comp, components)}"
+                )
+            # an FMU's overrides are its parameters, checked when it loads
+            elif components[comp].type != "fmu":
                 for key in sorted(set(values) - COMPONENT_KEYS):
-                    problems.append(f"{where}: variants.{variant}.{comp}: unknown key {key!r}{_suggest(key, COMPONENT_KEYS)}")
+                    problems.append(
+                        f"{where}: variants.{variant}.{comp}: unknown key {key!r}{_suggest(key, COMPONENT_KEYS)}"
+                    )
     log_every = raw.get("log_every", 1)
     if not isinstance(log_every, int) or log_every < 1:
         problems.append(f"{where}: log_every = {log_every!r} must be an integer >= 1")
     log_compression = raw.get("log_compression", DEFAULT_COMPRESSION)
     if not isinstance(log_compression, str) or log_compression not in COMPRESSIONS:
-        problems.append(f"{where}: log_compression = {log_compression!r} must be one of {list(COMPRESSIONS)}")
+        problems.append(
+            f"{where}: log_compression = {log_compression!r} must be one of {list(COMPRESSIONS)}"
+        )
     if problems:
         raise ScenarioError(problems)
-    return Scenario(str(raw.get("name", path.stem)), str(raw.get("description", "")), path, text, float(stop),
-                    float(step), algorithm, order, components, connections, list(raw.get("unconnected", [])),
-                    variants, log_every, log_compression)
+    return Scenario(
+        str(raw.get("name", path.stem)),
+        str(raw.get("description", "")),
+        path,
+        text,
+        float(stop),
+        float(step),
+        algorithm,
+        order,
+        components,
+        connections,
+        list(raw.get("unconnected", [])),
+        variants,
+        log_every,
+        log_compression,
+    )
 
 
-def check_wiring(scenario: Scenario, ports: dict[str, tuple[list[str], list[str]]]) -> list[tuple[str, str, str, str]]:
+def check_wiring(
+    scenario: Scenario, ports: dict[str, tuple[list[str], list[str]]]
+) -> list[tuple[str, str, str, str]]:
     """Resolve connections against the components' (inputs, outputs); return scalar links
     (source component, source port, target component, target port). Raises ScenarioError."""
     where = str(scenario.path)
@@ -203,7 +289,9 @@ def check_wiring(scenario: Scenario, ports: dict[str, tuple[list[str], list[str]
         if vector:
             return vector
         label = "output" if kind == 1 else "input"
-        problems.append(f"{where}: connections[{index}]: {comp} has no {label} {port!r}{_suggest(port, names)}")
+        problems.append(
+            f"{where}: connections[{index}]: {comp} has no {label} {port!r}{_suggest(port, names)}"
+        )
         return None
 
     for i, conn in enumerate(scenario.connections):
@@ -211,10 +299,12 @@ def check_wiring(scenario: Scenario, ports: dict[str, tuple[list[str], list[str]
         if src is None or dst is None:
             continue
         if len(src) != len(dst):
-            problems.append(f"{where}: connections[{i}]: {conn.source} has {len(src)} values, {conn.target} {len(dst)}")
+            problems.append(
+                f"{where}: connections[{i}]: {conn.source} has {len(src)} values, {conn.target} {len(dst)}"
+            )
             continue
         sc, dc = conn.source.split(".", 1)[0], conn.target.split(".", 1)[0]
-        links += [(sc, s, dc, d) for s, d in zip(src, dst)]
+        links += [(sc, s, dc, d) for s, d in zip(src, dst, strict=True)]
     driven: dict[tuple[str, str], int] = {}
     for _, _, dc, dp in links:
         driven[(dc, dp)] = driven.get((dc, dp), 0) + 1
@@ -222,11 +312,15 @@ def check_wiring(scenario: Scenario, ports: dict[str, tuple[list[str], list[str]
     for entry in scenario.unconnected:
         comp, _, port = entry.partition(".")
         if comp not in ports:
-            problems.append(f"{where}: unconnected names {comp!r}, which is not a component{_suggest(comp, ports)}")
+            problems.append(
+                f"{where}: unconnected names {comp!r}, which is not a component{_suggest(comp, ports)}"
+            )
             continue
         matched = [p for p in ports[comp][0] if p == port or p.startswith(port + "[")]
         if not matched:
-            problems.append(f"{where}: unconnected: {comp} has no input {port!r}{_suggest(port, ports[comp][0])}")
+            problems.append(
+                f"{where}: unconnected: {comp} has no input {port!r}{_suggest(port, ports[comp][0])}"
+            )
         allowed_open |= {(comp, p) for p in matched}
     for comp, (inputs, _) in ports.items():
         for port in inputs:
@@ -234,7 +328,9 @@ def check_wiring(scenario: Scenario, ports: dict[str, tuple[list[str], list[str]
             if count > 1:
                 problems.append(f"{where}: input {comp}.{port} is driven {count} times")
             elif count == 0 and (comp, port) not in allowed_open:
-                problems.append(f"{where}: input {comp}.{port} is not driven (connect it or list it in unconnected)")
+                problems.append(
+                    f"{where}: input {comp}.{port} is not driven (connect it or list it in unconnected)"
+                )
     if problems:
         raise ScenarioError(problems)
     return links

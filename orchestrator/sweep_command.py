@@ -20,14 +20,27 @@ def _positive(text: str) -> int:
 
 
 def add_parsers(sub) -> None:
-    p = sub.add_parser("sweep", help="many runs of a scenario on Dask: a grid and/or random samples (sweeps/*.toml)")
+    p = sub.add_parser(
+        "sweep",
+        help="many runs of a scenario on Dask: a grid and/or random samples (sweeps/*.toml)",
+    )
     p.add_argument("sweep", type=Path, help="sweep file (.toml); see orchestrator/sweep/spec.py")
-    p.add_argument("--scheduler", help="a running Dask scheduler, tcp://HOST:PORT (default: a local cluster)")
-    p.add_argument("--workers", type=_positive, help="local cluster: worker processes (default: the machine's cores)")
+    p.add_argument(
+        "--scheduler", help="a running Dask scheduler, tcp://HOST:PORT (default: a local cluster)"
+    )
+    p.add_argument(
+        "--workers",
+        type=_positive,
+        help="local cluster: worker processes (default: the machine's cores)",
+    )
     p.add_argument("--out", type=Path, help="output folder (default results/sweep-<name>-<time>/)")
     p.add_argument("--max-runs", type=_positive, help="only the first N runs of the sweep")
-    p.add_argument("--resume", action="store_true", help="run only the runs that --out's results.parquet lacks")
-    p.add_argument("--keep-logs", action="store_true", help="write each run's MCAP log to --out/logs/")
+    p.add_argument(
+        "--resume", action="store_true", help="run only the runs that --out's results.parquet lacks"
+    )
+    p.add_argument(
+        "--keep-logs", action="store_true", help="write each run's MCAP log to --out/logs/"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=sweep)
     r = sub.add_parser("sweep-report", help="summary and figures of a sweep's folder")
@@ -45,7 +58,10 @@ def _report(folder: Path, metric: str, swept: list[str]) -> list[str]:
     lines = summary_lines(rows, metric, swept)
     (folder / "summary.txt").write_text("\n".join(lines) + "\n")
     figures = write_sweep_figures(folder)
-    return lines + [f"wrote {folder / 'results.parquet'}, {folder / 'summary.txt'} and {len(figures)} figures"]
+    return [
+        *lines,
+        f"wrote {folder / 'results.parquet'}, {folder / 'summary.txt'} and {len(figures)} figures",
+    ]
 
 
 def sweep(args: argparse.Namespace) -> int:
@@ -58,13 +74,25 @@ def sweep(args: argparse.Namespace) -> int:
     where = args.scheduler or f"a local cluster of {args.workers or 'one worker a core'}"
     print(f"sweep {spec.name}: {n} runs of {Path(spec.scenario).name} on {where} -> {out}")
     try:
-        result = run_sweep(spec, out, args.scheduler, args.workers, args.max_runs, args.resume, args.keep_logs,
-                           not args.quiet)
+        result = run_sweep(
+            spec,
+            out,
+            args.scheduler,
+            args.workers,
+            args.max_runs,
+            args.resume,
+            args.keep_logs,
+            not args.quiet,
+        )
     except KeyboardInterrupt:
-        print(f"  interrupted: the finished runs are in {out / 'results.parquet'}; --resume runs the rest")
+        print(
+            f"  interrupted: the finished runs are in {out / 'results.parquet'}; --resume runs the rest"
+        )
         return 130
-    print(f"  {result.ran} runs in {result.wall_s:.1f} s ({result.failed} did not complete)"
-          + (f", {result.skipped} already done" if result.skipped else ""))
+    print(
+        f"  {result.ran} runs in {result.wall_s:.1f} s ({result.failed} did not complete)"
+        + (f", {result.skipped} already done" if result.skipped else "")
+    )
     for line in _report(out, spec.metric, spec.swept_keys):
         print(line)
     return 0
@@ -79,8 +107,11 @@ def sweep_report(args: argparse.Namespace) -> int:
     spec = tomllib.loads((folder / "sweep.toml").read_text())
     from .sweep.spec import DEFAULT_METRIC
 
-    swept = (list(spec.get("grid", {})) + (["case"] if spec.get("cases") else [])
-             + sorted(spec.get("samples", {}).get("parameters", {})))
+    swept = (
+        list(spec.get("grid", {}))
+        + (["case"] if spec.get("cases") else [])
+        + sorted(spec.get("samples", {}).get("parameters", {}))
+    )
     for line in _report(folder, spec.get("metric", DEFAULT_METRIC), swept):
         print(line)
     return 0

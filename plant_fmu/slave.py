@@ -18,12 +18,18 @@ from .variables import N_WIRES, VARIABLES
 
 WIRE_MODELS = ("elastic", "rigid")
 _OVERRIDES = {  # FMU parameter -> wdpr parameter-file key
-    "mass_kg": "end_effector.mass_kg", "inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
-    "inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2", "inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
-    "motor_inertia_kg_m2": "drive.motor_inertia_kg_m2", "motor_damping_N_m_s_per_rad": "drive.motor_damping_N_m_s_per_rad",
-    "screw_lead_m": "drive.screw_lead_m", "wire_EA_N": "wire.axial_stiffness_EA_N",
-    "wire_damping_N_s_per_m": "wire.damping_N_s_per_m", "gravity_m_per_s2": "environment.gravity_m_per_s2",
-    "elastic_substep_s": "integration.elastic_substep_s", "rigid_substep_s": "integration.rigid_substep_s",
+    "mass_kg": "end_effector.mass_kg",
+    "inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
+    "inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2",
+    "inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
+    "motor_inertia_kg_m2": "drive.motor_inertia_kg_m2",
+    "motor_damping_N_m_s_per_rad": "drive.motor_damping_N_m_s_per_rad",
+    "screw_lead_m": "drive.screw_lead_m",
+    "wire_EA_N": "wire.axial_stiffness_EA_N",
+    "wire_damping_N_s_per_m": "wire.damping_N_s_per_m",
+    "gravity_m_per_s2": "environment.gravity_m_per_s2",
+    "elastic_substep_s": "integration.elastic_substep_s",
+    "rigid_substep_s": "integration.rigid_substep_s",
 }
 
 
@@ -31,7 +37,9 @@ class WDPRPlant(ArraySlave):
     """Motors + ball screws + 8 wires + end effector of the WDPR (see wdpr.dynamics_*)."""
 
     VARIABLES = VARIABLES
-    description = "6-DOF, 8-wire wire-driven parallel robot: motors, ball screws, wires, end effector"
+    description = (
+        "6-DOF, 8-wire wire-driven parallel robot: motors, ball screws, wires, end effector"
+    )
     author = "wdpr-cosim"
     version = "0.1.0"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
@@ -54,8 +62,12 @@ class WDPRPlant(ArraySlave):
         if native_steps_enabled():
             from .native_step import argument_table, plant_step
 
-            self.native = (plant_step.address, argument_table(self.plant, self._tau, self._w_ext, self._out,
-                                                               self._slack, self.values[kind], i))
+            self.native = (
+                plant_step.address,
+                argument_table(
+                    self.plant, self._tau, self._w_ext, self._out, self._slack, self.values[kind], i
+                ),
+            )
         else:
             self.plant.bind_outputs(self._out)
 
@@ -65,23 +77,33 @@ class WDPRPlant(ArraySlave):
         if wire_model not in WIRE_MODELS:
             problems.append(f"wire_model = {wire_model!r} is not one of {WIRE_MODELS}")
         if self.value("pretension_min_N") >= self.value("pretension_max_N"):
-            problems.append(f"pretension_min_N = {self.value('pretension_min_N')} must be below "
-                            f"pretension_max_N = {self.value('pretension_max_N')}")
+            problems.append(
+                f"pretension_min_N = {self.value('pretension_min_N')} must be below "
+                f"pretension_max_N = {self.value('pretension_max_N')}"
+            )
         geometry, params = self.core_inputs(_OVERRIDES, problems)
         self.refuse(problems)
         rigid = wire_model == "rigid"
         model = build_model(geometry, params)
         pose0 = self.view("X0").copy()
         try:
-            eq = static_equilibrium(model, pose0, rigid, self.value("pretension_min_N"), self.value("pretension_max_N"))
+            eq = static_equilibrium(
+                model, pose0, rigid, self.value("pretension_min_N"), self.value("pretension_max_N")
+            )
         except WdprError as exc:
             raise FmiCallError(f"fmi2ExitInitializationMode: {exc}") from exc
-        substep = params.integration.rigid_substep_s if rigid else params.integration.elastic_substep_s
+        substep = (
+            params.integration.rigid_substep_s if rigid else params.integration.elastic_substep_s
+        )
         if rigid and eq.negative_wires:
-            self.warn(f"rigid wires: {eq.negative_wires} of {N_WIRES} wires push at the initial pose "
-                      f"(tensions {np.round(eq.tension0_N, 2).tolist()} N)")
-        self.log(f"initial equilibrium at X0 = {pose0.tolist()}: tensions {np.round(eq.tension0_N, 3).tolist()} N, "
-                 f"holding torques {np.round(eq.tau0_N_m, 5).tolist()} N.m ({wire_model} wires)")
+            self.warn(
+                f"rigid wires: {eq.negative_wires} of {N_WIRES} wires push at the initial pose "
+                f"(tensions {np.round(eq.tension0_N, 2).tolist()} N)"
+            )
+        self.log(
+            f"initial equilibrium at X0 = {pose0.tolist()}: tensions {np.round(eq.tension0_N, 3).tolist()} N, "
+            f"holding torques {np.round(eq.tau0_N_m, 5).tolist()} N.m ({wire_model} wires)"
+        )
         y0 = eq.y0.copy()
         set_initial_rate(y0, model, rigid, self.view("dX0").copy())
         plant = Plant(model, y0, eq.rest0_m, rigid, substep)
@@ -96,8 +118,10 @@ class WDPRPlant(ArraySlave):
 
     def _finish(self, t: float, h: float, bits: int) -> None:
         if bits < 0:
-            raise FmiCallError(f"fmi2DoStep: the plant diverged: its state or tensions became non-finite between "
-                               f"t = {t:.6f} s and {t + h:.6f} s (inputs tau = {np.round(self._tau, 4).tolist()} N.m)")
+            raise FmiCallError(
+                f"fmi2DoStep: the plant diverged: its state or tensions became non-finite between "
+                f"t = {t:.6f} s and {t + h:.6f} s (inputs tau = {np.round(self._tau, 4).tolist()} N.m)"
+            )
         self._publish_slack(bits)
 
     def _publish(self) -> None:
@@ -121,7 +145,9 @@ class WDPRPlant(ArraySlave):
         block = self._views.get("outputs")
         if block is None:
             first = self._dense[self.position["X[1]"]][1]
-            block = self._views["outputs"] = self.values[VarType.real][first:first + 12 + 4 * N_WIRES]
+            block = self._views["outputs"] = self.values[VarType.real][
+                first : first + 12 + 4 * N_WIRES
+            ]
         return block
 
     def model_state(self) -> dict[str, np.ndarray]:
@@ -135,7 +161,9 @@ class WDPRPlant(ArraySlave):
             self.__dict__.pop("plant", None)
             return
         self.plant, _ = self._build()
-        self._slack = np.array([sum(1 << w for w in range(N_WIRES) if arrays["slack"][w]), 0], dtype=np.int64)
+        self._slack = np.array(
+            [sum(1 << w for w in range(N_WIRES) if arrays["slack"][w]), 0], dtype=np.int64
+        )
         self._bind()
         self.plant.set_state(arrays["plant"])
         self.tau_hold = arrays["tau_hold"]

@@ -26,7 +26,11 @@ COMP = "claims.compensation_relative_error_after_0_02_s"
 
 
 def _f(value, digits: int = 3) -> str:
-    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}g}"
+    return (
+        "-"
+        if value is None or (isinstance(value, float) and math.isnan(value))
+        else f"{value:.{digits}g}"
+    )
 
 
 def _claim(row: dict, name: str, digits: int = 3) -> str:
@@ -38,24 +42,45 @@ def _claim(row: dict, name: str, digits: int = 3) -> str:
 
 def table(folder: Path, sweep_path: Path) -> list[str]:
     order = {r.overrides.get("case"): i for i, r in enumerate(load_sweep(sweep_path).runs)}
-    rows = sorted(pq.read_table(folder / "results.parquet").to_pylist(), key=lambda r: order.get(r["case"], 1e9))
-    lines = ["| reading | outcome | pose rel. % | rate rel. % | comp. error after 0.02 s | comp. in band from (s) "
-             "| torque peak N.mm | min tension N (share < 0 or slack) | claims met |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    rows = sorted(
+        pq.read_table(folder / "results.parquet").to_pylist(),
+        key=lambda r: order.get(r["case"], 1e9),
+    )
+    lines = [
+        (
+            "| reading | outcome | pose rel. % | rate rel. % | comp. error after 0.02 s | comp. in band from (s) "
+            "| torque peak N.mm | min tension N (share < 0 or slack) | claims met |"
+        ),
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        outcome = "completed" if r["outcome"] == "completed" else f"stopped at {_f(r.get('stopped_at_s'))} s"
-        tension = f"{_f(r.get('tension.min_N'))} ({_f(100 * r.get('tension.share_of_time_slack_or_negative', math.nan), 2)} %)"
-        met = f"{int(r['claims_met'])} of {int(r['claims_of'])}" if isinstance(r.get("claims_met"), float) and \
-            math.isfinite(r["claims_met"]) else "-"
-        lines.append(f"| {r['case']} | {outcome} | {_claim(r, 'pose_relative_error')} | {_claim(r, 'pose_rate_relative_error')} "
-                     f"| {_claim(r, 'compensation_relative_error_after_0_02_s')} | {_f(r.get(COMP + '.holds_from_s'))} "
-                     f"| {_claim(r, 'motor_torques_below_the_rated_torque', 4)} | {tension} | {met} |")
+        outcome = (
+            "completed"
+            if r["outcome"] == "completed"
+            else f"stopped at {_f(r.get('stopped_at_s'))} s"
+        )
+        slack = r.get("tension.share_of_time_slack_or_negative", math.nan)
+        tension = f"{_f(r.get('tension.min_N'))} ({_f(100 * slack, 2)} %)"
+        met = (
+            f"{int(r['claims_met'])} of {int(r['claims_of'])}"
+            if isinstance(r.get("claims_met"), float) and math.isfinite(r["claims_met"])
+            else "-"
+        )
+        lines.append(
+            f"| {r['case']} | {outcome} | {_claim(r, 'pose_relative_error')} | {_claim(r, 'pose_rate_relative_error')} "
+            f"| {_claim(r, 'compensation_relative_error_after_0_02_s')} | {_f(r.get(COMP + '.holds_from_s'))} "
+            f"| {_claim(r, 'motor_torques_below_the_rated_torque', 4)} | {tension} | {met} |"
+        )
     return lines
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--from", dest="folder", type=Path, help="a folder of this sweep already run")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--from", dest="folder", type=Path, help="a folder of this sweep already run"
+    )
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args()
     sweep_path = REPO / "sweeps" / "paper-readings.toml"

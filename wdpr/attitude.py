@@ -65,8 +65,11 @@ def rate_to_omega(theta: float, psi: float) -> np.ndarray:
 def omega_from_rates(H: np.ndarray, rates: np.ndarray):
     """omega = H rates as three floats, for ``H`` from :func:`rate_to_omega` (its zeros, and
     H[2, 2] = 1, left out) and the roll-pitch-yaw ``rates`` (3,)."""
-    return (H[0, 0] * rates[0] + H[0, 1] * rates[1], H[1, 0] * rates[0] + H[1, 1] * rates[1],
-            H[2, 0] * rates[0] + rates[2])
+    return (
+        H[0, 0] * rates[0] + H[0, 1] * rates[1],
+        H[1, 0] * rates[0] + H[1, 1] * rates[1],
+        H[2, 0] * rates[0] + rates[2],
+    )
 
 
 @kernel

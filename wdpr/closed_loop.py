@@ -10,8 +10,8 @@ array, so that the loop costs what the physics costs plus one Python step.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -36,31 +36,79 @@ class ClosedLoopLog:
     saturated: np.ndarray  # (n,) bool
 
 
-def run_closed_loop(plant: Plant, gains: ControllerGains, nominal: PlantModel, trajectory: SineTrajectory,
-                    dt_s: float, duration_s: float,
-                    disturbance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> ClosedLoopLog:
+def run_closed_loop(
+    plant: Plant,
+    gains: ControllerGains,
+    nominal: PlantModel,
+    trajectory: SineTrajectory,
+    dt_s: float,
+    duration_s: float,
+    disturbance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+) -> ClosedLoopLog:
     n = int(round(duration_s / dt_s))
     m = plant.n_wires
     xi, memory = np.zeros((5, 6)), new_memory()
     tau, T_cmd, z_hat, e, zeta = np.zeros(m), np.zeros(m), np.zeros(6), np.zeros(6), np.zeros(6)
-    log = ClosedLoopLog(np.arange(n) * dt_s, np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, m)),
-                        np.zeros((n, m)), np.zeros((n, 6)), np.full((n, 6), np.nan), np.zeros(n), np.zeros(n, dtype=bool))
+    log = ClosedLoopLog(
+        np.arange(n) * dt_s,
+        np.zeros((n, 6)),
+        np.zeros((n, 6)),
+        np.zeros((n, m)),
+        np.zeros((n, m)),
+        np.zeros((n, 6)),
+        np.full((n, 6), np.nan),
+        np.zeros(n),
+        np.zeros(n, dtype=bool),
+    )
     w_ext = np.zeros(6)
     reference = np.zeros(18)
     Xd, dXd, ddXd = reference[:6], reference[6:12], reference[12:]
     out = np.zeros(12 + 4 * m)  # the plant's outputs (Plant.write_outputs), updated by every step
     plant.write_outputs(out)
-    X, dX, dtheta = out[:6], out[6:12], out[12 + m:12 + 2 * m]
-    control = specialized(control_step, Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, nominal, dt_s, tau, T_cmd, z_hat,
-                          e, zeta)
+    X, dX, dtheta = out[:6], out[6:12], out[12 + m : 12 + 2 * m]
+    control = specialized(
+        control_step,
+        Xd,
+        dXd,
+        ddXd,
+        X,
+        dX,
+        dtheta,
+        xi,
+        memory,
+        gains,
+        nominal,
+        dt_s,
+        tau,
+        T_cmd,
+        z_hat,
+        e,
+        zeta,
+    )
     plant.bind_outputs(out)
     sample = trajectory.sampler(reference)
     for k in range(n):
         t = k * dt_s
         sample(t)
         log.X[k] = X
-        saturated, _, _, weight_norm, _ = control(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, nominal, dt_s, tau, T_cmd,
-                                                  z_hat, e, zeta)
+        saturated, _, _, weight_norm, _ = control(
+            Xd,
+            dXd,
+            ddXd,
+            X,
+            dX,
+            dtheta,
+            xi,
+            memory,
+            gains,
+            nominal,
+            dt_s,
+            tau,
+            T_cmd,
+            z_hat,
+            e,
+            zeta,
+        )
         if k > 0:
             log.zeta[k - 1] = zeta
         if disturbance is not None:

@@ -30,9 +30,10 @@ gives V' = -x^T Q x + 2 x^T P K2 eps (eps: approximation error), so V decreases 
 set by |eps|. The e-modification leaks the weights towards zero at sigma |x|_n (1/s), with
 |x|_n the error norm in units of the RBF centre spacings; it is kept outside G, whose entries
 (1e2..1e7) would make the leakage stiff in discrete time. It bounds the weights when the error
-is not persistently exciting (the drift seen when nothing is left to learn). This is eq. (27) with the sign that our e = X - Xd requires (the paper's minus
-sign belongs to e = Xd - X). G_k = gamma Kp_k / (|Theta(0)|^2 P[k, 6+k]) makes ``gamma`` (1/s)
-the rate at which a_hat_k approaches a constant eta_k quasi-statically, on every axis.
+is not persistently exciting (the drift seen when nothing is left to learn). This is eq. (27)
+with the sign that our e = X - Xd requires (the paper's minus sign belongs to e = Xd - X).
+G_k = gamma Kp_k / (|Theta(0)|^2 P[k, 6+k]) makes ``gamma`` (1/s) the rate at which a_hat_k
+approaches a constant eta_k quasi-statically, on every axis.
 Discrete: one sample per communication step, z_hat from the present weights (zero-order hold),
 then the weights advance by explicit Euler over the step (stable while gamma * h << 1).
 
@@ -122,7 +123,9 @@ def lyapunov_weights(kp: np.ndarray, q: float, rate_weight: float) -> np.ndarray
     return np.diag(np.r_[np.full(6, q), rate_weight * q / np.asarray(kp, dtype=float)])
 
 
-def lyapunov_matrix(kp: np.ndarray, kd: np.ndarray, q: float, rate_weight: float = 1.0) -> np.ndarray:
+def lyapunov_matrix(
+    kp: np.ndarray, kd: np.ndarray, q: float, rate_weight: float = 1.0
+) -> np.ndarray:
     """P solving P K1 + K1^T P = -Q (scipy), Q from :func:`lyapunov_weights`."""
     K1 = error_dynamics(kp, kd)
     return solve_continuous_lyapunov(K1.T, -lyapunov_weights(kp, q, rate_weight))
@@ -143,31 +146,69 @@ def rbf_centres(pose_scale: float, rate_scale: float, normalised: bool = False) 
     return np.ascontiguousarray(scale[:, None] * NODE_GRID[None, :])
 
 
-def adaptation_gain(P: np.ndarray, kp: np.ndarray, theta0: np.ndarray, rate_per_s: float) -> np.ndarray:
+def adaptation_gain(
+    P: np.ndarray, kp: np.ndarray, theta0: np.ndarray, rate_per_s: float
+) -> np.ndarray:
     """G = diag(gamma Kp_k / (|Theta0|^2 P[k, 6+k])) (see the module docstring)."""
     coupling = np.array([P[k, 6 + k] for k in range(6)])
     return np.diag(rate_per_s * kp / (float(theta0 @ theta0) * coupling))
 
 
-def make_gains(kp, kd, q, pose_scale, rate_scale, widths, gamma, sigma, torque_limit_N_m, mode,
-               tension_handling, t_min_N, t_max_N, compensate_gravity=True, q_rate_weight=1.0,
-               motor_damping_N_m_s_per_rad=0.0, rbf_inputs="raw", gamma_composite=0.0,
-               filter_rate_per_s=1000.0) -> ControllerGains:
+def make_gains(
+    kp,
+    kd,
+    q,
+    pose_scale,
+    rate_scale,
+    widths,
+    gamma,
+    sigma,
+    torque_limit_N_m,
+    mode,
+    tension_handling,
+    t_min_N,
+    t_max_N,
+    compensate_gravity=True,
+    q_rate_weight=1.0,
+    motor_damping_N_m_s_per_rad=0.0,
+    rbf_inputs="raw",
+    gamma_composite=0.0,
+    filter_rate_per_s=1000.0,
+) -> ControllerGains:
     """All controller constants; ``gamma`` and ``gamma_composite`` are adaptation rates in 1/s;
     ``widths`` are in the units of the RBF inputs (raw or normalised, see the module docstring)."""
     kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
     P = lyapunov_matrix(kp, kd, q, q_rate_weight)
     normalised = rbf_inputs == "normalised"
-    centres, widths = rbf_centres(pose_scale, rate_scale, normalised), np.asarray(widths, dtype=float)
+    centres, widths = (
+        rbf_centres(pose_scale, rate_scale, normalised),
+        np.asarray(widths, dtype=float),
+    )
     theta0 = rbf_activation(np.zeros(N_INPUTS), centres, widths)
     G = adaptation_gain(P, kp, theta0, gamma)
     x_scale = np.r_[np.full(6, pose_scale), np.full(6, rate_scale)].astype(float)
     composite = mode == "rbf_pd_composite"
-    return ControllerGains(kp, kd, P, centres, widths, np.ascontiguousarray(G), float(sigma), x_scale, float(torque_limit_N_m),
-                           mode in ("rbf_pd", "rbf_pd_composite"), tension_handling == "bounded", float(t_min_N),
-                           float(t_max_N), bool(compensate_gravity), float(motor_damping_N_m_s_per_rad), normalised,
-                           composite, float(gamma_composite) / float(theta0 @ theta0) if composite else 0.0,
-                           float(filter_rate_per_s))
+    return ControllerGains(
+        kp,
+        kd,
+        P,
+        centres,
+        widths,
+        np.ascontiguousarray(G),
+        float(sigma),
+        x_scale,
+        float(torque_limit_N_m),
+        mode in ("rbf_pd", "rbf_pd_composite"),
+        tension_handling == "bounded",
+        float(t_min_N),
+        float(t_max_N),
+        bool(compensate_gravity),
+        float(motor_damping_N_m_s_per_rad),
+        normalised,
+        composite,
+        float(gamma_composite) / float(theta0 @ theta0) if composite else 0.0,
+        float(filter_rate_per_s),
+    )
 
 
 @kernel
@@ -213,7 +254,9 @@ def adapt_weights(xi, theta, x, P, G, sigma, x_scale, dt) -> None:
 
 
 @kernel
-def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, dt, tau, T_cmd, z_hat, e, zeta):
+def control_step(
+    Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, dt, tau, T_cmd, z_hat, e, zeta
+):
     """One control sample. Writes tau (m,), T_cmd (m,), z_hat (6,), e (6,) and zeta (6,), the
     uncertainty of the step that ended now (zero at the first); advances xi and ``memory``
     (wdpr.uncertainty: what the next step needs, and the composite law's filters).
@@ -276,7 +319,9 @@ def control_step(Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, dt, tau
         for a in range(n):
             for i in range(T_cmd.shape[0]):
                 w[a] += S[a, i] * T_cmd[i]
-        T_new, feasible, margin = bounded_tensions(S, w, gains.t_min_N, gains.t_max_N, gains.t_min_N)
+        T_new, feasible, margin = bounded_tensions(
+            S, w, gains.t_min_N, gains.t_max_N, gains.t_min_N
+        )
         T_cmd[:] = T_new
         for i in range(tau.shape[0]):
             tau[i] = mu * T_cmd[i] - M0[i] / mu * Ldd[i] - D0[i] / mu * Ld[i]
@@ -317,8 +362,9 @@ def sampled_spectral_radius(kp: float, kd: float, h: float) -> float:
 
 def max_stable_step_s(kp: np.ndarray, kd: np.ndarray, tol_s: float = 1e-7) -> float:
     """Largest communication step at which every axis of the sampled loop is stable (bisection)."""
+
     def stable(h: float) -> bool:
-        return all(sampled_spectral_radius(p, d, h) < 1.0 for p, d in zip(kp, kd))
+        return all(sampled_spectral_radius(p, d, h) < 1.0 for p, d in zip(kp, kd, strict=True))
 
     lo, hi = 0.0, 1.0
     while not stable(hi):

@@ -27,7 +27,9 @@ PLAN_HALF_X_M = 0.55
 PLAN_HALF_Y_M = 0.85
 Z_LOW_M = -1.6
 Z_HIGH_M = 0.4
-CORNER_SIGNS = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1], [-1, 1], [1, 1], [1, -1], [-1, -1]], dtype=float)
+CORNER_SIGNS = np.array(
+    [[1, 1], [1, -1], [-1, -1], [-1, 1], [-1, 1], [1, 1], [1, -1], [-1, -1]], dtype=float
+)
 MARGIN_REWARD_SCALE_N = 50.0
 
 
@@ -54,18 +56,36 @@ def _score(params, base: PlantModel, t_min, t_max, samples) -> float:
     model = base._replace(frame_points_m=frame_points_from(params))
     six = trajectory_feasibility(model, paper_6dof(), t_min, t_max, samples)
     one = trajectory_feasibility(model, prototype_1dof(), t_min, t_max, samples)
-    reward = np.mean(np.clip(six.margins_N, -MARGIN_REWARD_SCALE_N, MARGIN_REWARD_SCALE_N)) / MARGIN_REWARD_SCALE_N
+    reward = (
+        np.mean(np.clip(six.margins_N, -MARGIN_REWARD_SCALE_N, MARGIN_REWARD_SCALE_N))
+        / MARGIN_REWARD_SCALE_N
+    )
     penalty = 0.0 if one.min_margin_N >= 0.0 else 1.0 - one.min_margin_N / MARGIN_REWARD_SCALE_N
     return -(six.feasible_share + 0.05 * reward - penalty)
 
 
-def design_feasible_frame(base: PlantModel, platform_from: Geometry, t_min_N: float, t_max_N: float,
-                          samples: int = 73, seed: int = 1, maxiter: int = 40) -> DesignResult:
+def design_feasible_frame(
+    base: PlantModel,
+    platform_from: Geometry,
+    t_min_N: float,
+    t_max_N: float,
+    samples: int = 73,
+    seed: int = 1,
+    maxiter: int = 40,
+) -> DesignResult:
     """Optimise the six layout numbers; ``base`` supplies mass and inertia."""
     base = base._replace(platform_points_m=np.ascontiguousarray(platform_from.platform_points_m))
     bounds = [(0.05, PLAN_HALF_X_M), (0.05, PLAN_HALF_Y_M), (Z_LOW_M, Z_HIGH_M)] * 2
-    result = differential_evolution(_score, bounds, args=(base, t_min_N, t_max_N, samples), seed=seed,
-                                    maxiter=maxiter, popsize=12, tol=1e-6, polish=False)
+    result = differential_evolution(
+        _score,
+        bounds,
+        args=(base, t_min_N, t_max_N, samples),
+        seed=seed,
+        maxiter=maxiter,
+        popsize=12,
+        tol=1e-6,
+        polish=False,
+    )
     points = frame_points_from(result.x)
     model = base._replace(frame_points_m=points)
     six = trajectory_feasibility(model, paper_6dof(), t_min_N, t_max_N)

@@ -37,8 +37,18 @@ def paper_disturbance(
     delta = np.empty(6)
     d1, d2, d3 = (float(c) for c in coefficients)
     weight_N = mass_kg * gravity_m_per_s2 if include_weight else 0.0
-    disturbance_into(np.zeros(6), np.zeros(6), np.asarray(e, dtype=np.float64), np.asarray(de, dtype=np.float64),
-                     d1, d2, d3, weight_N, np.ones(6), delta)
+    disturbance_into(
+        np.zeros(6),
+        np.zeros(6),
+        np.asarray(e, dtype=np.float64),
+        np.asarray(de, dtype=np.float64),
+        d1,
+        d2,
+        d3,
+        weight_N,
+        np.ones(6),
+        delta,
+    )
     return delta
 
 

@@ -36,7 +36,9 @@ from .jit import kernel
 from .kinematics import wire_geometry, wire_length_rate
 from .platform import platform_acceleration
 
-MIN_REST_LENGTH_M = 1e-3  # k = EA / ell is capped here; a wire reeled in further is an error upstream
+MIN_REST_LENGTH_M = (
+    1e-3  # k = EA / ell is capped here; a wire reeled in further is an error upstream
+)
 
 
 @kernel

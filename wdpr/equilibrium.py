@@ -75,4 +75,7 @@ def set_initial_rate(y0: np.ndarray, model: PlantModel, rigid: bool, pose_rate: 
     y0[9:12] = rate_to_omega(pose[4], pose[5]) @ pose_rate[3:]
     if not rigid:
         m = model.frame_points_m.shape[0]
-        y0[12 + m:12 + 2 * m] = -(pose_jacobian(model.frame_points_m, model.platform_points_m, pose) @ pose_rate) / model.mu_m_per_rad
+        y0[12 + m : 12 + 2 * m] = (
+            -(pose_jacobian(model.frame_points_m, model.platform_points_m, pose) @ pose_rate)
+            / model.mu_m_per_rad
+        )

@@ -63,7 +63,9 @@ def _margins(model, poses, rates, accels, t_min, t_max):
 def check_redundancy(model: PlantModel) -> None:
     m = model.frame_points_m.shape[0]
     if m - 6 != REDUNDANCY:
-        raise ParameterError([f"tension distribution needs {6 + REDUNDANCY} wires (redundancy 2), geometry has {m}"])
+        raise ParameterError(
+            [f"tension distribution needs {6 + REDUNDANCY} wires (redundancy 2), geometry has {m}"]
+        )
 
 
 def trajectory_feasibility(
@@ -76,13 +78,21 @@ def trajectory_feasibility(
     """Margins over one period of ``trajectory`` at ``samples`` evenly spaced times (end included)."""
     check_redundancy(model)
     if not (0.0 <= t_min_N < t_max_N):
-        raise ParameterError([f"tension bounds [{t_min_N}, {t_max_N}] N must satisfy 0 <= T_min < T_max"])
+        raise ParameterError(
+            [f"tension bounds [{t_min_N}, {t_max_N}] N must satisfy 0 <= T_min < T_max"]
+        )
     if samples < 2:
         raise ParameterError([f"samples = {samples} must be at least 2"])
     t = np.linspace(0.0, trajectory.period_s, samples)
     X, dX, ddX = trajectory.evaluate(t)
-    margins, conds = _margins(model, np.ascontiguousarray(X), np.ascontiguousarray(dX),
-                              np.ascontiguousarray(ddX), float(t_min_N), float(t_max_N))
+    margins, conds = _margins(
+        model,
+        np.ascontiguousarray(X),
+        np.ascontiguousarray(dX),
+        np.ascontiguousarray(ddX),
+        float(t_min_N),
+        float(t_max_N),
+    )
     return FeasibilityReport(trajectory.name, t, margins, conds, float(t_min_N), float(t_max_N))
 
 
@@ -106,8 +116,12 @@ def fully_feasible_attitude_ranges_rad(
     start = None
     amplitudes = np.arange(0.0, max_rad + 0.5 * step_rad, step_rad)
     for b in amplitudes:
-        ok = trajectory_feasibility(model, paper_6dof(attitude_amplitude_rad=float(b)), t_min_N, t_max_N,
-                                    samples).feasible_share == 1.0
+        ok = (
+            trajectory_feasibility(
+                model, paper_6dof(attitude_amplitude_rad=float(b)), t_min_N, t_max_N, samples
+            ).feasible_share
+            == 1.0
+        )
         if ok and start is None:
             start = float(b)
         if not ok and start is not None:

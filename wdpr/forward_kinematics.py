@@ -61,15 +61,30 @@ def forward_kinematics(
 ) -> tuple[np.ndarray, float]:
     """Pose X (6,) and RMS length residual (m) for measured ``lengths_m``; raises if not found."""
     lengths = np.asarray(lengths_m, dtype=np.float64)
-    if lengths.shape != (frame_points_m.shape[0],) or not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
-        raise ForwardKinematicsError(f"wire lengths {lengths!r} must be {frame_points_m.shape[0]} positive finite values", float("nan"), 0)
+    if (
+        lengths.shape != (frame_points_m.shape[0],)
+        or not np.all(np.isfinite(lengths))
+        or np.any(lengths <= 0)
+    ):
+        raise ForwardKinematicsError(
+            f"wire lengths {lengths!r} must be {frame_points_m.shape[0]} positive finite values",
+            float("nan"),
+            0,
+        )
     x, rms, iterations, converged = levenberg_marquardt(
-        frame_points_m, platform_points_m, lengths, np.asarray(guess, dtype=np.float64), step_tol, max_iterations
+        frame_points_m,
+        platform_points_m,
+        lengths,
+        np.asarray(guess, dtype=np.float64),
+        step_tol,
+        max_iterations,
     )
     if not converged:
         raise ForwardKinematicsError(f"no convergence to step < {step_tol:g}", rms, iterations)
     if rms > residual_tol_m:
         raise ForwardKinematicsError(
-            f"lengths are inconsistent with any pose near the guess (tolerance {residual_tol_m:g} m)", rms, iterations
+            f"lengths are inconsistent with any pose near the guess (tolerance {residual_tol_m:g} m)",
+            rms,
+            iterations,
         )
     return x, float(rms)

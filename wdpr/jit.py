@@ -31,8 +31,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from numba import config, njit, typeof
 from numba.core import caching
@@ -66,7 +66,7 @@ def key_kernel_cache_on(*paths: str | Path) -> None:
     module whose helpers are compiled into cached functions of other files calls this before
     defining them. (numba falls back to caching beside the sources if the folder cannot be
     written.)"""
-    for path in map(lambda p: Path(p).resolve(), paths):
+    for path in (Path(p).resolve() for p in paths):
         if path not in _KEY_SOURCES:
             _KEY_SOURCES.append(path)
     folder = kernel_cache_dir()
@@ -94,7 +94,8 @@ class ContentKeyedLocator(caching.UserProvidedCacheLocator):
     @classmethod
     def from_function(cls, py_func, py_file):
         folder = kernel_cache_dir()
-        if folder is None or config.CACHE_DIR != str(folder):  # another package's cache setting: numba's own rules
+        # another package's cache setting: numba's own rules
+        if folder is None or str(folder) != config.CACHE_DIR:
             return None
         return super().from_function(py_func, py_file)
 

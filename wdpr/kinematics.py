@@ -26,7 +26,13 @@ import math
 
 import numpy as np
 
-from .attitude import omega_from_rates, pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
+from .attitude import (
+    omega_from_rates,
+    pose_rate_map,
+    rate_to_omega,
+    rate_to_omega_dot,
+    rotation_matrix,
+)
 from .jit import inline_kernel, kernel
 
 
@@ -51,8 +57,11 @@ def wire_geometry(B: np.ndarray, P: np.ndarray, R: np.ndarray, p: np.ndarray, i:
 def wire_length_rate(rx, ry, rz, ux, uy, uz, twist) -> float:
     """L_i' = J_tw[i] [v; omega] = -u_i . v - (r_i x u_i) . omega for one wire (``twist`` (6,)),
     from the lever arm and unit vector of :func:`wire_geometry`."""
-    return -(ux * twist[0] + uy * twist[1] + uz * twist[2]) - ((ry * uz - rz * uy) * twist[3] + (rz * ux - rx * uz) * twist[4]
-                                                               + (rx * uy - ry * ux) * twist[5])
+    return -(ux * twist[0] + uy * twist[1] + uz * twist[2]) - (
+        (ry * uz - rz * uy) * twist[3]
+        + (rz * ux - rx * uz) * twist[4]
+        + (rx * uy - ry * ux) * twist[5]
+    )
 
 
 @kernel
@@ -104,7 +113,9 @@ def pose_jacobian(B: np.ndarray, P: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 @kernel
-def pose_jacobian_dot(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.ndarray) -> np.ndarray:
+def pose_jacobian_dot(
+    B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.ndarray
+) -> np.ndarray:
     """J' (m, 6) = d/dt (J_tw G) along the motion (pose, dpose)."""
     m = B.shape[0]
     J = np.empty((m, 6))
@@ -117,8 +128,17 @@ def pose_jacobian_dot(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.
 
 
 @kernel
-def jacobians_into(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.ndarray, R: np.ndarray, H: np.ndarray,
-                   Hd: np.ndarray, J: np.ndarray, Jd: np.ndarray) -> None:
+def jacobians_into(
+    B: np.ndarray,
+    P: np.ndarray,
+    pose: np.ndarray,
+    dpose: np.ndarray,
+    R: np.ndarray,
+    H: np.ndarray,
+    Hd: np.ndarray,
+    J: np.ndarray,
+    Jd: np.ndarray,
+) -> None:
     """Write J = J_tw G and J' = J_tw' G + J_tw G' into ``J`` and ``Jd`` (m, 6), in one pass.
 
     R, H and H' are those of ``pose`` (the caller has them already). Row i of J_tw' is
@@ -140,4 +160,6 @@ def jacobians_into(B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.nda
         Jd[i, 0], Jd[i, 1], Jd[i, 2] = -dux, -duy, -duz
         for c in range(3):
             J[i, 3 + c] = -(qx * H[0, c] + qy * H[1, c] + qz * H[2, c])
-            Jd[i, 3 + c] = -(dqx * H[0, c] + dqy * H[1, c] + dqz * H[2, c]) - (qx * Hd[0, c] + qy * Hd[1, c] + qz * Hd[2, c])
+            Jd[i, 3 + c] = -(dqx * H[0, c] + dqy * H[1, c] + dqz * H[2, c]) - (
+                qx * Hd[0, c] + qy * Hd[1, c] + qz * Hd[2, c]
+            )

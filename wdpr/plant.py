@@ -15,7 +15,6 @@ from .kinematics import wire_geometry, wire_length_rate
 from .model import PlantModel
 
 
-
 @kernel
 def plant_outputs(y, rest0, model, rigid, T, out) -> None:
     """Fill ``out`` = [X (6), X' (6), theta (m), theta' (m), T (m), L (m)] from the state.
@@ -29,14 +28,16 @@ def plant_outputs(y, rest0, model, rigid, T, out) -> None:
     out[6:9] = y[6:9]
     omega_to_rate(y[4], y[5], y[9:12], out[9:12])
     for i in range(m):
-        rx, ry, rz, ux, uy, uz, L = wire_geometry(model.frame_points_m, model.platform_points_m, R, y, i)
+        rx, ry, rz, ux, uy, uz, L = wire_geometry(
+            model.frame_points_m, model.platform_points_m, R, y, i
+        )
         if rigid:
             out[12 + i] = (rest0[i] - L) / mu
             out[12 + m + i] = -wire_length_rate(rx, ry, rz, ux, uy, uz, y[6:12]) / mu
         out[12 + 3 * m + i] = L
     if not rigid:
-        out[12:12 + 2 * m] = y[12:12 + 2 * m]
-    out[12 + 2 * m:12 + 3 * m] = T
+        out[12 : 12 + 2 * m] = y[12 : 12 + 2 * m]
+    out[12 + 2 * m : 12 + 3 * m] = T
 
 
 @kernel
@@ -71,7 +72,14 @@ STATE_HEADER = 2  # [time_s, rigid flag] in front of the flat state vector
 class Plant:
     """A WDPR plant with rigid or elastic wires, advanced in communication steps."""
 
-    def __init__(self, model: PlantModel, y0: np.ndarray, rest0_m: np.ndarray, rigid: bool, max_substep_s: float):
+    def __init__(
+        self,
+        model: PlantModel,
+        y0: np.ndarray,
+        rest0_m: np.ndarray,
+        rigid: bool,
+        max_substep_s: float,
+    ):
         self.model = model
         self.rigid = bool(rigid)
         self.max_substep_s = float(max_substep_s)
@@ -84,16 +92,36 @@ class Plant:
         self._w_ext = np.zeros(6)
         self._dy = np.zeros_like(self.y)
         # the hot calls, bound to this plant's arrays (which it keeps for its whole life)
-        self._integrate = specialized(integrate_window, self.y, self._tau, self._w_ext, model, self.rest0_m,
-                                      self.rigid, 1e-3, self.max_substep_s, self.tension_N)
+        self._integrate = specialized(
+            integrate_window,
+            self.y,
+            self._tau,
+            self._w_ext,
+            model,
+            self.rest0_m,
+            self.rigid,
+            1e-3,
+            self.max_substep_s,
+            self.tension_N,
+        )
         self._step_and_write = None
         self._outputs: np.ndarray | None = None
         self.refresh_tensions()
 
     def refresh_tensions(self) -> None:
         """Tensions at the present state and inputs (a step leaves them up to date too)."""
-        rhs(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid, self._dy, self.tension_N,
-            np.zeros(6), np.zeros((3, 3)))
+        rhs(
+            self.y,
+            self._tau,
+            self._w_ext,
+            self.model,
+            self.rest0_m,
+            self.rigid,
+            self._dy,
+            self.tension_N,
+            np.zeros(6),
+            np.zeros((3, 3)),
+        )
 
     def held_inputs(self) -> tuple[np.ndarray, np.ndarray]:
         """The arrays the next step reads its torques (m,) and wrench (6,) from (the plant keeps
@@ -110,19 +138,40 @@ class Plant:
         """Advance by dt_s with torques and external wrench held constant."""
         self._tau[:] = tau_N_m
         self._w_ext[:] = w_ext
-        self._integrate(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
-                        dt_s, self.max_substep_s, self.tension_N)
+        self._integrate(
+            self.y,
+            self._tau,
+            self._w_ext,
+            self.model,
+            self.rest0_m,
+            self.rigid,
+            dt_s,
+            self.max_substep_s,
+            self.tension_N,
+        )
         self.clock_s[0] += dt_s
 
-    def step_and_write(self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray, outputs: np.ndarray) -> int:
+    def step_and_write(
+        self, dt_s: float, tau_N_m: np.ndarray, w_ext: np.ndarray, outputs: np.ndarray
+    ) -> int:
         """:meth:`step`, then :meth:`write_outputs` into ``outputs``, in one kernel call. Returns
         :meth:`slack_bits`, or -1 when the state or the tensions are no longer finite."""
         if outputs is not self._outputs:
             self.bind_outputs(outputs)
         self._tau[:] = tau_N_m
         self._w_ext[:] = w_ext
-        n = self._step_and_write(self.y, self._tau, self._w_ext, self.model, self.rest0_m, self.rigid,
-                                 dt_s, self.max_substep_s, self.tension_N, outputs)
+        n = self._step_and_write(
+            self.y,
+            self._tau,
+            self._w_ext,
+            self.model,
+            self.rest0_m,
+            self.rigid,
+            dt_s,
+            self.max_substep_s,
+            self.tension_N,
+            outputs,
+        )
         self.clock_s[0] += dt_s
         return n
 
@@ -130,12 +179,30 @@ class Plant:
         """Compile (or load) :meth:`step_and_write` for this ``outputs`` array now, not in the
         first step (18 ms from numba's cache). A later call with another array binds again."""
         size = 12 + 4 * self.n_wires
-        if not (isinstance(outputs, np.ndarray) and outputs.dtype == np.float64 and outputs.shape == (size,)
-                and outputs.flags.c_contiguous and outputs.flags.writeable):
-            raise ValueError(f"plant outputs must be a writeable contiguous float64 array of shape ({size},), "
-                             f"got {type(outputs).__name__} {getattr(outputs, 'dtype', '')} {getattr(outputs, 'shape', '')}")
-        self._step_and_write = specialized(step_with_outputs, self.y, self._tau, self._w_ext, self.model, self.rest0_m,
-                                           self.rigid, 1e-3, self.max_substep_s, self.tension_N, outputs)
+        if not (
+            isinstance(outputs, np.ndarray)
+            and outputs.dtype == np.float64
+            and outputs.shape == (size,)
+            and outputs.flags.c_contiguous
+            and outputs.flags.writeable
+        ):
+            raise ValueError(
+                f"plant outputs must be a writeable contiguous float64 array of shape ({size},), "
+                f"got {type(outputs).__name__} {getattr(outputs, 'dtype', '')} {getattr(outputs, 'shape', '')}"
+            )
+        self._step_and_write = specialized(
+            step_with_outputs,
+            self.y,
+            self._tau,
+            self._w_ext,
+            self.model,
+            self.rest0_m,
+            self.rigid,
+            1e-3,
+            self.max_substep_s,
+            self.tension_N,
+            outputs,
+        )
         self._outputs = outputs
 
     @property
@@ -161,15 +228,27 @@ class Plant:
     # the whole state ----------------------------------------------------------------------
     def get_state(self) -> np.ndarray:
         """Everything that determines the future: clock, model kind, state, rest lengths, inputs."""
-        return np.concatenate(([self.time_s, float(self.rigid)], self.y, self.rest0_m, self.tension_N,
-                               self._tau, self._w_ext))
+        return np.concatenate(
+            (
+                [self.time_s, float(self.rigid)],
+                self.y,
+                self.rest0_m,
+                self.tension_N,
+                self._tau,
+                self._w_ext,
+            )
+        )
 
     def set_state(self, state: np.ndarray) -> None:
         state = np.asarray(state, dtype=np.float64)
         expected = STATE_HEADER + self.y.size + 3 * self.n_wires + 6
         if state.shape != (expected,) or bool(state[1]) != self.rigid:
-            raise ValueError(f"state of shape {state.shape} (rigid={bool(state[1]) if state.size > 1 else '?'}) "
-                             f"does not fit this plant: expected ({expected},), rigid={self.rigid}")
+            raise ValueError(
+                f"state of shape {state.shape} (rigid={bool(state[1]) if state.size > 1 else '?'}) "
+                f"does not fit this plant: expected ({expected},), rigid={self.rigid}"
+            )
         self.clock_s[0] = state[0]
-        parts = np.split(state[STATE_HEADER:], np.cumsum([self.y.size, self.n_wires, self.n_wires, self.n_wires]))
+        parts = np.split(
+            state[STATE_HEADER:], np.cumsum([self.y.size, self.n_wires, self.n_wires, self.n_wires])
+        )
         self.y[:], self.rest0_m[:], self.tension_N[:], self._tau[:], self._w_ext[:] = parts

@@ -27,24 +27,30 @@ def spatial_inertia(R: np.ndarray, model) -> np.ndarray:
 def platform_inertia_into(R: np.ndarray, model, M6: np.ndarray) -> None:
     """Write M6 = blockdiag(m I3, R I_b R^T) into the diagonal blocks of ``M6`` (6, 6); the
     off-diagonal blocks are left as they are (zero in every caller)."""
-    I = model.inertia_diag_kg_m2
+    Ib = model.inertia_diag_kg_m2
     for a in range(3):
         M6[a, a] = model.mass_kg
         for b in range(3):
-            M6[3 + a, 3 + b] = R[a, 0] * I[0] * R[b, 0] + R[a, 1] * I[1] * R[b, 1] + R[a, 2] * I[2] * R[b, 2]
+            M6[3 + a, 3 + b] = (
+                R[a, 0] * Ib[0] * R[b, 0] + R[a, 1] * Ib[1] * R[b, 1] + R[a, 2] * Ib[2] * R[b, 2]
+            )
 
 
 @inline_kernel
 def gyroscopic_moment(R: np.ndarray, omega: np.ndarray, model):
     """omega x (R I_b R^T) omega, as three floats (world axes)."""
-    I = model.inertia_diag_kg_m2
+    Ib = model.inertia_diag_kg_m2
     wb0 = R[0, 0] * omega[0] + R[1, 0] * omega[1] + R[2, 0] * omega[2]
     wb1 = R[0, 1] * omega[0] + R[1, 1] * omega[1] + R[2, 1] * omega[2]
     wb2 = R[0, 2] * omega[0] + R[1, 2] * omega[1] + R[2, 2] * omega[2]
-    h0 = R[0, 0] * I[0] * wb0 + R[0, 1] * I[1] * wb1 + R[0, 2] * I[2] * wb2
-    h1 = R[1, 0] * I[0] * wb0 + R[1, 1] * I[1] * wb1 + R[1, 2] * I[2] * wb2
-    h2 = R[2, 0] * I[0] * wb0 + R[2, 1] * I[1] * wb1 + R[2, 2] * I[2] * wb2
-    return omega[1] * h2 - omega[2] * h1, omega[2] * h0 - omega[0] * h2, omega[0] * h1 - omega[1] * h0
+    h0 = R[0, 0] * Ib[0] * wb0 + R[0, 1] * Ib[1] * wb1 + R[0, 2] * Ib[2] * wb2
+    h1 = R[1, 0] * Ib[0] * wb0 + R[1, 1] * Ib[1] * wb1 + R[1, 2] * Ib[2] * wb2
+    h2 = R[2, 0] * Ib[0] * wb0 + R[2, 1] * Ib[1] * wb1 + R[2, 2] * Ib[2] * wb2
+    return (
+        omega[1] * h2 - omega[2] * h1,
+        omega[2] * h0 - omega[0] * h2,
+        omega[0] * h1 - omega[1] * h0,
+    )
 
 
 @kernel
@@ -57,7 +63,9 @@ def bias_wrench(R: np.ndarray, omega: np.ndarray, model) -> np.ndarray:
 
 
 @inline_kernel
-def platform_acceleration(R: np.ndarray, omega: np.ndarray, wrench: np.ndarray, model, out: np.ndarray) -> None:
+def platform_acceleration(
+    R: np.ndarray, omega: np.ndarray, wrench: np.ndarray, model, out: np.ndarray
+) -> None:
     """Write [v'; omega'] for applied ``wrench`` (wires + external, no gravity) into ``out`` (6,).
 
     Solved in body axes, where the inertia is diagonal: I_b w_b' = n_b - w_b x I_b w_b.
@@ -67,23 +75,25 @@ def platform_acceleration(R: np.ndarray, omega: np.ndarray, wrench: np.ndarray, 
     out[0] = wrench[0] * inv_m
     out[1] = wrench[1] * inv_m
     out[2] = wrench[2] * inv_m - g
-    I = model.inertia_diag_kg_m2
+    Ib = model.inertia_diag_kg_m2
     wb0 = R[0, 0] * omega[0] + R[1, 0] * omega[1] + R[2, 0] * omega[2]
     wb1 = R[0, 1] * omega[0] + R[1, 1] * omega[1] + R[2, 1] * omega[2]
     wb2 = R[0, 2] * omega[0] + R[1, 2] * omega[1] + R[2, 2] * omega[2]
     nb0 = R[0, 0] * wrench[3] + R[1, 0] * wrench[4] + R[2, 0] * wrench[5]
     nb1 = R[0, 1] * wrench[3] + R[1, 1] * wrench[4] + R[2, 1] * wrench[5]
     nb2 = R[0, 2] * wrench[3] + R[1, 2] * wrench[4] + R[2, 2] * wrench[5]
-    a0 = (nb0 - (wb1 * I[2] * wb2 - wb2 * I[1] * wb1)) / I[0]
-    a1 = (nb1 - (wb2 * I[0] * wb0 - wb0 * I[2] * wb2)) / I[1]
-    a2 = (nb2 - (wb0 * I[1] * wb1 - wb1 * I[0] * wb0)) / I[2]
+    a0 = (nb0 - (wb1 * Ib[2] * wb2 - wb2 * Ib[1] * wb1)) / Ib[0]
+    a1 = (nb1 - (wb2 * Ib[0] * wb0 - wb0 * Ib[2] * wb2)) / Ib[1]
+    a2 = (nb2 - (wb0 * Ib[1] * wb1 - wb1 * Ib[0] * wb0)) / Ib[2]
     out[3] = R[0, 0] * a0 + R[0, 1] * a1 + R[0, 2] * a2
     out[4] = R[1, 0] * a0 + R[1, 1] * a1 + R[1, 2] * a2
     out[5] = R[2, 0] * a0 + R[2, 1] * a1 + R[2, 2] * a2
 
 
 @kernel
-def wrench_demand(pose: np.ndarray, dpose: np.ndarray, ddpose: np.ndarray, w_ext: np.ndarray, model) -> np.ndarray:
+def wrench_demand(
+    pose: np.ndarray, dpose: np.ndarray, ddpose: np.ndarray, w_ext: np.ndarray, model
+) -> np.ndarray:
     """The wrench the wires must apply, S T = M6 v6' + b6 - w_ext, to follow (X, X', X'')."""
     R = rotation_matrix(pose[3], pose[4], pose[5])
     omega = rate_to_omega(pose[4], pose[5]) @ dpose[3:]

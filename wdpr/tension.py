@@ -20,7 +20,12 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import kernel
-from .spd_solve import back_substitute_in_place, cholesky_in_place, cholesky_solve_in_place, forward_substitute_in_place
+from .spd_solve import (
+    back_substitute_in_place,
+    cholesky_in_place,
+    cholesky_solve_in_place,
+    forward_substitute_in_place,
+)
 
 REDUNDANCY = 2
 FEASIBILITY_TOLERANCE_N = 1e-9
@@ -134,14 +139,23 @@ def _margin_from_split(Tp, N, t_min, t_max):
                 if abs(det) < 1e-12:
                     continue
                 # z = A^-1 [h_a, h_b, h_c] with A = rows a, b, c
-                t = (g[a, 0] * (g[b, 1] * h[c] - h[b] * g[c, 1]) - g[a, 1] * (g[b, 0] * h[c] - h[b] * g[c, 0])
-                     + h[a] * (g[b, 0] * g[c, 1] - g[b, 1] * g[c, 0])) / det
+                t = (
+                    g[a, 0] * (g[b, 1] * h[c] - h[b] * g[c, 1])
+                    - g[a, 1] * (g[b, 0] * h[c] - h[b] * g[c, 0])
+                    + h[a] * (g[b, 0] * g[c, 1] - g[b, 1] * g[c, 0])
+                ) / det
                 if t <= best_t:
                     continue
-                z0 = (h[a] * (g[b, 1] * g[c, 2] - g[b, 2] * g[c, 1]) - g[a, 1] * (h[b] * g[c, 2] - g[b, 2] * h[c])
-                      + g[a, 2] * (h[b] * g[c, 1] - g[b, 1] * h[c])) / det
-                z1 = (g[a, 0] * (h[b] * g[c, 2] - g[b, 2] * h[c]) - h[a] * (g[b, 0] * g[c, 2] - g[b, 2] * g[c, 0])
-                      + g[a, 2] * (g[b, 0] * h[c] - h[b] * g[c, 0])) / det
+                z0 = (
+                    h[a] * (g[b, 1] * g[c, 2] - g[b, 2] * g[c, 1])
+                    - g[a, 1] * (h[b] * g[c, 2] - g[b, 2] * h[c])
+                    + g[a, 2] * (h[b] * g[c, 1] - g[b, 1] * h[c])
+                ) / det
+                z1 = (
+                    g[a, 0] * (h[b] * g[c, 2] - g[b, 2] * h[c])
+                    - h[a] * (g[b, 0] * g[c, 2] - g[b, 2] * g[c, 0])
+                    + g[a, 2] * (g[b, 0] * h[c] - h[b] * g[c, 0])
+                ) / det
                 ok = True
                 for k in range(n):
                     if g[k, 0] * z0 + g[k, 1] * z1 + g[k, 2] * t > h[k] + tol:

@@ -10,8 +10,8 @@ The amplitudes are parameters so that a feasibility study can shrink them.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -43,8 +43,13 @@ class SineTrajectory:
         n = self.centre.shape[0]
         out = np.empty((t.size, 3 * n))
         sine_many(self.centre, self.amplitude, self.omega_rad_per_s, t.ravel(), out)
-        out = out.reshape(t.shape + (3 * n,))
-        return out[..., :n].copy(), out[..., n:2 * n].copy(), out[..., 2 * n:].copy()  # contiguous, as numba wants
+        out = out.reshape((*t.shape, 3 * n))
+        # contiguous, as numba wants
+        return (
+            out[..., :n].copy(),
+            out[..., n : 2 * n].copy(),
+            out[..., 2 * n :].copy(),
+        )
 
     def sampler(self, out: np.ndarray) -> Callable[[float], None]:
         """``f(t)`` writes [Xd, Xd', Xd''] at time t into this one ``out`` (contiguous float64,
@@ -56,7 +61,9 @@ class SineTrajectory:
 
 
 @kernel
-def sine_into(centre: np.ndarray, amplitude: np.ndarray, omega: float, t: float, out: np.ndarray) -> None:
+def sine_into(
+    centre: np.ndarray, amplitude: np.ndarray, omega: float, t: float, out: np.ndarray
+) -> None:
     """out = [c + a sin(w t), a w cos(w t), -a w^2 sin(w t)] per axis, out of shape (3 n,)."""
     n = centre.shape[0]
     s, c = math.sin(omega * t), math.cos(omega * t)
@@ -67,7 +74,9 @@ def sine_into(centre: np.ndarray, amplitude: np.ndarray, omega: float, t: float,
 
 
 @kernel
-def sine_many(centre: np.ndarray, amplitude: np.ndarray, omega: float, times: np.ndarray, out: np.ndarray) -> None:
+def sine_many(
+    centre: np.ndarray, amplitude: np.ndarray, omega: float, times: np.ndarray, out: np.ndarray
+) -> None:
     """Row i of ``out`` (len(times), 3 n) = :func:`sine_into` at times[i]."""
     for i in range(times.shape[0]):
         sine_into(centre, amplitude, omega, times[i], out[i])
@@ -81,8 +90,12 @@ def paper_6dof(
     return SineTrajectory("paper-6dof", NOMINAL_POSE.copy(), np.array([a, a, a, b, b, b]))
 
 
-def prototype_1dof(translation_amplitude_m: float = PAPER_TRANSLATION_AMPLITUDE_M) -> SineTrajectory:
-    return SineTrajectory("prototype-1dof", NOMINAL_POSE.copy(), np.array([translation_amplitude_m, 0, 0, 0, 0, 0]))
+def prototype_1dof(
+    translation_amplitude_m: float = PAPER_TRANSLATION_AMPLITUDE_M,
+) -> SineTrajectory:
+    return SineTrajectory(
+        "prototype-1dof", NOMINAL_POSE.copy(), np.array([translation_amplitude_m, 0, 0, 0, 0, 0])
+    )
 
 
 TRAJECTORIES = {"paper-6dof": paper_6dof, "prototype-1dof": prototype_1dof}

@@ -45,7 +45,11 @@ def check_point(where: str, value: Any, limit_m: float) -> str | None:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         return f"{where} = {value!r} must be a list of 3 coordinates in m"
     for coord in value:
-        if isinstance(coord, bool) or not isinstance(coord, (int, float)) or not math.isfinite(coord):
+        if (
+            isinstance(coord, bool)
+            or not isinstance(coord, (int, float))
+            or not math.isfinite(coord)
+        ):
             return f"{where} = {value!r} has a non-finite or non-numeric coordinate"
         if abs(coord) > limit_m:
             return f"{where} = {value!r} has a coordinate outside [-{limit_m:g}, {limit_m:g}] m"

@@ -12,16 +12,23 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyarrow.parquet as pq  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pyarrow.parquet as pq
 
-from .spec import DEFAULT_METRIC  # noqa: E402
+from .spec import DEFAULT_METRIC
 
 
 def _column(rows: list[dict], key: str) -> np.ndarray:
-    return np.array([r.get(key) if isinstance(r.get(key), (int, float)) and not isinstance(r.get(key), bool) else math.nan
-                     for r in rows], dtype=float)
+    return np.array(
+        [
+            r.get(key)
+            if isinstance(r.get(key), (int, float)) and not isinstance(r.get(key), bool)
+            else math.nan
+            for r in rows
+        ],
+        dtype=float,
+    )
 
 
 def _bound(rows: list[dict], metric: str) -> float | None:
@@ -58,15 +65,26 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         pos = x if x is not None else np.arange(len(rows))
         order = np.argsort(pos)
         ax.plot(pos[order], y[order], "o-")
-        ax.plot(pos[stopped], np.where(np.isfinite(y[stopped]), y[stopped], np.nanmax(y) if np.isfinite(y).any() else 0),
-                "rx", ms=10, label="did not complete")
+        ax.plot(
+            pos[stopped],
+            np.where(
+                np.isfinite(y[stopped]), y[stopped], np.nanmax(y) if np.isfinite(y).any() else 0
+            ),
+            "rx",
+            ms=10,
+            label="did not complete",
+        )
         if x is None:
             ax.set_xticks(pos, labels, rotation=30)
         if bound is not None:
             ax.axhline(bound, color="r", ls="--", lw=1, label="the paper's bound")
         ax.set_xlabel(key)
         ax.set_ylabel(metric)
-        ax.set_yscale("log" if np.nanmin(y) > 0 and np.nanmax(y) / max(np.nanmin(y), 1e-300) > 100 else "linear")
+        ax.set_yscale(
+            "log"
+            if np.nanmin(y) > 0 and np.nanmax(y) / max(np.nanmin(y), 1e-300) > 100
+            else "linear"
+        )
         ax.legend()
         _save(fig, folder / "sweep_metric.png", written)
     elif len(grid) == 2 and not sampled:
@@ -74,18 +92,21 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         xs = sorted({r.get(a) for r in rows}, key=str)
         ys = sorted({r.get(b) for r in rows}, key=str)
         image = np.full((len(ys), len(xs)), np.nan)
-        for r, v, s in zip(rows, y, stopped):
+        for r, v, s in zip(rows, y, stopped, strict=True):
             image[ys.index(r.get(b)), xs.index(r.get(a))] = np.nan if s else v
         fig, ax = plt.subplots(figsize=(7, 5))
         finite = image[np.isfinite(image)]
         wide = finite.size and finite.min() > 0 and finite.max() / finite.min() > 100
-        norm = matplotlib.colors.LogNorm() if wide else None  # values over decades: a log scale shows them all
+        # values over decades: a log scale shows them all
+        norm = matplotlib.colors.LogNorm() if wide else None
         shown = ax.imshow(image, origin="lower", aspect="auto", cmap="viridis", norm=norm)
         for (row, col), value in np.ndenumerate(image):
             if np.isfinite(value):
                 ax.text(col, row, f"{value:.3g}", ha="center", va="center", color="w", fontsize=8)
-        fig.colorbar(shown, ax=ax, label=metric + (f" (bound {bound:g})" if bound is not None else ""))
-        for r, s in zip(rows, stopped):
+        fig.colorbar(
+            shown, ax=ax, label=metric + (f" (bound {bound:g})" if bound is not None else "")
+        )
+        for r, s in zip(rows, stopped, strict=True):
             if s:
                 ax.plot(xs.index(r.get(a)), ys.index(r.get(b)), "rx", ms=12)
         ax.set_xticks(range(len(xs)), [f"{v:g}" if isinstance(v, float) else str(v) for v in xs])
@@ -95,10 +116,15 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         ax.set_title("red x: did not complete")
         _save(fig, folder / "sweep_heatmap.png", written)
     if sampled:
-        measured = [k for k in (rows[0] if rows else {}) if k.startswith("claims.") and k.endswith(".measured")]
-        metrics = [metric] + [k for k in measured if k != metric]  # the sweep's metric, then every claim's
+        measured = [
+            k
+            for k in (rows[0] if rows else {})
+            if k.startswith("claims.") and k.endswith(".measured")
+        ]
+        # the sweep's metric, then every claim's
+        metrics = [metric] + [k for k in measured if k != metric]
         fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 2.4 * len(metrics)), squeeze=False)
-        for ax, name in zip(axes[:, 0], metrics):
+        for ax, name in zip(axes[:, 0], metrics, strict=True):
             values = _column(rows, name)
             finite = np.isfinite(values) & ~stopped
             ax.hist(values[finite], bins=30)
@@ -108,14 +134,22 @@ def write_sweep_figures(folder: Path) -> list[Path]:
                 ax.legend(fontsize=8)
             ax.set_xlabel(name)
             ax.set_ylabel("runs")
-        axes[0, 0].set_title(f"{(~stopped).sum()} completed runs ({stopped.sum()} did not complete)")
+        axes[0, 0].set_title(
+            f"{(~stopped).sum()} completed runs ({stopped.sum()} did not complete)"
+        )
         _save(fig, folder / "sweep_histogram.png", written)
         fig, axes = plt.subplots(len(sampled), 1, figsize=(7, 2.6 * len(sampled)), squeeze=False)
-        for ax, key in zip(axes[:, 0], sampled):
+        for ax, key in zip(axes[:, 0], sampled, strict=True):
             x = _column(rows, key)
             ax.plot(x[~stopped], y[~stopped], ".", ms=4)
-            ax.plot(x[stopped], np.where(np.isfinite(y[stopped]), y[stopped], np.nanmax(y) if np.isfinite(y).any() else 0),
-                    "rx", label="did not complete")
+            ax.plot(
+                x[stopped],
+                np.where(
+                    np.isfinite(y[stopped]), y[stopped], np.nanmax(y) if np.isfinite(y).any() else 0
+                ),
+                "rx",
+                label="did not complete",
+            )
             if bound is not None:
                 ax.axhline(bound, color="r", ls="--", lw=1)
             ax.set_xlabel(key)

@@ -13,9 +13,9 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from .runs import check_runs
 from .spec import Sweep, SweepError
@@ -38,7 +38,11 @@ class Progress:
     """done / failed / running / ETA on one line of stderr, redrawn in place (quiet when not a TTY)."""
 
     def __init__(self, total: int, enabled: bool) -> None:
-        self.total, self.enabled, self.start = total, enabled and sys.stderr.isatty(), time.perf_counter()
+        self.total, self.enabled, self.start = (
+            total,
+            enabled and sys.stderr.isatty(),
+            time.perf_counter(),
+        )
         self.done = self.failed = 0
 
     def update(self, running: int) -> None:
@@ -47,8 +51,10 @@ class Progress:
         elapsed = time.perf_counter() - self.start
         eta = elapsed / self.done * (self.total - self.done) if self.done else float("nan")
         filled = int(30 * self.done / max(self.total, 1))
-        sys.stderr.write(f"\r  [{'#' * filled}{'.' * (30 - filled)}] {self.done}/{self.total} done, {self.failed} failed, "
-                         f"{running} running, ETA {eta:5.0f} s ")
+        sys.stderr.write(
+            f"\r  [{'#' * filled}{'.' * (30 - filled)}] {self.done}/{self.total} done, {self.failed} failed, "
+            f"{running} running, ETA {eta:5.0f} s "
+        )
         sys.stderr.flush()
 
     def close(self) -> None:
@@ -63,30 +69,46 @@ def _client(scheduler: str | None, workers: int | None):
         try:
             return Client(scheduler, timeout="10s"), None
         except (OSError, TimeoutError) as exc:
-            raise SweepError([f"--scheduler {scheduler}: no Dask scheduler answers there ({exc})"]) from exc
+            raise SweepError(
+                [f"--scheduler {scheduler}: no Dask scheduler answers there ({exc})"]
+            ) from exc
     import dask
 
     n = workers or os.cpu_count() or 1
     # the workers' statistical profiler samples the running task's stack every 10 ms (about 10 %
     # of a run's time here, measured); a sweep has no dashboard to show it on
     with dask.config.set({"distributed.worker.profile.enabled": False}):
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+        )
     return Client(cluster), cluster
 
 
-def run_sweep(sweep: Sweep, out_dir: Path, scheduler: str | None = None, workers: int | None = None,
-              max_runs: int | None = None, resume: bool = False, keep_logs: bool = False, progress: bool = True,
-              on_row: Callable[[dict], None] | None = None) -> SweepResult:
+def run_sweep(
+    sweep: Sweep,
+    out_dir: Path,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    max_runs: int | None = None,
+    resume: bool = False,
+    keep_logs: bool = False,
+    progress: bool = True,
+    on_row: Callable[[dict], None] | None = None,
+) -> SweepResult:
     start = time.perf_counter()
     checked = check_runs(sweep, max_runs)  # every run, before any starts
     table = ResultsTable(out_dir / RESULTS)
     if table.path.exists() and not resume:
-        raise SweepError([f"{table.path} already exists: --resume runs what it lacks, or choose another --out"])
+        raise SweepError(
+            [f"{table.path} already exists: --resume runs what it lacks, or choose another --out"]
+        )
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "sweep.toml").write_text(sweep.text)
     table.load()
     done = table.run_ids()
-    todo = [(run, scenario, variant) for run, scenario, variant in checked if run.run_id not in done]
+    todo = [
+        (run, scenario, variant) for run, scenario, variant in checked if run.run_id not in done
+    ]
     bar = Progress(len(todo), progress)
     failed = 0
     if not todo:
@@ -98,19 +120,33 @@ def run_sweep(sweep: Sweep, out_dir: Path, scheduler: str | None = None, workers
 
         for run, scenario, variant in todo:
             log = str(out_dir / "logs" / f"{run.run_id}.mcap") if keep_logs else None
-            futures.append(client.submit(run_task, run.run_id, run.overrides, scenario, variant, log,
-                                         key=f"wdpr-run-{sweep.name}-{run.run_id}-{os.getpid()}", pure=False))
+            futures.append(
+                client.submit(
+                    run_task,
+                    run.run_id,
+                    run.overrides,
+                    scenario,
+                    variant,
+                    log,
+                    key=f"wdpr-run-{sweep.name}-{run.run_id}-{os.getpid()}",
+                    pure=False,
+                )
+            )
         slots = sum(client.nthreads().values())  # runs that can be running at once
         bar.update(min(slots, len(todo)))
         seen: set[str] = set(done)
         for future in as_completed(futures):
             try:
                 row = future.result()
-            except Exception as exc:  # noqa: BLE001 - a task that raised (a bug, or a worker lost too often): a row
+            except Exception as exc:
                 run_id = future.key.rsplit("-", 2)[-2]
                 run = next(r for r, _, _ in todo if r.run_id == run_id)
-                row = {"run_id": run_id, **run.overrides, "outcome": "error",
-                       "error": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"}
+                row = {
+                    "run_id": run_id,
+                    **run.overrides,
+                    "outcome": "error",
+                    "error": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}",
+                }
             if row["run_id"] in seen:
                 continue
             seen.add(row["run_id"])
@@ -131,4 +167,6 @@ def run_sweep(sweep: Sweep, out_dir: Path, scheduler: str | None = None, workers
         client.close()
         if cluster is not None:
             cluster.close()
-    return SweepResult(table, bar.done, len(checked) - len(todo), failed, time.perf_counter() - start)
+    return SweepResult(
+        table, bar.done, len(checked) - len(todo), failed, time.perf_counter() - start
+    )

@@ -11,9 +11,10 @@ from typing import Any
 
 import tomli_w
 
-from ..errors import ScenarioError
-from ..run import make_components
-from ..scenario import Scenario, check_wiring, read_scenario_table, scenario_from_table
+from orchestrator.errors import ScenarioError
+from orchestrator.run import make_components
+from orchestrator.scenario import Scenario, check_wiring, read_scenario_table, scenario_from_table
+
 from .spec import CASE_KEY, RunSpec, Sweep, SweepError
 
 VARIANT_KEY = "variant"
@@ -30,8 +31,11 @@ def put(table: dict, key: str, value: Any, variant: str | None) -> str:
         return ""
     components = table.get("components", {})
     if len(parts) < 3 or parts[1] not in components:
-        return (f"{key!r}: no component {parts[1]!r} (components: {sorted(components)})" if len(parts) >= 2
-                else f"{key!r}: name a component and an option")
+        return (
+            f"{key!r}: no component {parts[1]!r} (components: {sorted(components)})"
+            if len(parts) >= 2
+            else f"{key!r}: name a component and an option"
+        )
     comp = components[parts[1]]
     if parts[2] == "parameters":
         if len(parts) != 4:
@@ -51,29 +55,45 @@ def put(table: dict, key: str, value: Any, variant: str | None) -> str:
     return ""
 
 
-def run_scenario_of(sweep: Sweep, run: RunSpec, base: tuple[Path, str, dict]) -> tuple[Scenario, str | None]:
+def run_scenario_of(
+    sweep: Sweep, run: RunSpec, base: tuple[Path, str, dict]
+) -> tuple[Scenario, str | None]:
     """The scenario (and variant) of one run; ScenarioError or SweepError naming the run's key."""
     path, _, raw = base
     table = copy.deepcopy(raw)
     values = {**sweep.fixed, **run.overrides}
     values.pop(CASE_KEY, None)  # a name, not a scenario key
     variant = values.pop(VARIANT_KEY, sweep.variant) or None
-    for name, (keys, unit_values) in sweep.scales.items():  # a scale stands for its keys, each at base x scale
+    # a scale stands for its keys, each at base x scale
+    for name, (
+        keys,
+        unit_values,
+    ) in sweep.scales.items():
         if name in values:
             factor = float(values.pop(name))
-            values.update({key: b * factor for key, b in zip(keys, unit_values)})
-    problems = [f"{sweep.path}: run {run.run_id}: {p}" for key, value in values.items() if (p := put(table, key, value, variant))]
+            values.update({key: b * factor for key, b in zip(keys, unit_values, strict=True)})
+    problems = [
+        f"{sweep.path}: run {run.run_id}: {p}"
+        for key, value in values.items()
+        if (p := put(table, key, value, variant))
+    ]
     if variant is not None and variant not in table.get("variants", {}):
-        problems.append(f"{sweep.path}: run {run.run_id}: variant = {variant!r} is not a variant of {path.name} "
-                        f"({sorted(table.get('variants', {}))})")
+        problems.append(
+            f"{sweep.path}: run {run.run_id}: variant = {variant!r} is not a variant of {path.name} "
+            f"({sorted(table.get('variants', {}))})"
+        )
     if problems:
         raise SweepError(problems)
-    header = f"# sweep {sweep.name}, run {run.run_id}: {path.name} with " + ", ".join(f"{k} = {v!r}" for k, v in values.items())
+    header = f"# sweep {sweep.name}, run {run.run_id}: {path.name} with " + ", ".join(
+        f"{k} = {v!r}" for k, v in values.items()
+    )
     text = header + (f", variant {variant}" if variant else "") + "\n" + tomli_w.dumps(table)
     return scenario_from_table(table, path, text), variant
 
 
-def check_runs(sweep: Sweep, max_runs: int | None = None) -> list[tuple[RunSpec, Scenario, str | None]]:
+def check_runs(
+    sweep: Sweep, max_runs: int | None = None
+) -> list[tuple[RunSpec, Scenario, str | None]]:
     """Every run's scenario, checked with its components built (not started). Raises SweepError
     listing the problems (the first of each kind of key, with how many runs share it)."""
     base = read_scenario_table(sweep.scenario)
@@ -90,6 +110,9 @@ def check_runs(sweep: Sweep, max_runs: int | None = None) -> list[tuple[RunSpec,
                 key = problem.split(": ", 2)[-1].split(" = ")[0]
                 problems.setdefault(key, []).append(problem)
     if problems:
-        lines = [found[0] + (f" (and {len(found) - 1} more runs)" if len(found) > 1 else "") for found in problems.values()]
+        lines = [
+            found[0] + (f" (and {len(found) - 1} more runs)" if len(found) > 1 else "")
+            for found in problems.values()
+        ]
         raise SweepError(lines)
     return checked

@@ -31,8 +31,9 @@
 A key is a dotted path into the scenario: a top-level key (``step_s``), a component option
 (``components.disturbance.moment_scale``) or an FMU parameter
 (``components.plant.parameters.mass_kg``). Grid points, cases and samples combine: every grid
-point is run with every case and every sample. A case's name is the column ``case``. Every run is checked before any starts (orchestrator.sweep.checks); a problem
-names the file, the key, its value and what is allowed.
+point is run with every case and every sample. A case's name is the column ``case``. Every
+run is checked before any starts (orchestrator.sweep.checks); a problem names the file, the
+key, its value and what is allowed.
 """
 
 from __future__ import annotations
@@ -48,9 +49,24 @@ import numpy as np
 
 from wdpr.errors import WdprError
 
-TOP_KEYS = {"name", "description", "scenario", "variant", "metric", "set", "grid", "cases", "samples", "scales"}
+TOP_KEYS = {
+    "name",
+    "description",
+    "scenario",
+    "variant",
+    "metric",
+    "set",
+    "grid",
+    "cases",
+    "samples",
+    "scales",
+}
 CASE_KEY = "case"
-DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "log-uniform": ("low", "high")}
+DISTRIBUTIONS = {
+    "uniform": ("low", "high"),
+    "normal": ("mean", "std"),
+    "log-uniform": ("low", "high"),
+}
 DEFAULT_METRIC = "claims.pose_relative_error.measured"
 
 
@@ -79,28 +95,42 @@ class Sweep:
     fixed: dict[str, Any]
     swept_keys: list[str]
     runs: list[RunSpec] = field(repr=False)
-    scales: dict[str, tuple[list[str], list[float]]] = field(default_factory=dict)  # name -> (keys, base values)
+    # name -> (keys, base values)
+    scales: dict[str, tuple[list[str], list[float]]] = field(default_factory=dict)
 
 
 def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(float(value))
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+    )
 
 
-def _draw(rng: np.random.Generator, where: str, key: str, spec: Any, n: int, problems: list[str]) -> np.ndarray | None:
+def _draw(
+    rng: np.random.Generator, where: str, key: str, spec: Any, n: int, problems: list[str]
+) -> np.ndarray | None:
     if not isinstance(spec, dict):
         problems.append(f"{where}: samples.parameters.{key} must be a table with a distribution")
         return None
     kind = spec.get("distribution")
     if kind not in DISTRIBUTIONS:
-        problems.append(f"{where}: samples.parameters.{key}.distribution = {kind!r} is not one of {sorted(DISTRIBUTIONS)}")
+        problems.append(
+            f"{where}: samples.parameters.{key}.distribution = {kind!r} is not one of {sorted(DISTRIBUTIONS)}"
+        )
         return None
     names = DISTRIBUTIONS[kind]
     for extra in sorted(set(spec) - {"distribution", *names}):
-        problems.append(f"{where}: samples.parameters.{key}: unknown key {extra!r} for {kind} (allowed: {list(names)})")
+        problems.append(
+            f"{where}: samples.parameters.{key}: unknown key {extra!r} for {kind} (allowed: {list(names)})"
+        )
     values = [spec.get(n_) for n_ in names]
-    bad = [(n_, v) for n_, v in zip(names, values) if not _is_number(v)]
+    bad = [(n_, v) for n_, v in zip(names, values, strict=True) if not _is_number(v)]
     if bad:
-        problems += [f"{where}: samples.parameters.{key}.{n_} = {v!r} must be a finite number" for n_, v in bad]
+        problems += [
+            f"{where}: samples.parameters.{key}.{n_} = {v!r} must be a finite number"
+            for n_, v in bad
+        ]
         return None
     a, b = (float(v) for v in values)
     if kind == "normal":
@@ -109,11 +139,15 @@ def _draw(rng: np.random.Generator, where: str, key: str, spec: Any, n: int, pro
             return None
         return rng.normal(a, b, n)
     if not a < b:
-        problems.append(f"{where}: samples.parameters.{key}: low = {a!r} must be below high = {b!r}")
+        problems.append(
+            f"{where}: samples.parameters.{key}: low = {a!r} must be below high = {b!r}"
+        )
         return None
     if kind == "log-uniform":
         if not a > 0:
-            problems.append(f"{where}: samples.parameters.{key}.low = {a!r} must be > 0 for log-uniform")
+            problems.append(
+                f"{where}: samples.parameters.{key}.low = {a!r} must be > 0 for log-uniform"
+            )
             return None
         return np.exp(rng.uniform(math.log(a), math.log(b), n))
     return rng.uniform(a, b, n)
@@ -136,7 +170,9 @@ def load_sweep(path: str | Path) -> Sweep:
         problems.append(f"{where}: unknown key {key!r} (allowed: {sorted(TOP_KEYS)})")
     scenario = raw.get("scenario")
     if not isinstance(scenario, str) or not scenario:
-        problems.append(f"{where}: scenario = {scenario!r} must name a packaged scenario or a .toml file")
+        problems.append(
+            f"{where}: scenario = {scenario!r} must name a packaged scenario or a .toml file"
+        )
         scenario = ""
     elif scenario.endswith(".toml") and not Path(scenario).is_absolute():
         scenario = str((path.parent / scenario).resolve())
@@ -152,14 +188,27 @@ def load_sweep(path: str | Path) -> Sweep:
         fixed = {}
     scales: dict[str, tuple[list[str], list[float]]] = {}
     for name, spec in (raw.get("scales") or {}).items():
-        keys, base = (spec.get("keys"), spec.get("base")) if isinstance(spec, dict) else (None, None)
+        keys, base = (
+            (spec.get("keys"), spec.get("base")) if isinstance(spec, dict) else (None, None)
+        )
         if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
-            problems.append(f"{where}: scales.{name}.keys = {keys!r} must be a non-empty list of keys")
-        elif not isinstance(base, list) or len(base) != len(keys) or not all(_is_number(b) for b in base):
-            problems.append(f"{where}: scales.{name}.base = {base!r} must be {len(keys)} finite numbers, one a key")
+            problems.append(
+                f"{where}: scales.{name}.keys = {keys!r} must be a non-empty list of keys"
+            )
+        elif (
+            not isinstance(base, list)
+            or len(base) != len(keys)
+            or not all(_is_number(b) for b in base)
+        ):
+            problems.append(
+                f"{where}: scales.{name}.base = {base!r} must be {len(keys)} finite numbers, one a key"
+            )
         else:
             extra = sorted(set(spec) - {"keys", "base"})
-            problems += [f"{where}: scales.{name}: unknown key {k!r} (allowed: ['base', 'keys'])" for k in extra]
+            problems += [
+                f"{where}: scales.{name}: unknown key {k!r} (allowed: ['base', 'keys'])"
+                for k in extra
+            ]
             scales[name] = (keys, [float(b) for b in base])
     grid = raw.get("grid", {})
     if not isinstance(grid, dict):
@@ -169,8 +218,11 @@ def load_sweep(path: str | Path) -> Sweep:
         if not isinstance(values, list) or not values:
             problems.append(f"{where}: grid.{key} = {values!r} must be a non-empty list of values")
         elif len({type(v) for v in values} - {int, float}) > 1 or (
-                {type(v) for v in values} & {int, float} and {type(v) for v in values} - {int, float}):
-            problems.append(f"{where}: grid.{key} = {values!r} mixes types; one column has one type")
+            {type(v) for v in values} & {int, float} and {type(v) for v in values} - {int, float}
+        ):
+            problems.append(
+                f"{where}: grid.{key} = {values!r} mixes types; one column has one type"
+            )
     cases = raw.get("cases", {})
     if not isinstance(cases, dict) or not all(isinstance(v, dict) for v in cases.values()):
         problems.append(f"{where}: cases must be a table of name = {{ key = value, ... }}")
@@ -178,7 +230,9 @@ def load_sweep(path: str | Path) -> Sweep:
     for name, values in cases.items():
         for key in values:
             if key in grid:
-                problems.append(f"{where}: cases.{name!r} sets {key!r}, which the grid sweeps; sweep each key one way")
+                problems.append(
+                    f"{where}: cases.{name!r} sets {key!r}, which the grid sweeps; sweep each key one way"
+                )
     samples = raw.get("samples", {})
     draws: dict[str, np.ndarray] = {}
     n_samples = 0
@@ -187,7 +241,9 @@ def load_sweep(path: str | Path) -> Sweep:
             problems.append(f"{where}: samples must be a table (n, seed, parameters)")
         else:
             for key in sorted(set(samples) - {"n", "seed", "parameters"}):
-                problems.append(f"{where}: samples: unknown key {key!r} (allowed: ['n', 'parameters', 'seed'])")
+                problems.append(
+                    f"{where}: samples: unknown key {key!r} (allowed: ['n', 'parameters', 'seed'])"
+                )
             n_samples, seed = samples.get("n"), samples.get("seed", 0)
             if not isinstance(n_samples, int) or isinstance(n_samples, bool) or n_samples < 1:
                 problems.append(f"{where}: samples.n = {n_samples!r} must be an integer >= 1")
@@ -202,8 +258,14 @@ def load_sweep(path: str | Path) -> Sweep:
             rng = np.random.default_rng(seed)
             for key in sorted(parameters):  # sorted: the draws do not depend on the file's order
                 if key in grid:
-                    problems.append(f"{where}: samples.parameters.{key} is also in grid; sweep each key one way")
-                drawn = _draw(rng, where, key, parameters[key], n_samples, problems) if n_samples else None
+                    problems.append(
+                        f"{where}: samples.parameters.{key} is also in grid; sweep each key one way"
+                    )
+                drawn = (
+                    _draw(rng, where, key, parameters[key], n_samples, problems)
+                    if n_samples
+                    else None
+                )
                 if drawn is not None:
                     draws[key] = drawn
     if not grid and not draws and not cases and not problems:
@@ -214,12 +276,20 @@ def load_sweep(path: str | Path) -> Sweep:
     grid_points = list(itertools.product(*grid.values())) if grid else [()]
     case_items = list(cases.items()) or [(None, {})]
     for gi, point in enumerate(grid_points):
-        base = dict(zip(grid, point))
+        base = dict(zip(grid, point, strict=True))
         for ci, (case, values) in enumerate(case_items):
             for si in range(n_samples if draws else 1):
-                overrides = {**base, **({CASE_KEY: case} if case is not None else {}), **values,
-                             **{k: float(v[si]) for k, v in draws.items()}}
-                run_id = (f"g{gi:04d}" if grid else "") + (f"c{ci:03d}" if cases else "") + (f"s{si:05d}" if draws else "")
+                overrides = {
+                    **base,
+                    **({CASE_KEY: case} if case is not None else {}),
+                    **values,
+                    **{k: float(v[si]) for k, v in draws.items()},
+                }
+                run_id = (
+                    (f"g{gi:04d}" if grid else "")
+                    + (f"c{ci:03d}" if cases else "")
+                    + (f"s{si:05d}" if draws else "")
+                )
                 runs.append(RunSpec(run_id, overrides))
     swept = list(grid) + ([CASE_KEY] if cases else []) + sorted(draws)
     for key, values in grid.items():
@@ -227,4 +297,15 @@ def load_sweep(path: str | Path) -> Sweep:
             problems.append(f"{where}: grid.{key} = {values!r}: a scale takes finite numbers")
     if problems:
         raise SweepError(problems)
-    return Sweep(str(raw.get("name", path.stem)), path, text, scenario, variant, metric, dict(fixed), swept, runs, scales)
+    return Sweep(
+        str(raw.get("name", path.stem)),
+        path,
+        text,
+        scenario,
+        variant,
+        metric,
+        dict(fixed),
+        swept,
+        runs,
+        scales,
+    )

@@ -23,7 +23,6 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-
 WRITE_EVERY_S = 1.0
 
 
@@ -61,16 +60,27 @@ class ResultsTable:
         columns = {}
         for key in keys:
             values = [row.get(key) for row in self.rows]
-            present = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
+            present = [
+                v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))
+            ]
             if present and all(isinstance(v, bool) for v in present):
-                columns[key] = pa.array([v if isinstance(v, bool) else None for v in values], type=pa.bool_())
+                columns[key] = pa.array(
+                    [v if isinstance(v, bool) else None for v in values], type=pa.bool_()
+                )
             elif present and all(isinstance(v, str) for v in present):
-                columns[key] = pa.array([v if isinstance(v, str) else None for v in values], type=pa.string())
+                columns[key] = pa.array(
+                    [v if isinstance(v, str) else None for v in values], type=pa.string()
+                )
             elif present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
                 columns[key] = pa.array(values, type=pa.int64())
             else:
-                columns[key] = pa.array([math.nan if v is None or isinstance(v, (str, bool)) else float(v)
-                                         for v in values], type=pa.float64())
+                columns[key] = pa.array(
+                    [
+                        math.nan if v is None or isinstance(v, (str, bool)) else float(v)
+                        for v in values
+                    ],
+                    type=pa.float64(),
+                )
         return pa.table(columns)
 
     def write(self) -> None:

@@ -29,13 +29,22 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import CosimError
-from ..log_reader import read_run
-from ..metrics import compute_metrics
-from ..run import run_scenario
-from ..scenario import Scenario
+from orchestrator.errors import CosimError
+from orchestrator.log_reader import read_run
+from orchestrator.metrics import compute_metrics
+from orchestrator.run import run_scenario
+from orchestrator.scenario import Scenario
 
-SKIPPED = {"definitions", "components", "meaning", "normalised_by", "zeta_source", "section", "trajectory", "detail"}
+SKIPPED = {
+    "definitions",
+    "components",
+    "meaning",
+    "normalised_by",
+    "zeta_source",
+    "section",
+    "trajectory",
+    "detail",
+}
 
 
 def slug(text: str) -> str:
@@ -56,7 +65,11 @@ def flatten(metrics: dict) -> dict[str, Any]:
             out[prefix] = value
         elif isinstance(value, (int, float)):
             out[prefix] = float(value)
-        elif isinstance(value, list) and len(value) == 2 and all(isinstance(v, (int, float)) for v in value):
+        elif (
+            isinstance(value, list)
+            and len(value) == 2
+            and all(isinstance(v, (int, float)) for v in value)
+        ):
             out[prefix + ".min"], out[prefix + ".max"] = float(value[0]), float(value[1])
         elif value is None:
             out[prefix] = math.nan
@@ -65,9 +78,13 @@ def flatten(metrics: dict) -> dict[str, Any]:
     walk("", {k: v for k, v in metrics.items() if k not in ("claims", "outcome")})
     for verdict in claims.get("verdicts", []):
         name = "claims." + slug(verdict["claim"])
-        out[name + ".measured"] = math.nan if verdict["measured"] is None else float(verdict["measured"])
+        out[name + ".measured"] = (
+            math.nan if verdict["measured"] is None else float(verdict["measured"])
+        )
         out[name + ".met"] = bool(verdict["met"])
-        out[name + ".holds_from_s"] = math.nan if verdict["holds_from_s"] is None else float(verdict["holds_from_s"])
+        out[name + ".holds_from_s"] = (
+            math.nan if verdict["holds_from_s"] is None else float(verdict["holds_from_s"])
+        )
         if verdict.get("bound_value") is not None:
             out[name + ".bound"] = float(verdict["bound_value"])
     if claims.get("verdicts"):
@@ -82,7 +99,11 @@ M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
 def _restore_malloc() -> None:
     """Undo the nanny's MALLOC_TRIM_THRESHOLD_ (see the module docstring), once per process."""
     global _MALLOC_RESTORED
-    if _MALLOC_RESTORED or "MALLOC_TRIM_THRESHOLD_" not in os.environ or not sys.platform.startswith("linux"):
+    if (
+        _MALLOC_RESTORED
+        or "MALLOC_TRIM_THRESHOLD_" not in os.environ
+        or not sys.platform.startswith("linux")
+    ):
         return
     _MALLOC_RESTORED = True
     try:
@@ -102,8 +123,13 @@ def worker_name() -> str:
         return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def run_task(run_id: str, overrides: dict[str, Any], scenario: Scenario, variant: str | None,
-             log_path: str | None = None) -> dict[str, Any]:
+def run_task(
+    run_id: str,
+    overrides: dict[str, Any],
+    scenario: Scenario,
+    variant: str | None,
+    log_path: str | None = None,
+) -> dict[str, Any]:
     """Run one scenario and return its row (see the module docstring)."""
     _restore_malloc()
     start = time.perf_counter()
@@ -128,8 +154,11 @@ def run_task(run_id: str, overrides: dict[str, Any], scenario: Scenario, variant
     else:
         metrics = compute_metrics(data)
         status = metrics.get("outcome", {}).get("status", "unknown")
-        row.update(outcome=status, stopped_at_s=math.nan if status == "completed" else metrics.get("duration_s", 0.0),
-                   error=error or metrics.get("outcome", {}).get("detail", ""))
+        row.update(
+            outcome=status,
+            stopped_at_s=math.nan if status == "completed" else metrics.get("duration_s", 0.0),
+            error=error or metrics.get("outcome", {}).get("detail", ""),
+        )
         row.update(flatten(metrics))
     row.update(wall_s=time.perf_counter() - start, startup_s=startup, worker=worker_name())
     return row

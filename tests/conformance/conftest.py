@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest
@@ -19,7 +19,8 @@ class Case:
     """How the generic conformance tests exercise one FMU."""
 
     name: str
-    inputs: Callable[[Loaded, float, dict], dict[str, float]]  # (instance, time, memo) -> input values
+    # (instance, time, memo) -> input values
+    inputs: Callable[[Loaded, float, dict], dict[str, float]]
     bad_parameters: dict[str, object]  # parameter -> a value the FMU must refuse
     step_s: float = 1e-3
     state_outputs: tuple[str, ...] | None = None  # outputs that integrate over time (None: all)
@@ -38,20 +39,44 @@ def controller_inputs(inst: Loaded, t: float, memo: dict) -> dict[str, float]:
     Xd, dXd, ddXd = paper_6dof().evaluate(t)
     offset = 1e-3 * np.sin(3.0 * t + np.arange(6))  # a measured pose near the desired one
     values = {}
-    for name, vec in (("Xd", Xd), ("dXd", dXd), ("ddXd", ddXd), ("X", Xd + offset), ("dX", dXd + 3e-3 * np.cos(3.0 * t + np.arange(6)))):
+    for name, vec in (
+        ("Xd", Xd),
+        ("dXd", dXd),
+        ("ddXd", ddXd),
+        ("X", Xd + offset),
+        ("dX", dXd + 3e-3 * np.cos(3.0 * t + np.arange(6))),
+    ):
         values.update({f"{name}[{i + 1}]": float(v) for i, v in enumerate(vec)})
     values.update({f"dtheta[{i + 1}]": float(0.5 * np.sin(2.0 * t + i)) for i in range(8)})
     return values
 
 
 CASES = {
-    "WDPRPlant": Case("WDPRPlant", plant_inputs,
-                      {"mass_kg": -1.0, "wire_EA_N": 0.0, "screw_lead_m": float("nan"), "geometry": "no-such-frame",
-                       "wire_model": "springy"}),
-    "RBFAdaptivePD": Case("RBFAdaptivePD", controller_inputs,
-                          {"gamma": -1.0, "nominal_mass_kg": 0.0, "Kd[3]": float("inf"), "mode": "fuzzy",
-                           "tension_handling": "magic", "geometry": "no-such-frame"}, step_s=5e-4,
-                          state_outputs=("weight_norm",)),
+    "WDPRPlant": Case(
+        "WDPRPlant",
+        plant_inputs,
+        {
+            "mass_kg": -1.0,
+            "wire_EA_N": 0.0,
+            "screw_lead_m": float("nan"),
+            "geometry": "no-such-frame",
+            "wire_model": "springy",
+        },
+    ),
+    "RBFAdaptivePD": Case(
+        "RBFAdaptivePD",
+        controller_inputs,
+        {
+            "gamma": -1.0,
+            "nominal_mass_kg": 0.0,
+            "Kd[3]": float("inf"),
+            "mode": "fuzzy",
+            "tension_handling": "magic",
+            "geometry": "no-such-frame",
+        },
+        step_s=5e-4,
+        state_outputs=("weight_norm",),
+    ),
 }
 
 
@@ -66,7 +91,9 @@ def case(request, fmu_paths) -> tuple[Case, Path]:
     return CASES[request.param], fmu_paths[request.param]
 
 
-def run(inst: Loaded, case: Case, steps: int, t0: float = 0.0, step_sizes=None, memo=None) -> np.ndarray:
+def run(
+    inst: Loaded, case: Case, steps: int, t0: float = 0.0, step_sizes=None, memo=None
+) -> np.ndarray:
     """Drive ``inst`` for ``steps`` steps; rows of all Real outputs after each step."""
     memo = {} if memo is None else memo
     outs = inst.outputs()

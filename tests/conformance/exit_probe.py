@@ -1,6 +1,6 @@
 """One process of the exit test: load every FMU given, run 100 steps, free them, exit.
 
-    python -m tests.conformance.exit_probe A.fmu [B.fmu ...]
+python -m tests.conformance.exit_probe A.fmu [B.fmu ...]
 """
 
 from __future__ import annotations

@@ -8,8 +8,13 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 
 from fmu_runtime.extract import extract_cached
 
@@ -40,14 +45,18 @@ class Loaded:
         self._callbacks.logger = fmi2CallbackLoggerTYPE(log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.folder),
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=str(self.folder),
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
 
-    def instantiate(self) -> "Loaded":
+    def instantiate(self) -> Loaded:
         self.fmu.instantiate(callbacks=self._callbacks)
         return self
 
-    def init(self, parameters: dict | None = None, start: float = 0.0) -> "Loaded":
+    def init(self, parameters: dict | None = None, start: float = 0.0) -> Loaded:
         self.fmu.setupExperiment(startTime=start)
         for name, value in (parameters or {}).items():
             self.set(name, value)
@@ -71,7 +80,9 @@ class Loaded:
         return np.array(self.fmu.getReal(self.refs(names)))
 
     def outputs(self) -> list[str]:
-        return [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        return [
+            v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"
+        ]
 
     def status_of(self, function: str, *args) -> int:
         """Raw FMI status of one call (no exception), for the bad-call tests."""

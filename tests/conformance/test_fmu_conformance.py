@@ -5,7 +5,6 @@ from __future__ import annotations
 import ctypes
 
 import numpy as np
-import pytest
 from fmpy.validation import validate_fmu
 
 from .conftest import run
@@ -43,7 +42,9 @@ def test_two_instances_run_side_by_side_without_sharing_state(case):
 def test_reset_restores_start_values(case):
     c, path = case
     inst = Loaded(path).instantiate()
-    first_param = next(n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real")
+    first_param = next(
+        n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real"
+    )
     start = float(inst.variables[first_param].start)
     inst.init({first_param: start * 1.5})
     changed = run(inst, c, 10)
@@ -91,7 +92,7 @@ def test_variable_step_sizes_agree_with_fixed_steps(case):
     hold = {}
 
     def constant(inst, t, memo, _case=c):  # inputs must not depend on t for a fair comparison
-        return {k: v for k, v in _case.inputs(inst, 0.0, hold).items()}
+        return dict(_case.inputs(inst, 0.0, hold).items())
 
     const_case = type(c)(c.name, constant, c.bad_parameters, c.step_s)
     columns = [fixed.outputs().index(n) for n in (c.state_outputs or fixed.outputs())]
@@ -131,8 +132,8 @@ def test_bad_parameters_are_refused_with_a_message_naming_them(case):
 def test_bad_calls_return_fmi2error_with_a_logged_message(case):
     c, path = case
     inst = Loaded(path).instantiate()
-    one = (ctypes.c_uint * 1)
-    real = (ctypes.c_double * 1)
+    one = ctypes.c_uint * 1
+    real = ctypes.c_double * 1
     # out of sequence: stepping and reading before initialisation
     assert inst.status_of("fmi2DoStep", 0.0, c.step_s, 1) == FMI2_ERROR
     assert "fmi2DoStep: not allowed in instantiated" in _last_error(inst)
@@ -140,7 +141,9 @@ def test_bad_calls_return_fmi2error_with_a_logged_message(case):
     inst.init()
     an_input = next(n for n, v in inst.variables.items() if v.causality == "input")
     an_output = inst.outputs()[0]
-    a_param = next(n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real")
+    a_param = next(
+        n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real"
+    )
     for value in (float("nan"), float("inf"), -float("inf")):
         assert inst.status_of("fmi2SetReal", one(inst.vr[an_input]), 1, real(value)) == FMI2_ERROR
         assert f"{an_input} = " in _last_error(inst) and "not finite" in _last_error(inst)
@@ -165,13 +168,15 @@ def test_bad_calls_return_fmi2error_with_a_logged_message(case):
 def test_repeated_get_and_set_with_the_same_references_follow_phase_reset_and_state(case):
     """The C layer serves repeated calls with the same value references without Python (its
     plans); they must still refuse what the checks refuse, and see resets and restored states."""
-    c, path = case
+    _c, path = case
     inst = Loaded(path).instantiate()
-    param = next(n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real")
+    param = next(
+        n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real"
+    )
     an_input = next(n for n, v in inst.variables.items() if v.causality == "input")
     start = float(inst.variables[param].start)
     p_vr, i_vr = (ctypes.c_uint * 1)(inst.vr[param]), (ctypes.c_uint * 1)(inst.vr[an_input])
-    real = (ctypes.c_double * 1)
+    real = ctypes.c_double * 1
 
     def got(vr) -> float:
         out = real()
@@ -184,7 +189,8 @@ def test_repeated_get_and_set_with_the_same_references_follow_phase_reset_and_st
         assert inst.status_of("fmi2SetReal", p_vr, 1, real(start * 1.5)) == FMI2_OK
         assert got(p_vr) == start * 1.5
     inst.fmu.exitInitializationMode()
-    assert inst.status_of("fmi2SetReal", p_vr, 1, real(start)) == FMI2_ERROR  # a plan of the last phase does not hold
+    # a plan of the last phase does not hold
+    assert inst.status_of("fmi2SetReal", p_vr, 1, real(start)) == FMI2_ERROR
     assert "fixed parameter" in _last_error(inst) and got(p_vr) == start * 1.5
     for _ in range(3):
         assert inst.status_of("fmi2SetReal", i_vr, 1, real(0.25)) == FMI2_OK
@@ -196,7 +202,8 @@ def test_repeated_get_and_set_with_the_same_references_follow_phase_reset_and_st
     assert got(i_vr) == 0.25
     inst.fmu.freeFMUstate(state)
     inst.fmu.reset()
-    assert inst.status_of("fmi2GetReal", p_vr, 1, real()) == FMI2_ERROR  # instantiated again: no reads yet
+    # instantiated again: no reads yet
+    assert inst.status_of("fmi2GetReal", p_vr, 1, real()) == FMI2_ERROR
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
     assert got(p_vr) == start  # the reset's fresh values, not the old instance's array

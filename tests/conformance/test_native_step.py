@@ -54,9 +54,16 @@ def drive(path, parameters, inputs, steps: int, h: float, python_step: bool, mon
     slave = _slave(name)
     calls = []
     do_step = slave.do_step
-    slave.do_step = lambda t, h: calls.append(t) or do_step(t, h)  # the C layer looks the method up on every call
-    kinds = {k: [v.valueReference for v in inst.md.modelVariables if v.causality == "output" and v.type == k]
-             for k in ("Real", "Integer", "Boolean")}
+    # the C layer looks the method up on every call
+    slave.do_step = lambda t, h: calls.append(t) or do_step(t, h)
+    kinds = {
+        k: [
+            v.valueReference
+            for v in inst.md.modelVariables
+            if v.causality == "output" and v.type == k
+        ]
+        for k in ("Real", "Integer", "Boolean")
+    }
     rows, memo, t, end = [], {}, 0.0, None
     for _ in range(steps):
         values = inputs(inst, t, memo)
@@ -67,34 +74,65 @@ def drive(path, parameters, inputs, steps: int, h: float, python_step: bool, mon
             end = inst.messages[-1][2]
             break
         t += h
-        rows.append(inst.fmu.getReal(kinds["Real"]) + [float(v) for v in inst.fmu.getInteger(kinds["Integer"])]
-                    + [float(v) for v in inst.fmu.getBoolean(kinds["Boolean"])])
+        rows.append(
+            inst.fmu.getReal(kinds["Real"])
+            + [float(v) for v in inst.fmu.getInteger(kinds["Integer"])]
+            + [float(v) for v in inst.fmu.getBoolean(kinds["Boolean"])]
+        )
     if end is None:
         state = inst.fmu.getFMUstate()
         end = inst.fmu.serializeFMUstate(state)
         inst.fmu.freeFMUstate(state)
-    messages = [m for m in inst.messages]
+    messages = list(inst.messages)
     inst.close()
     return np.array(rows), messages, end, len(calls)
 
 
 CASES = {
-    "plant, rigid wires, wires pushing": ("WDPRPlant", {"wire_model": "rigid"}, _slack_torques, 60, 1e-3),
-    "plant, elastic wires, a wire slack": ("WDPRPlant", {"wire_model": "elastic"}, _slack_torques, 60, 1e-3),
+    "plant, rigid wires, wires pushing": (
+        "WDPRPlant",
+        {"wire_model": "rigid"},
+        _slack_torques,
+        60,
+        1e-3,
+    ),
+    "plant, elastic wires, a wire slack": (
+        "WDPRPlant",
+        {"wire_model": "elastic"},
+        _slack_torques,
+        60,
+        1e-3,
+    ),
     "plant, diverging": ("WDPRPlant", {"wire_model": "rigid"}, _runaway_torques, 400, 1e-3),
-    "controller, pseudo-inverse, saturating": ("RBFAdaptivePD", {"torque_limit_N_m": 0.05}, controller_inputs, 60, 5e-4),
-    "controller, bounded, infeasible and back": ("RBFAdaptivePD", {"tension_handling": "bounded", "tension_max_N": 12.0},
-                                                 controller_inputs, 80, 5e-4),
+    "controller, pseudo-inverse, saturating": (
+        "RBFAdaptivePD",
+        {"torque_limit_N_m": 0.05},
+        controller_inputs,
+        60,
+        5e-4,
+    ),
+    "controller, bounded, infeasible and back": (
+        "RBFAdaptivePD",
+        {"tension_handling": "bounded", "tension_max_N": 12.0},
+        controller_inputs,
+        80,
+        5e-4,
+    ),
 }
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_compiled_step_gives_what_the_python_step_gives_bit_for_bit(case, fmu_paths, monkeypatch):
     fmu, parameters, inputs, steps, h = CASES[case]
-    rows, messages, end, calls = drive(fmu_paths[fmu], parameters, inputs, steps, h, False, monkeypatch)
-    rows_py, messages_py, end_py, calls_py = drive(fmu_paths[fmu], parameters, inputs, steps, h, True, monkeypatch)
+    rows, messages, end, calls = drive(
+        fmu_paths[fmu], parameters, inputs, steps, h, False, monkeypatch
+    )
+    rows_py, messages_py, end_py, calls_py = drive(
+        fmu_paths[fmu], parameters, inputs, steps, h, True, monkeypatch
+    )
     assert calls_py == len(rows_py) + isinstance(end_py, str)  # every doStep through Python ...
-    assert calls == 0  # ... and none: the compiled step served them all, messages and errors included
+    # ... and none: the compiled step served them all, messages and errors included
+    assert calls == 0
     assert rows.shape == rows_py.shape and rows.shape[0] > 0
     np.testing.assert_array_equal(rows, rows_py)
     assert messages == messages_py
@@ -107,7 +145,9 @@ def test_compiled_step_gives_what_the_python_step_gives_bit_for_bit(case, fmu_pa
         assert warned, messages  # the case really took the path that finishes a step in Python
 
 
-def test_a_bad_do_step_is_refused_by_the_python_checks_with_the_compiled_step_on(fmu_paths, monkeypatch):
+def test_a_bad_do_step_is_refused_by_the_python_checks_with_the_compiled_step_on(
+    fmu_paths, monkeypatch
+):
     monkeypatch.delenv(PYTHON_STEP_ENV, raising=False)
     inst = Loaded(fmu_paths["WDPRPlant"], "native-bad").instantiate().init()
     inst.fmu.doStep(0.0, 1e-3)
@@ -138,7 +178,9 @@ def test_argument_table_refuses_what_compiled_code_cannot_read():
 
 
 @pytest.mark.parametrize("fmu", ["WDPRPlant", "RBFAdaptivePD"])
-def test_a_python_step_after_compiled_ones_binds_its_entry_point_and_agrees(fmu, fmu_paths, monkeypatch):
+def test_a_python_step_after_compiled_ones_binds_its_entry_point_and_agrees(
+    fmu, fmu_paths, monkeypatch
+):
     monkeypatch.delenv(PYTHON_STEP_ENV, raising=False)
     path, h = fmu_paths[fmu], 5e-4
     inputs = {"WDPRPlant": _slack_torques, "RBFAdaptivePD": controller_inputs}[fmu]

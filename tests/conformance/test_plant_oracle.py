@@ -18,7 +18,11 @@ from .harness import Loaded
 
 @pytest.mark.parametrize("wire_model", ["elastic", "rigid"])
 def test_plant_fmu_outputs_equal_a_direct_core_simulation(fmu_paths, wire_model):
-    inst = Loaded(fmu_paths["WDPRPlant"]).instantiate().init({"wire_model": wire_model, "mass_kg": 2.0})
+    inst = (
+        Loaded(fmu_paths["WDPRPlant"])
+        .instantiate()
+        .init({"wire_model": wire_model, "mass_kg": 2.0})
+    )
     case = CASES["WDPRPlant"]
     memo: dict = {}
     fmu_rows = run(inst, case, 200, memo=memo)
@@ -26,10 +30,17 @@ def test_plant_fmu_outputs_equal_a_direct_core_simulation(fmu_paths, wire_model)
     params = with_overrides(load_physical_params(), {"end_effector.mass_kg": 2.0})
     model = build_model(load_geometry("feasible"), params)
     rigid = wire_model == "rigid"
-    eq = static_equilibrium(model, NOMINAL_POSE, rigid, params.wire.tension_min_N, params.wire.tension_max_N)
+    eq = static_equilibrium(
+        model, NOMINAL_POSE, rigid, params.wire.tension_min_N, params.wire.tension_max_N
+    )
     np.testing.assert_array_equal(memo["hold"], eq.tau0_N_m)
-    plant = Plant(model, eq.y0, eq.rest0_m, rigid,
-                  params.integration.rigid_substep_s if rigid else params.integration.elastic_substep_s)
+    plant = Plant(
+        model,
+        eq.y0,
+        eq.rest0_m,
+        rigid,
+        params.integration.rigid_substep_s if rigid else params.integration.elastic_substep_s,
+    )
     out = np.empty(12 + 4 * 8)
     core_rows, t = [], 0.0
     for _ in range(200):
@@ -69,12 +80,22 @@ def test_infeasible_initial_pose_is_refused_with_its_tension_margin(fmu_paths):
     inst.fmu.enterInitializationMode()
     assert inst.status_of("fmi2ExitInitializationMode") == 3
     message = [m for s, _, m in inst.messages if s == 3][-1]
-    assert "no static equilibrium with 5 N <= T <= 500 N" in message and "best tension margin" in message
+    assert (
+        "no static equilibrium with 5 N <= T <= 500 N" in message
+        and "best tension margin" in message
+    )
     inst.fmu.freeInstance()
 
 
-@pytest.mark.parametrize("logging_on, categories, info_expected", [
-    (False, [], False), (True, [], True), (True, ["logAll"], True), (True, ["logStatusError"], False)])
+@pytest.mark.parametrize(
+    "logging_on, categories, info_expected",
+    [
+        (False, [], False),
+        (True, [], True),
+        (True, ["logAll"], True),
+        (True, ["logStatusError"], False),
+    ],
+)
 def test_debug_logging_categories_are_honoured(fmu_paths, logging_on, categories, info_expected):
     inst = Loaded(fmu_paths["WDPRPlant"]).instantiate()
     inst.fmu.setDebugLogging(logging_on, categories)
@@ -83,6 +104,7 @@ def test_debug_logging_categories_are_honoured(fmu_paths, logging_on, categories
     assert bool(infos) == info_expected, inst.messages
     if info_expected:
         assert "initial equilibrium" in infos[0]
-    assert inst.status_of("fmi2DoStep", 1.0, 1e-3, 1) == 3  # errors are reported whatever the filter
+    # errors are reported whatever the filter
+    assert inst.status_of("fmi2DoStep", 1.0, 1e-3, 1) == 3
     assert any(s == 3 for s, _, _ in inst.messages)
     inst.close()

@@ -20,13 +20,23 @@ def test_hundred_processes_that_load_run_and_free_every_fmu_all_exit_cleanly(fmu
     paths = [str(p) for p in fmu_paths.values()]
     for p in paths:
         extract_cached(p)  # one extraction, shared by all processes (and their compiled kernels)
-    warm = subprocess.run([sys.executable, "-m", "tests.conformance.exit_probe", *paths], cwd=REPO,
-                          capture_output=True, text=True, timeout=600)
+    warm = subprocess.run(
+        [sys.executable, "-m", "tests.conformance.exit_probe", *paths],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert warm.returncode == 0, warm.stderr[-2000:]
 
     def one(_):
-        r = subprocess.run([sys.executable, "-m", "tests.conformance.exit_probe", *paths], cwd=REPO,
-                           capture_output=True, text=True, timeout=300)
+        r = subprocess.run(
+            [sys.executable, "-m", "tests.conformance.exit_probe", *paths],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         return r.returncode, r.stdout.strip(), r.stderr[-500:]
 
     with ThreadPoolExecutor(max_workers=2) as pool:

@@ -24,13 +24,25 @@ def feasible_model(params):
 def rhs_of(model, y, tau, rest0, rigid, w_ext=None):
     dy, T = np.zeros_like(y), np.zeros(8)
     fn = rigid_rhs if rigid else elastic_rhs
-    fn(y, tau, np.zeros(6) if w_ext is None else w_ext, model, rest0, dy, T, np.zeros(6), np.zeros((3, 3)))
+    fn(
+        y,
+        tau,
+        np.zeros(6) if w_ext is None else w_ext,
+        model,
+        rest0,
+        dy,
+        T,
+        np.zeros(6),
+        np.zeros((3, 3)),
+    )
     return dy, T
 
 
 @pytest.mark.parametrize("rigid", [False, True])
 def test_platform_stays_at_rest_in_static_equilibrium(feasible_model, params, rigid):
-    eq = static_equilibrium(feasible_model, NOMINAL, rigid, params.wire.tension_min_N, params.wire.tension_max_N)
+    eq = static_equilibrium(
+        feasible_model, NOMINAL, rigid, params.wire.tension_min_N, params.wire.tension_max_N
+    )
     dy, T = rhs_of(feasible_model, eq.y0, eq.tau0_N_m, eq.rest0_m, rigid)
     np.testing.assert_allclose(dy, 0.0, atol=1e-9)
     np.testing.assert_allclose(T, eq.tension0_N, rtol=1e-9)
@@ -43,8 +55,13 @@ def test_platform_stays_at_rest_in_static_equilibrium(feasible_model, params, ri
 
 def test_elastic_equilibrium_is_refused_where_no_positive_tensions_hold_the_platform(model, params):
     with pytest.raises(InfeasibleTensionError) as info:
-        static_equilibrium(load_model := build_model(load_geometry("table1"), params), NOMINAL, False,
-                           params.wire.tension_min_N, params.wire.tension_max_N)
+        static_equilibrium(
+            load_model := build_model(load_geometry("table1"), params),
+            NOMINAL,
+            False,
+            params.wire.tension_min_N,
+            params.wire.tension_max_N,
+        )
     assert info.value.margin_N < 0
     assert "no static equilibrium" in str(info.value)
     rigid = static_equilibrium(load_model, NOMINAL, True, 5.0, 500.0)
@@ -54,7 +71,10 @@ def test_elastic_equilibrium_is_refused_where_no_positive_tensions_hold_the_plat
 def test_slack_wire_has_zero_tension_and_leaves_its_motor_unloaded(feasible_model, params):
     eq = static_equilibrium(feasible_model, NOMINAL, False, 5.0, 500.0)
     rest0 = eq.rest0_m.copy()
-    rest0[2] = wire_lengths(feasible_model.frame_points_m, feasible_model.platform_points_m, NOMINAL)[2] + 1e-6
+    rest0[2] = (
+        wire_lengths(feasible_model.frame_points_m, feasible_model.platform_points_m, NOMINAL)[2]
+        + 1e-6
+    )
     y = eq.y0.copy()
     y[6:9] = [0.0, 0.0, 0.05]  # rising, which lengthens wire 3: its damper alone would pull (2.5 N)
     dy, T = rhs_of(feasible_model, y, eq.tau0_N_m, rest0, False)
@@ -65,7 +85,9 @@ def test_slack_wire_has_zero_tension_and_leaves_its_motor_unloaded(feasible_mode
 
 def test_energy_balance_holds_with_damping_off(feasible_model, params):
     """E(t) - E(0) = work of the (constant) torques + strain energy reeled through the drives."""
-    model = feasible_model._replace(wire_damping_N_s_per_m=0.0, motor_damping_N_m_s_per_rad=np.zeros(8))
+    model = feasible_model._replace(
+        wire_damping_N_s_per_m=0.0, motor_damping_N_m_s_per_rad=np.zeros(8)
+    )
     eq = static_equilibrium(model, NOMINAL, False, 5.0, 500.0)
     y0 = eq.y0.copy()
     y0[6:12] = [0.05, -0.03, 0.02, 0.3, -0.2, 0.1]  # kick: 15 mJ of kinetic energy
@@ -102,7 +124,9 @@ def test_elastic_wires_converge_to_rigid_as_stiffness_grows(feasible_model):
     bump = 0.003 * np.array([1, -1, 1, -1, 1, 1, -1, 1.0])
 
     def run(rigid, EA):
-        model = feasible_model._replace(wire_EA_N=EA, wire_damping_N_s_per_m=0.02 * np.sqrt(EA * 1.5))
+        model = feasible_model._replace(
+            wire_EA_N=EA, wire_damping_N_s_per_m=0.02 * np.sqrt(EA * 1.5)
+        )
         eq = static_equilibrium(model, NOMINAL, rigid, 20.0, 500.0)
         plant = Plant(model, eq.y0, eq.rest0_m, rigid, 2e-4 * np.sqrt(1e5 / EA))
         for k in range(300):

@@ -4,7 +4,13 @@ import pytest
 from wdpr.attitude import omega_to_rate, pose_rate_map, rate_to_omega, rotation_matrix
 from wdpr.errors import ForwardKinematicsError
 from wdpr.forward_kinematics import forward_kinematics
-from wdpr.kinematics import pose_jacobian, pose_jacobian_dot, structure_matrix, wire_lengths, wire_vectors
+from wdpr.kinematics import (
+    pose_jacobian,
+    pose_jacobian_dot,
+    structure_matrix,
+    wire_lengths,
+    wire_vectors,
+)
 
 from .conftest import random_pose
 
@@ -37,8 +43,12 @@ def test_jacobian_matches_finite_differences_of_wire_lengths(model, rng):
     for _ in range(10):
         X = random_pose(rng)
         J = pose_jacobian(B, P, X)
-        J_fd = np.column_stack([(wire_lengths(B, P, X + h * e) - wire_lengths(B, P, X - h * e)) / (2 * h)
-                                for e in np.eye(6)])
+        J_fd = np.column_stack(
+            [
+                (wire_lengths(B, P, X + h * e) - wire_lengths(B, P, X - h * e)) / (2 * h)
+                for e in np.eye(6)
+            ]
+        )
         np.testing.assert_allclose(J, J_fd, atol=1e-8)
 
 

@@ -17,7 +17,12 @@ def test_cholesky_solve_matches_a_general_solver_on_ill_conditioned_spd_systems(
 
 
 def test_a_matrix_that_is_not_positive_definite_gives_nan_and_false():
-    for A in (np.diag([1.0, -1.0, 2.0]), np.zeros((3, 3)), np.diag([1.0, np.nan, 1.0]), np.diag([1.0, np.inf, 1.0])):
+    for A in (
+        np.diag([1.0, -1.0, 2.0]),
+        np.zeros((3, 3)),
+        np.diag([1.0, np.nan, 1.0]),
+        np.diag([1.0, np.inf, 1.0]),
+    ):
         x = np.ones(3)
         assert not spd_solve_in_place(A.copy(), x)
         assert np.isnan(x).all()

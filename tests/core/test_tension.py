@@ -10,7 +10,9 @@ from .conftest import random_pose
 
 def lp_feasible(S, w, t_min, t_max):
     """Independent check: does any T with S T = w, t_min <= T <= t_max exist? (HiGHS LP)"""
-    res = linprog(np.zeros(S.shape[1]), A_eq=S, b_eq=w, bounds=[(t_min, t_max)] * S.shape[1], method="highs")
+    res = linprog(
+        np.zeros(S.shape[1]), A_eq=S, b_eq=w, bounds=[(t_min, t_max)] * S.shape[1], method="highs"
+    )
     return res.status == 0
 
 
@@ -19,10 +21,14 @@ def lp_margin(S, w, t_min, t_max):
     m = S.shape[1]
     c = np.zeros(m + 1)
     c[-1] = -1.0
-    A_ub = np.vstack([np.hstack([-np.eye(m), np.ones((m, 1))]), np.hstack([np.eye(m), np.ones((m, 1))])])
+    A_ub = np.vstack(
+        [np.hstack([-np.eye(m), np.ones((m, 1))]), np.hstack([np.eye(m), np.ones((m, 1))])]
+    )
     b_ub = np.concatenate([np.full(m, -t_min), np.full(m, t_max)])
     A_eq = np.hstack([S, np.zeros((6, 1))])
-    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=w, bounds=[(None, None)] * (m + 1), method="highs")
+    res = linprog(
+        c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=w, bounds=[(None, None)] * (m + 1), method="highs"
+    )
     return -res.fun
 
 
@@ -34,7 +40,9 @@ def test_min_norm_distribution_is_the_pseudo_inverse(model, rng):
 
 def test_null_space_basis_is_orthonormal_and_spans_the_null_space_of_s(model, rng):
     for _ in range(50):
-        S = structure_matrix(model.frame_points_m, model.platform_points_m, random_pose(rng, 0.15, 0.4))
+        S = structure_matrix(
+            model.frame_points_m, model.platform_points_m, random_pose(rng, 0.15, 0.4)
+        )
         w = rng.normal(size=6)
         Tp, N = null_space_split(S, w)
         assert N.shape == (8, 2) and N.flags.c_contiguous
@@ -48,7 +56,9 @@ def test_null_space_basis_is_orthonormal_and_spans_the_null_space_of_s(model, rn
 def test_bounded_distribution_meets_wrench_and_bounds_exactly_when_lp_says_feasible(model, rng):
     counts = {True: 0, False: 0}
     for _ in range(300):
-        S = structure_matrix(model.frame_points_m, model.platform_points_m, random_pose(rng, 0.15, 0.4))
+        S = structure_matrix(
+            model.frame_points_m, model.platform_points_m, random_pose(rng, 0.15, 0.4)
+        )
         T_true = rng.uniform(-30.0, 120.0, 8)
         w = S @ T_true
         T, feasible, margin = bounded_tensions(S, w, 5.0, 100.0, 5.0)
@@ -57,7 +67,8 @@ def test_bounded_distribution_meets_wrench_and_bounds_exactly_when_lp_says_feasi
         if feasible:
             np.testing.assert_allclose(S @ T, w, atol=1e-8)
             assert np.all(T >= 5.0 - 1e-7) and np.all(T <= 100.0 + 1e-7)
-            assert 0.0 <= margin <= lp_margin(S, w, 5.0, 100.0) + 1e-6  # margin of this T, not the best
+            # margin of this T, not the best
+            assert 0.0 <= margin <= lp_margin(S, w, 5.0, 100.0) + 1e-6
         else:
             assert margin == pytest.approx(lp_margin(S, w, 5.0, 100.0), abs=1e-6)
             assert margin < 0
@@ -85,7 +96,7 @@ def kkt_residual(S, T, t_min, t_max, t_ref, active_tol=1e-7):
     outward normals (N from the SVD, multipliers by NNLS). Returns the residual (0: optimal)."""
     N = np.linalg.svd(S)[2][6:].T
     g = N.T @ (T - t_ref)
-    lower, upper = T < t_min + active_tol, T > t_max - active_tol
+    lower, upper = t_min + active_tol > T, t_max - active_tol < T
     normals = np.hstack([-N[lower].T, N[upper].T])  # d(T_i)/d(lam), pointing out of the bounds
     if normals.shape[1] == 0:
         return float(np.linalg.norm(g))
@@ -98,7 +109,9 @@ def test_bounded_distribution_is_the_qp_optimum_on_edges_and_vertices(model, rng
     optimal by the KKT conditions."""
     actives = set()
     for _ in range(300):
-        S = structure_matrix(model.frame_points_m, model.platform_points_m, random_pose(rng, 0.15, 0.4))
+        S = structure_matrix(
+            model.frame_points_m, model.platform_points_m, random_pose(rng, 0.15, 0.4)
+        )
         w = S @ rng.uniform(-10.0, 110.0, 8)
         t_ref = float(rng.choice([5.0, 50.0, 100.0]))
         T, feasible, _ = bounded_tensions(S, w, 5.0, 100.0, t_ref)

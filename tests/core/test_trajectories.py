@@ -10,12 +10,17 @@ from wdpr.trajectories import paper_6dof, prototype_1dof, trajectory_by_name
 def test_trajectory_derivatives_match_finite_differences(trajectory):
     t = np.linspace(0.0, 7.0, 50)
     h = 1e-5
-    X, dX, ddX = trajectory.evaluate(t)
-    np.testing.assert_allclose(dX, (trajectory.evaluate(t + h)[0] - trajectory.evaluate(t - h)[0]) / (2 * h), atol=1e-9)
-    np.testing.assert_allclose(ddX, (trajectory.evaluate(t + h)[1] - trajectory.evaluate(t - h)[1]) / (2 * h), atol=1e-9)
+    _X, dX, ddX = trajectory.evaluate(t)
+    np.testing.assert_allclose(
+        dX, (trajectory.evaluate(t + h)[0] - trajectory.evaluate(t - h)[0]) / (2 * h), atol=1e-9
+    )
+    np.testing.assert_allclose(
+        ddX, (trajectory.evaluate(t + h)[1] - trajectory.evaluate(t - h)[1]) / (2 * h), atol=1e-9
+    )
 
 
-def test_a_sampled_loop_sees_what_evaluate_gives(trajectory=paper_6dof()):
+def test_a_sampled_loop_sees_what_evaluate_gives():
+    trajectory = paper_6dof()
     out = np.zeros(18)
     sample = trajectory.sampler(out)
     for t in (0.0, 0.3, 7.25):

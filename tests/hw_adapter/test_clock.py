@@ -19,7 +19,8 @@ def test_a_wait_returns_at_its_deadline_not_before(tick_clock):
 
 def test_the_spinning_clock_never_sleeps_and_the_default_sleeps_before_spinning(monkeypatch):
     sleeps = []
-    monkeypatch.setattr(clock.time, "sleep", sleeps.append)  # records the sleep instead (the wait then spins it)
+    # records the sleep instead (the wait then spins it)
+    monkeypatch.setattr(clock.time, "sleep", sleeps.append)
     wait_until(time.perf_counter() + 3e-3, TICK_CLOCKS["spin"])
     assert sleeps == []
     wait_until(time.perf_counter() + 3e-3, TICK_CLOCKS["sleep-spin"])

@@ -17,9 +17,20 @@ REPO = Path(__file__).resolve().parents[2]
 FAULTS = {
     "amplifier": ('{ kind = "amplifier", motor = 3, at_s = 0.02 }', "motor 3: amplifier fault"),
     # bit 23 of a 24-bit encoder flips: more counts than 6000 rpm can turn in one tick
-    "encoder_glitch": ('{ kind = "encoder_glitch", motor = 2, counts = 8388608, at_s = 0.02 }', "motor 2: encoder jumped"),  # the glitch plus the tick's own motion
-    "following_error": ('{ kind = "following_error", motor = 5, at_s = 0.02 }', "motor 5: fatal following error"),
-    "slow": ('{ kind = "slow", ms = 800, at_s = 0.02 }', "reply took"),  # lock-step's limit is 0.5 s
+    # the glitch plus the tick's own motion
+    "encoder_glitch": (
+        '{ kind = "encoder_glitch", motor = 2, counts = 8388608, at_s = 0.02 }',
+        "motor 2: encoder jumped",
+    ),
+    "following_error": (
+        '{ kind = "following_error", motor = 5, at_s = 0.02 }',
+        "motor 5: fatal following error",
+    ),
+    # lock-step's limit is 0.5 s
+    "slow": (
+        '{ kind = "slow", ms = 800, at_s = 0.02 }',
+        "reply took",
+    ),
     "drop": ('{ kind = "drop", at_s = 0.02 }', "connection lost or unusable"),
 }
 
@@ -27,16 +38,39 @@ FAULTS = {
 @pytest.mark.parametrize("kind", sorted(FAULTS))
 def test_injected_fault_stops_the_run_cleanly(built_fmus, tmp_path, kind):
     fault, expected = FAULTS[kind]
-    scenario = short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.1,
-                              **{'geometry = "feasible"\n': f'geometry = "feasible"\nfaults = [{fault}]\n'})
-    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--variant", "lockstep",
-                             "--out", str(tmp_path / "out"), "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    scenario = short_scenario(
+        tmp_path,
+        "prototype-1dof-pmac",
+        built_fmus,
+        stop_time_s=0.1,
+        **{'geometry = "feasible"\n': f'geometry = "feasible"\nfaults = [{fault}]\n'},
+    )
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--variant",
+            "lockstep",
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 3, result.stdout + result.stderr
     assert "STOPPED: plant:" in result.stdout and expected in result.stdout, result.stdout
     run = read_run(tmp_path / "out" / "run.mcap")
     assert run.complete and run.metadata["outcome"]["status"] == "failed"
     # the motors were killed and that was read back, over a new connection after a drop
-    assert run.metadata["component.plant"]["motors"].startswith("killed: all 8 amplifiers off"), run.metadata
+    assert run.metadata["component.plant"]["motors"].startswith("killed: all 8 amplifiers off"), (
+        run.metadata
+    )
     assert "plant: motors killed: all 8 amplifiers off" in result.stdout
     t = run.topics["/plant/state"]["t"]
     assert 0.015 < t[-1] < 0.03  # stopped at the fault, not before and not much after

@@ -1,7 +1,20 @@
 import pytest
 
-from hw_adapter.protocol import (ACK, BELL, CR, MAX_PACKET_BYTES, Decoder, Packet, ProtocolError, Request, RequestType,
-                                 command, reply_error, reply_lines, split_packets)
+from hw_adapter.protocol import (
+    ACK,
+    BELL,
+    CR,
+    MAX_PACKET_BYTES,
+    Decoder,
+    Packet,
+    ProtocolError,
+    Request,
+    RequestType,
+    command,
+    reply_error,
+    reply_lines,
+    split_packets,
+)
 
 
 def test_command_encodes_to_the_bytes_the_python_client_sends():
@@ -32,7 +45,9 @@ def test_decoder_reads_control_characters_from_either_byte_of_wvalue():
 
 
 def test_decoder_refuses_garbage_and_oversized_payloads_with_the_offset():
-    with pytest.raises(ProtocolError, match=r"unknown request type 0x12 / request 0x34 \(at byte 11\)"):
+    with pytest.raises(
+        ProtocolError, match=r"unknown request type 0x12 / request 0x34 \(at byte 11\)"
+    ):
         Decoder().feed(command("ver").encode() + b"\x12\x34" + b"\x00" * 6)
     with pytest.raises(ProtocolError, match="payload of 5000 bytes exceeds 1400"):
         Decoder().feed(Packet(RequestType.DOWNLOAD, Request.GETRESPONSE, 0, 0, 5000).encode())

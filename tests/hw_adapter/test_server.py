@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import random
 import socket
 import threading
@@ -41,7 +42,11 @@ def test_dls_pmaclib_connects_and_talks_to_the_simulated_controller(server):
     assert pmac.getPmacModelCode() == 602413
     assert pmac.getNumberOfAxes() == 8
     reply, ok = pmac.sendCommand("#1p")
-    assert ok and reply.endswith("\r\x06") and float(reply[:-2]) == pytest.approx(server.core.position_counts(0), abs=1 / 32)
+    assert (
+        ok
+        and reply.endswith("\r\x06")
+        and float(reply[:-2]) == pytest.approx(server.core.position_counts(0), abs=1 / 32)
+    )
     assert pmac.sendCommand("m162")[0].endswith("\r\x06")
     reply, ok = pmac.sendCommand("#1O10#2O-10 #1?#2? i130")
     assert ok and len(reply.split("\r")) == 4 and server.core.motors[1].dac == -2048
@@ -49,7 +54,12 @@ def test_dls_pmaclib_connects_and_talks_to_the_simulated_controller(server):
     assert ok and reply == "\x07ERR003\r"  # the client reports success; the text carries the error
     assert pmac.sendCommand("p1..64=123456.789012 p65..128=-98765.4321")[0] == "\x06"
     long_reply, ok = pmac.sendCommand("p1..64 p65..128")  # 128 values, about 1.7 kB
-    assert ok and len(long_reply) > 1400 and long_reply.endswith("\x06") and "WARNING" not in long_reply
+    assert (
+        ok
+        and len(long_reply) > 1400
+        and long_reply.endswith("\x06")
+        and "WARNING" not in long_reply
+    )
     values = long_reply.split("\r")[:-1]
     assert values == ["123456.789012"] * 64 + ["-98765.4321"] * 64
     pmac.disconnect()
@@ -87,11 +97,10 @@ def test_server_survives_random_bytes_and_keeps_serving(server):
         with socket.create_connection(("127.0.0.1", server.port), timeout=5) as s:
             s.sendall(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))))
             s.settimeout(0.5)
-            try:
+            with contextlib.suppress(TimeoutError, ConnectionError):
                 s.recv(4096)
-            except (socket.timeout, ConnectionError):
-                pass
-    with socket.create_connection(("127.0.0.1", server.port), timeout=5) as s:  # a truncated frame, then close
+    # a truncated frame, then close
+    with socket.create_connection(("127.0.0.1", server.port), timeout=5) as s:
         s.sendall(command("ver").encode()[:6])
     pmac = client(server)
     assert pmac.sendCommand("ver")[0] == "1.947\r\x06"
@@ -104,6 +113,7 @@ def test_several_clients_at_once_keep_their_own_modal_addressing(server):
     a.sendCommand("O10")  # open loop on a's motor 3, not on b's motor 5
     b.sendCommand("O-20")
     assert server.core.motors[2].dac == 2048 and server.core.motors[4].dac == -4096
-    assert a.sendCommand("i130")[0] == b.sendCommand("i130")[0]  # variables are shared, addressing is not
+    # variables are shared, addressing is not
+    assert a.sendCommand("i130")[0] == b.sendCommand("i130")[0]
     a.disconnect()
     b.disconnect()

@@ -39,23 +39,49 @@ def test_a_bound_is_met_only_by_a_completed_run_and_only_from_the_claims_start()
 def _messages(path: Path) -> dict[str, list[dict]]:
     out: dict[str, list[dict]] = {}
     with open(path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(topics=["/reference", "/plant/state", "/controller/rbf"]):
+        for _, channel, message in make_reader(f).iter_messages(
+            topics=["/reference", "/plant/state", "/controller/rbf"]
+        ):
             out.setdefault(channel.topic, []).append(json.loads(message.data))
     return {k: sorted(v, key=lambda m: m["t"]) for k, v in out.items()}
 
 
-def test_default_run_prints_its_claims_and_an_independent_reader_gets_the_same_verdicts(built_fmus, tmp_path):
+def test_default_run_prints_its_claims_and_an_independent_reader_gets_the_same_verdicts(
+    built_fmus, tmp_path
+):
     scenario = short_scenario(tmp_path, "paper-6dof", built_fmus, stop_time_s=1.2)
     out = tmp_path / "out"
-    run = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(out), "--quiet"],
-                         cwd=REPO, capture_output=True, text=True, timeout=600)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, run.stdout + run.stderr
     assert "the paper's simulation claims:" in run.stdout
-    verdicts = {v["claim"]: v for v in json.loads((out / "metrics.json").read_text())["claims"]["verdicts"]}
-    assert {"pose relative error", "pose-rate relative error", "compensation relative error after 0.02 s",
-            "motor torques below the rated torque", "wire tensions stay positive (change little)"} <= set(verdicts)
+    verdicts = {
+        v["claim"]: v for v in json.loads((out / "metrics.json").read_text())["claims"]["verdicts"]
+    }
+    assert {
+        "pose relative error",
+        "pose-rate relative error",
+        "compensation relative error after 0.02 s",
+        "motor torques below the rated torque",
+        "wire tensions stay positive (change little)",
+    } <= set(verdicts)
 
-    msgs = _messages(out / "run.mcap")  # the reader: raw MCAP, JSON, and docs/log-format.md's definitions
+    # the reader: raw MCAP, JSON, and docs/log-format.md's definitions
+    msgs = _messages(out / "run.mcap")
     ref = {m["t"]: m for m in msgs["/reference"]}
     pose_rel = []
     for m in msgs["/plant/state"]:
@@ -70,7 +96,8 @@ def test_default_run_prints_its_claims_and_an_independent_reader_gets_the_same_v
     t = np.array([m["t"] for m in rbf[:-1]])
     z_hat = np.array([m["z_hat"] for m in rbf[:-1]])  # applied over [t_k, t_k+1] ...
     zeta = np.array([m["zeta"] for m in rbf[1:]])  # ... measured over that step, logged at t_k+1
-    amplitude = np.max(np.abs(zeta[t >= 0.5 * t[-1]]), axis=0)  # a run under 2 s: Z from half the run
+    # a run under 2 s: Z from half the run
+    amplitude = np.max(np.abs(zeta[t >= 0.5 * t[-1]]), axis=0)
     rel = np.abs(z_hat - zeta) / amplitude
     comp = verdicts["compensation relative error after 0.02 s"]
     assert np.isclose(np.max(rel[t >= 0.02]), comp["measured"], rtol=1e-9)
@@ -78,8 +105,26 @@ def test_default_run_prints_its_claims_and_an_independent_reader_gets_the_same_v
     outside = np.flatnonzero(np.max(rel, axis=1) > 0.025)
     assert np.isclose(t[outside[-1] + 1], comp["holds_from_s"])
 
-    report = subprocess.run([sys.executable, "-m", "orchestrator.cli", "report", str(out / "run.mcap"), "--out",
-                             str(tmp_path / "again")], cwd=REPO, capture_output=True, text=True, timeout=600)
+    report = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "report",
+            str(out / "run.mcap"),
+            "--out",
+            str(tmp_path / "again"),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert report.returncode == 0, report.stderr
-    table = [line for line in run.stdout.splitlines() if line.startswith("  ") and "NOT MET" in line or " met " in line]
-    assert table and all(line in report.stdout for line in table)  # the same table from the log alone
+    table = [
+        line
+        for line in run.stdout.splitlines()
+        if (line.startswith("  ") and "NOT MET" in line) or " met " in line
+    ]
+    # the same table from the log alone
+    assert table and all(line in report.stdout for line in table)

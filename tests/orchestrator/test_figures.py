@@ -15,5 +15,5 @@ def test_the_envelope_keeps_every_bucket_extreme_the_ends_and_non_finite_samples
     assert {0, len(y) - 1, 17, 12_345, 777} <= set(idx.tolist())
     size = len(y) // BUCKETS
     for b in range(BUCKETS):
-        part = np.nan_to_num(y[b * size:(b + 1) * size])
+        part = np.nan_to_num(y[b * size : (b + 1) * size])
         assert b * size + np.argmax(part) in idx and b * size + np.argmin(part) in idx

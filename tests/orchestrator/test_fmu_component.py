@@ -33,14 +33,22 @@ def _fmpy_outputs(comp: FmuComponent) -> np.ndarray:
     values = []
     for name in comp.outputs:
         var = comp.variables[name]
-        getter = {"Real": comp._fmu.getReal, "Integer": comp._fmu.getInteger, "Boolean": comp._fmu.getBoolean}[var.type]
+        getter = {
+            "Real": comp._fmu.getReal,
+            "Integer": comp._fmu.getInteger,
+            "Boolean": comp._fmu.getBoolean,
+        }[var.type]
         values.append(float(getter([var.valueReference])[0]))
     return np.array(values)
 
 
 @pytest.mark.parametrize("limit_N_m, saturated", [(100.0, 0.0), (1e-4, 1.0)])
-def test_controller_outputs_of_every_type_match_fmpys_getters(built_fmus, calls, limit_N_m, saturated):
-    comp = _initialized("controller", built_fmus["RBFAdaptivePD"], {"torque_limit_N_m": limit_N_m}, calls)
+def test_controller_outputs_of_every_type_match_fmpys_getters(
+    built_fmus, calls, limit_N_m, saturated
+):
+    comp = _initialized(
+        "controller", built_fmus["RBFAdaptivePD"], {"torque_limit_N_m": limit_N_m}, calls
+    )
     try:
         rng = np.random.default_rng(5)
         pose = {"X[3]": -0.582, "Xd[3]": -0.582}
@@ -49,8 +57,14 @@ def test_controller_outputs_of_every_type_match_fmpys_getters(built_fmus, calls,
             comp.in_values[:] = base + 1e-3 * rng.normal(size=len(comp.inputs))
             comp.advance(k * 1e-3, 1e-3)
             np.testing.assert_array_equal(comp.out_values, _fmpy_outputs(comp))
-        flags = {n: comp.out_values[comp.outputs.index(n)] for n in ("saturated", "tensions_feasible")}
-        assert flags == {"saturated": saturated, "tensions_feasible": 1.0}  # each flag in its own place
+        flags = {
+            n: comp.out_values[comp.outputs.index(n)] for n in ("saturated", "tensions_feasible")
+        }
+        # each flag in its own place
+        assert flags == {
+            "saturated": saturated,
+            "tensions_feasible": 1.0,
+        }
     finally:
         comp.terminate()
 
@@ -58,7 +72,9 @@ def test_controller_outputs_of_every_type_match_fmpys_getters(built_fmus, calls,
 def test_plant_outputs_of_every_type_match_fmpys_getters_while_wires_go_slack(built_fmus, calls):
     comp = _initialized("plant", built_fmus["WDPRPlant"], {"wire_model": "elastic"}, calls)
     try:
-        hold = np.array([comp.out_values[comp.outputs.index(f"tau_hold[{i}]")] for i in range(1, 9)])
+        hold = np.array(
+            [comp.out_values[comp.outputs.index(f"tau_hold[{i}]")] for i in range(1, 9)]
+        )
         comp.in_values[[comp.inputs.index(f"tau[{i}]") for i in range(1, 9)]] = hold
         comp.in_values[comp.inputs.index("tau[3]")] = -0.05  # drive 3 pays out wire hard
         slack = []
@@ -77,13 +93,18 @@ def test_a_refused_input_is_reported_as_the_fmi2SetReal_that_failed_and_when(bui
         comp.in_values[[comp.inputs.index("X[3]"), comp.inputs.index("Xd[3]")]] = -0.582
         comp.advance(0.0, 1e-3)
         comp.in_values[comp.inputs.index("Xd[1]")] = np.nan
-        with pytest.raises(CosimError, match=r"controller: fmi2SetReal failed at t = 0.001000 s: .*Xd\[1\] = nan is not finite"):
+        with pytest.raises(
+            CosimError,
+            match=r"controller: fmi2SetReal failed at t = 0.001000 s: .*Xd\[1\] = nan is not finite",
+        ):
             comp.advance(1e-3, 1e-3)
     finally:
         comp.terminate()
 
 
-def test_the_compiled_step_is_built_once_into_the_cache_and_is_skipped_without_a_compiler(monkeypatch, tmp_path):
+def test_the_compiled_step_is_built_once_into_the_cache_and_is_skipped_without_a_compiler(
+    monkeypatch, tmp_path
+):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.delenv(fmu_step.DISABLE, raising=False)
     monkeypatch.delenv("CC", raising=False)

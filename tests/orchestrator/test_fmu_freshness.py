@@ -16,16 +16,21 @@ def _record_other_sources(fmu):
         items = [(i, src.read(i)) for i in src.infolist()]
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as dst:
         for info, data in items:
-            dst.writestr(info, b"0" * 64 + b"\n" if info.filename == f"resources/{SOURCES_FILE}" else data)
+            dst.writestr(
+                info, b"0" * 64 + b"\n" if info.filename == f"resources/{SOURCES_FILE}" else data
+            )
 
 
-def test_a_packaged_fmu_is_built_when_missing_and_rebuilt_when_built_from_other_sources(monkeypatch, tmp_path, capsys):
+def test_a_packaged_fmu_is_built_when_missing_and_rebuilt_when_built_from_other_sources(
+    monkeypatch, tmp_path, capsys
+):
     monkeypatch.setattr(run, "DIST", tmp_path)
     script = run.REPO / "controller_fmu" / "RBFAdaptivePD.py"
     path = fmu_path("RBFAdaptivePD")
     assert "it is missing" in capsys.readouterr().err and is_current(path, script)
     built_at = path.stat().st_mtime_ns
-    assert fmu_path("RBFAdaptivePD") == path and path.stat().st_mtime_ns == built_at  # current: left alone
+    # current: left alone
+    assert fmu_path("RBFAdaptivePD") == path and path.stat().st_mtime_ns == built_at
     assert capsys.readouterr().err == ""
     _record_other_sources(path)
     assert not is_current(path, script)
@@ -33,7 +38,9 @@ def test_a_packaged_fmu_is_built_when_missing_and_rebuilt_when_built_from_other_
     assert "its sources changed" in capsys.readouterr().err and is_current(path, script)
 
 
-def test_the_build_inputs_digest_follows_every_packed_file_but_not_compiled_caches(monkeypatch, tmp_path):
+def test_the_build_inputs_digest_follows_every_packed_file_but_not_compiled_caches(
+    monkeypatch, tmp_path
+):
     folder = tmp_path / "slave"
     (folder / "__pycache__").mkdir(parents=True)
     (folder / "law.py").write_text("GAIN = 1\n")

@@ -24,7 +24,9 @@ async def _watch(url: str) -> tuple[set[str], list[tuple[str, int, bytes]]]:
     advertised, received, topics = set(), [], {}
     for _ in range(100):  # the server may not listen yet
         try:
-            ws = await websockets.connect(url, subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"])
+            ws = await websockets.connect(
+                url, subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"]
+            )
             break
         except OSError:
             await asyncio.sleep(0.1)
@@ -52,9 +54,25 @@ async def _watch(url: str) -> tuple[set[str], list[tuple[str, int, bytes]]]:
 def test_a_websocket_client_receives_the_logs_messages_while_the_run_goes(built_fmus, tmp_path):
     scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=20.0)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(out), "--quiet",
-                             "--live", "--live-port", "0"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(out),
+            "--quiet",
+            "--live",
+            "--live-port",
+            "0",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         url = None
         for line in proc.stdout:
@@ -69,7 +87,12 @@ def test_a_websocket_client_receives_the_logs_messages_while_the_run_goes(built_
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, rest + err
-    assert {"/plant/state", "/plant/tensions", "/controller/output", "/foxglove/wires"} <= advertised
+    assert {
+        "/plant/state",
+        "/plant/tensions",
+        "/controller/output",
+        "/foxglove/wires",
+    } <= advertised
     assert sum(topic == "/plant/state" for topic, _, _ in received) >= 10
     logged = {}
     with open(out / "run.mcap", "rb") as f:

@@ -15,10 +15,17 @@ FILE_LIMIT_BYTES = 2 << 20  # what the writer may write, as if the disk were ful
 
 def _components():
     rng = np.random.default_rng(2)
-    names = {"trajectory": [f"{f}[{i}]" for f in ("Xd", "dXd", "ddXd") for i in range(1, 7)],
-             "plant": [f"{f}[{i}]" for f in ("X", "dX") for i in range(1, 7)] + [f"T[{i}]" for i in range(1, 9)]}
-    return {name: SimpleNamespace(name=name, outputs=outputs, out_values=rng.normal(size=len(outputs)), geometry=None)
-            for name, outputs in names.items()}
+    names = {
+        "trajectory": [f"{f}[{i}]" for f in ("Xd", "dXd", "ddXd") for i in range(1, 7)],
+        "plant": [f"{f}[{i}]" for f in ("X", "dX") for i in range(1, 7)]
+        + [f"T[{i}]" for i in range(1, 9)],
+    }
+    return {
+        name: SimpleNamespace(
+            name=name, outputs=outputs, out_values=rng.normal(size=len(outputs)), geometry=None
+        )
+        for name, outputs in names.items()
+    }
 
 
 def test_a_writer_that_cannot_write_stops_the_run_with_its_own_message(tmp_path):

@@ -3,6 +3,8 @@ same log cut short, and on a log whose messages do not share one layout."""
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import orjson
 import pytest
@@ -28,12 +30,12 @@ def assert_same(a, b):
 @pytest.fixture(scope="module")
 def logged(built_fmus, tmp_path_factory):
     folder = tmp_path_factory.mktemp("scan")
-    scenario = load_scenario(short_scenario(folder, "paper-6dof-literal", built_fmus, stop_time_s=0.2))
+    scenario = load_scenario(
+        short_scenario(folder, "paper-6dof-literal", built_fmus, stop_time_s=0.2)
+    )
     path = folder / "run.mcap"
-    try:
+    with contextlib.suppress(Exception):
         run_scenario(scenario, path)
-    except Exception:  # noqa: BLE001 - it diverges at 73.5 ms: NaN and huge numbers in the log, as wanted
-        pass
     return path
 
 
@@ -46,13 +48,15 @@ def test_bulk_reading_equals_reading_message_by_message(logged):
 def test_a_log_cut_short_reads_the_same_both_ways(logged, tmp_path, keep):
     data = logged.read_bytes()
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[:int(len(data) * keep)])
+    cut.write_bytes(data[: int(len(data) * keep)])
     bulk, by_message = read_run(cut), read_run_by_message(cut)
     assert not bulk.complete
     assert_same(bulk, by_message)
 
 
-@pytest.mark.parametrize("compression", [CompressionType.ZSTD, CompressionType.LZ4, CompressionType.NONE])
+@pytest.mark.parametrize(
+    "compression", [CompressionType.ZSTD, CompressionType.LZ4, CompressionType.NONE]
+)
 def test_another_writers_file_and_messages_of_other_layouts_read_the_same(tmp_path, compression):
     """The mcap package's own writer; a boolean in one message of a topic makes the bulk reader
     fall back to one call a message for that topic alone."""
@@ -65,8 +69,12 @@ def test_another_writers_file_and_messages_of_other_layouts_read_the_same(tmp_pa
         odd = writer.register_channel("/odd", "json", schema)
         for k in range(40):
             t = 0.01 * (40 - k)  # written out of time order: the reader sorts
-            writer.add_message(plain, int(t * 1e9), orjson.dumps({"t": t, "a": [k, 2.5], "b": None if k == 3 else -k}),
-                               int(t * 1e9))
+            writer.add_message(
+                plain,
+                int(t * 1e9),
+                orjson.dumps({"t": t, "a": [k, 2.5], "b": None if k == 3 else -k}),
+                int(t * 1e9),
+            )
             value = True if k == 39 else float(k)  # a boolean in one message: this topic falls back
             writer.add_message(odd, int(t * 1e9), orjson.dumps({"t": t, "a": value}), int(t * 1e9))
         writer.finish()
@@ -74,7 +82,8 @@ def test_another_writers_file_and_messages_of_other_layouts_read_the_same(tmp_pa
     assert data is not None
     by_message = read_run_by_message(path)
     np.testing.assert_array_equal(data[0]["/plain"]["a"], by_message.topics["/plain"]["a"])
-    np.testing.assert_array_equal(data[0]["/plain"]["b"], by_message.topics["/plain"]["b"])  # null read as NaN
+    # null read as NaN
+    np.testing.assert_array_equal(data[0]["/plain"]["b"], by_message.topics["/plain"]["b"])
     assert np.isnan(data[0]["/plain"]["b"]).sum() == 1
     assert np.all(np.diff(data[0]["/plain"]["t"]) > 0)
     np.testing.assert_array_equal(data[0]["/odd"]["a"], by_message.topics["/odd"]["a"])

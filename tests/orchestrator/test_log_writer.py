@@ -19,13 +19,23 @@ from orchestrator.recorder import FOXGLOVE_PERIOD_S, GROUPS, Recorder
 
 
 def _write(path, fast: bool, messages, batches, compression="zstd", zstd_level=3) -> bytes:
-    with RunLogger(path, {"run": {"scenario": "x"}}, {"x.toml": ("application/toml", b"a = 1")}, compression, zstd_level) as log:
-        assert log.fast, "the installed mcap Writer lacks what write_many needs: messages take add_message"
+    with RunLogger(
+        path,
+        {"run": {"scenario": "x"}},
+        {"x.toml": ("application/toml", b"a = 1")},
+        compression,
+        zstd_level,
+    ) as log:
+        assert log.fast, (
+            "the installed mcap Writer lacks what write_many needs: messages take add_message"
+        )
         log.fast = fast
         channels = [log.channel(f"/topic{i}", f"schema{i}", b"{}") for i in range(3)]
         start = 0
         for i, n in enumerate(batches):
-            log.write_many([(channels[c], t_ns, data) for c, t_ns, data in messages[start:start + n]])
+            log.write_many(
+                [(channels[c], t_ns, data) for c, t_ns, data in messages[start : start + n]]
+            )
             start += n
             if i == len(batches) // 2:
                 log.metadata("middle", {"i": str(i)})
@@ -35,10 +45,17 @@ def _write(path, fast: bool, messages, batches, compression="zstd", zstd_level=3
 def _messages():
     rng = np.random.default_rng(3)
     # several chunks, times out of order within a chunk, messages of many sizes, one larger than a chunk
-    messages = [(int(rng.integers(3)), int(rng.integers(0, 10**12)), bytes(rng.integers(32, 127, int(rng.integers(0, 3000)), dtype=np.uint8)))
-                for _ in range(1500)]
+    messages = [
+        (
+            int(rng.integers(3)),
+            int(rng.integers(0, 10**12)),
+            bytes(rng.integers(32, 127, int(rng.integers(0, 3000)), dtype=np.uint8)),
+        )
+        for _ in range(1500)
+    ]
     messages.insert(700, (1, 5, b"x" * (CHUNK_SIZE_BYTES + 10)))
-    batches = [1] * 20 + [400, 7, 0, 300, 1] + [50] * 14 + [len(messages) - 1428]  # batches that cross chunk boundaries
+    # batches that cross chunk boundaries
+    batches = [1] * 20 + [400, 7, 0, 300, 1] + [50] * 14 + [len(messages) - 1428]
     assert sum(batches) == len(messages)
     return messages, batches
 
@@ -47,14 +64,20 @@ def _read_back(path):
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        read = [(m.log_time, m.publish_time, m.data) for _, _, m in reader.iter_messages(log_time_order=False)]
+        read = [
+            (m.log_time, m.publish_time, m.data)
+            for _, _, m in reader.iter_messages(log_time_order=False)
+        ]
     return summary, read
 
 
 @pytest.mark.parametrize("compression", ["zstd", "lz4"])
-def test_write_many_and_close_chunk_write_the_bytes_of_the_mcap_writers_add_message(tmp_path, compression):
+def test_write_many_and_close_chunk_write_the_bytes_of_the_mcap_writers_add_message(
+    tmp_path, compression
+):
     messages, batches = _messages()
-    fast = _write(tmp_path / "fast.mcap", True, messages, batches, compression)  # zstd at the Writer's own level, 3
+    # zstd at the Writer's own level, 3
+    fast = _write(tmp_path / "fast.mcap", True, messages, batches, compression)
     assert fast == _write(tmp_path / "plain.mcap", False, messages, batches, compression)
     summary, read = _read_back(tmp_path / "fast.mcap")
     assert len(summary.chunk_indexes) > 3
@@ -64,7 +87,9 @@ def test_write_many_and_close_chunk_write_the_bytes_of_the_mcap_writers_add_mess
 
 def _message_indexes(path):
     with open(path, "rb") as f:
-        return [r for r in StreamReader(f, validate_crcs=True).records if isinstance(r, MessageIndex)]
+        return [
+            r for r in StreamReader(f, validate_crcs=True).records if isinstance(r, MessageIndex)
+        ]
 
 
 def test_chunks_with_our_zstd_parameters_hold_the_same_messages_and_indexes(tmp_path):
@@ -74,8 +99,10 @@ def test_chunks_with_our_zstd_parameters_hold_the_same_messages_and_indexes(tmp_
     assert ours != library  # the level is applied
     summary, read = _read_back(tmp_path / "ours.mcap")
     assert read == [(t, t, d) for _, t, d in messages]
-    assert _message_indexes(tmp_path / "ours.mcap") == _message_indexes(tmp_path / "library.mcap")  # CRCs checked too
-    with open(tmp_path / "ours.mcap", "rb") as f:  # each chunk index points at its MessageIndex records
+    # CRCs checked too
+    assert _message_indexes(tmp_path / "ours.mcap") == _message_indexes(tmp_path / "library.mcap")
+    # each chunk index points at its MessageIndex records
+    with open(tmp_path / "ours.mcap", "rb") as f:
         for chunk in summary.chunk_indexes:
             for channel_id, offset in chunk.message_index_offsets.items():
                 f.seek(offset)
@@ -97,22 +124,40 @@ class _Captured:
     def write_records(self, records, channels, times_ns, ends):
         """Decodes each Message record on its own, and checks it against the arrays beside it."""
         data, start = records.tobytes(), 0
-        for channel, t_ns, end in zip(channels.tolist(), times_ns.tolist(), ends.tolist()):
-            opcode, length, channel_id, sequence, log_time, publish_time = struct.unpack_from("<BQHIQQ", data, start)
-            assert (opcode, length, sequence, channel_id, log_time, publish_time) == (5, end - start - 9, 0, channel, t_ns, t_ns)
-            self.messages.append((self.topics[channel], t_ns, data[start + 31:end]))
+        for channel, t_ns, end in zip(
+            channels.tolist(), times_ns.tolist(), ends.tolist(), strict=True
+        ):
+            opcode, length, channel_id, sequence, log_time, publish_time = struct.unpack_from(
+                "<BQHIQQ", data, start
+            )
+            assert (opcode, length, sequence, channel_id, log_time, publish_time) == (
+                5,
+                end - start - 9,
+                0,
+                channel,
+                t_ns,
+                t_ns,
+            )
+            self.messages.append((self.topics[channel], t_ns, data[start + 31 : end]))
             start = end
         assert start == len(data)
 
 
-
 def _components(plant_geometry=None):
-    names = {"trajectory": [f"{f}[{i}]" for f in ("Xd", "dXd", "ddXd") for i in range(1, 7)],
-             "controller": [f"tau[{i}]" for i in range(1, 9)] + [f"e[{i}]" for i in range(1, 7)] + ["saturated", "weight_norm"],
-             "plant": [f"{f}[{i}]" for f in ("X", "dX") for i in range(1, 7)] + [f"T[{i}]" for i in range(1, 9)] + ["n_slack"]}
+    names = {
+        "trajectory": [f"{f}[{i}]" for f in ("Xd", "dXd", "ddXd") for i in range(1, 7)],
+        "controller": [f"tau[{i}]" for i in range(1, 9)]
+        + [f"e[{i}]" for i in range(1, 7)]
+        + ["saturated", "weight_norm"],
+        "plant": [f"{f}[{i}]" for f in ("X", "dX") for i in range(1, 7)]
+        + [f"T[{i}]" for i in range(1, 9)]
+        + ["n_slack"],
+    }
     comps, column = {}, 3
     for name, outputs in names.items():
-        comps[name] = LoggedComponent(name, outputs, plant_geometry if name == "plant" else None, column)
+        comps[name] = LoggedComponent(
+            name, outputs, plant_geometry if name == "plant" else None, column
+        )
         column += len(outputs)
     return comps, column
 
@@ -131,9 +176,20 @@ def _foxglove_messages(plant, row, stamp):
         return []
     rotation = rotation_matrix(*pose[3:])
     ends = pose[:3] + wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)[0]
-    return [("/foxglove/end_effector", int(round(stamp * 1e9)), orjson.dumps(frame_transform(stamp, pose, rotation), option=OPTIONS)),
-            ("/foxglove/wires", int(round(stamp * 1e9)), orjson.dumps(scene_update(stamp, geometry.frame_points_m, ends, tensions),
-                                                                       option=OPTIONS))]
+    return [
+        (
+            "/foxglove/end_effector",
+            int(round(stamp * 1e9)),
+            orjson.dumps(frame_transform(stamp, pose, rotation), option=OPTIONS),
+        ),
+        (
+            "/foxglove/wires",
+            int(round(stamp * 1e9)),
+            orjson.dumps(
+                scene_update(stamp, geometry.frame_points_m, ends, tensions), option=OPTIONS
+            ),
+        ),
+    ]
 
 
 def _expected(comps, block, step_s, log_every):
@@ -153,11 +209,15 @@ def _expected(comps, block, step_s, log_every):
                 if f in comp.outputs:
                     message[f] = float(row[comp.column + comp.outputs.index(f)])
                 else:
-                    cols = [comp.column + i for i, n in enumerate(comp.outputs) if n.startswith(f + "[")]
+                    cols = [
+                        comp.column + i for i, n in enumerate(comp.outputs) if n.startswith(f + "[")
+                    ]
                     if cols:
                         message[f] = row[cols]
             if len(message) > 1:
-                out.append((g.topic, int(round(stamp * 1e9)), orjson.dumps(message, option=OPTIONS)))
+                out.append(
+                    (g.topic, int(round(stamp * 1e9)), orjson.dumps(message, option=OPTIONS))
+                )
         if comps["plant"].geometry and (initial or k % round(FOXGLOVE_PERIOD_S / step_s) == 0):
             out += _foxglove_messages(comps["plant"], row, t if initial else t + step_s)
     return out
@@ -171,7 +231,16 @@ def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every, pla
     if plant_geometry:  # poses a 3D view can draw, and one it cannot
         block[:, 37:43] = rng.normal(size=(200, 6)) * 0.1
         block[80, 39] = np.nan
-    block.flat[rng.integers(0, block.size, 40)] = [np.nan, np.inf, -np.inf, 0.0, -0.0, 5e-324, 1e308, -1.5] * 5
+    block.flat[rng.integers(0, block.size, 40)] = [
+        np.nan,
+        np.inf,
+        -np.inf,
+        0.0,
+        -0.0,
+        5e-324,
+        1e308,
+        -1.5,
+    ] * 5
     k = np.arange(200)
     block[:, 0], block[:, 1], block[:, 2] = k, k * 5e-4, 0.0
     block[0, 2] = 1.0  # the state before the first step, then step 0 at the same t
@@ -182,7 +251,8 @@ def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every, pla
     assert len(log.messages) == len(expected) > 0
     assert log.messages == expected
     if plant_geometry:
-        assert sum(topic.startswith("/foxglove") for topic, _, _ in log.messages) == 2 * 5  # rows 0 (twice), 40, 120, 160
+        # rows 0 (twice), 40, 120, 160
+        assert sum(topic.startswith("/foxglove") for topic, _, _ in log.messages) == 2 * 5
 
 
 def test_the_wire_scene_draws_each_wire_from_frame_to_platform_coloured_by_tension():
@@ -191,14 +261,27 @@ def test_the_wire_scene_draws_each_wire_from_frame_to_platform_coloured_by_tensi
     frame = np.arange(24, dtype=float).reshape(8, 3)
     platform = -frame
     tensions = np.array([0.0, 25.0, 50.0, 100.0, 250.0, -3.0, np.nan, 75.0])
-    entity = orjson.loads(orjson.dumps(scene_update(1.25, frame, platform, tensions), option=OPTIONS))["entities"][0]
+    entity = orjson.loads(
+        orjson.dumps(scene_update(1.25, frame, platform, tensions), option=OPTIONS)
+    )["entities"][0]
     assert entity["timestamp"] == {"sec": 1, "nsec": 250_000_000}
-    assert [line["points"] for line in entity["lines"]] == [[dict(zip("xyz", b)), dict(zip("xyz", a))]
-                                                            for b, a in zip(frame.tolist(), platform.tolist())]
+    assert [line["points"] for line in entity["lines"]] == [
+        [dict(zip("xyz", b, strict=True)), dict(zip("xyz", a, strict=True))]
+        for b, a in zip(frame.tolist(), platform.tolist(), strict=True)
+    ]
     red = [line["color"]["r"] for line in entity["lines"]]
-    assert red[:6] == [0.0, 0.25, 0.5, 1.0, 1.0, 0.0] and red[6] is None and red[7] == 75.0 / TENSION_FULL_SCALE_N
-    assert all(line["color"]["b"] == (None if r is None else 1.0 - r) for line, r in zip(entity["lines"], red))
-    assert [s["pose"]["position"] for s in entity["spheres"]] == [dict(zip("xyz", b)) for b in frame.tolist()]
+    assert (
+        red[:6] == [0.0, 0.25, 0.5, 1.0, 1.0, 0.0]
+        and red[6] is None
+        and red[7] == 75.0 / TENSION_FULL_SCALE_N
+    )
+    assert all(
+        line["color"]["b"] == (None if r is None else 1.0 - r)
+        for line, r in zip(entity["lines"], red, strict=True)
+    )
+    assert [s["pose"]["position"] for s in entity["spheres"]] == [
+        dict(zip("xyz", b, strict=True)) for b in frame.tolist()
+    ]
 
 
 @pytest.mark.parametrize("t_s", [0.0, 1.25, 2.9999999996, 1234.5678901234])
@@ -210,4 +293,5 @@ def test_the_scene_template_writes_the_bytes_orjson_writes_for_the_scene(t_s):
     attachments = rng.normal(size=(8, 3)) * 10.0 ** rng.integers(-8, 8, size=(8, 3))
     tensions = np.array([0.0, 25.0, 50.0, 1e9, -3.0, np.nan, np.inf, 75.123456789])
     assert SceneText(frame, OPTIONS)(t_s, attachments, tensions) == orjson.dumps(
-        scene_update(t_s, frame, attachments, tensions), option=OPTIONS)
+        scene_update(t_s, frame, attachments, tensions), option=OPTIONS
+    )

@@ -28,21 +28,27 @@ class Counter:
         self.out_values += 100.0
 
 
-SCRAMBLED = {i: int(j) for i, j in enumerate(np.random.default_rng(3).permutation(12))}  # input i <- output j
+# input i <- output j
+SCRAMBLED = {i: int(j) for i, j in enumerate(np.random.default_rng(3).permutation(12))}
 SWAPPED_HALVES = {i: (i + 6) % 12 for i in range(12)}  # two consecutive runs: copied as slices
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-@pytest.mark.parametrize("mapping", [SCRAMBLED, SWAPPED_HALVES], ids=["scrambled", "swapped-halves"])
+@pytest.mark.parametrize(
+    "mapping", [SCRAMBLED, SWAPPED_HALVES], ids=["scrambled", "swapped-halves"]
+)
 def test_scrambled_and_consecutive_ports_all_reach_their_inputs(algorithm, mapping):
     src, dst = Counter("src", 0, 12, 0.0), Counter("dst", 12, 0, 0.0)
     links = [("src", f"y[{j + 1}]", "dst", f"u[{i + 1}]") for i, j in mapping.items()]
-    scenario = SimpleNamespace(order=["src", "dst"], stop_time_s=3e-3, step_s=1e-3, algorithm=algorithm)
+    scenario = SimpleNamespace(
+        order=["src", "dst"], stop_time_s=3e-3, step_s=1e-3, algorithm=algorithm
+    )
     master = Master(scenario, {"src": src, "dst": dst}, links)
     master.initialize(0.0)
     master.run()
     expected_source = np.array([mapping[i] for i in range(12)], dtype=float)
-    for k, seen in enumerate(dst.seen):  # Gauss-Seidel sees this step's outputs, Jacobi the last step's
+    # Gauss-Seidel sees this step's outputs, Jacobi the last step's
+    for k, seen in enumerate(dst.seen):
         step_outputs = expected_source + 100.0 * (k + 1 if algorithm == "gauss-seidel" else k)
         assert np.array_equal(seen, step_outputs), (algorithm, k)
 
@@ -50,14 +56,22 @@ def test_scrambled_and_consecutive_ports_all_reach_their_inputs(algorithm, mappi
 @pytest.mark.parametrize("every", [1, 4, 10, 25])
 def test_run_calls_on_step_after_each_step_and_on_every_after_each_batch_and_the_last(every):
     src = Counter("src", 0, 1, 0.0)
-    scenario = SimpleNamespace(order=["src"], stop_time_s=10e-3, step_s=1e-3, algorithm="gauss-seidel")
+    scenario = SimpleNamespace(
+        order=["src"], stop_time_s=10e-3, step_s=1e-3, algorithm="gauss-seidel"
+    )
     master = Master(scenario, {"src": src}, [])
     master.initialize(0.0)
     calls = []
-    steps = master.run(lambda k, t: calls.append(("step", k, t, src.out_values[0])),
-                       lambda k, t: calls.append(("every", k, t)), every)
+    steps = master.run(
+        lambda k, t: calls.append(("step", k, t, src.out_values[0])),
+        lambda k, t: calls.append(("every", k, t)),
+        every,
+    )
     assert steps == 10
-    assert [c[1:] for c in calls if c[0] == "step"] == [(k, k * 1e-3, 100.0 * (k + 1)) for k in range(10)]
+    assert [c[1:] for c in calls if c[0] == "step"] == [
+        (k, k * 1e-3, 100.0 * (k + 1)) for k in range(10)
+    ]
     batch_ends = sorted({min(k + every, 10) - 1 for k in range(0, 10, every)})
     assert [c[1:] for c in calls if c[0] == "every"] == [(k, k * 1e-3) for k in batch_ends]
-    assert [c[1] for c in calls][-1] == 9 and calls[-1][0] == "every"  # after the last step's on_step
+    # after the last step's on_step
+    assert [c[1] for c in calls][-1] == 9 and calls[-1][0] == "every"

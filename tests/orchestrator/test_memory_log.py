@@ -22,7 +22,9 @@ def test_a_run_kept_in_memory_has_the_topics_and_metrics_of_its_log(built_fmus, 
     for topic, fields in logged.topics.items():
         assert set(data.topics[topic]) == set(fields), topic
         for name, values in fields.items():
-            np.testing.assert_array_equal(data.topics[topic][name], values, err_msg=f"{topic} {name}")
+            np.testing.assert_array_equal(
+                data.topics[topic][name], values, err_msg=f"{topic} {name}"
+            )
     a, b = compute_metrics(logged), compute_metrics(data)
     for metrics in (a, b):
         metrics.pop("components")
@@ -30,7 +32,9 @@ def test_a_run_kept_in_memory_has_the_topics_and_metrics_of_its_log(built_fmus, 
 
 
 def test_a_failing_run_kept_in_memory_returns_its_error_and_what_ran(built_fmus, tmp_path):
-    scenario = load_scenario(short_scenario(tmp_path, "paper-6dof-literal", built_fmus, stop_time_s=0.2))
+    scenario = load_scenario(
+        short_scenario(tmp_path, "paper-6dof-literal", built_fmus, stop_time_s=0.2)
+    )
     result = run_scenario(scenario, None)
     assert "fmi2DoStep failed at t = 0.073500 s" in str(result.error)
     metrics = compute_metrics(result.run_data)

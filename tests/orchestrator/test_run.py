@@ -52,9 +52,24 @@ def test_gauss_seidel_cosimulation_reproduces_the_direct_core_loop(prototype_run
     y0 = eq.y0.copy()
     set_initial_rate(y0, model, True, np.array([0.2, 0, 0, 0, 0, 0]))
     plant = Plant(model, y0, eq.rest0_m, True, params.integration.rigid_substep_s)
-    gains = make_gains(PAPER_KP, PAPER_KD, 50.0, 2e-3, 2e-2, np.full(5, 0.05), 20.0, 0.0, 0.64, "rbf_pd", "bounded",
-                       5.0, 500.0)
-    log = run_closed_loop(plant, gains, model, prototype_1dof(), scenario.step_s, scenario.stop_time_s)
+    gains = make_gains(
+        PAPER_KP,
+        PAPER_KD,
+        50.0,
+        2e-3,
+        2e-2,
+        np.full(5, 0.05),
+        20.0,
+        0.0,
+        0.64,
+        "rbf_pd",
+        "bounded",
+        5.0,
+        500.0,
+    )
+    log = run_closed_loop(
+        plant, gains, model, prototype_1dof(), scenario.step_s, scenario.stop_time_s
+    )
     X_cosim = run.topics["/plant/state"]["X"][:-1]  # states at the start of each step
     np.testing.assert_allclose(X_cosim, log.X, rtol=0, atol=1e-12)
     np.testing.assert_allclose(run.topics["/controller/output"]["tau"], log.tau, rtol=0, atol=1e-12)
@@ -66,15 +81,28 @@ def test_mcap_log_round_trips_with_schemas_metadata_and_the_scenario_attached(pr
         reader = make_reader(f)
         summary = reader.get_summary()
         topics = {c.topic: c for c in summary.channels.values()}
-        assert {"/reference", "/plant/state", "/plant/tensions", "/plant/motors", "/controller/output",
-                "/controller/rbf", "/foxglove/end_effector", "/foxglove/wires"} <= set(topics)
+        assert {
+            "/reference",
+            "/plant/state",
+            "/plant/tensions",
+            "/plant/motors",
+            "/controller/output",
+            "/controller/rbf",
+            "/foxglove/end_effector",
+            "/foxglove/wires",
+        } <= set(topics)
         schemas = {s.id: s for s in summary.schemas.values()}
         assert schemas[topics["/foxglove/end_effector"].schema_id].name == "foxglove.FrameTransform"
-        assert json.loads(schemas[topics["/plant/state"].schema_id].data)["required"] == ["t", "X", "dX"]
+        assert json.loads(schemas[topics["/plant/state"].schema_id].data)["required"] == [
+            "t",
+            "X",
+            "dX",
+        ]
         assert summary.chunk_indexes and summary.chunk_indexes[0].compression == "zstd"
         steps = int(round(scenario.stop_time_s / scenario.step_s))
         counts = summary.statistics.channel_message_counts
-        assert counts[topics["/plant/state"].id] == steps + 1  # the initial state, then one per step
+        # the initial state, then one per step
+        assert counts[topics["/plant/state"].id] == steps + 1
         assert counts[topics["/reference"].id] == steps
         first = next(reader.iter_messages(topics=["/plant/state"]))
         assert first[2].log_time == 0 and json.loads(first[2].data)["X"][2] == pytest.approx(-0.582)
@@ -90,7 +118,9 @@ def test_mcap_log_round_trips_with_schemas_metadata_and_the_scenario_attached(pr
 
 def test_an_lz4_log_holds_the_messages_of_the_zstd_log(prototype_run, tmp_path):
     scenario, result = prototype_run
-    text = scenario.path.read_text().replace('algorithm = "gauss-seidel"', 'algorithm = "gauss-seidel"\nlog_compression = "lz4"')
+    text = scenario.path.read_text().replace(
+        'algorithm = "gauss-seidel"', 'algorithm = "gauss-seidel"\nlog_compression = "lz4"'
+    )
     (tmp_path / "lz4.toml").write_text(text)
     lz4 = run_scenario(load_scenario(tmp_path / "lz4.toml"), tmp_path / "lz4.mcap")
 
@@ -98,9 +128,15 @@ def test_an_lz4_log_holds_the_messages_of_the_zstd_log(prototype_run, tmp_path):
         with open(path, "rb") as f:
             reader = make_reader(f)
             compressions = {c.compression for c in reader.get_summary().chunk_indexes}
-            return compressions, [(c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
+            return compressions, [
+                (c.topic, m.log_time, m.data)
+                for _, c, m in reader.iter_messages(log_time_order=False)
+            ]
 
-    (zstd_kind, zstd_messages), (lz4_kind, lz4_messages) = messages(result.mcap_path), messages(lz4.mcap_path)
+    (zstd_kind, zstd_messages), (lz4_kind, lz4_messages) = (
+        messages(result.mcap_path),
+        messages(lz4.mcap_path),
+    )
     assert zstd_kind == {"zstd"} and lz4_kind == {"lz4"}
     assert lz4_messages == zstd_messages and len(lz4_messages) > 1000
 
@@ -109,20 +145,37 @@ def test_report_and_csv_come_from_the_log_alone(prototype_run, tmp_path):
     _, result = prototype_run
     metrics, figures = write_report(result.mcap_path, tmp_path / "report")
     assert (tmp_path / "report" / "metrics.json").exists()
-    assert json.loads((tmp_path / "report" / "metrics.json").read_text())["axes"]["x"]["amplitude"] == pytest.approx(0.2, abs=1e-3)
-    assert {"fig06_position_tracking.png", "fig09_motor_torques.png", "fig12_wire_tensions.png"} <= {p.name for p in figures}
+    assert json.loads((tmp_path / "report" / "metrics.json").read_text())["axes"]["x"][
+        "amplitude"
+    ] == pytest.approx(0.2, abs=1e-3)
+    assert {
+        "fig06_position_tracking.png",
+        "fig09_motor_torques.png",
+        "fig12_wire_tensions.png",
+    } <= {p.name for p in figures}
     assert all(p.stat().st_size > 5000 for p in figures)
     assert metrics["torque"]["peak_N_m"] <= metrics["torque"]["limit_N_m"] + 1e-12
     csvs, complete, _ = export_csv(result.mcap_path, tmp_path / "csv")
     assert complete
-    state = np.loadtxt(next(p for p in csvs if p.name == "plant_state.csv"), delimiter=",", skiprows=1)
-    np.testing.assert_allclose(state[:, 1:7], read_run(result.mcap_path).topics["/plant/state"]["X"])
+    state = np.loadtxt(
+        next(p for p in csvs if p.name == "plant_state.csv"), delimiter=",", skiprows=1
+    )
+    np.testing.assert_allclose(
+        state[:, 1:7], read_run(result.mcap_path).topics["/plant/state"]["X"]
+    )
 
 
 def test_jacobi_master_runs_the_same_scenario_one_step_behind(built_fmus, tmp_path):
     gs = load_scenario(short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=0.05))
-    jac = load_scenario(short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=0.05,
-                                       **{'algorithm = "gauss-seidel"': 'algorithm = "jacobi"'}))
+    jac = load_scenario(
+        short_scenario(
+            tmp_path,
+            "prototype-1dof",
+            built_fmus,
+            stop_time_s=0.05,
+            **{'algorithm = "gauss-seidel"': 'algorithm = "jacobi"'},
+        )
+    )
     a = read_run(run_scenario(gs, tmp_path / "gs.mcap").mcap_path).topics["/plant/state"]["X"]
     b = read_run(run_scenario(jac, tmp_path / "jac.mcap").mcap_path).topics["/plant/state"]["X"]
     assert np.max(np.abs(a - b)) > 0  # the plant sees each torque one step later
@@ -130,17 +183,30 @@ def test_jacobi_master_runs_the_same_scenario_one_step_behind(built_fmus, tmp_pa
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_the_compiled_fmu_step_and_the_ctypes_calls_run_the_same_scenario_bit_for_bit(built_fmus, tmp_path, monkeypatch,
-                                                                                      algorithm):
+def test_the_compiled_fmu_step_and_the_ctypes_calls_run_the_same_scenario_bit_for_bit(
+    built_fmus, tmp_path, monkeypatch, algorithm
+):
     from orchestrator import fmu_step
 
-    scenario = load_scenario(short_scenario(tmp_path, "paper-6dof-honest", built_fmus, stop_time_s=0.05,
-                                            **{'algorithm = "gauss-seidel"': f'algorithm = "{algorithm}"'}))
+    scenario = load_scenario(
+        short_scenario(
+            tmp_path,
+            "paper-6dof-honest",
+            built_fmus,
+            stop_time_s=0.05,
+            **{'algorithm = "gauss-seidel"': f'algorithm = "{algorithm}"'},
+        )
+    )
     assert fmu_step.load() is not None, "no C compiler: the compiled step is not tested"
     compiled = read_run(run_scenario(scenario, tmp_path / "compiled.mcap").mcap_path).topics
-    monkeypatch.setattr(fmu_step, "load", lambda: None)  # every FMU call through ctypes, the copies in Python
+    # every FMU call through ctypes, the copies in Python
+    monkeypatch.setattr(fmu_step, "load", lambda: None)
     plain = read_run(run_scenario(scenario, tmp_path / "plain.mcap").mcap_path).topics
-    for topic, fields in ("/plant/state", ("X", "dX")), ("/controller/output", ("tau", "saturated")), ("/plant/tensions", ("n_slack",)):
+    for topic, fields in (
+        ("/plant/state", ("X", "dX")),
+        ("/controller/output", ("tau", "saturated")),
+        ("/plant/tensions", ("n_slack",)),
+    ):
         for field in fields:
             assert np.array_equal(compiled[topic][field], plain[topic][field]), (topic, field)
     assert len(compiled["/plant/state"]["t"]) == 101
@@ -148,8 +214,23 @@ def test_the_compiled_fmu_step_and_the_ctypes_calls_run_the_same_scenario_bit_fo
 
 def _start_long_run(built_fmus, tmp_path, **popen):
     scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=60.0)
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
-                             "--quiet"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **popen,
+    )
     log = tmp_path / "out" / "run.mcap"
     deadline = time.time() + 120
     while time.time() < deadline and (not log.exists() or log.stat().st_size < 600_000):
@@ -186,13 +267,19 @@ def test_a_killed_master_leaves_a_closed_log_marked_aborted(built_fmus, tmp_path
 
 def test_a_frame_cut_short_by_a_killed_master_still_ends_the_log_as_aborted(built_fmus, tmp_path):
     """The master can die inside a frame; the writer keeps the blocks before it and closes the file."""
-    scenario = load_scenario(short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=1.0))
-    log = LogProcess(tmp_path / "cut.mcap", {}, {}, make_components(scenario, None, None), scenario.step_s, 1)
+    scenario = load_scenario(
+        short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=1.0)
+    )
+    log = LogProcess(
+        tmp_path / "cut.mcap", {}, {}, make_components(scenario, None, None), scenario.step_s, 1
+    )
     rows = np.zeros((2 * ROWS_PER_BLOCK, log.width))
     rows[:, 0] = np.arange(2 * ROWS_PER_BLOCK)
     rows[:, 1] = rows[:, 0] * scenario.step_s
-    blocks = [encode_frame(("rows", rows[i:i + ROWS_PER_BLOCK].tobytes())) for i in (0, ROWS_PER_BLOCK)]
-    stream = io.BytesIO(encode_frame(log.opening) + blocks[0] + blocks[1][:len(blocks[1]) // 2])
+    blocks = [
+        encode_frame(("rows", rows[i : i + ROWS_PER_BLOCK].tobytes())) for i in (0, ROWS_PER_BLOCK)
+    ]
+    stream = io.BytesIO(encode_frame(log.opening) + blocks[0] + blocks[1][: len(blocks[1]) // 2])
     with contextlib.redirect_stdout(io.StringIO()):  # the writer's "ready" line
         serve(stream)
     run = read_run(tmp_path / "cut.mcap")
@@ -215,7 +302,9 @@ def test_sigterm_to_the_whole_group_stops_the_run_like_ctrl_c_and_exits_143(buil
 
 
 @pytest.mark.slow
-def test_killing_every_process_of_a_run_leaves_a_log_that_recover_makes_complete(built_fmus, tmp_path):
+def test_killing_every_process_of_a_run_leaves_a_log_that_recover_makes_complete(
+    built_fmus, tmp_path
+):
     proc, log = _start_long_run(built_fmus, tmp_path, start_new_session=True)
     os.killpg(proc.pid, signal.SIGKILL)  # master and log writer at once
     proc.communicate(timeout=60)
@@ -223,24 +312,36 @@ def test_killing_every_process_of_a_run_leaves_a_log_that_recover_makes_complete
     assert not run.complete
     t = run.topics["/plant/state"]["t"]
     assert len(t) > 100 and np.all(np.diff(t) > 0)
-    with open(log, "rb") as f:  # what the stream reader gets back of the cut file, message by message
-        from mcap.stream_reader import StreamReader
+    # what the stream reader gets back of the cut file, message by message
+    with open(log, "rb") as f:
         from mcap.records import Message
+        from mcap.stream_reader import StreamReader
 
         cut_messages = []
         try:
             for record in StreamReader(f).records:
                 if isinstance(record, Message):
                     cut_messages.append((record.channel_id, record.log_time, record.data))
-        except Exception:  # noqa: BLE001 - the cut
+        except Exception:
             pass
     cli = [sys.executable, "-m", "orchestrator.cli"]
-    report = subprocess.run(cli + ["report", str(log), "--out", str(tmp_path / "cut-report")], cwd=REPO,
-                            capture_output=True, text=True, timeout=300)
-    assert report.returncode == 0 and f"note: {log} was cut short (not closed)" in report.stdout, report.stderr
+    report = subprocess.run(
+        [*cli, "report", str(log), "--out", str(tmp_path / "cut-report")],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert report.returncode == 0 and f"note: {log} was cut short (not closed)" in report.stdout, (
+        report.stderr
+    )
     assert f"t = 0 .. {t[-1]:.4f} s" in report.stdout
-    fixed = subprocess.run(cli + ["recover", str(log)], cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert fixed.returncode == 0 and f"recovered {len(cut_messages)} messages" in fixed.stdout, fixed.stdout + fixed.stderr
+    fixed = subprocess.run(
+        [*cli, "recover", str(log)], cwd=REPO, capture_output=True, text=True, timeout=300
+    )
+    assert fixed.returncode == 0 and f"recovered {len(cut_messages)} messages" in fixed.stdout, (
+        fixed.stdout + fixed.stderr
+    )
     assert log.with_name("run.mcap.cut").exists()
     with open(log, "rb") as f:
         reader = make_reader(f)  # the summary and indexes are there: the seeking reader opens it
@@ -251,18 +352,38 @@ def test_killing_every_process_of_a_run_leaves_a_log_that_recover_makes_complete
     again = read_run(log)
     assert again.complete and again.metadata["outcome"]["status"] == "aborted"
     np.testing.assert_array_equal(again.topics["/plant/state"]["t"], t)
-    second = subprocess.run(cli + ["recover", str(log)], cwd=REPO, capture_output=True, text=True, timeout=300)
+    second = subprocess.run(
+        [*cli, "recover", str(log)], cwd=REPO, capture_output=True, text=True, timeout=300
+    )
     assert second.returncode == 0 and "is complete" in second.stdout
 
 
 def test_a_diverging_run_exits_3_and_still_writes_its_log_and_report(built_fmus, tmp_path):
     scenario = short_scenario(tmp_path, "paper-6dof-literal", built_fmus, stop_time_s=0.2)
-    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
-                             "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 3, result.stdout + result.stderr
-    assert "STOPPED: controller: fmi2DoStep failed at t = 0.073500 s" in result.stdout  # non-finite torques
-    tensions = next(line for line in result.stdout.splitlines() if line.strip().startswith("tensions"))
-    assert len(tensions) < 120 and "e+" in tensions, tensions  # the diverged tensions in 4 digits, not 260
+    # non-finite torques
+    assert "STOPPED: controller: fmi2DoStep failed at t = 0.073500 s" in result.stdout
+    tensions = next(
+        line for line in result.stdout.splitlines() if line.strip().startswith("tensions")
+    )
+    # the diverged tensions in 4 digits, not 260
+    assert len(tensions) < 120 and "e+" in tensions, tensions
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["outcome"]["status"] == "failed" and metrics["stopped_early"]
     assert read_run(tmp_path / "out" / "run.mcap").complete  # closed properly despite the failure
@@ -270,19 +391,52 @@ def test_a_diverging_run_exits_3_and_still_writes_its_log_and_report(built_fmus,
 
 def test_ablation_runs_every_variant_and_prints_one_table(built_fmus, tmp_path):
     scenario = short_scenario(tmp_path, "ablation", built_fmus, stop_time_s=0.05)
-    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
-                             "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     table = result.stdout.split("variant")[-1]
     assert all(v in table for v in ("pd", "rbf_pd", "computed_torque"))
-    assert all((tmp_path / "out" / v / "metrics.json").exists() for v in ("pd", "rbf_pd", "computed_torque"))
+    assert all(
+        (tmp_path / "out" / v / "metrics.json").exists()
+        for v in ("pd", "rbf_pd", "computed_torque")
+    )
 
 
-@pytest.mark.parametrize("after_s", [0.3])  # while the modules load; 1.5 s (in FMU start-up) once ended -2 on a
-def test_ctrl_c_during_start_up_exits_130_without_a_traceback(built_fmus, tmp_path, after_s):  # fresh machine: see the note
+# while the modules load; 1.5 s (in FMU start-up) once ended -2 on a
+# fresh machine: see the note
+@pytest.mark.parametrize("after_s", [0.3])
+def test_ctrl_c_during_start_up_exits_130_without_a_traceback(built_fmus, tmp_path, after_s):
     scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=60.0)
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
-                             "--quiet"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(after_s)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
@@ -290,32 +444,79 @@ def test_ctrl_c_during_start_up_exits_130_without_a_traceback(built_fmus, tmp_pa
     assert "Traceback" not in err and "Traceback" not in out
 
 
-@pytest.mark.parametrize("replace, named", [
-    ({'wire_model = "rigid"': 'wire_model = "rigid", mass_kg = -2.0'},
-     "components.plant.parameters.mass_kg = -2.0 is outside the allowed range [0.001, 1000.0] kg"),
-    ({'wire_model = "rigid"': 'wire_model = "rigid", gravity_m_per_s2 = "strong"'},
-     "components.plant.parameters.gravity_m_per_s2 = 'strong' must be a number"),
-])
-def test_a_bad_fmu_parameter_is_one_line_and_exit_2_before_any_output(built_fmus, tmp_path, replace, named):
+@pytest.mark.parametrize(
+    "replace, named",
+    [
+        (
+            {'wire_model = "rigid"': 'wire_model = "rigid", mass_kg = -2.0'},
+            "components.plant.parameters.mass_kg = -2.0 is outside the allowed range [0.001, 1000.0] kg",
+        ),
+        (
+            {'wire_model = "rigid"': 'wire_model = "rigid", gravity_m_per_s2 = "strong"'},
+            "components.plant.parameters.gravity_m_per_s2 = 'strong' must be a number",
+        ),
+    ],
+)
+def test_a_bad_fmu_parameter_is_one_line_and_exit_2_before_any_output(
+    built_fmus, tmp_path, replace, named
+):
     scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, **replace)
     out = tmp_path / "out"
-    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(out), "--quiet"],
-                            cwd=REPO, capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 2, result.stdout + result.stderr
     assert result.stderr.strip().splitlines() == [f"wdpr-cosim run: error: {named}"]
     assert "running" not in result.stdout and not out.exists()
 
 
-def test_an_fmu_that_refuses_its_parameters_at_initialisation_names_them_and_the_log_keeps_the_outcome(built_fmus, tmp_path):
+def test_an_fmu_that_refuses_its_parameters_at_initialisation_names_them_and_the_log_keeps_the_outcome(
+    built_fmus, tmp_path
+):
     """The plant's geometry is a string the FMU checks when it initialises (the model description
     cannot list the variants): the message is whole on one line, and the log writer, which draws
     the plant's geometry, no longer fails on it and leaves the log without its outcome."""
-    scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, **{'geometry = "feasible", wire_model': 'geometry = "nope", wire_model'})
-    result = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "out"),
-                             "--quiet"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    scenario = short_scenario(
+        tmp_path,
+        "prototype-1dof",
+        built_fmus,
+        **{'geometry = "feasible", wire_model': 'geometry = "nope", wire_model'},
+    )
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 3, result.stdout + result.stderr
     stopped = next(line for line in result.stdout.splitlines() if "STOPPED" in line)
-    assert "geometry 'nope' is unknown; available: ['feasible', 'table1', 'table1-corrected']" in stopped
+    assert (
+        "geometry 'nope' is unknown; available: ['feasible', 'table1', 'table1-corrected']"
+        in stopped
+    )
     run = read_run(tmp_path / "out" / "run.mcap")
     assert run.complete and run.metadata["outcome"]["status"] == "failed"
     assert "geometry 'nope' is unknown" in run.metadata["outcome"]["detail"]
