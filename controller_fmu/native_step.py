@@ -11,6 +11,7 @@ from fmu_runtime.native import (
     DONE,
     FINISH_IN_PYTHON,
     STEP_SIGNATURE,
+    ArgumentPointer,
     ArgumentTable,
     bytes_at,
     flag_at,
@@ -51,10 +52,10 @@ WEIGHT_NORM, MARGIN, FEASIBLE, SATURATED = range(4)  # the scalar outputs, in SC
 
 
 def argument_table(
-    inputs,
+    inputs: tuple[np.ndarray, ...],
     xi: np.ndarray,
     memory: np.ndarray,
-    results,
+    results: tuple[np.ndarray, ...],
     reals: np.ndarray,
     booleans: np.ndarray,
     scalar_at_: np.ndarray,
@@ -87,7 +88,7 @@ def argument_table(
 
 
 @inline_kernel
-def controller_gains_at(table, k):
+def controller_gains_at(table: ArgumentPointer, k: int) -> ControllerGains:
     """The ControllerGains packed by ``add_all(gains)`` from slot k (its fields in order)."""
     return ControllerGains(
         vector_at(table, k),
@@ -112,8 +113,8 @@ def controller_gains_at(table, k):
     )
 
 
-@cfunc(STEP_SIGNATURE, cache=True, nopython=True)
-def controller_step(table, t, h):
+@cfunc(STEP_SIGNATURE, cache=True)  # a cfunc is always nopython
+def controller_step(table: ArgumentPointer, t: float, h: float) -> int:
     saturated, feasible, margin, weight_norm, finite = control_step(
         vector_at(table, XD),
         vector_at(table, DXD),

@@ -3,11 +3,14 @@ wdpr.controller.control_step."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_runtime.errors import FmiCallError
-from fmu_runtime.native import native_steps_enabled
+from fmu_runtime.native import compiled_address, native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
 from wdpr.controller import MODES, N_NODES, RBF_INPUTS, TENSION_HANDLING, control_step, make_gains
@@ -16,6 +19,10 @@ from wdpr.model import build_model
 from wdpr.uncertainty import MEMORY_SIZE, new_memory
 
 from .variables import VARIABLES
+
+if TYPE_CHECKING:
+    from wdpr.controller import ControllerGains
+    from wdpr.model import PlantModel
 
 NOMINAL_PARAMETERS = {  # FMU parameter -> parameter-file key of the controller's own model (also read by the report)
     "nominal_mass_kg": "end_effector.mass_kg",
@@ -78,7 +85,7 @@ class RBFAdaptivePD(ArraySlave):
 
             at = np.array([i for _, i in kinds], dtype=np.float64)
             self.native = (
-                controller_step.address,
+                compiled_address(controller_step),
                 argument_table(
                     self._inputs,
                     self.xi,
@@ -96,7 +103,7 @@ class RBFAdaptivePD(ArraySlave):
         else:
             self._control = self._python_entry()
 
-    def _python_entry(self):
+    def _python_entry(self) -> Callable[..., Any]:
         """The law's compiled entry point for the Python step (20 ms from numba's cache)."""
         return specialized(
             control_step,
@@ -109,7 +116,7 @@ class RBFAdaptivePD(ArraySlave):
             *self._results,
         )
 
-    def _build(self):
+    def _build(self) -> tuple[ControllerGains, PlantModel]:
         problems = []
         mode, handling = self.value("mode"), self.value("tension_handling")
         if mode not in MODES:
@@ -125,6 +132,7 @@ class RBFAdaptivePD(ArraySlave):
             )
         geometry, params = self.core_inputs(NOMINAL_PARAMETERS, problems)
         self.refuse(problems)
+        assert geometry is not None and params is not None  # refuse() raised otherwise
         gains = make_gains(
             self.view("Kp"),
             self.view("Kd"),

@@ -38,9 +38,8 @@ C_SOURCES = [
     HERE / "pyfmi2_step.c",
 ]
 PLATFORM = "linux64"
-SOURCES_FILE = (
-    "wdpr_build_inputs.sha256"  # in resources/: the digest of what the FMU was built from
-)
+# in resources/: the digest of what the FMU was built from
+SOURCES_FILE = "wdpr_build_inputs.sha256"
 _NOT_SOURCES = {".pyc", ".nbi", ".nbc"}  # compiled caches, which the build does not depend on
 
 
@@ -95,20 +94,28 @@ def compile_c_layer(out: Path) -> Path:
     return out
 
 
+def _child(root: ET.Element, tag: str) -> ET.Element:
+    """``root``'s child ``tag``, which pythonfmu's model description always has."""
+    child = root.find(tag)
+    if child is None:
+        raise ValueError(f"the model description pythonfmu wrote has no <{tag}>")
+    return child
+
+
 def _patch_model_description(xml: bytes, table: list[Var], guid: str) -> bytes:
     root = ET.fromstring(xml)
     root.set("guid", guid)
     by_name = {v.name: v for v in table}
     units = sorted({v.unit for v in table if v.unit})
-    model_variables = root.find("ModelVariables")
+    model_variables = _child(root, "ModelVariables")
     if units:
         defs = ET.Element("UnitDefinitions")
         for u in units:
             ET.SubElement(defs, "Unit", name=u)
-        root.insert(list(root).index(root.find("CoSimulation")) + 1, defs)  # schema order
+        root.insert(list(root).index(_child(root, "CoSimulation")) + 1, defs)  # schema order
     outputs = []
     for index, sv in enumerate(model_variables.findall("ScalarVariable"), start=1):
-        var = by_name[sv.get("name")]
+        var = by_name[sv.get("name", "")]
         typed = sv[0]
         if var.unit:
             typed.set("unit", var.unit)
@@ -118,14 +125,14 @@ def _patch_model_description(xml: bytes, table: list[Var], guid: str) -> bytes:
             typed.set("max", repr(float(var.max)))
         if var.causality == Causality.output:
             outputs.append(index)
-    structure = root.find("ModelStructure")
+    structure = _child(root, "ModelStructure")
     for child in list(structure):
         structure.remove(child)
     for tag in ("Outputs", "InitialUnknowns"):
         node = ET.SubElement(structure, tag)
         for index in outputs:
             ET.SubElement(node, "Unknown", index=str(index))
-    co = root.find("CoSimulation")
+    co = _child(root, "CoSimulation")
     co.set("needsExecutionTool", "false")
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
@@ -192,8 +199,8 @@ def build_fmu(
     """Build ``<class name>.fmu`` from ``script`` into ``dest_dir``; returns its path."""
     dest_dir.mkdir(parents=True, exist_ok=True)
     inputs = build_inputs_digest(script)  # before building: an edit during the build makes it stale
-    with tempfile.TemporaryDirectory(prefix="wdpr_fmu_") as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory(prefix="wdpr_fmu_") as tmp_name:
+        tmp = Path(tmp_name)
         binary = compile_c_layer(tmp / "layer.so")
         packed = FmuBuilder.build_FMU(
             script,

@@ -6,9 +6,10 @@ import argparse
 from pathlib import Path
 
 from .build import REPO, build_fmu
+from .variables import Var
 
 
-def catalog():
+def catalog() -> list[tuple[Path, list[Var], Path]]:
     """(slave script, variable table, documentation folder) of each FMU."""
     from controller_fmu.variables import VARIABLES as CONTROLLER
     from plant_fmu.variables import VARIABLES as PLANT

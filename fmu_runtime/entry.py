@@ -17,6 +17,8 @@ import site
 import sys
 import traceback
 from pathlib import Path
+from types import TracebackType
+from typing import Any
 
 from .errors import FmiCallError
 
@@ -65,7 +67,7 @@ def check_one_build(resources: Path) -> None:
         )
 
 
-def create(resources: str, instance_name: str, guid: str):
+def create(resources: str, instance_name: str, guid: str) -> Any:
     folder = Path(resources)
     check_one_build(folder)
     paths = folder / PYTHON_PATHS_FILE
@@ -93,8 +95,14 @@ def create(resources: str, instance_name: str, guid: str):
     return classes[0](instance_name=instance_name, resources=resources)
 
 
-def describe_exception(function: str, exc_type, exc, tb) -> str:
+def describe_exception(
+    function: str,
+    exc_type: type[BaseException] | None,
+    exc: BaseException | None,
+    tb: TracebackType | None,
+) -> str:
     if isinstance(exc, FmiCallError):
         return str(exc)
     detail = "".join(traceback.format_exception(exc_type, exc, tb)).rstrip()
-    return f"{function}: internal error {exc_type.__name__}: {exc}\n{detail}"
+    name = exc_type.__name__ if exc_type is not None else "exception"
+    return f"{function}: internal error {name}: {exc}\n{detail}"

@@ -24,10 +24,12 @@ each pair against the other.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numba import carray, config, types
+from numba import carray, types
+from numba import config as _numba_config
 from numba.extending import intrinsic
 
 from wdpr.jit import inline_kernel, key_kernel_cache_on
@@ -38,7 +40,17 @@ key_kernel_cache_on(__file__)  # its helpers are compiled into the FMUs' cached 
 DONE = 1
 FINISH_IN_PYTHON = 2
 STEP_SIGNATURE = types.int64(types.CPointer(types.int64), types.float64, types.float64)
+# The table a compiled step reads its arguments from, as it arrives: an int64* (numba's
+# CPointer). It has no Python type a checker could follow, so it is Any, here only.
+ArgumentPointer = Any
+# numba sets its settings as module attributes at import and declares none of them
+config: Any = _numba_config
 PYTHON_STEP_ENV = "WDPR_FMU_PYTHON_STEP"  # "1": every doStep through Python (to debug or compare)
+
+
+def compiled_address(step: Any) -> int:
+    """The address of a compiled step (a numba cfunc: numba declares ``address`` optional)."""
+    return int(step.address)
 
 
 def native_steps_enabled() -> bool:
@@ -77,7 +89,7 @@ class ArgumentTable:
         self.words = None
         return len(self._slots) - 1
 
-    def add_all(self, values) -> int:
+    def add_all(self, values: Sequence[Any]) -> int:
         """A slot per field of a NamedTuple (or item of a sequence), in order; returns the first."""
         first = len(self._slots)
         for v in values:
@@ -97,12 +109,12 @@ class ArgumentTable:
         return self.finish().ctypes.data
 
 
-def _pointer_intrinsic(item):
+def _pointer_intrinsic(item: Any) -> Any:
     pointer = types.CPointer(item)
 
     @intrinsic
-    def at(typingctx, address):
-        def codegen(context, builder, signature, args):
+    def at(typingctx: Any, address: Any) -> Any:
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
             return builder.inttoptr(args[0], context.get_value_type(pointer))
 
         return pointer(types.int64), codegen
@@ -116,59 +128,60 @@ _uint8_at = _pointer_intrinsic(types.uint8)
 
 
 @intrinsic
-def _read_only(typingctx, array):
+def _read_only(typingctx: Any, array: Any) -> Any:
     """The same array typed read-only (the data model is the same), so that a model rebuilt
     here has the type of the Python one, whose geometry is read-only, and the kernels compiled
     for that are reused rather than compiled again."""
 
-    def codegen(context, builder, signature, args):
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         return args[0]
 
     return array.copy(readonly=True)(array), codegen
 
 
 @inline_kernel
-def vector_at(table, k):
+def vector_at(table: ArgumentPointer, k: int) -> np.ndarray:
     """Slot k as a float64 vector."""
     return carray(_float64_at(table[1 + 3 * k]), (table[2 + 3 * k],))
 
 
 @inline_kernel
-def matrix_at(table, k):
+def matrix_at(table: ArgumentPointer, k: int) -> np.ndarray:
     """Slot k as a float64 matrix."""
     return carray(_float64_at(table[1 + 3 * k]), (table[2 + 3 * k], table[3 + 3 * k]))
 
 
 @inline_kernel
-def integers_at(table, k):
+def integers_at(table: ArgumentPointer, k: int) -> np.ndarray:
     """Slot k as an int64 vector."""
     return carray(_int64_at(table[1 + 3 * k]), (table[2 + 3 * k],))
 
 
 @inline_kernel
-def bytes_at(table, k):
+def bytes_at(table: ArgumentPointer, k: int) -> np.ndarray:
     """Slot k as a uint8 vector (numpy bool arrays, viewed as uint8)."""
     return carray(_uint8_at(table[1 + 3 * k]), (table[2 + 3 * k],))
 
 
 @inline_kernel
-def scalar_at(table, k):
+def scalar_at(table: ArgumentPointer, k: int) -> float:
     """Slot k (a one-element float64 array) as its float."""
     return _float64_at(table[1 + 3 * k])[0]
 
 
 @inline_kernel
-def flag_at(table, k):
+def flag_at(table: ArgumentPointer, k: int) -> bool:
     """Slot k (a one-element float64 array, from a bool) as a bool."""
     return _float64_at(table[1 + 3 * k])[0] != 0.0
 
 
 @inline_kernel
-def plant_model_at(table, k):
+def plant_model_at(table: ArgumentPointer, k: int) -> PlantModel:
     """The PlantModel packed by ``add_all(model)`` from slot k (its ten fields in order)."""
     return PlantModel(
-        _read_only(matrix_at(table, k)),
-        _read_only(matrix_at(table, k + 1)),
+        # an intrinsic is called without its typing context, which the checker cannot know
+        _read_only(matrix_at(table, k)),  # type: ignore[call-arg]
+        _read_only(matrix_at(table, k + 1)),  # type: ignore[call-arg]
         scalar_at(table, k + 2),
         vector_at(table, k + 3),
         vector_at(table, k + 4),

@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from enum import StrEnum
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from pythonfmu import Fmi2Slave
@@ -31,6 +31,10 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 from .errors import FmiCallError
 from .native import ArgumentTable, native_steps_enabled
 from .variables import Causality, Var, VarType
+
+if TYPE_CHECKING:
+    from wdpr.geometry import Geometry
+    from wdpr.params import PhysicalParams
 
 TIME_TOLERANCE_S = 1e-9  # currentCommunicationPoint may differ from the FMU's time by this much
 
@@ -109,7 +113,7 @@ class ArraySlave(Fmi2Slave):
                 nested=False,
             )
 
-    def to_xml(self, model_options: dict | None = None):
+    def to_xml(self, model_options: dict | None = None) -> Any:
         """pythonfmu reads start values through get_*; allow that while describing the model."""
         saved, self.phase = self.phase, Phase.initialization
         try:
@@ -138,7 +142,9 @@ class ArraySlave(Fmi2Slave):
     def warn(self, message: str) -> None:
         self.log(message, Fmi2Status.warning)
 
-    def core_inputs(self, overrides: dict[str, str], problems: list[str]):
+    def core_inputs(
+        self, overrides: dict[str, str], problems: list[str]
+    ) -> tuple[Geometry, PhysicalParams] | tuple[None, None]:
         """(Geometry, PhysicalParams) from the ``geometry`` parameter and the parameters mapped by
         ``overrides`` (FMU name -> parameter-file key); problems are appended, (None, None) then."""
         from wdpr.errors import WdprError
@@ -189,17 +195,17 @@ class ArraySlave(Fmi2Slave):
     # ---- FMI calls, in the order an importer makes them -----------------------------------
     def setup_experiment(
         self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
-    ):
+    ) -> None:
         self._require(Phase.instantiated, "fmi2SetupExperiment")
         if not math.isfinite(start_time):
             raise FmiCallError(f"fmi2SetupExperiment: startTime = {start_time} is not finite")
         self.time_s = float(start_time)
 
-    def enter_initialization_mode(self):
+    def enter_initialization_mode(self) -> None:
         self._require(Phase.instantiated, "fmi2EnterInitializationMode")
         self.phase = Phase.initialization
 
-    def exit_initialization_mode(self):
+    def exit_initialization_mode(self) -> None:
         self._require(Phase.initialization, "fmi2ExitInitializationMode")
         self.initialize()
         self.phase = Phase.stepping
@@ -221,7 +227,7 @@ class ArraySlave(Fmi2Slave):
         self.time_s += float(step_size)
         return True
 
-    def step_plan(self):
+    def step_plan(self) -> tuple[int, Any, int, np.ndarray, float] | None:
         """For the C layer (pyfmi2_step.c): (address of the compiled step, the table object to
         hold, the table's address, the clock array, the time tolerance), or None when doStep
         must come here. Asked again after every life-cycle call, like the value plans."""
@@ -243,13 +249,14 @@ class ArraySlave(Fmi2Slave):
         self.finish_step(current_time, step_size)
         self.time_s = current_time + step_size
 
-    def terminate(self):
+    def terminate(self) -> None:
         self._require((Phase.stepping, Phase.initialization), "fmi2Terminate")
         self.phase = Phase.terminated
 
-    def reset(self):
+    def reset(self) -> None:
         """fmi2Reset: back to the state after fmi2Instantiate, start values included."""
-        self.__init__(instance_name=self.instance_name, resources=self.resources)
+        # the same initialiser again, on this instance (pythonfmu's slaves take these two)
+        type(self).__init__(self, instance_name=self.instance_name, resources=self.resources)
 
     # ---- get / set ------------------------------------------------------------------------
     def _lookup(self, vr: int, kind: VarType, function: str) -> int:
@@ -318,7 +325,7 @@ class ArraySlave(Fmi2Slave):
             )
         return value
 
-    def _planned_values(self, vrs, kind: VarType) -> np.ndarray | None:
+    def _planned_values(self, vrs: Sequence[int], kind: VarType) -> np.ndarray | None:
         """The values of a cached plan (the fast path), or None when the checked path must run."""
         plan = self._plan(vrs, kind)
         return (
@@ -327,20 +334,20 @@ class ArraySlave(Fmi2Slave):
             else None
         )
 
-    def _fast_get(self, vrs, kind: VarType):
+    def _fast_get(self, vrs: Sequence[int], kind: VarType) -> list[Any]:
         values = self._planned_values(vrs, kind)
         return values.tolist() if values is not None else self._get(vrs, kind)
 
-    def get_real(self, vrs):
+    def get_real(self, vrs: Sequence[int]) -> list[float]:
         return self._fast_get(vrs, VarType.real)
 
-    def get_integer(self, vrs):
+    def get_integer(self, vrs: Sequence[int]) -> list[int]:
         return self._fast_get(vrs, VarType.integer)
 
-    def get_boolean(self, vrs):
+    def get_boolean(self, vrs: Sequence[int]) -> list[bool]:
         return self._fast_get(vrs, VarType.boolean)
 
-    def get_raw(self, vrs, kind: str):
+    def get_raw(self, vrs: Sequence[int], kind: str) -> bytes | list[Any]:
         """For the C layer (``kind`` "Real", "Integer" or "Boolean"): the values as its raw array's
         bytes (fmi2Real float64, fmi2Integer and fmi2Boolean int32), or, when the fast path does
         not apply, a list (or the checks' error)."""
@@ -350,10 +357,12 @@ class ArraySlave(Fmi2Slave):
             return self._get(vrs, kind)
         return values.tobytes() if kind == VarType.real else values.astype(np.int32).tobytes()
 
-    def get_string(self, vrs):
+    def get_string(self, vrs: Sequence[int]) -> list[str]:
         return self._get(vrs, VarType.string)
 
-    def raw_plan(self, vrs, kind: str, direction: int):
+    def raw_plan(
+        self, vrs: Sequence[int], kind: str, direction: int
+    ) -> tuple[np.ndarray, bytes, bytes, bytes] | None:
         """For the C layer's fast path (pyfmi2_plans.c): (value array, dense positions as int64
         bytes, low and high as float64 bytes) for reading (``direction`` 0) or setting (1) these
         references in the current phase, or None when every such call must run the checks here.
@@ -374,7 +383,7 @@ class ArraySlave(Fmi2Slave):
             return None
         return self.values[kind], index.tobytes(), low.tobytes(), high.tobytes()
 
-    def set_real(self, vrs, values):
+    def set_real(self, vrs: Sequence[int], values: Sequence[Any]) -> None:
         """``values``: the C layer's raw float64 bytes, or any sequence of numbers."""
         x = (
             np.frombuffer(values, dtype=np.float64)
@@ -394,7 +403,7 @@ class ArraySlave(Fmi2Slave):
         # slow path: the same checks, one by one, with messages
         self._set(vrs, x.tolist(), VarType.real)
 
-    def _plan(self, vrs, kind: VarType = VarType.real):
+    def _plan(self, vrs: Sequence[int], kind: VarType = VarType.real) -> Any:
         """Cached (dense index, low, high, phases that may set) for a list of references of one type.
 
         The C layer passes the same list object for repeated identical calls, so the checks that
@@ -432,13 +441,13 @@ class ArraySlave(Fmi2Slave):
         self._plans[(id(vrs), kind)] = (vrs, plan)
         return plan
 
-    def set_integer(self, vrs, values):
+    def set_integer(self, vrs: Sequence[int], values: Sequence[Any]) -> None:
         self._set(vrs, values, VarType.integer)
 
-    def set_boolean(self, vrs, values):
+    def set_boolean(self, vrs: Sequence[int], values: Sequence[Any]) -> None:
         self._set(vrs, values, VarType.boolean)
 
-    def set_string(self, vrs, values):
+    def set_string(self, vrs: Sequence[int], values: Sequence[Any]) -> None:
         self._set(vrs, values, VarType.string)
 
     # ---- FMU state: every value, the clock, the phase and the model's own arrays ----------
@@ -498,15 +507,15 @@ class ArraySlave(Fmi2Slave):
         self.log_queue.clear()
         return out
 
-    def _require(self, allowed, function: str) -> None:
-        allowed = allowed if isinstance(allowed, tuple) else (allowed,)
-        if self.phase not in allowed:
+    def _require(self, allowed: Phase | tuple[Phase, ...], function: str) -> None:
+        phases = allowed if isinstance(allowed, tuple) else (allowed,)
+        if self.phase not in phases:
             raise FmiCallError(
                 f"{function}: not allowed in {self.phase.value} (allowed in: "
-                f"{', '.join(p.value for p in allowed)})"
+                f"{', '.join(p.value for p in phases)})"
             )
 
-    def _getter(self, kind: VarType, i: int):
+    def _getter(self, kind: VarType, i: int) -> Callable[[], Any]:
         return lambda: self.values[kind][i]
 
     def _start_values(self) -> None:

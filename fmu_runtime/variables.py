@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
+
+import numpy as np
 
 
 class Causality(StrEnum):
@@ -41,7 +45,7 @@ def vector(
     unit: str | None = None,
     description: str = "",
     starts: list[float] | None = None,
-    **kw,
+    **kw: Any,
 ) -> list[Var]:
     """``name[1]`` .. ``name[size]`` (FMI structured naming, 1-based as in the paper)."""
     return [
@@ -65,7 +69,12 @@ WRENCH_UNITS = ["N", "N", "N", "N.m", "N.m", "N.m"]
 
 
 def axes(
-    name: str, causality: Causality, units: list[str], description: str, starts=None, **kw
+    name: str,
+    causality: Causality,
+    units: list[str],
+    description: str,
+    starts: Sequence[float] | np.ndarray | None = None,
+    **kw: Any,
 ) -> list[Var]:
     """``name[1..6]`` over the pose axes (x, y, z, roll, pitch, yaw), each with its own unit."""
     return [

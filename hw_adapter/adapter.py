@@ -44,8 +44,8 @@ import time
 import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
-from orchestrator.components import port_names
-from orchestrator.errors import CosimError, ScenarioError, option_number
+from component_api.component import Component, port_names
+from component_api.errors import CosimError, ScenarioError, option_number
 from wdpr.equilibrium import static_equilibrium
 from wdpr.forward_kinematics import ForwardKinematicsError, forward_kinematics
 from wdpr.geometry import load_geometry
@@ -57,6 +57,7 @@ from wdpr.trajectories import NOMINAL_POSE
 from .clock import TICK_CLOCKS, wait_until
 from .realtime_priority import (
     RealtimePriorityError,
+    Scheduling,
     check_priority,
     restore,
     set_fifo,
@@ -72,12 +73,10 @@ MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 
 # lock-step, simulated time waits for the reply, so only a controller that hangs should stop the
 # run, not a busy host (a loaded test machine was seen taking 60 ms for one lock-step reply).
 MAX_REPLY_S = {"realtime": 0.05, "lockstep": 0.5}
-MAX_LATE_TICKS_IN_A_ROW = (
-    20  # real-time mode: this many overruns in a row -> the loop cannot keep real time
-)
-OVERRUN_FRACTION = (
-    0.1  # real-time mode: a tick that starts later than this share of a tick is an overrun
-)
+# real-time mode: this many overruns in a row -> the loop cannot keep real time
+MAX_LATE_TICKS_IN_A_ROW = 20
+# real-time mode: a tick that starts later than this share of a tick is an overrun
+OVERRUN_FRACTION = 0.1
 FAULT_COMMANDS = {
     "amplifier": "FAULT AMP {motor}",
     "encoder_glitch": "FAULT GLITCH {motor} {counts}",
@@ -98,10 +97,24 @@ QUERY = (
 SERVO_CLOCKS = ("auto", "spin", "sleep")
 
 
-class PmacAdapter:
+class PmacAdapter(Component):
     kind = "pmac"
+    geometry: str  # always one: the simulator runs it
+    OPTIONS = frozenset(
+        {
+            "mode",
+            "geometry",
+            "amp_gain_N_m_per_V",
+            "max_reply_s",
+            "faults",
+            "command_delay_cycles",
+            "servo_clock",
+            "rt_priority",
+            "tick_clock",
+        }
+    )
 
-    def __init__(self, name: str, options: dict):
+    def __init__(self, name: str, options: dict) -> None:
         self.name = name
         self.inputs = port_names("tau", N) + port_names("w_ext", 6)
         self.outputs = (
@@ -174,7 +187,7 @@ class PmacAdapter:
                         )
                     ]
                 )
-        self._scheduling_before = None
+        self._scheduling_before: Scheduling | None = None
         # real time; a run that never started has none
         self.ticks, self.overruns, self.slip_s, self.worst_late_s = (
             0,
@@ -213,9 +226,9 @@ class PmacAdapter:
             / wire.axial_stiffness_EA_N
         )
         self._simulator: SimulatorProcess | None = None
-        self._side = None
+        self._side: socket.socket | None = None
         # the simulator's own core in real time (run.py keeps the log off it)
-        self.reserved_cpus: set[int] = set()
+        self.reserved_cpus = set()
         self.time_s = 0.0
 
     # ---- connection -----------------------------------------------------------------------
@@ -254,16 +267,17 @@ class PmacAdapter:
         error = self._connect()
         if error:
             raise CosimError(self.name, "connect", start_time_s, error)
-        self._side = socket.create_connection(("127.0.0.1", side), timeout=5.0)
-        self._side_file = self._side.makefile("rwb")
+        self._side = side_socket = socket.create_connection(("127.0.0.1", side), timeout=5.0)
+        self._side_file = side_socket.makefile("rwb")
         ivars = self._ask("i10 i169")
         self.servo_period_s = float(ivars[0]) / I10_UNITS_PER_MS * 1e-3
         self.dac_limit = float(ivars[1])
-        self._theta_home = None
-        self._last_counts = None
+        self._theta_home: np.ndarray | None = None
+        self._last_counts: np.ndarray | None = None
+        self._last_servo_counter = 0
         self._started = False
         self._late = 0
-        self._wall0 = None
+        self._wall0: float | None = None
         self.ticks, self.overruns, self.slip_s, self.worst_late_s = 0, 0, 0.0, 0.0
         self.time_s = start_time_s
         self._read()
@@ -381,16 +395,17 @@ class PmacAdapter:
         self.ticks += 1
         if self._wall0 is None:  # the wall clock starts with the first tick, not at start-up
             self._wall0 = time.perf_counter() - t
-        late = time.perf_counter() - (self._wall0 + t + h)
+        wall0 = self._wall0
+        late = time.perf_counter() - (wall0 + t + h)
         if late < 0:
-            wait_until(self._wall0 + t + h, TICK_CLOCKS[self.tick_clock])
+            wait_until(wall0 + t + h, TICK_CLOCKS[self.tick_clock])
         self.worst_late_s = max(self.worst_late_s, late)
         if late <= OVERRUN_FRACTION * h:
             self._late = 0
             return
         self.overruns += 1
         self._late += 1
-        self._wall0 += late
+        self._wall0 = wall0 + late
         self.slip_s += late
         if self._late >= MAX_LATE_TICKS_IN_A_ROW:
             raise CosimError(
@@ -472,9 +487,10 @@ class PmacAdapter:
         theta = counts * COUNT_RAD
         if self._theta_home is None:
             self._theta_home = theta.copy()
+        theta_home = self._theta_home
         dtheta = per_cycle * COUNT_RAD / self.servo_period_s
         mu = self.model.mu_m_per_rad
-        lengths = self.home_lengths - mu * (theta - self._theta_home)
+        lengths = self.home_lengths - mu * (theta - theta_home)
         guess = self.out_values[:6] if np.any(self.out_values[:6]) else NOMINAL_POSE
         try:
             pose, _ = forward_kinematics(

@@ -160,6 +160,8 @@ def _jog(text: str, i: int, session: Session, device: Device) -> int:
 
 def _variable(text: str, i: int, out: list[str], device: Device) -> int:
     m = VARIABLE.match(text, i)
+    if m is None:
+        raise PmacCommandError(PmacErrorCode.UNRECOGNISED_COMMAND, f"{text[i:]!r}")
     kind, first = m.group(1), int(m.group(2))
     last = int(m.group(3)) if m.group(3) else first
     if not (0 <= first <= last <= MAX_VARIABLE[kind]) or last - first >= MAX_RANGE:

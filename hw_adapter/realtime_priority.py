@@ -35,7 +35,7 @@ def fifo_range() -> tuple[int, int]:
     return os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
 
 
-def check_priority(value, what: str) -> int:
+def check_priority(value: object, what: str) -> int:
     """``value`` as a SCHED_FIFO priority, or ValueError naming ``what``, the value and the range."""
     low, high = fifo_range()
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:

@@ -19,9 +19,19 @@ import logging
 import socket
 import time
 from collections import deque
+from typing import cast
 
 from .commands import PmacCommandError, PmacErrorCode, Session, execute
-from .protocol import ACK, Decoder, ProtocolError, Request, reply_error, reply_lines, split_packets
+from .protocol import (
+    ACK,
+    Decoder,
+    Packet,
+    ProtocolError,
+    Request,
+    reply_error,
+    reply_lines,
+    split_packets,
+)
 from .servo import ServoCore
 
 log = logging.getLogger("wdpr.pmac")
@@ -38,7 +48,7 @@ class PmacServer:
         host: str = "127.0.0.1",
         port: int = DEFAULT_PORT,
         lockstep_port: int | None = None,
-    ):
+    ) -> None:
         self.core, self.host, self.port, self.lockstep_port = core, host, port, lockstep_port
         self.overruns = 0
         self.lockstep = lockstep_port is not None
@@ -87,7 +97,7 @@ class PmacServer:
                 self.overruns += 1
             self.core.advance(1)
 
-    def handle(self, packet, session: Session, pending: list[bytes]) -> bytes:
+    def handle(self, packet: Packet, session: Session, pending: list[bytes]) -> bytes:
         """The reply to one request (pure: used by the server and by the tests)."""
         if packet.request == Request.GETRESPONSE:
             try:
@@ -150,8 +160,9 @@ class _Receiving(asyncio.BufferedProtocol):
     """Reads into one preallocated buffer. (A plain Protocol or StreamReader makes the transport
     allocate a 256 KiB bytes object per read; on our VM that alone cost 80 us a round trip.)"""
 
-    def connection_made(self, transport: asyncio.Transport) -> None:
-        self.transport = transport
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        # a TCP server's transport: a Transport (the base class the protocol API declares says less)
+        self.transport = cast("asyncio.Transport", transport)
         self._buffer = memoryview(bytearray(RECEIVE_BYTES))
         self._holds: set[str] = set()  # why reading is paused; it resumes when none is left
 
@@ -188,16 +199,17 @@ class _PmacConnection(_Receiving):
 
     def __init__(self, server: PmacServer) -> None:
         self.server = server
-        self.decoder, self.session, self.pending = Decoder(), Session(), []
+        self.decoder, self.session = Decoder(), Session()
+        self.pending: list[bytes] = []
         self._queue: deque = deque()
 
-    def connection_made(self, transport: asyncio.Transport) -> None:
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
         super().connection_made(transport)
         sock = transport.get_extra_info("socket")
         if sock is not None:
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.peer = transport.get_extra_info("peername")
-        self.server._connections.add(transport)
+        self.server._connections.add(self.transport)
 
     def connection_lost(self, exc: Exception | None) -> None:
         self.server._connections.discard(self.transport)

@@ -57,9 +57,8 @@ MOTOR_VARIABLE_DEFAULTS = {
 }
 GLOBAL_VARIABLE_DEFAULTS = {3: 1, 6: 3, 10: 3713707, 20: 0x78400, 21: 0, 22: 0, 23: 0}
 HEX_VARIABLES = {20, 21, 22, 23}
-SERVO_COUNTER_M = (
-    0  # M0: the servo cycle counter (defined by default here; on a real card, M0->X:$0,24)
-)
+# M0: the servo cycle counter (defined by default here; on a real card, M0->X:$0,24)
+SERVO_COUNTER_M = 0
 
 
 @dataclass
@@ -84,8 +83,8 @@ class ServoCore:
         geometry: str = "feasible",
         amp_gain_N_m_per_V: float = 0.127,
         cid: int = DEFAULT_CID,
-        pose=NOMINAL_POSE,
-    ):
+        pose: np.ndarray = NOMINAL_POSE,
+    ) -> None:
         params = load_physical_params()
         self.model = build_model(load_geometry(geometry), params)
         eq = static_equilibrium(
@@ -103,8 +102,8 @@ class ServoCore:
         self.cycles = 0
         self.motors = [Motor() for _ in range(N_MOTORS)]
         self.ivars: dict[int, float] = dict(GLOBAL_VARIABLE_DEFAULTS)
-        for m in range(1, N_MOTORS + 1):
-            self.ivars.update({100 * m + k: v for k, v in MOTOR_VARIABLE_DEFAULTS.items()})
+        for n in range(1, N_MOTORS + 1):
+            self.ivars.update({100 * n + k: v for k, v in MOTOR_VARIABLE_DEFAULTS.items()})
         self.pvars: dict[str, dict[int, float]] = {"P": {}, "Q": {}, "M": {}}
         self._held = self.plant.y[12 : 12 + N_MOTORS].copy()
         self._counts = self._read_encoders()
@@ -347,8 +346,8 @@ class ServoCore:
         for m in self.motors:
             m.amp_fault = m.fatal_following_error = False
         self.ivars.update(GLOBAL_VARIABLE_DEFAULTS)
-        for m in range(1, N_MOTORS + 1):
-            self.ivars.update({100 * m + k: v for k, v in MOTOR_VARIABLE_DEFAULTS.items()})
+        for n in range(1, N_MOTORS + 1):
+            self.ivars.update({100 * n + k: v for k, v in MOTOR_VARIABLE_DEFAULTS.items()})
 
     @property
     def applied_torque_N_m(self) -> np.ndarray:

@@ -31,16 +31,16 @@ class SimulatorProcess:
     stderr: IO[bytes]  # its command log: a file, which no reader has to drain (a pipe could fill)
     # the core it has to itself (``give_it_a_core``), if any
     own_cpus: set[int] = field(default_factory=set)
-    caller_cpus: set[int] | None = (
-        None  # this process's cores before it gave one away; restored by stop()
-    )
+    # this process's cores before it gave one away; restored by stop()
+    caller_cpus: set[int] | None = None
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """Stop it, and give this process back the core it had given the simulator."""
         try:
             self.process.terminate()
             self.process.wait(timeout_s)
-            self.process.stdout.close()
+            if self.process.stdout is not None:
+                self.process.stdout.close()
             self.stderr.close()
         finally:
             if self.caller_cpus is not None:
@@ -108,8 +108,11 @@ def start_simulator(
     stderr = tempfile.TemporaryFile()  # noqa: SIM115
     process = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=stderr, text=True)
     caller_cpus, own_cpus = (give_it_a_core(process) if own_core else None) or (None, set())
+    if process.stdout is None:  # (opened as a PIPE above)
+        raise RuntimeError("pmac-sim was started without a stdout pipe")
     banner = process.stdout.readline()
     if BANNER not in banner:
+        code: int | str
         try:
             code = process.wait(2.0)  # its stdout closed: it is exiting, or it said something else
         except subprocess.TimeoutExpired:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("build", help="build the FMUs (dist/WDPRPlant.fmu, ...)")
     p.add_argument("--dest", type=Path, default=Path("dist"), help="output folder (default dist/)")
     p.set_defaults(handler=run)

@@ -107,7 +107,14 @@ def bound_verdict(
     )
 
 
-def pose_verdicts(t, e, de, amplitude, rate_amplitude, completed) -> list[Verdict]:
+def pose_verdicts(
+    t: np.ndarray,
+    e: np.ndarray,
+    de: np.ndarray,
+    amplitude: np.ndarray,
+    rate_amplitude: np.ndarray,
+    completed: bool,
+) -> list[Verdict]:
     moving = amplitude > 1e-9
     rel = np.abs(e[:, moving] / amplitude[moving]).max(axis=1) if moving.any() else np.zeros(len(t))
     rate_moving = rate_amplitude > 1e-9
@@ -140,7 +147,7 @@ def pose_verdicts(t, e, de, amplitude, rate_amplitude, completed) -> list[Verdic
     ]
 
 
-def compensation_verdict(t, rel, completed) -> Verdict:
+def compensation_verdict(t: np.ndarray, rel: np.ndarray, completed: bool) -> Verdict:
     """``rel`` (n, 6): the compensation relative error per axis."""
     entries = [holds_from(t, np.abs(rel[:, k]) <= COMPENSATION_BOUND) for k in range(rel.shape[1])]
     entry_text = ", ".join(
@@ -159,7 +166,7 @@ def compensation_verdict(t, rel, completed) -> Verdict:
     )
 
 
-def torque_verdicts(t, tau, completed) -> list[Verdict]:
+def torque_verdicts(t: np.ndarray, tau: np.ndarray, completed: bool) -> list[Verdict]:
     size = np.abs(tau).max(axis=1)
     out = [
         bound_verdict(
@@ -194,7 +201,9 @@ def torque_verdicts(t, tau, completed) -> list[Verdict]:
     return out
 
 
-def tension_verdict(t, T, n_slack, meaning, completed) -> Verdict:
+def tension_verdict(
+    t: np.ndarray, T: np.ndarray, n_slack: np.ndarray, meaning: str, completed: bool
+) -> Verdict:
     share = float(np.mean(n_slack > 0)) if len(t) else 0.0
     minimum = float(np.min(T)) if T.size else float("nan")
     return Verdict(
@@ -209,7 +218,9 @@ def tension_verdict(t, T, n_slack, meaning, completed) -> Verdict:
     )
 
 
-def prototype_verdicts(t, e, amplitude, completed) -> list[Verdict]:
+def prototype_verdicts(
+    t: np.ndarray, e: np.ndarray, amplitude: np.ndarray, completed: bool
+) -> list[Verdict]:
     x = np.abs(e[:, :3]).max(axis=1)
     moving = amplitude[:3] > 1e-9
     rel = np.abs(e[:, :3][:, moving] / amplitude[:3][moving]).max(axis=1)
@@ -237,7 +248,9 @@ def prototype_verdicts(t, e, amplitude, completed) -> list[Verdict]:
     ]
 
 
-def motor_speed_verdicts(t, err, amplitude, completed) -> list[Verdict]:
+def motor_speed_verdicts(
+    t: np.ndarray, err: np.ndarray, amplitude: float, completed: bool
+) -> list[Verdict]:
     out = [
         bound_verdict(
             "motor #1 speed error",
@@ -265,7 +278,7 @@ def motor_speed_verdicts(t, err, amplitude, completed) -> list[Verdict]:
     return out
 
 
-def prototype_torque_verdict(t, tau, completed) -> Verdict:
+def prototype_torque_verdict(t: np.ndarray, tau: np.ndarray, completed: bool) -> Verdict:
     return bound_verdict(
         "motor #1 torque",
         "+/-0.08 N.m",

@@ -1,9 +1,7 @@
 """Signal blocks: the trajectory (eq. 36, prototype 1-DOF) and the disturbance (eq. 34-35).
 
-Every component (these blocks, FmuComponent, later the hardware adapter) offers the same small
-interface: named ``inputs`` and ``outputs``, value arrays ``in_values`` / ``out_values`` in that
-order, ``initialize(t0)``, ``advance(t, h)`` and ``terminate()``. A block's outputs after
-``advance(t, h)`` are its values at t (a sampled, memory-less block); an FMU's are at t + h.
+Each is a ``component_api.component.Component``: a block's outputs after ``advance(t, h)`` are
+its values at t (a sampled, memory-less block).
 """
 
 from __future__ import annotations
@@ -12,23 +10,18 @@ from typing import Any
 
 import numpy as np
 
+from component_api.component import Component, port_names
+from component_api.errors import ScenarioError, option_number
 from wdpr.disturbance import PAPER_COEFFICIENTS, disturbance_into
 from wdpr.errors import WdprError
 from wdpr.jit import specialized
 from wdpr.params import load_physical_params
 from wdpr.trajectories import trajectory_by_name
 
-from .errors import ScenarioError, option_number
-
 AXES = 6
 
 
-def port_names(name: str, n: int = AXES) -> list[str]:
-    """``name[1]`` .. ``name[n]``."""
-    return [f"{name}[{i}]" for i in range(1, n + 1)]
-
-
-class Block:
+class Block(Component):
     kind = "block"
 
     def __init__(self, name: str, inputs: list[str], outputs: list[str]) -> None:
@@ -39,17 +32,12 @@ class Block:
     def initialize(self, start_time_s: float) -> None:
         self.advance(start_time_s, 0.0)
 
-    def terminate(self) -> None:
-        pass
-
-    def advance(self, t: float, h: float) -> None:
-        raise NotImplementedError
-
 
 class TrajectoryBlock(Block):
     """Outputs Xd, dXd, ddXd (m, rad and their rates) of a named trajectory at t."""
 
     kind = "trajectory"
+    OPTIONS = frozenset({"trajectory", "amplitudes"})
 
     def __init__(self, name: str, options: dict[str, Any]) -> None:
         super().__init__(name, [], port_names("Xd") + port_names("dXd") + port_names("ddXd"))
@@ -97,6 +85,18 @@ class DisturbanceBlock(Block):
     per-axis scales (:func:`disturbance_scales`)."""
 
     kind = "disturbance"
+    OPTIONS = frozenset(
+        {
+            "coefficients",
+            "include_weight",
+            "mass_kg",
+            "gravity_m_per_s2",
+            "scale",
+            "force_scale",
+            "moment_scale",
+            "axis_scales",
+        }
+    )
 
     def __init__(self, name: str, options: dict[str, Any]) -> None:
         super().__init__(

@@ -17,7 +17,7 @@ from wdpr.params import load_physical_params, with_overrides
 from wdpr.trajectories import TRAJECTORIES, trajectory_by_name
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "feasibility",
         help="tension feasibility of a trajectory (all geometries when none is named)",

@@ -12,7 +12,9 @@ from __future__ import annotations
 import os
 import sys
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -23,6 +25,10 @@ import numpy as np
 from .claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
 from .log_reader import RunData
 from .metrics import AXES, aligned, compensation_series, motor_speed_reference, reference_amplitude
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 PLOT_POINTS = 4000
@@ -48,7 +54,7 @@ def _envelope(y: np.ndarray) -> np.ndarray:
     return np.unique(np.concatenate(keep))
 
 
-def _plot(ax, t: np.ndarray, y: np.ndarray, *args, **kwargs) -> None:
+def _plot(ax: Axes, t: np.ndarray, y: np.ndarray, *args: Any, **kwargs: Any) -> None:
     """ax.plot(t, y, ...) with long lines thinned to their envelope (see the module docstring);
     a 2-D y is one line a column, as ax.plot draws it."""
     if len(t) <= PLOT_POINTS:
@@ -65,7 +71,7 @@ def _plot(ax, t: np.ndarray, y: np.ndarray, *args, **kwargs) -> None:
         )
 
 
-def _save(fig, folder: Path, name: str, written: list[Path]) -> None:
+def _save(fig: Figure, folder: Path, name: str, written: list[Path]) -> None:
     fig.tight_layout()
     path = folder / name
     fig.savefig(path, dpi=110)
@@ -73,7 +79,9 @@ def _save(fig, folder: Path, name: str, written: list[Path]) -> None:
     written.append(path)
 
 
-def _tracking(run, axes, title, folder, name, written):
+def _tracking(
+    run: RunData, axes: Sequence[int], title: str, folder: Path, name: str, written: list[Path]
+) -> None:
     i_r, i_s, t = aligned(run, "/reference", "/plant/state")
     Xd, X = run.topics["/reference"]["Xd"][i_r], run.topics["/plant/state"]["X"][i_s]
     fig, ax = plt.subplots(len(axes), 1, figsize=(8, 2.2 * len(axes)), sharex=True)
@@ -99,7 +107,7 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
     return written + sorted(folder.glob("fig1[7-9]_*.png")) + sorted(folder.glob("fig2[0-3]_*.png"))
 
 
-def _fork_for(job):
+def _fork_for(job: Callable[[], object]) -> int | None:
     """The pid of a child that runs ``job`` and exits (0 if it succeeded), or None."""
     if not hasattr(os, "fork") or threading.active_count() > 1:
         return None

@@ -19,7 +19,7 @@ import functools
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from fmpy import read_model_description
@@ -31,10 +31,14 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
+from component_api.component import Component, InputCopies
+from component_api.errors import CosimError, ScenarioError
 from fmu_runtime.extract import extract_cached
 
 from . import fmu_step
-from .errors import CosimError, ScenarioError
+
+if TYPE_CHECKING:
+    from fmpy.model_description import ModelDescription, ScalarVariable
 
 FMI2_WARNING = 1
 _libc = ctypes.CDLL(None)
@@ -46,10 +50,20 @@ _STATUS_NAMES = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5:
 Messenger = Callable[[str, int, str], None]  # (component, status, text)
 
 
-def _lean(function) -> Callable:
+# ctypes: FMPy's FMI functions are ctypes function pointers, which the type checker knows
+# only as callables; the two helpers below take them as Any and give back what is typed.
+def _address(function: Any) -> int:
+    """The address of a ctypes function pointer."""
+    address = ctypes.cast(function, ctypes.c_void_p).value
+    if address is None:
+        raise ValueError("a null FMI function pointer")
+    return address
+
+
+def _lean(function: Any) -> Callable[..., int]:
     """``function`` (a ctypes function of FMPy's) without its argument prototype: called with
     ctypes objects only, nothing is converted, and a call costs 0.35 us instead of 0.73."""
-    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
+    return ctypes.CFUNCTYPE(ctypes.c_int)(_address(function))
 
 
 def _file_stamp(path: Path) -> tuple[int, int]:
@@ -58,13 +72,13 @@ def _file_stamp(path: Path) -> tuple[int, int]:
 
 
 @functools.lru_cache(maxsize=16)
-def _model_description(path: str, mtime_ns: int, size: int):
+def _model_description(path: str, mtime_ns: int, size: int) -> ModelDescription:
     """An FMU's model description, read once per file version (a sweep builds its components for
     every run; each FmuComponent only reads it)."""
     return read_model_description(path)
 
 
-def parameter_problem(var, value: Any) -> str:
+def parameter_problem(var: ScalarVariable, value: Any) -> str:
     """Why ``value`` cannot be set to the model variable ``var`` (type and declared range), or ''."""
     kind = var.type
     if kind == "String":
@@ -86,12 +100,13 @@ def parameter_problem(var, value: Any) -> str:
     return ""
 
 
-class FmuComponent:
+class FmuComponent(Component):
     kind = "fmu"
+    OPTIONS = frozenset({"fmu", "parameters"})
 
     def __init__(
         self, name: str, path: Path, parameters: dict[str, Any], on_message: Messenger | None = None
-    ):
+    ) -> None:
         self.name, self.path = name, Path(path)
         self.md = _model_description(str(self.path.resolve()), *_file_stamp(self.path))
         self.variables = {v.name: v for v in self.md.modelVariables}
@@ -128,13 +143,12 @@ class FmuComponent:
         # (input view, source view): see take_input_copies
         self._input_copies: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
         self.time_s = 0.0
-
-    @property
-    def geometry(self) -> str | None:
-        """The geometry variant this FMU runs (its ``geometry`` parameter), if it has one."""
-        if "geometry" not in self.variables:
-            return None
-        return str(self.parameters.get("geometry", self.variables["geometry"].start))
+        # the geometry variant this FMU runs (its ``geometry`` parameter), if it has one
+        self.geometry = (
+            str(self.parameters.get("geometry", self.variables["geometry"].start))
+            if "geometry" in self.variables
+            else None
+        )
 
     def _check_parameters(self) -> None:
         """Every parameter a scenario gives: one the FMU has, of its type, within its declared
@@ -155,7 +169,7 @@ class FmuComponent:
         if problems:
             raise ScenarioError(problems)
 
-    def _log(self, env, instance, status, category, message) -> None:
+    def _log(self, env: Any, instance: Any, status: int, category: bytes, message: bytes) -> None:
         text = (message or b"").decode(errors="replace")
         self.messages.append((status, text))
         if self.on_message:
@@ -208,7 +222,8 @@ class FmuComponent:
             "Integer": dll.fmi2GetInteger,
             "Boolean": dll.fmi2GetBoolean,
         }
-        self._reads = []  # (getter, count, references, where it writes, None or its (index, out_values position)s)
+        # (getter, count, references, where it writes, None or its (index, out_values position)s)
+        self._reads: list[tuple[Any, ...]] = []
         for kind, (idx, vrs) in self._groups.items():
             consecutive = np.array_equal(idx, idx[0] + np.arange(len(idx)))
             if kind == "Real" and consecutive:  # read straight into out_values
@@ -237,7 +252,7 @@ class FmuComponent:
         self._check(dll.fmi2ExitInitializationMode(c), "fmi2ExitInitializationMode")
         self._read_outputs("fmi2Get* after initialization")
 
-    def take_input_copies(self, copies: tuple[tuple[np.ndarray, np.ndarray], ...]) -> None:
+    def take_input_copies(self, copies: InputCopies) -> bool:
         """The master's copies of the links that feed this FMU, (view of in_values, view of a
         source's outputs) pairs of float64 views that stay valid for the run: made at the start of
         each advance, by the compiled step when there is one (one Python copy less a link)."""
@@ -260,6 +275,7 @@ class FmuComponent:
         self._input_copies = tuple(copies)
         if self._fmu is not None:  # already initialised: plan the step again with them
             self._native_step = self._plan_native_step()
+        return True
 
     def _plan_native_step(self) -> Callable | None:
         """The compiled step (``fmu_step.c``) with its plan of this instance's calls, or None
@@ -267,9 +283,7 @@ class FmuComponent:
         step = fmu_step.load()
         if step is None:
             return None
-
-        def address(function) -> int:
-            return ctypes.cast(function, ctypes.c_void_p).value
+        address = _address
 
         dll = self._dll
         plan = fmu_step.StepPlan(

@@ -14,6 +14,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
 
@@ -84,7 +85,7 @@ def _compiler() -> str | None:
 
 
 @lru_cache(maxsize=1)
-def load():
+def load() -> Callable[..., int] | None:
     """``fmu_step(StepPlan*) -> status``, called with a pointer to a StepPlan (a lean ctypes
     function: nothing is converted), or None (no compiler, the build failed, or disabled)."""
     if os.environ.get(DISABLE, "") not in ("", "0"):
@@ -101,9 +102,10 @@ def load():
             _loaded.append(ctypes.CDLL(str(library)))
         except OSError:
             continue
-        return ctypes.CFUNCTYPE(ctypes.c_int)(
-            ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value
-        )
+        address = ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value
+        if address is None:  # a library without the function: not ours
+            continue
+        return ctypes.CFUNCTYPE(ctypes.c_int)(address)
     return None
 
 

@@ -19,6 +19,7 @@ import subprocess
 import sys
 import time
 from types import SimpleNamespace
+from typing import IO
 
 import numpy as np
 
@@ -26,7 +27,15 @@ from fmu_runtime.build import REPO
 from wdpr.errors import WdprError
 
 from .live_view import PERIOD_S
-from .log_process import HEAD, PipeReader, _read_frame, encode_frame, place_helper
+from .log_process import (
+    HEAD,
+    ByteStream,
+    PipeReader,
+    _read_frame,
+    encode_frame,
+    pipes_of,
+    place_helper,
+)
 
 
 class LivePublisher:
@@ -42,32 +51,37 @@ class LivePublisher:
             offset += len(comp.outputs)
         self._row = np.zeros(offset)
         layout = [
-            (c.name, list(c.outputs), getattr(c, "geometry", None), a, b)
+            (c.name, list(c.outputs), c.geometry, a, b)
             for c, (a, b) in zip(self._order, self._spans, strict=True)
         ]
         self._opening = ("open", layout, offset, step_s, host, port, period_s)
         self.period_s, self._due = period_s, 0.0
         self.url = ""
-        self._process: subprocess.Popen | None = None
+        # set by start(): the view's process and its pipes
+        self._process: subprocess.Popen[bytes] | None = None
+        self._stdin: IO[bytes] | None = None
 
     def start(self) -> str:
-        self._process = subprocess.Popen(
+        process = subprocess.Popen(
             [sys.executable, "-m", "orchestrator.live_process"],
             cwd=REPO,
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
         )
-        self._process.stdin.write(encode_frame(self._opening))
-        self._process.stdin.flush()
-        line = self._process.stdout.readline().decode().strip()
+        self._process = process
+        self._stdin, stdout = pipes_of(process)
+        self._stdin.write(encode_frame(self._opening))
+        self._stdin.flush()
+        line = stdout.readline().decode().strip()
         if not line.startswith("ready "):
-            self._process.wait(10)
-            error = self._process.stderr.read().decode(errors="replace").strip().splitlines()
+            process.wait(10)
+            said = process.stderr.read() if process.stderr is not None else b""
+            error = said.decode(errors="replace").strip().splitlines()
             raise WdprError(
                 error[-1]
                 if error
-                else f"the live view's process did not start (exit {self._process.returncode})"
+                else f"the live view's process did not start (exit {process.returncode})"
             )
         self.url = line.split(" ", 1)[1]
         return self.url
@@ -81,9 +95,11 @@ class LivePublisher:
         row[0], row[1], row[2] = k, t, initial
         for comp, (a, b) in zip(self._order, self._spans, strict=True):
             row[a:b] = comp.out_values
+        if self._stdin is None:  # not started
+            return
         try:
-            self._process.stdin.write(encode_frame(("row", row.tobytes())))
-            self._process.stdin.flush()
+            self._stdin.write(encode_frame(("row", row.tobytes())))
+            self._stdin.flush()
         except (BrokenPipeError, OSError):  # the view is gone: the run goes on without it
             pass
 
@@ -94,23 +110,27 @@ class LivePublisher:
             self.publish(k, t)
 
     def close(self) -> None:
-        if self._process is None:
+        if self._process is None or self._stdin is None:
             return
         with contextlib.suppress(OSError):
-            self._process.stdin.close()
+            self._stdin.close()
         try:
             self._process.wait(10)
         except subprocess.TimeoutExpired:
             self._process.kill()
             self._process.wait()
         for stream in (self._process.stdout, self._process.stderr):
-            stream.close()
+            if stream is not None:
+                stream.close()
 
 
-def serve(stream) -> None:
+def serve(stream: ByteStream) -> None:
     from .live_view import LiveView
 
-    _, layout, width, step_s, host, port, period_s = _read_frame(stream)
+    opening = _read_frame(stream)
+    if opening is None:  # the master ended before it said what to serve
+        return
+    _, layout, width, step_s, host, port, period_s = opening
     row = np.zeros(width)
     components = {
         name: SimpleNamespace(name=name, outputs=outputs, geometry=geometry, out_values=row[a:b])

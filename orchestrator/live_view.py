@@ -55,7 +55,7 @@ class LiveView:
             ) from exc
         self.url = f"ws://{host}:{self.server.port}"
 
-        def channel(topic: str, schema_name: str, schema: bytes):
+        def channel(topic: str, schema_name: str, schema: bytes) -> foxglove.Channel:
             return foxglove.Channel(
                 topic,
                 schema=foxglove.Schema(name=schema_name, encoding="jsonschema", data=schema),
@@ -85,9 +85,9 @@ class LiveView:
         plant = components.get("plant")
         from .recorder import _geometry_or_none
 
-        geo = _geometry_or_none(getattr(plant, "geometry", None))
+        geo = _geometry_or_none(plant.geometry if plant is not None else None)
         self._scene = None
-        if geo is not None:
+        if geo is not None and plant is not None:
             pose_idx, tension_idx = _indices(plant.outputs, "X")[0], _indices(plant.outputs, "T")[0]
             # load the compiled kernels now,
             # not in the first publication (0.5 s of a fresh process's time)

@@ -40,6 +40,7 @@ import tempfile
 import threading
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO, Protocol
 
 import numpy as np
 
@@ -89,7 +90,7 @@ class LogProcess:
         step_s: float,
         log_every: int,
         compression: str = DEFAULT_COMPRESSION,
-    ):
+    ) -> None:
         self.path = Path(path)
         self._order = [c for c in components.values() if len(c.outputs)]
         self._spans, offset = [], HEAD
@@ -97,7 +98,7 @@ class LogProcess:
             self._spans.append((offset, offset + len(comp.outputs)))
             offset += len(comp.outputs)
         layout = [
-            (c.name, list(c.outputs), getattr(c, "geometry", None), a, b)
+            (c.name, list(c.outputs), c.geometry, a, b)
             for c, (a, b) in zip(self._order, self._spans, strict=True)
         ]
         self.width = offset  # floats in a row
@@ -125,7 +126,10 @@ class LogProcess:
             for row in self._block
         ]
         self._rows, self._log_every = 0, log_every
-        self._process: subprocess.Popen | None = None
+        # set by __enter__: the writer process and its pipes (stdin and stdout are PIPEs)
+        self._process: subprocess.Popen[bytes]
+        self._stdin: IO[bytes]
+        self._stdout: IO[bytes]
 
     def __enter__(self) -> LogProcess:
         self._stderr = tempfile.TemporaryFile()
@@ -136,17 +140,18 @@ class LogProcess:
             stdout=subprocess.PIPE,
             stderr=self._stderr,
         )
+        self._stdin, self._stdout = pipes_of(self._process)
         # Linux: room for ten blocks, not half of one
         with contextlib.suppress(AttributeError, OSError):
-            fcntl.fcntl(self._process.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+            fcntl.fcntl(self._stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
         self._send(self.opening)
-        self._process.stdin.flush()
+        self._stdin.flush()
         return self
 
     def wait_ready(self) -> None:
         """Block until the writer has opened the file and can keep up (call before the first
         step: it starts while the components initialise)."""
-        if self._process.stdout.readline() != b"ready\n":
+        if self._stdout.readline() != b"ready\n":
             raise LogError(f"the log writer for {self.path} did not start: {self._writer_error()}")
 
     def keep_off(self, cpus: set[int]) -> None:
@@ -159,7 +164,7 @@ class LogProcess:
 
     def _send(self, message: tuple) -> None:
         try:
-            self._process.stdin.write(encode_frame(message))
+            self._stdin.write(encode_frame(message))
         except (BrokenPipeError, OSError) as exc:
             raise LogError(
                 f"the log writer for {self.path} stopped: {self._writer_error() or exc}"
@@ -202,7 +207,7 @@ class LogProcess:
         self.flush()
         self._send(("metadata", name, values))
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: BaseException | None) -> None:
         try:
             self.flush()
             self._send(("close",))
@@ -210,15 +215,15 @@ class LogProcess:
             pass  # reported below from the exit status
         # the writer is gone: what was buffered for it cannot be flushed
         with contextlib.suppress(OSError):
-            self._process.stdin.close()
+            self._stdin.close()
         # the file is complete; its exit is not waited for
-        if self._process.stdout.readline() == b"closed\n":
+        if self._stdout.readline() == b"closed\n":
             threading.Thread(target=self._process.wait, name="log writer exit", daemon=True).start()
-            self._process.stdout.close()
+            self._stdout.close()
             self._stderr.close()
             return
         code = self._process.wait()
-        self._process.stdout.close()
+        self._stdout.close()
         error = self._writer_error() if code else ""
         self._stderr.close()
         if code and exc[0] is None:
@@ -240,7 +245,21 @@ def place_helper(pid: int, cpus: set[int]) -> None:
         os.setpriority(os.PRIO_PROCESS, pid, 19)
 
 
-def _read_frame(stream) -> tuple | None:
+class ByteStream(Protocol):
+    """What the writer reads frames from: the master's pipe (PipeReader) or, in the tests and
+    benchmarks, an in-memory stream."""
+
+    def read(self, n: int, /) -> bytes: ...
+
+
+def pipes_of(process: subprocess.Popen[bytes]) -> tuple[IO[bytes], IO[bytes]]:
+    """(stdin, stdout) of a helper process started with both as PIPEs."""
+    if process.stdin is None or process.stdout is None:
+        raise ValueError("the helper process was started without stdin and stdout pipes")
+    return process.stdin, process.stdout
+
+
+def _read_frame(stream: ByteStream) -> tuple | None:
     """The next message, or None at the pipe's end, also inside a frame: a master killed while
     writing one leaves it cut short (its rows are lost; at most one block)."""
     head = stream.read(_LEN.size)
@@ -279,14 +298,14 @@ class PipeReader:
         return out
 
 
-def _ready(stream) -> bool:
+def _ready(stream: ByteStream) -> bool:
     """Whether the next frame can be read without waiting for the master (an in-memory stream,
     as the tests and benchmarks give, always can)."""
     ready = getattr(stream, "ready", None)
     return True if ready is None else ready()
 
 
-def serve(stream) -> None:
+def serve(stream: ByteStream) -> None:
     """Writer side: open the log from the first frame, then write what the master sends.
 
     Blocks of rows that are already waiting when one arrives (the writer is behind) are written
@@ -296,9 +315,10 @@ def serve(stream) -> None:
     from .mcap_log import RunLogger
     from .recorder import Recorder
 
-    _, path, metadata, attachments, layout, width, step_s, log_every, compression = _read_frame(
-        stream
-    )
+    opening = _read_frame(stream)
+    if opening is None:  # the master ended before it said what to write: there is no log
+        return
+    _, path, metadata, attachments, layout, width, step_s, log_every, compression = opening
     components = {
         name: LoggedComponent(name, outputs, geometry, a)
         for name, outputs, geometry, a, _ in layout

@@ -23,6 +23,8 @@ from __future__ import annotations
 import io
 import struct
 import warnings
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import orjson
@@ -38,7 +40,13 @@ RECORD_HEAD = 9  # opcode, u64 length
 
 
 @kernel
-def scan_records(buf, opcodes, starts, lengths, status) -> int:
+def scan_records(
+    buf: np.ndarray,
+    opcodes: np.ndarray,
+    starts: np.ndarray,
+    lengths: np.ndarray,
+    status: np.ndarray,
+) -> int:
     """Cut ``buf`` into records: each one's opcode, content start and length; returns how many.
     status[0] = 1 if the last one runs past the end (a file cut short), else 0. The arrays need
     room for len(buf) // 9 + 1 records."""
@@ -47,7 +55,7 @@ def scan_records(buf, opcodes, starts, lengths, status) -> int:
     while i + RECORD_HEAD <= end:
         length = 0
         for b in range(8):
-            length |= np.int64(buf[i + 1 + b]) << (8 * b)
+            length |= int(buf[i + 1 + b]) << (8 * b)
         if length < 0 or i + RECORD_HEAD + length > end:
             status[0] = 1
             return n
@@ -58,7 +66,9 @@ def scan_records(buf, opcodes, starts, lengths, status) -> int:
 
 
 @kernel
-def strip_messages(buf, starts, lengths, out) -> int:
+def strip_messages(
+    buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray, out: np.ndarray
+) -> int:
     """The numbers of the JSON messages buf[start + 22 : start + length] as one comma-separated
     text in ``out`` (keys, brackets and braces dropped, null as nan); returns its length."""
     k = 0
@@ -115,14 +125,14 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
     raise ValueError(f"chunk compression {compression!r}")
 
 
-def _read(cls, data: bytes, start: int, length: int):
+def _read(cls: Any, data: bytes, start: int, length: int) -> Any:
     return cls.read(ReadDataStream(io.BytesIO(data[start : start + length])))
 
 
 def _layout(first: dict) -> list[tuple[str, int]] | None:
     """(field, size) of a message's numbers in order (size 0: a scalar), or None if not all numbers."""
 
-    def number(v) -> bool:
+    def number(v: object) -> bool:
         return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
     out = []
@@ -185,7 +195,7 @@ class _Topic:
         return {k: np.array([m[k] for m in msgs], dtype=float) for k in msgs[0]}
 
 
-def read_topics(path, skip_topics_prefix: str):
+def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, dict, bool] | None:
     """(topics, metadata, attachments, complete) of an MCAP file, or None if it is not one this
     reader can read in bulk (see the module docstring)."""
     with open(path, "rb") as f:

@@ -16,12 +16,15 @@ from collections.abc import Callable
 
 import numpy as np
 
+from component_api.component import Component
+
 from .scenario import Scenario
 
 
 def _runs(pairs: list[tuple[int, int]]) -> list[tuple[slice, slice]]:
     """(source index, destination index) pairs as runs that are consecutive on both sides."""
-    runs, pairs = [], sorted(pairs, key=lambda p: p[1])
+    runs: list[tuple[tuple[int, int], tuple[int, int]]] = []
+    pairs = sorted(pairs, key=lambda p: p[1])
     for src, dst in pairs:
         if runs and runs[-1][0][1] == src and runs[-1][1][1] == dst:
             runs[-1] = ((runs[-1][0][0], src + 1), (runs[-1][1][0], dst + 1))
@@ -42,8 +45,11 @@ def _copies(pairs: list[tuple[int, int]]) -> list[tuple[slice | np.ndarray, slic
 
 class Master:
     def __init__(
-        self, scenario: Scenario, components: dict, links: list[tuple[str, str, str, str]]
-    ):
+        self,
+        scenario: Scenario,
+        components: dict[str, Component],
+        links: list[tuple[str, str, str, str]],
+    ) -> None:
         self.scenario = scenario
         self.components = components
         self.order = [components[n] for n in scenario.order]
@@ -68,7 +74,9 @@ class Master:
         )
         self.steps = int(round(scenario.stop_time_s / scenario.step_s))
 
-    def _plan(self, comp, sources: dict[str, np.ndarray]) -> tuple[Callable, tuple, tuple]:
+    def _plan(
+        self, comp: Component, sources: dict[str, np.ndarray]
+    ) -> tuple[Callable, tuple, tuple]:
         """(advance, (input view, source view) pairs, (inputs, indices, source, indices) gathers).
         A component that takes its input copies (an FMU: ``take_input_copies``) makes the view
         pairs itself at the start of its advance, which is where the master would make them."""
@@ -78,9 +86,7 @@ class Master:
                 views.append((comp.in_values[d], sources[sc][s]))
             else:
                 gathers.append((comp.in_values, d, sources[sc], s))
-        take = getattr(comp, "take_input_copies", None)
-        if take is not None and views:
-            take(tuple(views))
+        if views and comp.take_input_copies(tuple(views)):
             views = []
         return comp.advance, tuple(views), tuple(gathers)
 
@@ -108,11 +114,7 @@ class Master:
             for dst, d, src, s in gathers:
                 dst[d] = src[s]
         # (an FMU that took its input copies makes them here, from the snapshot)
-        for (
-            advance,
-            _,
-            _,
-        ) in self._plans:
+        for advance, _, _ in self._plans:
             advance(t, h)
 
     def run(

@@ -51,9 +51,8 @@ from .message_records import (
 )
 
 CHUNK_SIZE_BYTES = 256 * 1024
-CHUNKS_IN_FLIGHT = (
-    2  # closed chunks the chunk thread may still be writing (a killed writer loses them)
-)
+# closed chunks the chunk thread may still be writing (a killed writer loses them)
+CHUNKS_IN_FLIGHT = 2
 OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 # opcode, record length, channel id, sequence, log time, publish time
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
@@ -103,7 +102,7 @@ class RunLogger:
         attachments: dict[str, tuple[str, bytes]],
         compression: str = DEFAULT_COMPRESSION,
         zstd_level: int | None = None,
-    ):
+    ) -> None:
         if compression not in COMPRESSIONS:
             raise ValueError(
                 f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}"
@@ -130,9 +129,11 @@ class RunLogger:
         self._writer = Writer(
             self._file, chunk_size=CHUNK_SIZE_BYTES, compression=self._compression
         )
-        self._chunk = getattr(self._writer, "_Writer__chunk_builder", None)
-        self._stats = getattr(self._writer, "_Writer__statistics", None)
-        self._chunk_indexes = getattr(self._writer, "_Writer__chunk_indices", None)
+        # the Writer's private state (mcap has no public API for it, nor types): the fast path
+        # runs only when all three are there
+        self._chunk: Any = getattr(self._writer, "_Writer__chunk_builder", None)
+        self._stats: Any = getattr(self._writer, "_Writer__statistics", None)
+        self._chunk_indexes: Any = getattr(self._writer, "_Writer__chunk_indices", None)
         self.fast = (
             self._chunk is not None and self._stats is not None and self._chunk_indexes is not None
         )
@@ -233,7 +234,7 @@ class RunLogger:
             chunk.num_messages += hi + 1 - lo
             offsets = chunk.count - start + np.concatenate(([start], ends[lo:hi]))
             self._index.append((channels[lo : hi + 1], times, offsets))
-            chunk.record_writer.write(memoryview(records[start : ends[hi]]))
+            chunk.record_writer.write(records[start : ends[hi]].data)
             if chunk.count > CHUNK_SIZE_BYTES:
                 self.close_chunk()
             lo, start = hi + 1, int(ends[hi])
@@ -291,7 +292,7 @@ class RunLogger:
         chunk_start = self._file.tell()
         self._file.write(record)
         indexes, offsets = self._message_indexes(chunk_start + len(record), *index)
-        self._file.write(memoryview(indexes))
+        self._file.write(indexes.data)
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=start_ns,
@@ -316,7 +317,7 @@ class RunLogger:
         self._drain()
         self._writer.add_metadata(name, values)
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: BaseException | None) -> None:
         try:
             self.close_chunk()
             self._drain()

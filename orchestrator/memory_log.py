@@ -29,7 +29,7 @@ class MemoryLog:
         step_s: float,
         log_every: int,
         steps: int,
-    ):
+    ) -> None:
         self._order = [c for c in components.values() if len(c.outputs)]
         self._spans, offset = [], HEAD
         for comp in self._order:
@@ -47,7 +47,7 @@ class MemoryLog:
     def __enter__(self) -> MemoryLog:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: BaseException | None) -> None:
         pass
 
     def wait_ready(self) -> None:

@@ -24,9 +24,8 @@ import numpy as np
 from wdpr.jit import kernel
 
 MESSAGE_OPCODE = 0x05
-MESSAGE_HEAD_BYTES = (
-    31  # opcode 1, record length 8, channel id 2, sequence 4, log time 8, publish time 8
-)
+# opcode 1, record length 8, channel id 2, sequence 4, log time 8, publish time 8
+MESSAGE_HEAD_BYTES = 31
 MESSAGE_FIXED_BYTES = 22  # the record length's share of the head: channel id, sequence, two times
 NUMBER_TEXT_MAX_BYTES = 24  # orjson's longest number, "-2.2250738585072014e-308"
 _OPEN, _CLOSE, _COMMA = 91, 93, 44  # "[", "]", ","
@@ -49,8 +48,8 @@ def number_spans(text: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> int:
     n = 0
     for pos in range(len(text)):
         delimiters[n] = pos
-        # (an int64 sum in plain Python too, where uint8 would wrap)
-        n += np.int64(_DELIMITERS[text[pos]])
+        # an integer sum (a uint8 one would wrap)
+        n += int(_DELIMITERS[text[pos]])
     k, room = 0, len(starts)
     for i in range(n - 1):
         a, b = delimiters[i] + 1, delimiters[i + 1]
@@ -144,7 +143,16 @@ class Records(NamedTuple):
 
 @kernel
 def assemble_records(
-    text, starts, ends, n_columns, present, times_ns, channels, templates, extra, out
+    text: np.ndarray,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    n_columns: int,
+    present: np.ndarray,
+    times_ns: np.ndarray,
+    channels: np.ndarray,
+    templates: TemplateArrays,
+    extra: ExtraMessages,
+    out: Records,
 ) -> int:
     """Write the Message records of every row's templates, in row order, a row's templates in
     order, then the extra messages that follow it; returns the number of messages.
@@ -184,13 +192,19 @@ def assemble_records(
 
 
 MESSAGE_INDEX_OPCODE = 0x07
-MESSAGE_INDEX_HEAD_BYTES = (
-    15  # opcode 1, record length 8, channel id 2, byte length of the entries 4
-)
+# opcode 1, record length 8, channel id 2, byte length of the entries 4
+MESSAGE_INDEX_HEAD_BYTES = 15
 
 
 @kernel
-def message_index_records(channels, times_ns, offsets, out, order, record_starts) -> int:
+def message_index_records(
+    channels: np.ndarray,
+    times_ns: np.ndarray,
+    offsets: np.ndarray,
+    out: np.ndarray,
+    order: np.ndarray,
+    record_starts: np.ndarray,
+) -> int:
     """A chunk's MessageIndex records, one per channel, in the order of each channel's first
     message (as the mcap Writer's), its entries (log time, offset in the chunk) in chunk order.
     Writes them into ``out`` (15 bytes a channel + 16 a message), each channel's id into

@@ -22,12 +22,17 @@ Definitions (also written into metrics.json):
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from wdpr.params import load_physical_params
 
 from . import claims as cl
 from .log_reader import RunData
+
+if TYPE_CHECKING:
+    from wdpr.model import PlantModel
 
 SETTLE_SHARE = 0.05
 STATIC_TOLERANCE = np.array([1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])  # m and rad
@@ -42,7 +47,7 @@ def aligned(run: RunData, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.nd
     return ia, ib, common * 1e-9
 
 
-def controller_model(run: RunData):
+def controller_model(run: RunData) -> tuple[PlantModel, bool]:
     """The controller's nominal PlantModel and its compensate_gravity flag, from the logged parameters."""
     from controller_fmu.slave import NOMINAL_PARAMETERS
     from controller_fmu.variables import PARAMETERS
@@ -52,7 +57,10 @@ def controller_model(run: RunData):
 
     logged = run.parameters("controller")
     starts = {v.name: v.start for v in PARAMETERS}
-    value = lambda n: logged.get(n, starts[n])  # noqa: E731
+
+    def value(n: str) -> Any:
+        return logged.get(n, starts[n])
+
     params = with_overrides(
         load_physical_params(),
         {key: float(value(name)) for name, key in NOMINAL_PARAMETERS.items()},
@@ -146,7 +154,7 @@ def trajectory_spec(run: RunData) -> dict | None:
     return None
 
 
-def reference_amplitude(run: RunData) -> np.ndarray:
+def reference_amplitude(run: RunData) -> tuple[np.ndarray, np.ndarray]:
     """Per-axis amplitude of the desired pose and of its rate."""
     from wdpr.trajectories import trajectory_by_name
 
@@ -197,13 +205,10 @@ def compute_metrics(run: RunData) -> dict:
         },
     }
     ref, state = run.topics.get("/reference"), run.topics.get("/plant/state")
-    i_r, i_s, t = (
-        aligned(run, "/reference", "/plant/state")
-        if ref is not None and state is not None
-        else ((), (), ())
-    )
     tracking = None  # (t, e, e', amplitude, rate amplitude), for the claims too
-    if len(t):
+    if ref is not None and state is not None:
+        i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    if ref is not None and state is not None and len(t):
         e = state["X"][i_s] - ref["Xd"][i_r]
         de = state["dX"][i_s] - ref["dXd"][i_r]
         amplitude, rate_amplitude = reference_amplitude(run)
@@ -287,7 +292,7 @@ def compute_metrics(run: RunData) -> dict:
     return out
 
 
-def judge_claims(run: RunData, metrics: dict, comp, tracking, speeds) -> dict:
+def judge_claims(run: RunData, metrics: dict, comp: Any, tracking: Any, speeds: Any) -> dict:
     """The verdicts of the claims that apply to this run (orchestrator.claims), from what
     compute_metrics has already computed: the compensation series, the tracking errors
     (t, e, e', amplitudes) and the motor speeds."""

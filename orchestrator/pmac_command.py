@@ -13,7 +13,7 @@ import sys
 from .errors import tcp_port
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "pmac-sim", help="run the simulated Turbo PMAC (servo core + Ethernet protocol) on TCP"
     )

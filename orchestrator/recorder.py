@@ -8,6 +8,7 @@ samples taken there), the plant's outputs at its end.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import orjson
@@ -28,6 +29,9 @@ from .message_records import (
     assemble_records,
     number_spans,
 )
+
+if TYPE_CHECKING:
+    from wdpr.geometry import Geometry
 
 FOXGLOVE_PERIOD_S = 0.02  # 50 Hz is plenty for a 3D view
 
@@ -63,7 +67,7 @@ def _indices(outputs: list[str], field: str) -> tuple[np.ndarray, bool]:
     return np.array(idx), False
 
 
-def _geometry_or_none(name: str | None):
+def _geometry_or_none(name: str | None) -> Geometry | None:
     """The plant's geometry for the 3D scene, or None: without a geometry, or with one that does
     not exist (the plant refuses it at initialisation and the run stops with that message; the
     log must still get the run's outcome, not end with a writer that failed here)."""
@@ -93,7 +97,7 @@ class Recorder:
     rows, a row's groups in the order of GROUPS, then the row's Foxglove messages.
     """
 
-    def __init__(self, log: RunLogger, components: dict, step_s: float, log_every: int):
+    def __init__(self, log: RunLogger, components: dict, step_s: float, log_every: int) -> None:
         self.log, self.step_s, self.log_every = log, step_s, log_every
         templates, channels, at_end = Templates(), [], []
         for g in GROUPS:
@@ -118,11 +122,9 @@ class Recorder:
                 if scalar:
                     parts += [name, int(cols[0])]
                 else:
-                    parts += (
-                        [name + b"[", int(cols[0])]
-                        + [p for c in cols[1:] for p in (b",", int(c))]
-                        + [b"]"]
-                    )
+                    parts += [name + b"[", int(cols[0])]
+                    parts += [p for c in cols[1:] for p in (b",", int(c))]
+                    parts.append(b"]")
             templates.add([*parts, b"}"])
         self._channels = np.array(channels, dtype=np.int64)
         self._at_end = np.array(at_end, dtype=bool)
@@ -131,9 +133,9 @@ class Recorder:
         self._plant = components.get("plant")
         self._fox_every = max(1, int(round(FOXGLOVE_PERIOD_S / step_s)))
         # the variant name a plant component reports
-        plant_geometry = getattr(self._plant, "geometry", None)
+        plant_geometry = self._plant.geometry if self._plant is not None else None
         self._geometry = _geometry_or_none(plant_geometry)
-        if self._geometry is not None:
+        if self._geometry is not None and self._plant is not None:
             self._pose_cols = self._plant.column + _indices(self._plant.outputs, "X")[0]
             self._tension_cols = self._plant.column + _indices(self._plant.outputs, "T")[0]
             self._tf = log.channel(
@@ -228,11 +230,10 @@ class Recorder:
 
     def _foxglove(self, stamp: float, row: np.ndarray) -> list[tuple[int, int, bytes]]:
         pose = row[self._pose_cols]
-        if not np.all(np.isfinite(pose)):
+        geometry = self._geometry
+        if geometry is None or not np.all(np.isfinite(pose)):
             return []
-        r, _, _ = wire_vectors(
-            self._geometry.frame_points_m, self._geometry.platform_points_m, pose
-        )
+        r, _, _ = wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)
         return [
             encoded(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:]))),
             (

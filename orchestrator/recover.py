@@ -30,8 +30,17 @@ class Recovered:
     covers_s: tuple[float, float] | None  # first and last message time
 
 
-def _read_all(path: Path):
-    schemas, channels, messages, metadata, attachments, complete = {}, {}, [], [], [], False
+def _read_all(
+    path: Path,
+) -> tuple[
+    dict[int, Schema], dict[int, Channel], list[Message], list[Metadata], list[Attachment], bool
+]:
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    messages: list[Message] = []
+    metadata: list[Metadata] = []
+    attachments: list[Attachment] = []
+    complete = False
     with open(path, "rb") as f:
         try:
             for record in StreamReader(f, skip_magic=False).records:

@@ -12,13 +12,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata as importlib_metadata
 from pathlib import Path
+from types import FrameType
+from typing import Any, cast
 
+from component_api.component import Component
+from component_api.errors import ScenarioError, one_line
 from fmu_runtime.build import REPO
 from wdpr.errors import WdprError
 
-from .components import DisturbanceBlock, TrajectoryBlock
-from .errors import ScenarioError, one_line
-from .fmu_component import FmuComponent
+from .component_types import component_class
+from .fmu_component import FmuComponent, Messenger
 from .log_process import LogProcess
 from .log_reader import RunData
 from .master import Master
@@ -26,12 +29,10 @@ from .memory_log import MemoryLog
 from .scenario import Scenario, check_wiring
 
 DIST = REPO / "dist"
-STOP_CHECK_STEPS = (
-    64  # Ctrl-C and the progress bar are looked at every so many steps (a few ms at most)
-)
-LIVE_CHECK_STEPS = (
-    16  # with the live view: its 50 Hz need a look every 14 ms even at a real-time 0.885 ms tick
-)
+# Ctrl-C and the progress bar are looked at every so many steps (a few ms at most)
+STOP_CHECK_STEPS = 64
+# with the live view: its 50 Hz need a look every 14 ms even at a real-time 0.885 ms tick
+LIVE_CHECK_STEPS = 16
 PACKAGES = ("wdpr-cosim", "numpy", "scipy", "numba", "fmpy", "pythonfmu", "mcap")
 
 
@@ -84,23 +85,22 @@ def component_settings(scenario: Scenario, variant: str | None) -> dict[str, dic
     }
 
 
-def make_components(scenario: Scenario, variant: str | None, on_message) -> dict:
+def make_components(
+    scenario: Scenario, variant: str | None, on_message: Messenger | None
+) -> dict[str, Component]:
+    """Every component of ``scenario`` (with ``variant``'s overrides), built, not started."""
     settings = component_settings(scenario, variant)
-    components = {}
+    components: dict[str, Component] = {}
     for name, spec in scenario.components.items():
         options = settings[name]
         if spec.type == "fmu":
             components[name] = FmuComponent(
                 name, fmu_path(spec.options["fmu"]), options, on_message
             )
-        elif spec.type == "trajectory":
-            components[name] = TrajectoryBlock(name, options)
-        elif spec.type == "pmac":
-            from hw_adapter.adapter import PmacAdapter
-
-            components[name] = PmacAdapter(name, options)
         else:
-            components[name] = DisturbanceBlock(name, options)
+            # the signal blocks and the PMAC adapter take their options as one table
+            make = cast("Callable[[str, dict[str, Any]], Component]", component_class(spec.type))
+            components[name] = make(name, options)
     return components
 
 
@@ -144,17 +144,17 @@ class _StopRequest:
 
     def __init__(self) -> None:
         self.requested: int | None = None  # the signal that asked
-        self._previous: dict[int, object] = {}
+        self._previous: dict[int, Any] = {}  # what signal.signal gave back (a handler or a code)
 
     def __enter__(self) -> _StopRequest:
         if threading.current_thread() is threading.main_thread():
             self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
         return self
 
-    def _handle(self, signum, frame) -> None:
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
         self.requested = signum
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: BaseException | None) -> None:
         for s, previous in self._previous.items():
             signal.signal(s, previous)
 
@@ -182,7 +182,13 @@ def run_scenario(
     )
 
 
-def _run_in_memory(scenario, variant, on_message, on_progress, start) -> RunResult:
+def _run_in_memory(
+    scenario: Scenario,
+    variant: str | None,
+    on_message: Messenger | None,
+    on_progress: Callable[[float], None] | None,
+    start: float,
+) -> RunResult:
     holder: dict = {}
     try:
         return _run(scenario, None, variant, on_message, on_progress, start, holder)
@@ -205,12 +211,12 @@ def _run_in_memory(scenario, variant, on_message, on_progress, start) -> RunResu
 
 
 def _run(
-    scenario,
-    out_mcap,
-    variant,
-    on_message,
-    on_progress,
-    start,
+    scenario: Scenario,
+    out_mcap: Path | None,
+    variant: str | None,
+    on_message: Messenger | None,
+    on_progress: Callable[[float], None] | None,
+    start: float,
     holder: dict | None = None,
     live: tuple[str, int] | None = None,
     on_live: Callable[[str], None] | None = None,
@@ -268,15 +274,21 @@ def _run(
 
 
 def _steps(
-    scenario, master, components, log_cm, out_mcap, start, holder, view, on_progress
+    scenario: Scenario,
+    master: Master,
+    components: dict[str, Any],
+    log_cm: Any,
+    out_mcap: Path | None,
+    start: float,
+    holder: Any,
+    view: Any,
+    on_progress: Callable[[float], None] | None,
 ) -> RunResult:
     # from before start-up: a SIGTERM then stops the run at its first step
     with _StopRequest() as stop, log_cm as log:
         try:
             master.initialize(0.0)
-            reserved = set().union(
-                *(getattr(c, "reserved_cpus", set()) for c in components.values())
-            )
+            reserved = set().union(*(c.reserved_cpus for c in components.values()))
             log.keep_off(reserved)
             if view is not None:
                 view.keep_off(reserved)
@@ -326,13 +338,11 @@ def _steps(
             try:
                 master.terminate()
             finally:
-                for (
-                    name,
-                    comp,
-                    # what a component reports of its run (real-time timing)
-                ) in components.items():
-                    if hasattr(comp, "run_report"):
-                        log.metadata(f"component.{name}", comp.run_report())
+                # what a component reports of its run (real-time timing)
+                for name, comp in components.items():
+                    report = comp.run_report()
+                    if report is not None:
+                        log.metadata(f"component.{name}", report)
                 failed = sys.exc_info()[1]
                 before = {
                     "status": "failed",

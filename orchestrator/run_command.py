@@ -9,16 +9,21 @@ import signal
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from component_api.errors import CosimError, one_line
 from wdpr.errors import WdprError
 
 from .ablation import ablation_lines, gap_shares
 from .claims import format_table
-from .errors import CosimError, one_line, tcp_port
+from .errors import tcp_port
 from .log_reader import check_mcap_file
 from .report import export_csv, write_report
 from .run import make_components, run_scenario
 from .scenario import check_wiring, load_scenario
+
+if TYPE_CHECKING:
+    from orchestrator.scenario import Scenario
 
 DEFAULT_SCENARIO = "paper-6dof"
 EXIT_DIVERGED = 3
@@ -27,7 +32,7 @@ MESSAGES_SHOWN = 3  # of each kind of FMU message (the same text but for its num
 _NUMBERS = re.compile(r"\[[^\]]*\]|[-+]?\d[\d.eE+-]*")  # lists and numbers
 
 
-def add_parsers(sub) -> None:
+def add_parsers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run", help=f"run a scenario (default {DEFAULT_SCENARIO}), log it, report it"
     )
@@ -156,7 +161,11 @@ def _summary(name: str, metrics: dict) -> list[str]:
 
 
 def _run_one(
-    scenario, out: Path, variant: str | None, quiet: bool, live: tuple[str, int] | None = None
+    scenario: Scenario,
+    out: Path,
+    variant: str | None,
+    quiet: bool,
+    live: tuple[str, int] | None = None,
 ) -> tuple[int, dict]:
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -225,7 +234,9 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = args.out or Path("results") / f"{scenario.name}-{stamp}"
-    variants = [args.variant] if args.variant else (list(scenario.variants) or [None])
+    variants: list[str | None] = (
+        [args.variant] if args.variant else (list(scenario.variants) or [None])
+    )
     if args.variant and args.variant not in scenario.variants:
         raise WdprError(
             f"scenario {scenario.name} has no variant {args.variant!r}; variants: {sorted(scenario.variants)}"
@@ -234,7 +245,7 @@ def run(args: argparse.Namespace) -> int:
     for variant in variants:
         components = make_components(scenario, variant, None)  # any output folder or "running" line
         check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
-    results = {}
+    results: dict[str, dict] = {}  # variant name -> its metrics
     worst = 0
     for variant in variants:
         code, metrics = _run_one(
@@ -244,7 +255,7 @@ def run(args: argparse.Namespace) -> int:
             args.quiet,
             (args.live_host, args.live_port) if args.live else None,
         )
-        results[variant] = metrics
+        results[variant or scenario.name] = metrics
         worst = max(worst, code)
     if len(variants) > 1:
         for line in ablation_lines(results):

@@ -24,16 +24,18 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ScenarioError
+from component_api.errors import ScenarioError
+
+from .component_types import COMPONENT_TYPES, allowed_keys
 from .mcap_log import COMPRESSIONS, DEFAULT_COMPRESSION
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 ALGORITHMS = ("gauss-seidel", "jacobi")
-COMPONENT_TYPES = ("fmu", "trajectory", "disturbance", "pmac")
 TOP_KEYS = {
     "name",
     "description",
@@ -47,30 +49,6 @@ TOP_KEYS = {
     "variants",
     "log_every",
     "log_compression",
-}
-COMPONENT_KEYS = {
-    "type",
-    "fmu",
-    "parameters",
-    "trajectory",
-    "amplitudes",
-    "coefficients",
-    "include_weight",
-    "mass_kg",
-    "gravity_m_per_s2",
-    "scale",
-    "force_scale",
-    "moment_scale",
-    "axis_scales",
-    "mode",
-    "geometry",
-    "amp_gain_N_m_per_V",
-    "max_reply_s",
-    "faults",
-    "command_delay_cycles",
-    "servo_clock",
-    "rt_priority",
-    "tick_clock",
 }
 
 
@@ -103,12 +81,11 @@ class Scenario:
     unconnected: list[str]
     variants: dict[str, dict[str, dict[str, Any]]]  # variant -> component -> parameter overrides
     log_every: int = 1
-    log_compression: str = (
-        DEFAULT_COMPRESSION  # of the MCAP chunks (orchestrator.mcap_log.COMPRESSIONS)
-    )
+    # of the MCAP chunks (orchestrator.mcap_log.COMPRESSIONS)
+    log_compression: str = DEFAULT_COMPRESSION
 
 
-def _suggest(word: str, options) -> str:
+def _suggest(word: str, options: Iterable[str]) -> str:
     close = difflib.get_close_matches(word, list(options), n=3)
     return (
         f" (did you mean {', '.join(repr(c) for c in close)}?)"
@@ -168,15 +145,18 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
         if not isinstance(table, dict):
             problems.append(f"{where}: components.{name} must be a table")
             continue
-        for key in sorted(set(table) - COMPONENT_KEYS):
-            problems.append(
-                f"{where}: components.{name}: unknown key {key!r}{_suggest(key, COMPONENT_KEYS)}"
-            )
         kind = table.get("type")
         if kind not in COMPONENT_TYPES:
             problems.append(
                 f"{where}: components.{name}.type = {kind!r} is not one of {COMPONENT_TYPES}"
             )
+        else:
+            allowed = allowed_keys(kind)
+            for key in sorted(set(table) - allowed):
+                problems.append(
+                    f"{where}: components.{name}: unknown key {key!r} for a {kind} component"
+                    f"{_suggest(key, allowed)}"
+                )
         if kind == "fmu" and not isinstance(table.get("fmu"), str):
             problems.append(
                 f"{where}: components.{name}.fmu must name an FMU (e.g. 'WDPRPlant') or a path"
@@ -187,16 +167,16 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
         )
     if not components:
         problems.append(f"{where}: no [components]")
-    stop, step = raw.get("stop_time_s"), raw.get("step_s")
-    valid = {}
-    for key, value in (("stop_time_s", stop), ("step_s", step)):
-        valid[key] = (
-            isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < math.inf
-        )
-        if not valid[key]:
+    times: dict[str, float] = {}  # stop_time_s and step_s, those that are valid
+    for key in ("stop_time_s", "step_s"):
+        value = raw.get(key)
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < math.inf:
+            times[key] = float(value)
+        else:
             problems.append(f"{where}: {key} = {value!r} must be a finite number > 0")
-    if valid["stop_time_s"] and valid["step_s"] and step > stop:
-        problems.append(f"{where}: step_s = {step} is longer than stop_time_s = {stop}")
+    stop, step = times.get("stop_time_s", math.nan), times.get("step_s", math.nan)
+    if step > stop:
+        problems.append(f"{where}: step_s = {step:g} is longer than stop_time_s = {stop:g}")
     algorithm = raw.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
         problems.append(
@@ -238,10 +218,12 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
                     f"{where}: variants.{variant}: no component {comp!r}{_suggest(comp, components)}"
                 )
             # an FMU's overrides are its parameters, checked when it loads
-            elif components[comp].type != "fmu":
-                for key in sorted(set(values) - COMPONENT_KEYS):
+            elif components[comp].type in COMPONENT_TYPES and components[comp].type != "fmu":
+                allowed = allowed_keys(components[comp].type) - {"type"}
+                for key in sorted(set(values) - allowed):
                     problems.append(
-                        f"{where}: variants.{variant}.{comp}: unknown key {key!r}{_suggest(key, COMPONENT_KEYS)}"
+                        f"{where}: variants.{variant}.{comp}: unknown key {key!r} for a "
+                        f"{components[comp].type} component{_suggest(key, allowed)}"
                     )
     log_every = raw.get("log_every", 1)
     if not isinstance(log_every, int) or log_every < 1:
@@ -258,8 +240,8 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
         str(raw.get("description", "")),
         path,
         text,
-        float(stop),
-        float(step),
+        stop,
+        step,
         algorithm,
         order,
         components,

@@ -19,7 +19,7 @@ def _positive(text: str) -> int:
     return value
 
 
-def add_parsers(sub) -> None:
+def add_parsers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sweep",
         help="many runs of a scenario on Dask: a grid and/or random samples (sweeps/*.toml)",

@@ -11,6 +11,7 @@ from fmu_runtime.native import (
     DONE,
     FINISH_IN_PYTHON,
     STEP_SIGNATURE,
+    ArgumentPointer,
     ArgumentTable,
     flag_at,
     integers_at,
@@ -75,8 +76,8 @@ def argument_table(
     return table
 
 
-@cfunc(STEP_SIGNATURE, cache=True, nopython=True)
-def plant_step(table, t, h):
+@cfunc(STEP_SIGNATURE, cache=True)  # a cfunc is always nopython
+def plant_step(table: ArgumentPointer, t: float, h: float) -> int:
     tau_in, tau = vector_at(table, TAU_IN), vector_at(table, TAU)
     w_in, w_ext = vector_at(table, W_IN), vector_at(table, W_EXT)
     for i in range(tau.shape[0]):

@@ -6,7 +6,7 @@ import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_runtime.errors import FmiCallError
-from fmu_runtime.native import native_steps_enabled
+from fmu_runtime.native import compiled_address, native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
@@ -63,7 +63,7 @@ class WDPRPlant(ArraySlave):
             from .native_step import argument_table, plant_step
 
             self.native = (
-                plant_step.address,
+                compiled_address(plant_step),
                 argument_table(
                     self.plant, self._tau, self._w_ext, self._out, self._slack, self.values[kind], i
                 ),
@@ -83,6 +83,7 @@ class WDPRPlant(ArraySlave):
             )
         geometry, params = self.core_inputs(_OVERRIDES, problems)
         self.refuse(problems)
+        assert geometry is not None and params is not None  # refuse() raised otherwise
         rigid = wire_model == "rigid"
         model = build_model(geometry, params)
         pose0 = self.view("X0").copy()

@@ -62,7 +62,7 @@ def rate_to_omega(theta: float, psi: float) -> np.ndarray:
 
 
 @inline_kernel
-def omega_from_rates(H: np.ndarray, rates: np.ndarray):
+def omega_from_rates(H: np.ndarray, rates: np.ndarray) -> tuple[float, float, float]:
     """omega = H rates as three floats, for ``H`` from :func:`rate_to_omega` (its zeros, and
     H[2, 2] = 1, left out) and the roll-pitch-yaw ``rates`` (3,)."""
     return (

@@ -69,7 +69,7 @@ true parameters as its nominal ones, which the scenario supplies).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
@@ -80,6 +80,9 @@ from .nominal import nominal_model_and_jacobians
 from .spd_solve import spd_solve_in_place
 from .tension import bounded_tensions
 from .uncertainty import composite_update, measured_uncertainty, nominal_acceleration, remember_step
+
+if TYPE_CHECKING:
+    from wdpr.model import PlantModel
 
 MODES = ("rbf_pd", "rbf_pd_composite", "pd", "computed_torque")
 RBF_INPUTS = ("raw", "normalised")
@@ -155,25 +158,25 @@ def adaptation_gain(
 
 
 def make_gains(
-    kp,
-    kd,
-    q,
-    pose_scale,
-    rate_scale,
-    widths,
-    gamma,
-    sigma,
-    torque_limit_N_m,
-    mode,
-    tension_handling,
-    t_min_N,
-    t_max_N,
-    compensate_gravity=True,
-    q_rate_weight=1.0,
-    motor_damping_N_m_s_per_rad=0.0,
-    rbf_inputs="raw",
-    gamma_composite=0.0,
-    filter_rate_per_s=1000.0,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    q: float,
+    pose_scale: float,
+    rate_scale: float,
+    widths: np.ndarray,
+    gamma: float,
+    sigma: float,
+    torque_limit_N_m: float,
+    mode: str,
+    tension_handling: str,
+    t_min_N: float,
+    t_max_N: float,
+    compensate_gravity: bool = True,
+    q_rate_weight: float = 1.0,
+    motor_damping_N_m_s_per_rad: float = 0.0,
+    rbf_inputs: str = "raw",
+    gamma_composite: float = 0.0,
+    filter_rate_per_s: float = 1000.0,
 ) -> ControllerGains:
     """All controller constants; ``gamma`` and ``gamma_composite`` are adaptation rates in 1/s;
     ``widths`` are in the units of the RBF inputs (raw or normalised, see the module docstring)."""
@@ -223,7 +226,7 @@ def rbf_activation(x: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np
 
 
 @kernel
-def network_inputs(x, gains) -> np.ndarray:
+def network_inputs(x: np.ndarray, gains: ControllerGains) -> np.ndarray:
     """What the RBF nodes see: x itself, or tanh(x / scale) (normalised)."""
     if not gains.normalised:
         return x
@@ -234,7 +237,16 @@ def network_inputs(x, gains) -> np.ndarray:
 
 
 @kernel
-def adapt_weights(xi, theta, x, P, G, sigma, x_scale, dt) -> None:
+def adapt_weights(
+    xi: np.ndarray,
+    theta: np.ndarray,
+    x: np.ndarray,
+    P: np.ndarray,
+    G: np.ndarray,
+    sigma: float,
+    x_scale: np.ndarray,
+    dt: float,
+) -> None:
     """xi += dt * (Theta x^T P K2 G - sigma |x / x_scale| xi), in place; P K2 = P[:, 6:]."""
     n = xi.shape[1]
     xPK2 = np.zeros(n)
@@ -255,8 +267,23 @@ def adapt_weights(xi, theta, x, P, G, sigma, x_scale, dt) -> None:
 
 @kernel
 def control_step(
-    Xd, dXd, ddXd, X, dX, dtheta, xi, memory, gains, model, dt, tau, T_cmd, z_hat, e, zeta
-):
+    Xd: np.ndarray,
+    dXd: np.ndarray,
+    ddXd: np.ndarray,
+    X: np.ndarray,
+    dX: np.ndarray,
+    dtheta: np.ndarray,
+    xi: np.ndarray,
+    memory: np.ndarray,
+    gains: ControllerGains,
+    model: PlantModel,
+    dt: float,
+    tau: np.ndarray,
+    T_cmd: np.ndarray,
+    z_hat: np.ndarray,
+    e: np.ndarray,
+    zeta: np.ndarray,
+) -> tuple[bool, bool, float, float, bool]:
     """One control sample. Writes tau (m,), T_cmd (m,), z_hat (6,), e (6,) and zeta (6,), the
     uncertainty of the step that ended now (zero at the first); advances xi and ``memory``
     (wdpr.uncertainty: what the next step needs, and the composite law's filters).

@@ -53,7 +53,18 @@ def paper_disturbance(
 
 
 @kernel
-def disturbance_into(Xd, dXd, X, dX, d1, d2, d3, weight_N, scales, out) -> None:
+def disturbance_into(
+    Xd: np.ndarray,
+    dXd: np.ndarray,
+    X: np.ndarray,
+    dX: np.ndarray,
+    d1: float,
+    d2: float,
+    d3: float,
+    weight_N: float,
+    scales: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """out (6,) = scales * delta for e = X - Xd, e' = X' - Xd' (eq. 34-35), axis by axis; weight_N
     is added to the third axis (the + m g of eq. 35; 0 when the plant has its own gravity)."""
     ne, nde = 0.0, 0.0

@@ -29,6 +29,8 @@ depends on the free length). tests/core/test_dynamics_elastic.py checks this bal
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .attitude import omega_to_rate, rotation_into, rotation_matrix
@@ -36,13 +38,25 @@ from .jit import kernel
 from .kinematics import wire_geometry, wire_length_rate
 from .platform import platform_acceleration
 
-MIN_REST_LENGTH_M = (
-    1e-3  # k = EA / ell is capped here; a wire reeled in further is an error upstream
-)
+if TYPE_CHECKING:
+    from wdpr.model import PlantModel
+
+# k = EA / ell is capped here; a wire reeled in further is an error upstream
+MIN_REST_LENGTH_M = 1e-3
 
 
 @kernel
-def elastic_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
+def elastic_rhs(
+    y: np.ndarray,
+    tau: np.ndarray,
+    w_ext: np.ndarray,
+    model: PlantModel,
+    rest0: np.ndarray,
+    dy: np.ndarray,
+    T: np.ndarray,
+    f: np.ndarray,
+    R: np.ndarray,
+) -> None:
     """Write y' into ``dy`` and wire tensions into ``T`` (m,).
 
     ``f`` (6,) and ``R`` (3, 3) are scratch buffers, so that the hot loop allocates nothing.
@@ -88,7 +102,7 @@ def elastic_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
 
 
 @kernel
-def elastic_energy_J(y, model, rest0) -> float:
+def elastic_energy_J(y: np.ndarray, model: PlantModel, rest0: np.ndarray) -> float:
     """Mechanical energy E of the docstring (kinetic + gravity + wire strain), in joules."""
     B = model.frame_points_m
     P = model.platform_points_m

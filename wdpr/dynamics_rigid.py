@@ -32,6 +32,8 @@ with w_g = [0, 0, -m g, 0, 0, 0]: see wdpr.nominal.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .attitude import omega_to_rate, rotation_into
@@ -40,9 +42,14 @@ from .kinematics import wire_geometry
 from .platform import gyroscopic_moment, platform_inertia_into
 from .spd_solve import spd_solve_in_place
 
+if TYPE_CHECKING:
+    from wdpr.model import PlantModel
+
 
 @inline_kernel
-def _wire_bias(rx, ry, rz, ux, uy, uz, L, nu):
+def _wire_bias(
+    rx: float, ry: float, rz: float, ux: float, uy: float, uz: float, L: float, nu: np.ndarray
+) -> tuple[float, float]:
     """(beta_i, L_i') of one wire: l' = -(v + omega x r), L' = u . l',
     beta = (|l'|^2 - (u . l')^2) / L - u . (omega x (omega x r))."""
     wx, wy, wz = nu[3], nu[4], nu[5]
@@ -59,7 +66,17 @@ def _wire_bias(rx, ry, rz, ux, uy, uz, L, nu):
 
 
 @kernel
-def rigid_rhs(y, tau, w_ext, model, rest0, dy, T, f, R) -> None:
+def rigid_rhs(
+    y: np.ndarray,
+    tau: np.ndarray,
+    w_ext: np.ndarray,
+    model: PlantModel,
+    rest0: np.ndarray,
+    dy: np.ndarray,
+    T: np.ndarray,
+    f: np.ndarray,
+    R: np.ndarray,
+) -> None:
     """Write y' (12,) into ``dy`` and the algebraic tensions (a) into ``T`` (m,).
 
     ``f`` (6,) and ``R`` (3, 3) are scratch buffers. (b) is assembled wire by wire and solved by

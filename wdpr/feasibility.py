@@ -46,7 +46,14 @@ class FeasibilityReport:
 
 
 @kernel
-def _margins(model, poses, rates, accels, t_min, t_max):
+def _margins(
+    model: PlantModel,
+    poses: np.ndarray,
+    rates: np.ndarray,
+    accels: np.ndarray,
+    t_min: float,
+    t_max: float,
+) -> tuple[np.ndarray, np.ndarray]:
     n = poses.shape[0]
     margins = np.empty(n)
     conds = np.empty(n)

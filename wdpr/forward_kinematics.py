@@ -22,7 +22,14 @@ DEFAULT_RESIDUAL_TOL_M = 1e-6  # RMS length residual above which a converged pos
 
 
 @kernel
-def levenberg_marquardt(B, P, lengths, guess, step_tol, max_iterations):
+def levenberg_marquardt(
+    B: np.ndarray,
+    P: np.ndarray,
+    lengths: np.ndarray,
+    guess: np.ndarray,
+    step_tol: float,
+    max_iterations: int,
+) -> tuple[np.ndarray, float, int, bool]:
     """(pose, residual_rms_m, iterations, converged)."""
     x = guess.copy()
     lam = 1e-6

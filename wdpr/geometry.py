@@ -71,7 +71,8 @@ def geometry_from_dict(raw: dict, origin: str) -> Geometry:
         count = len(wires) if isinstance(wires, list) else 0
         problems.append(f"{origin}: needs at least {MIN_WIRES} [[wire]] tables, found {count}")
         wires = wires if isinstance(wires, list) else []
-    frame, platform = [], []
+    frame: list[list[float]] = []
+    platform: list[list[float]] = []
     for i, wire in enumerate(wires, start=1):
         extra = sorted(set(wire) - {"frame_point_m", "platform_point_m"})
         if extra:

@@ -7,12 +7,16 @@ communication step keeps the sub-step at or below the one the convergence study 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .dynamics_elastic import elastic_rhs
 from .dynamics_rigid import rigid_rhs
 from .jit import kernel
+
+if TYPE_CHECKING:
+    from wdpr.model import PlantModel
 
 N_POSE_TWIST = 12  # p, attitude, v, omega
 
@@ -23,7 +27,18 @@ def state_size(n_wires: int, rigid: bool) -> int:
 
 
 @kernel
-def rhs(y, tau, w_ext, model, rest0, rigid, dy, T, f, R) -> None:
+def rhs(
+    y: np.ndarray,
+    tau: np.ndarray,
+    w_ext: np.ndarray,
+    model: PlantModel,
+    rest0: np.ndarray,
+    rigid: bool,
+    dy: np.ndarray,
+    T: np.ndarray,
+    f: np.ndarray,
+    R: np.ndarray,
+) -> None:
     if rigid:
         rigid_rhs(y, tau, w_ext, model, rest0, dy, T, f, R)
     else:
@@ -31,7 +46,17 @@ def rhs(y, tau, w_ext, model, rest0, rigid, dy, T, f, R) -> None:
 
 
 @kernel
-def integrate_window(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T_out) -> int:
+def integrate_window(
+    y: np.ndarray,
+    tau: np.ndarray,
+    w_ext: np.ndarray,
+    model: PlantModel,
+    rest0: np.ndarray,
+    rigid: bool,
+    dt: float,
+    max_substep: float,
+    T_out: np.ndarray,
+) -> int:
     """Advance ``y`` in place by ``dt`` seconds; write tensions at the end into ``T_out``.
 
     Returns the number of sub-steps taken.

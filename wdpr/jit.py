@@ -33,12 +33,18 @@ import hashlib
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-from numba import config, njit, typeof
+from numba import config as _numba_config
+from numba import njit, typeof
 from numba.core import caching
 
 _KEY_SOURCES: list[Path] = sorted(Path(__file__).resolve().parent.glob("*.py"))
 _USER_CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "")
+
+
+# numba sets its settings as module attributes at import and declares none of them
+config: Any = _numba_config
 
 
 def sources_digest(paths: list[Path]) -> str:
@@ -83,16 +89,16 @@ class ContentKeyedLocator(caching.UserProvidedCacheLocator):
     """numba's locator for a user-provided cache folder, keyed by the source's content instead
     of its path and modification time (see the module docstring)."""
 
-    def __init__(self, py_func, py_file):
+    def __init__(self, py_func: Callable[..., Any], py_file: str) -> None:
         super().__init__(py_func, py_file)
         self._digest = _content_digest(py_file)
         self._cache_path = os.path.join(config.CACHE_DIR, f"{Path(py_file).stem}_{self._digest}")
 
-    def get_source_stamp(self):
+    def get_source_stamp(self) -> str:
         return self._digest
 
     @classmethod
-    def from_function(cls, py_func, py_file):
+    def from_function(cls, py_func: Callable[..., Any], py_file: str) -> ContentKeyedLocator | None:
         folder = kernel_cache_dir()
         # another package's cache setting: numba's own rules
         if folder is None or str(folder) != config.CACHE_DIR:
@@ -112,7 +118,7 @@ kernel = njit(cache=True, fastmath=False, nogil=True)
 inline_kernel = njit(cache=True, fastmath=False, nogil=True, inline="always")
 
 
-def specialized(fn: Callable, *args) -> Callable:
+def specialized(fn: Callable, *args: Any) -> Callable:
     """``fn``'s compiled entry point for the types of ``args``, called without numba's dispatch.
 
     The dispatcher works out the argument types on every call; for NamedTuple arguments (the

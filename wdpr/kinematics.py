@@ -37,7 +37,9 @@ from .jit import inline_kernel, kernel
 
 
 @inline_kernel
-def wire_geometry(B: np.ndarray, P: np.ndarray, R: np.ndarray, p: np.ndarray, i: int):
+def wire_geometry(
+    B: np.ndarray, P: np.ndarray, R: np.ndarray, p: np.ndarray, i: int
+) -> tuple[float, float, float, float, float, float, float]:
     """Wire i with the platform at position p[:3] and rotation R, as seven floats
     (r_x, r_y, r_z, u_x, u_y, u_z, L): r_i = R P_i, l_i = B_i - p - r_i, L_i = |l_i|, u_i = l_i / L_i.
 
@@ -54,7 +56,9 @@ def wire_geometry(B: np.ndarray, P: np.ndarray, R: np.ndarray, p: np.ndarray, i:
 
 
 @inline_kernel
-def wire_length_rate(rx, ry, rz, ux, uy, uz, twist) -> float:
+def wire_length_rate(
+    rx: float, ry: float, rz: float, ux: float, uy: float, uz: float, twist: np.ndarray
+) -> float:
     """L_i' = J_tw[i] [v; omega] = -u_i . v - (r_i x u_i) . omega for one wire (``twist`` (6,)),
     from the lever arm and unit vector of :func:`wire_geometry`."""
     return -(ux * twist[0] + uy * twist[1] + uz * twist[2]) - (
@@ -65,7 +69,9 @@ def wire_length_rate(rx, ry, rz, ux, uy, uz, twist) -> float:
 
 
 @kernel
-def wire_vectors(B: np.ndarray, P: np.ndarray, pose: np.ndarray):
+def wire_vectors(
+    B: np.ndarray, P: np.ndarray, pose: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(r, u, L): lever arms (m,3), unit vectors (m,3) and lengths (m,) at ``pose``."""
     R = rotation_matrix(pose[3], pose[4], pose[5])
     m = B.shape[0]

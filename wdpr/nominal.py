@@ -13,6 +13,8 @@ PlantModel holding the controller's own, possibly wrong, parameters. Pose coordi
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .attitude import omega_from_rates, rate_to_omega, rate_to_omega_dot, rotation_matrix
@@ -20,16 +22,23 @@ from .jit import kernel
 from .kinematics import jacobians_into
 from .platform import gyroscopic_moment, platform_inertia_into
 
+if TYPE_CHECKING:
+    from wdpr.model import PlantModel
+
 
 @kernel
-def nominal_model(pose: np.ndarray, dpose: np.ndarray, model):
+def nominal_model(
+    pose: np.ndarray, dpose: np.ndarray, model: PlantModel
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A (6,6), B (6,6), C (6,), D_g (6,)) of eq. (4) at (X, X')."""
     A, B, C, D_g, _, _ = nominal_model_and_jacobians(pose, dpose, model)
     return A, B, C, D_g
 
 
 @kernel
-def nominal_model_and_jacobians(pose: np.ndarray, dpose: np.ndarray, model):
+def nominal_model_and_jacobians(
+    pose: np.ndarray, dpose: np.ndarray, model: PlantModel
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, C, D_g, J, J'): the nominal model and the Jacobians it was built from.
 
     With G = blockdiag(I3, H) and M6 = blockdiag(m I3, I_w), I_w = R I_b R^T, the platform terms

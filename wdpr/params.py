@@ -118,6 +118,7 @@ def _build(raw: Mapping[str, Any], origin: str) -> PhysicalParams:
             if entry is None:
                 problems.append(f"{where} is missing; allowed {f.metadata['range'].describe()}")
                 continue
+            value: Any
             if isinstance(entry, Mapping):
                 value, source = entry.get("value"), entry.get("source")
                 if not isinstance(source, str) or not source.strip():

@@ -6,6 +6,8 @@ kernels it calls; this class only keeps the arrays and the clock.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .attitude import omega_to_rate, rotation_into
@@ -16,7 +18,9 @@ from .model import PlantModel
 
 
 @kernel
-def plant_outputs(y, rest0, model, rigid, T, out) -> None:
+def plant_outputs(
+    y: np.ndarray, rest0: np.ndarray, model: PlantModel, rigid: bool, T: np.ndarray, out: np.ndarray
+) -> None:
     """Fill ``out`` = [X (6), X' (6), theta (m), theta' (m), T (m), L (m)] from the state.
 
     Rigid wires: theta = (L0 - L) / mu and theta' = -L' / mu, wire by wire."""
@@ -41,7 +45,7 @@ def plant_outputs(y, rest0, model, rigid, T, out) -> None:
 
 
 @kernel
-def slack_bits(T, rigid) -> int:
+def slack_bits(T: np.ndarray, rigid: bool) -> int:
     """Bit i set when wire i is slack (elastic: T_i <= 0) or pushes (rigid: T_i < 0)."""
     bits = 0
     for i in range(T.shape[0]):
@@ -51,7 +55,18 @@ def slack_bits(T, rigid) -> int:
 
 
 @kernel
-def step_with_outputs(y, tau, w_ext, model, rest0, rigid, dt, max_substep, T, out) -> int:
+def step_with_outputs(
+    y: np.ndarray,
+    tau: np.ndarray,
+    w_ext: np.ndarray,
+    model: PlantModel,
+    rest0: np.ndarray,
+    rigid: bool,
+    dt: float,
+    max_substep: float,
+    T: np.ndarray,
+    out: np.ndarray,
+) -> int:
     """integrate_window, then plant_outputs into ``out``: one call from Python instead of two
     (each call unpacks the model again, about 1.5 us). Returns :func:`slack_bits` at the end of
     the step, or -1 when the state or the tensions are no longer finite."""
@@ -79,7 +94,7 @@ class Plant:
         rest0_m: np.ndarray,
         rigid: bool,
         max_substep_s: float,
-    ):
+    ) -> None:
         self.model = model
         self.rigid = bool(rigid)
         self.max_substep_s = float(max_substep_s)
@@ -104,7 +119,7 @@ class Plant:
             self.max_substep_s,
             self.tension_N,
         )
-        self._step_and_write = None
+        self._step_and_write: Callable[..., int] | None = None  # made by bind_outputs
         self._outputs: np.ndarray | None = None
         self.refresh_tensions()
 
@@ -160,7 +175,9 @@ class Plant:
             self.bind_outputs(outputs)
         self._tau[:] = tau_N_m
         self._w_ext[:] = w_ext
-        n = self._step_and_write(
+        step_and_write = self._step_and_write
+        assert step_and_write is not None  # bind_outputs made it
+        n = step_and_write(
             self.y,
             self._tau,
             self._w_ext,

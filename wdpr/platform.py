@@ -9,14 +9,19 @@ the centre of mass] in world axes.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .attitude import pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
 from .jit import inline_kernel, kernel
 
+if TYPE_CHECKING:
+    from wdpr.model import PlantModel
+
 
 @kernel
-def spatial_inertia(R: np.ndarray, model) -> np.ndarray:
+def spatial_inertia(R: np.ndarray, model: PlantModel) -> np.ndarray:
     """M6 (6, 6) at rotation R."""
     M6 = np.zeros((6, 6))
     platform_inertia_into(R, model, M6)
@@ -24,7 +29,7 @@ def spatial_inertia(R: np.ndarray, model) -> np.ndarray:
 
 
 @inline_kernel
-def platform_inertia_into(R: np.ndarray, model, M6: np.ndarray) -> None:
+def platform_inertia_into(R: np.ndarray, model: PlantModel, M6: np.ndarray) -> None:
     """Write M6 = blockdiag(m I3, R I_b R^T) into the diagonal blocks of ``M6`` (6, 6); the
     off-diagonal blocks are left as they are (zero in every caller)."""
     Ib = model.inertia_diag_kg_m2
@@ -37,7 +42,9 @@ def platform_inertia_into(R: np.ndarray, model, M6: np.ndarray) -> None:
 
 
 @inline_kernel
-def gyroscopic_moment(R: np.ndarray, omega: np.ndarray, model):
+def gyroscopic_moment(
+    R: np.ndarray, omega: np.ndarray, model: PlantModel
+) -> tuple[float, float, float]:
     """omega x (R I_b R^T) omega, as three floats (world axes)."""
     Ib = model.inertia_diag_kg_m2
     wb0 = R[0, 0] * omega[0] + R[1, 0] * omega[1] + R[2, 0] * omega[2]
@@ -54,7 +61,7 @@ def gyroscopic_moment(R: np.ndarray, omega: np.ndarray, model):
 
 
 @kernel
-def bias_wrench(R: np.ndarray, omega: np.ndarray, model) -> np.ndarray:
+def bias_wrench(R: np.ndarray, omega: np.ndarray, model: PlantModel) -> np.ndarray:
     """b6 (6,): weight (m g along +z in this balance) and gyroscopic moment."""
     b6 = np.zeros(6)
     b6[2] = model.mass_kg * model.gravity_m_per_s2
@@ -64,7 +71,7 @@ def bias_wrench(R: np.ndarray, omega: np.ndarray, model) -> np.ndarray:
 
 @inline_kernel
 def platform_acceleration(
-    R: np.ndarray, omega: np.ndarray, wrench: np.ndarray, model, out: np.ndarray
+    R: np.ndarray, omega: np.ndarray, wrench: np.ndarray, model: PlantModel, out: np.ndarray
 ) -> None:
     """Write [v'; omega'] for applied ``wrench`` (wires + external, no gravity) into ``out`` (6,).
 
@@ -92,7 +99,7 @@ def platform_acceleration(
 
 @kernel
 def wrench_demand(
-    pose: np.ndarray, dpose: np.ndarray, ddpose: np.ndarray, w_ext: np.ndarray, model
+    pose: np.ndarray, dpose: np.ndarray, ddpose: np.ndarray, w_ext: np.ndarray, model: PlantModel
 ) -> np.ndarray:
     """The wrench the wires must apply, S T = M6 v6' + b6 - w_ext, to follow (X, X', X'')."""
     R = rotation_matrix(pose[3], pose[4], pose[5])

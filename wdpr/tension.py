@@ -32,7 +32,7 @@ FEASIBILITY_TOLERANCE_N = 1e-9
 
 
 @kernel
-def null_space_split(S: np.ndarray, w: np.ndarray):
+def null_space_split(S: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(T_p, N): minimum-norm solution S^T (S S^T)^-1 w and an orthonormal null-space basis (m, m-6).
 
     N spans the range of the projector P = I - S^T (S S^T)^-1 S: greedy Gram-Schmidt on its
@@ -103,7 +103,9 @@ def min_norm_tensions(S: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 @kernel
-def _constraint_rows(Tp, N, t_min, t_max):
+def _constraint_rows(
+    Tp: np.ndarray, N: np.ndarray, t_min: float, t_max: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Rows g . [lam1, lam2, t] <= h of the margin LP (2m rows)."""
     m = Tp.shape[0]
     g = np.empty((2 * m, 3))
@@ -121,7 +123,9 @@ def _constraint_rows(Tp, N, t_min, t_max):
 
 
 @kernel
-def _margin_from_split(Tp, N, t_min, t_max):
+def _margin_from_split(
+    Tp: np.ndarray, N: np.ndarray, t_min: float, t_max: float
+) -> tuple[float, np.ndarray]:
     g, h = _constraint_rows(Tp, N, t_min, t_max)
     n = g.shape[0]
     best_t = -np.inf
@@ -170,14 +174,18 @@ def _margin_from_split(Tp, N, t_min, t_max):
 
 
 @kernel
-def tension_margin(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float):
+def tension_margin(
+    S: np.ndarray, w: np.ndarray, t_min: float, t_max: float
+) -> tuple[float, np.ndarray]:
     """(margin_N, T): the best achievable margin to the bounds and the tensions that reach it."""
     Tp, N = null_space_split(S, w)
     return _margin_from_split(Tp, N, t_min, t_max)
 
 
 @kernel
-def _is_feasible(Tp, N, lam0, lam1, t_min, t_max, tol) -> bool:
+def _is_feasible(
+    Tp: np.ndarray, N: np.ndarray, lam0: float, lam1: float, t_min: float, t_max: float, tol: float
+) -> bool:
     for i in range(Tp.shape[0]):
         Ti = Tp[i] + N[i, 0] * lam0 + N[i, 1] * lam1
         if Ti < t_min - tol or Ti > t_max + tol:
@@ -186,7 +194,9 @@ def _is_feasible(Tp, N, lam0, lam1, t_min, t_max, tol) -> bool:
 
 
 @kernel
-def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t_ref: float):
+def bounded_tensions(
+    S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t_ref: float
+) -> tuple[np.ndarray, bool, float]:
     """(T, feasible, margin_N): T closest to t_ref within [t_min, t_max] with S T = w.
 
     Feasible: margin_N is the margin of that T to its bounds (>= 0). When no such T exists, T
@@ -256,7 +266,7 @@ def bounded_tensions(S: np.ndarray, w: np.ndarray, t_min: float, t_max: float, t
 
 
 @kernel
-def _tensions_at(Tp, N, lam) -> np.ndarray:
+def _tensions_at(Tp: np.ndarray, N: np.ndarray, lam: np.ndarray) -> np.ndarray:
     """T_p + N lam (a loop: numba's matrix product calls BLAS, which costs more at this size)."""
     T = np.empty(Tp.shape[0])
     for i in range(Tp.shape[0]):
@@ -265,7 +275,7 @@ def _tensions_at(Tp, N, lam) -> np.ndarray:
 
 
 @kernel
-def _solution_margin(T, t_min, t_max) -> float:
+def _solution_margin(T: np.ndarray, t_min: float, t_max: float) -> float:
     worst = np.inf
     for i in range(T.shape[0]):
         worst = min(worst, T[i] - t_min, t_max - T[i])

@@ -70,7 +70,9 @@ def new_memory() -> np.ndarray:
 
 
 @kernel
-def measured_uncertainty(memory, dX, zeta, eta) -> bool:
+def measured_uncertainty(
+    memory: np.ndarray, dX: np.ndarray, zeta: np.ndarray, eta: np.ndarray
+) -> bool:
     """zeta (6,, eq. 4 units) and eta (6,, acceleration units) of the step that ended now, from
     the memory of its start and the present X'. False (both zero) before the first step."""
     if memory[HAS_PREVIOUS] == 0.0:
@@ -89,7 +91,17 @@ def measured_uncertainty(memory, dX, zeta, eta) -> bool:
 
 
 @kernel
-def nominal_acceleration(A, B, C, D_g, J, dX, tau, compensate_gravity, out) -> None:
+def nominal_acceleration(
+    A: np.ndarray,
+    B: np.ndarray,
+    C: np.ndarray,
+    D_g: np.ndarray,
+    J: np.ndarray,
+    dX: np.ndarray,
+    tau: np.ndarray,
+    compensate_gravity: bool,
+    out: np.ndarray,
+) -> None:
     """out = A0^-1 (J^T tau - B0 X' - C0 + D_g0): the nominal model's acceleration for tau.
 
     A0 = -mu M_X is negative definite (wdpr.nominal): the Cholesky solve takes -A0 and -r."""
@@ -107,7 +119,14 @@ def nominal_acceleration(A, B, C, D_g, J, dX, tau, compensate_gravity, out) -> N
 
 
 @kernel
-def remember_step(memory, A, a_nom, dX, theta, h) -> None:
+def remember_step(
+    memory: np.ndarray,
+    A: np.ndarray,
+    a_nom: np.ndarray,
+    dX: np.ndarray,
+    theta: np.ndarray,
+    h: float,
+) -> None:
     """What the next step needs to measure this one's uncertainty."""
     memory[HAS_PREVIOUS] = 1.0
     memory[STEP_PREVIOUS] = h
@@ -121,7 +140,14 @@ def remember_step(memory, A, a_nom, dX, theta, h) -> None:
 
 
 @kernel
-def composite_update(xi, memory, eta, gain, filter_rate_per_s, dt) -> None:
+def composite_update(
+    xi: np.ndarray,
+    memory: np.ndarray,
+    eta: np.ndarray,
+    gain: float,
+    filter_rate_per_s: float,
+    dt: float,
+) -> None:
     """Advance F[eta] and F[Theta] by the step that ended, then xi += dt g_c F[Theta] e_p^T."""
     alpha = 1.0 - math.exp(-filter_rate_per_s * memory[STEP_PREVIOUS])
     nodes = xi.shape[0]

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -17,6 +18,9 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from .spec import DEFAULT_METRIC
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def _column(rows: list[dict], key: str) -> np.ndarray:
@@ -39,7 +43,7 @@ def _bound(rows: list[dict], metric: str) -> float | None:
     return values[0] if values else None
 
 
-def _save(fig, path: Path, written: list[Path]) -> None:
+def _save(fig: Figure, path: Path, written: list[Path]) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -16,11 +16,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .runs import check_runs
 from .spec import Sweep, SweepError
 from .table import ResultsTable
 from .task import run_task
+
+if TYPE_CHECKING:
+    from distributed import Client, LocalCluster
 
 RESULTS = "results.parquet"
 
@@ -62,7 +66,7 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def _client(scheduler: str | None, workers: int | None):
+def _client(scheduler: str | None, workers: int | None) -> tuple[Client, LocalCluster | None]:
     from distributed import Client, LocalCluster
 
     if scheduler:

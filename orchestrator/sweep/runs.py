@@ -11,7 +11,7 @@ from typing import Any
 
 import tomli_w
 
-from orchestrator.errors import ScenarioError
+from component_api.errors import ScenarioError
 from orchestrator.run import make_components
 from orchestrator.scenario import Scenario, check_wiring, read_scenario_table, scenario_from_table
 
@@ -98,7 +98,8 @@ def check_runs(
     listing the problems (the first of each kind of key, with how many runs share it)."""
     base = read_scenario_table(sweep.scenario)
     runs = sweep.runs[:max_runs] if max_runs else sweep.runs
-    checked, problems = [], {}
+    checked: list = []
+    problems: dict[str, list[str]] = {}
     for run in runs:
         try:
             scenario, variant = run_scenario_of(sweep, run, base)

@@ -124,7 +124,7 @@ def _draw(
         problems.append(
             f"{where}: samples.parameters.{key}: unknown key {extra!r} for {kind} (allowed: {list(names)})"
         )
-    values = [spec.get(n_) for n_ in names]
+    values: list[Any] = [spec.get(n_) for n_ in names]
     bad = [(n_, v) for n_, v in zip(names, values, strict=True) if not _is_number(v)]
     if bad:
         problems += [
@@ -244,10 +244,11 @@ def load_sweep(path: str | Path) -> Sweep:
                 problems.append(
                     f"{where}: samples: unknown key {key!r} (allowed: ['n', 'parameters', 'seed'])"
                 )
-            n_samples, seed = samples.get("n"), samples.get("seed", 0)
-            if not isinstance(n_samples, int) or isinstance(n_samples, bool) or n_samples < 1:
-                problems.append(f"{where}: samples.n = {n_samples!r} must be an integer >= 1")
-                n_samples = 0
+            given, seed = samples.get("n"), samples.get("seed", 0)
+            if isinstance(given, int) and not isinstance(given, bool) and given >= 1:
+                n_samples = given
+            else:
+                problems.append(f"{where}: samples.n = {given!r} must be an integer >= 1")
             if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
                 problems.append(f"{where}: samples.seed = {seed!r} must be an integer >= 0")
                 seed = 0

@@ -9,7 +9,7 @@ from collections import Counter
 BEST_WORST = 3
 
 
-def _number(value) -> float:
+def _number(value: object) -> float:
     return (
         float(value)
         if isinstance(value, (int, float)) and not isinstance(value, bool)

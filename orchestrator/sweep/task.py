@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from orchestrator.errors import CosimError
+from component_api.errors import CosimError
 from orchestrator.log_reader import read_run
 from orchestrator.metrics import compute_metrics
 from orchestrator.run import run_scenario

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from component_api.errors import CosimError
 from hw_adapter.adapter import PmacAdapter
-from orchestrator.errors import CosimError
 from orchestrator.log_reader import read_run
 from orchestrator.run import run_scenario
 from orchestrator.scenario import load_scenario
@@ -74,7 +74,7 @@ def test_delay_tolerant_gains_keep_the_delayed_loop_out_of_saturation_where_the_
 
 
 def test_the_reply_limit_is_tight_in_real_time_loose_in_lock_step_and_must_be_positive():
-    from orchestrator.errors import ScenarioError
+    from component_api.errors import ScenarioError
 
     assert PmacAdapter("plant", {"mode": "realtime"}).max_reply_s == 0.05
     # a busy host is not a hung controller
@@ -89,8 +89,8 @@ def test_the_reply_limit_is_tight_in_real_time_loose_in_lock_step_and_must_be_po
 
 
 def test_the_encoder_check_allows_for_the_servo_cycles_that_really_passed():
+    from component_api.errors import CosimError
     from hw_adapter.adapter import COUNT_RAD, MAX_MOTOR_SPEED_RAD_PER_S, PmacAdapter
-    from orchestrator.errors import CosimError
 
     adapter = PmacAdapter("plant", {"mode": "realtime"})
     adapter.servo_period_s, adapter._started, adapter._last_counts = 0.4427e-3, False, None
@@ -112,7 +112,7 @@ def test_the_encoder_check_allows_for_the_servo_cycles_that_really_passed():
 
 
 def test_an_unknown_servo_clock_is_refused_with_the_choices():
-    from orchestrator.errors import ScenarioError
+    from component_api.errors import ScenarioError
 
     with pytest.raises(
         ScenarioError,
@@ -122,7 +122,7 @@ def test_an_unknown_servo_clock_is_refused_with_the_choices():
 
 
 def test_an_unknown_tick_clock_is_refused_with_the_choices_and_any_tick_clock_in_lock_step():
-    from orchestrator.errors import ScenarioError
+    from component_api.errors import ScenarioError
 
     assert PmacAdapter("plant", {"mode": "realtime", "tick_clock": "spin"}).tick_clock == "spin"
     with pytest.raises(
@@ -137,7 +137,7 @@ def test_an_unknown_tick_clock_is_refused_with_the_choices_and_any_tick_clock_in
 
 
 def test_a_command_delay_is_refused_in_real_time(built_fmus, tmp_path):
-    from orchestrator.errors import ScenarioError
+    from component_api.errors import ScenarioError
 
     with pytest.raises(
         ScenarioError, match="command_delay_cycles = 1: allowed 0 or more, and only in lock-step"
@@ -148,7 +148,7 @@ def test_a_command_delay_is_refused_in_real_time(built_fmus, tmp_path):
 def test_a_command_delay_longer_than_the_tick_stops_the_run_with_the_allowed_range(
     built_fmus, tmp_path
 ):
-    from orchestrator.errors import CosimError
+    from component_api.errors import CosimError
 
     scenario = load_scenario(
         short_scenario(
@@ -169,7 +169,7 @@ def test_a_command_delay_longer_than_the_tick_stops_the_run_with_the_allowed_ran
 def test_a_real_time_run_reports_its_ticks_and_overruns_and_gives_the_cores_back(
     built_fmus, tmp_path
 ):
-    from orchestrator.errors import CosimError
+    from component_api.errors import CosimError
 
     scenario = load_scenario(
         short_scenario(tmp_path, "prototype-1dof-pmac", built_fmus, stop_time_s=0.05)

@@ -9,11 +9,11 @@ import textwrap
 
 import pytest
 
+from component_api.errors import ScenarioError
 from fmu_runtime.build import REPO
 from hw_adapter import realtime_priority
 from hw_adapter.realtime_priority import check_priority, throttle_problem
 from orchestrator.cli import main as cli_main
-from orchestrator.errors import ScenarioError
 
 linux_only = pytest.mark.skipif(not hasattr(os, "SCHED_FIFO"), reason="SCHED_FIFO is Linux's")
 
@@ -192,8 +192,8 @@ def test_the_adapter_takes_a_priority_only_in_real_time_and_in_range():
 def test_the_adapter_refuses_a_spinning_tick_loop_at_fifo_under_rt_throttling_before_starting_anything(
     monkeypatch, tmp_path
 ):
+    from component_api.errors import CosimError
     from hw_adapter.adapter import PmacAdapter
-    from orchestrator.errors import CosimError
 
     if not hasattr(os, "SCHED_FIFO"):
         pytest.skip("SCHED_FIFO is Linux's")

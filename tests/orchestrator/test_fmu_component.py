@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from component_api.errors import CosimError
 from orchestrator import fmu_step
-from orchestrator.errors import CosimError
 from orchestrator.fmu_component import FmuComponent
 
 

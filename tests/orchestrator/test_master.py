@@ -7,10 +7,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from component_api.component import Component
 from orchestrator.master import Master
 
 
-class Counter:
+class Counter(Component):
     """A component whose outputs are its name's offset plus the step count, and which keeps its inputs."""
 
     def __init__(self, name: str, n_in: int, n_out: int, offset: float) -> None:

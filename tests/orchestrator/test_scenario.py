@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from orchestrator.errors import ScenarioError
+from component_api.errors import ScenarioError
 from orchestrator.run import make_components
 from orchestrator.scenario import check_wiring, load_scenario
 
@@ -137,9 +137,46 @@ def test_a_variant_with_an_unknown_option_of_a_block_is_named_with_a_suggestion(
             )
         )
     assert (
-        "variants.lockstep-latency.plant: unknown key 'command_delay_cycle' (did you mean 'command_delay_cycles'?)"
-        in str(info.value)
+        "variants.lockstep-latency.plant: unknown key 'command_delay_cycle' for a pmac component "
+        "(did you mean 'command_delay_cycles'?)" in str(info.value)
     )
+
+
+@pytest.mark.parametrize(
+    ("option", "kind"),
+    [
+        ("rt_priority = 10", "trajectory"),
+        ("faults = []", "trajectory"),
+        ("fmu = 'x'", "trajectory"),
+    ],
+)
+def test_an_option_another_component_type_declares_is_refused(built_fmus, tmp_path, option, kind):
+    # each type declares its options (component_api.component.Component.OPTIONS): a trajectory
+    # block given the PMAC adapter's rt_priority used to run and ignore it
+    path = short_scenario(
+        tmp_path,
+        "prototype-1dof",
+        built_fmus,
+        **{'trajectory = "prototype-1dof"\n': f'trajectory = "prototype-1dof"\n{option}\n'},
+    )
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    key = option.split(" ")[0]
+    assert f"components.trajectory: unknown key {key!r} for a {kind} component" in str(info.value)
+
+
+def test_parameters_are_refused_for_a_signal_block(built_fmus, tmp_path):
+    path = short_scenario(
+        tmp_path,
+        "prototype-1dof",
+        built_fmus,
+        **{
+            'trajectory = "prototype-1dof"\n': 'trajectory = "prototype-1dof"\n'
+            "parameters = { gamma = 1.0 }\n"
+        },
+    )
+    with pytest.raises(ScenarioError, match="unknown key 'parameters' for a trajectory component"):
+        load_scenario(path)
 
 
 def test_disturbance_options_that_are_not_finite_numbers_are_named():
