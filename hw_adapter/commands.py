@@ -45,6 +45,8 @@ class Device(Protocol):
     def motor_status(self, motor: int) -> str: ...
     def cs_status(self, cs: int) -> str: ...
     def global_status(self) -> str: ...
+    def feedrate(self, cs: int) -> str: ...
+    def set_feedrate(self, cs: int, percent: float) -> None: ...
     def identity(self, what: str) -> str: ...
     def reset(self) -> None: ...
 
@@ -138,6 +140,14 @@ def execute(line: str, session: Session, device: Device) -> list[str]:
         elif ch == "K":
             device.kill(session.motor)
             i += 1
+        elif ch == "%":  # the addressed coordinate system's feed-rate override: query or set
+            m = NUMBER.match(text, i + 1)
+            if m:
+                device.set_feedrate(session.cs, float(m.group()))
+                i = m.end()
+            else:
+                out.append(device.feedrate(session.cs))
+                i += 1
         else:
             raise PmacCommandError(PmacErrorCode.UNRECOGNISED_COMMAND, f"{text[i:]!r}")
     return out

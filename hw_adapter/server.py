@@ -1,6 +1,11 @@
 """The simulated Turbo PMAC on TCP: asyncio, one modal session per connection. No parsing here
 beyond the codec; no physics here beyond asking the servo core to advance.
 
+Requests served (shared/reference/pmac-ethernet.md): GETRESPONSE (a line, its whole response,
+the rest of a long one by GETBUFFER), SENDLINE (a line; one byte back, its response waits for
+GETLINE, a line at a time, or GETBUFFER), WRITEBUFFER (NUL-separated lines), READREADY, FLUSH,
+CTRL_RESPONSE (Ctrl-K kills all), IPADDRESS, and the DPRAM's GETMEM, SETMEM, SETBIT and SETBITS
+(hw_adapter.dpram); anything else gets ERR003.
 Each reply leaves in one write with TCP_NODELAY (the common client reads once). Garbage or an
 over-long line gets an error reply and that connection is closed; the server keeps serving.
 Side channel (a second port, plain text, one line per request, never part of the PMAC protocol):
@@ -22,8 +27,10 @@ from collections import deque
 from typing import cast
 
 from .commands import PmacCommandError, PmacErrorCode, Session, execute
+from .dpram import DPRAM_REQUESTS, Dpram
 from .protocol import (
     ACK,
+    CR,
     Decoder,
     Packet,
     ProtocolError,
@@ -37,8 +44,22 @@ from .servo import ServoCore
 log = logging.getLogger("wdpr.pmac")
 DEFAULT_PORT = 1025
 FLUSH_REPLY = b"\x40"
+SENDLINE_REPLY = b"\x40"  # one byte, as FLUSH's (its value: our choice, unverified)
 RECEIVE_BYTES = 4096
 SLOW = "slow reply"  # a hold on reading while FAULT SLOW delays a reply
+
+
+def _next_line(pending: list[bytes]) -> bytes:
+    """GETLINE: the next line of the pending response through its CR, or its terminator (ACK,
+    or an error reply, which ends in CR too); a bare ACK when nothing is pending."""
+    data = b"".join(pending)
+    if not data:
+        return ACK
+    end = data.find(CR)
+    line = data[:1] if data[:1] == ACK else data if end < 0 else data[: end + 1]
+    rest = data[len(line) :]
+    pending[:] = split_packets(rest) if rest else []
+    return line
 
 
 class PmacServer:
@@ -53,6 +74,7 @@ class PmacServer:
         self.overruns = 0
         self.lockstep = lockstep_port is not None
         self.reply_delay_s = 0.0
+        self.dpram = Dpram()
         self._connections: set[asyncio.Transport] = set()
         self._servers: list[asyncio.base_events.Server] = []
 
@@ -98,16 +120,21 @@ class PmacServer:
             self.core.advance(1)
 
     def handle(self, packet: Packet, session: Session, pending: list[bytes]) -> bytes:
-        """The reply to one request (pure: used by the server and by the tests)."""
+        """The reply to one request (pure: used by the server and by the tests). ``pending``:
+        what is left of the last response, for GETBUFFER, GETLINE and READREADY."""
         if packet.request == Request.GETRESPONSE:
-            try:
-                reply = reply_lines(execute(packet.text, session, self.core))
-            except PmacCommandError as exc:
-                log.info("command %r -> %s", packet.text, exc)
-                reply = reply_error(int(exc.code))
-            pieces = split_packets(reply)
+            pieces = split_packets(self._response(packet.text, session))
             pending[:] = pieces[1:]
             return pieces[0]
+        if packet.request == Request.SENDLINE:  # the response waits for GETLINE or GETBUFFER
+            pending[:] = split_packets(self._response(packet.text, session))
+            return SENDLINE_REPLY
+        if packet.request == Request.GETLINE:
+            return _next_line(pending)
+        if packet.request == Request.WRITEBUFFER:
+            return self._write_buffer(packet.payload, session)
+        if packet.request in DPRAM_REQUESTS:
+            return self.dpram.serve(packet)
         if packet.request == Request.GETBUFFER:
             return pending.pop(0) if pending else ACK
         if packet.request == Request.FLUSH:
@@ -122,6 +149,31 @@ class PmacServer:
         if packet.request == Request.IPADDRESS:
             return socket.inet_aton(self.host if self.host != "0.0.0.0" else "127.0.0.1")
         return reply_error(int(PmacErrorCode.UNRECOGNISED_COMMAND))
+
+    def _response(self, line: str, session: Session) -> bytes:
+        """The whole response to one command line: its lines then ACK, or its error."""
+        try:
+            return reply_lines(execute(line, session, self.core))
+        except PmacCommandError as exc:
+            log.info("command %r -> %s", line, exc)
+            return reply_error(int(exc.code))
+
+    def _write_buffer(self, payload: bytes, session: Session) -> bytes:
+        """WRITEBUFFER: NUL-separated lines, run in order, their output dropped (a download of
+        lines has none to give). The first error stops it; the 4-byte reply then holds the line
+        number (from 1, little-endian) in bytes 0-1, the error number in byte 2 and 0x80 in
+        byte 3; all zero when every line ran. (Byte order and counting: our choice, unverified.)"""
+        lines = payload.split(b"\x00")
+        if lines and lines[-1] == b"":
+            lines.pop()
+        for number, raw in enumerate(lines, start=1):
+            line = raw.decode("ascii", errors="replace")
+            try:
+                execute(line, session, self.core)
+            except PmacCommandError as exc:
+                log.info("buffer line %d %r -> %s", number, line, exc)
+                return bytes([number & 0xFF, (number >> 8) & 0xFF, int(exc.code), 0x80])
+        return bytes(4)
 
     def side_request(self, words: list[str]) -> str:
         """One side-channel request (pure apart from its effect)."""

@@ -35,6 +35,7 @@ DAC_FULL_SCALE = 32767
 DAC_FULL_SCALE_V = 10.0
 ENCODER_COUNTS_PER_REV = 2**24
 FIRMWARE_VERSION = "1.947"
+MAX_FEEDRATE_PERCENT = 8388607  # the largest 24-bit value: the override's register
 DEFAULT_CID = 602413  # Turbo PMAC2 (the IMAC-HX's own code is unverified)
 N_MOTORS = 8
 MOTOR_VARIABLE_DEFAULTS = {
@@ -105,6 +106,7 @@ class ServoCore:
         for n in range(1, N_MOTORS + 1):
             self.ivars.update({100 * n + k: v for k, v in MOTOR_VARIABLE_DEFAULTS.items()})
         self.pvars: dict[str, dict[int, float]] = {"P": {}, "Q": {}, "M": {}}
+        self._feedrates: dict[int, float] = {}  # coordinate system -> % (100 when not set)
         self._held = self.plant.y[12 : 12 + N_MOTORS].copy()
         self._counts = self._read_encoders()
         self._last_counts = self._counts.copy()
@@ -337,6 +339,20 @@ class ServoCore:
     def global_status(self) -> str:
         return "0" * 12
 
+    def feedrate(self, cs: int) -> str:
+        """``%``: the coordinate system's feed-rate override, in percent (100 at power-on)."""
+        return _fmt(self._feedrates.get(cs, 100.0))
+
+    def set_feedrate(self, cs: int, percent: float) -> None:
+        """``%n``: the override of coordinate system ``cs`` (0..8388607 %, as the Turbo PMAC
+        takes; the simulator runs no motion programs, so it only keeps the value)."""
+        if not 0.0 <= percent <= MAX_FEEDRATE_PERCENT:
+            raise PmacCommandError(
+                PmacErrorCode.ILLEGAL_PARAMETER,
+                f"feed-rate override {percent:g} % (0..{MAX_FEEDRATE_PERCENT} %)",
+            )
+        self._feedrates[cs] = percent
+
     def identity(self, what: str) -> str:
         return FIRMWARE_VERSION if what == "VER" else str(self.cid)
 
@@ -348,6 +364,7 @@ class ServoCore:
         self.ivars.update(GLOBAL_VARIABLE_DEFAULTS)
         for n in range(1, N_MOTORS + 1):
             self.ivars.update({100 * n + k: v for k, v in MOTOR_VARIABLE_DEFAULTS.items()})
+        self._feedrates.clear()
 
     @property
     def applied_torque_N_m(self) -> np.ndarray:
