@@ -18,7 +18,7 @@ from wdpr.jit import specialized
 from wdpr.model import build_model
 from wdpr.uncertainty import MEMORY_SIZE, new_memory
 
-from .variables import VARIABLES
+from .variables import N_WIRES, VARIABLES
 
 if TYPE_CHECKING:
     from wdpr.controller import ControllerGains
@@ -130,7 +130,19 @@ class RBFAdaptivePD(ArraySlave):
                 f"tension_min_N = {self.value('tension_min_N')} must be below "
                 f"tension_max_N = {self.value('tension_max_N')}"
             )
+        for name in ("Kp", "Kd"):  # e'' + Kd e' + Kp e = 0 decays on every axis only with both > 0
+            for i, gain in enumerate(self.view(name), start=1):
+                if not gain > 0.0:
+                    problems.append(
+                        f"{name}[{i}] = {float(gain)!r} must be > 0 (the error dynamics of eq. 33 are "
+                        "stable only with every Kp and Kd positive)"
+                    )
         geometry, params = self.core_inputs(NOMINAL_PARAMETERS, problems)
+        if geometry is not None and len(geometry.frame_points_m) != N_WIRES:
+            problems.append(
+                f"geometry = {self.value('geometry')!r} has {len(geometry.frame_points_m)} wires; "
+                f"this FMU's tau and T_cmd are {N_WIRES}"
+            )
         self.refuse(problems)
         assert geometry is not None and params is not None  # refuse() raised otherwise
         gains = make_gains(

@@ -12,7 +12,7 @@ from fmu_runtime.variables import (
     axes,
     vector,
 )
-from wdpr.controller import PAPER_KD, PAPER_KP
+from wdpr.controller import MODES, PAPER_KD, PAPER_KP, RBF_INPUTS, TENSION_HANDLING
 from wdpr.params import load_physical_params
 
 # the causality letters of the table below
@@ -30,6 +30,7 @@ PARAMETERS = [
         "rbf_pd",
         description="'rbf_pd' (the paper), 'rbf_pd_composite' (plus the prediction "
         "term of composite adaptation), 'pd' (z_hat = 0) or 'computed_torque'",
+        choices=MODES,
     ),
     Var(
         "tension_handling",
@@ -37,6 +38,7 @@ PARAMETERS = [
         VarType.string,
         "bounded",
         description="'pseudo_inverse' (eq. 15 as printed) or 'bounded'",
+        choices=TENSION_HANDLING,
     ),
     Var(
         "geometry",
@@ -146,6 +148,7 @@ PARAMETERS = [
         "raw",
         description="'raw' (x itself, the paper) or 'normalised' "
         "(tanh(x / scale): every node answers at any error)",
+        choices=RBF_INPUTS,
     ),
     Var(
         "rbf_normalised_width",

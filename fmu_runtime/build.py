@@ -94,6 +94,12 @@ def compile_c_layer(out: Path) -> Path:
     return out
 
 
+# The vendor annotation that lists each String parameter's values (<StringParameters><Choices
+# variable="..." values="a b"/>...), read by orchestrator.fmu_component to refuse a bad value
+# before a run starts.
+VENDOR_TOOL = "wdpr-cosim"
+
+
 def _child(root: ET.Element, tag: str) -> ET.Element:
     """``root``'s child ``tag``, which pythonfmu's model description always has."""
     child = root.find(tag)
@@ -125,6 +131,14 @@ def _patch_model_description(xml: bytes, table: list[Var], guid: str) -> bytes:
             typed.set("max", repr(float(var.max)))
         if var.causality == Causality.output:
             outputs.append(index)
+    choices = [v for v in table if v.choices]
+    if choices:  # schema order: VendorAnnotations come just before ModelVariables
+        vendor = ET.Element("VendorAnnotations")
+        tool = ET.SubElement(vendor, "Tool", name=VENDOR_TOOL)
+        listed = ET.SubElement(tool, "StringParameters")  # a Tool holds one element: this
+        for v in choices:
+            ET.SubElement(listed, "Choices", variable=v.name, values=" ".join(v.choices or ()))
+        root.insert(list(root).index(model_variables), vendor)
     structure = _child(root, "ModelStructure")
     for child in list(structure):
         structure.remove(child)

@@ -247,19 +247,48 @@ void fmi2FreeInstance(fmi2Component c)
     free(in);
 }
 
+/* The log categories of the model description (pythonfmu writes these five). */
+static const char *const KNOWN_CATEGORIES[] = {"logStatusWarning", "logStatusDiscard", "logStatusError",
+                                               "logStatusFatal", "logAll"};
+#define N_KNOWN_CATEGORIES (sizeof KNOWN_CATEGORIES / sizeof KNOWN_CATEGORIES[0])
+
+static int known_category(const char *name)
+{
+    for (size_t k = 0; k < N_KNOWN_CATEGORIES; k++)
+        if (strcmp(name, KNOWN_CATEGORIES[k]) == 0) return 1;
+    return 0;
+}
+
+/* Every category is checked before any setting changes: a refused call changes nothing. */
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
     INSTANCE(c);
+    char text[512];
+    if (nCategories > 0 && !categories) {
+        log_msg(in, fmi2Error, "logStatusError", "fmi2SetDebugLogging: NULL categories array");
+        return fmi2Error;
+    }
+    if (nCategories > MAX_CATEGORIES) {
+        snprintf(text, sizeof text, "fmi2SetDebugLogging: nCategories = %zu, more than the %d this FMU keeps",
+                 nCategories, MAX_CATEGORIES);
+        log_msg(in, fmi2Error, "logStatusError", text);
+        return fmi2Error;
+    }
+    for (size_t i = 0; i < nCategories; i++) {
+        if (!categories[i] || !known_category(categories[i])) {
+            snprintf(text, sizeof text,
+                     "fmi2SetDebugLogging: category %zu '%.64s' is not one of this FMU's: logStatusWarning, "
+                     "logStatusDiscard, logStatusError, logStatusFatal, logAll",
+                     i, categories[i] ? categories[i] : "(NULL)");
+            log_msg(in, fmi2Error, "logStatusError", text);
+            return fmi2Error;
+        }
+    }
     for (int i = 0; i < in->n_categories; i++) free(in->categories[i]);
     in->n_categories = 0;
     in->logging_on = loggingOn;
-    for (size_t i = 0; i < nCategories && i < MAX_CATEGORIES; i++)
-        in->categories[in->n_categories++] = strdup(categories[i]);
-    if (nCategories > MAX_CATEGORIES) {
-        log_msg(in, fmi2Error, "logStatusError", "fmi2SetDebugLogging: more categories than this FMU defines");
-        return fmi2Error;
-    }
+    for (size_t i = 0; i < nCategories; i++) in->categories[in->n_categories++] = strdup(categories[i]);
     return fmi2OK;
 }
 

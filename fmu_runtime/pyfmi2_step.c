@@ -3,8 +3,9 @@
  * In the stepping phase a slave may give a step plan (ArraySlave.step_plan, fmu_runtime.native):
  * the address of a C function int64 step(int64 *table, double t, double h) compiled by numba,
  * the argument table it reads, its clock (a float64 array of one element: the FMU's time) and
- * the time tolerance of doStep. A doStep whose arguments the slave would accept (finite step
- * size > 0, communication point within the tolerance of the clock) then runs that function with
+ * the time tolerance of doStep and its largest step. A doStep whose arguments the slave would
+ * accept (a step size in (0, max_step], communication point within the tolerance of the clock)
+ * then runs that function with
  * no GIL and no Python objects. It returns 1 when the step is complete (the clock advances here),
  * or anything else when Python must finish the step (a warning to log, an error to word, or 0:
  * the compiled code raised); the slave's finish_native_step does that. Every other doStep, and
@@ -31,14 +32,16 @@ static void make_step_plan(Instance *in)
     PyObject *r = PyObject_CallMethod(in->slave, "step_plan", NULL);
     unsigned long long address = 0, table = 0;
     PyObject *owner = NULL, *clock = NULL;
-    double tolerance = 0.0;
-    if (r && r != Py_None && PyArg_ParseTuple(r, "KOKOd", &address, &owner, &table, &clock, &tolerance)
-        && address && table && tolerance >= 0.0
+    double tolerance = 0.0, max_step = 0.0;
+    if (r && r != Py_None
+        && PyArg_ParseTuple(r, "KOKOdd", &address, &owner, &table, &clock, &tolerance, &max_step)
+        && address && table && tolerance >= 0.0 && max_step > 0.0
         && PyObject_GetBuffer(clock, &p->clock, PyBUF_WRITABLE | PyBUF_FORMAT | PyBUF_C_CONTIGUOUS) == 0) {
         if (p->clock.format && strcmp(p->clock.format, "d") == 0 && p->clock.len == sizeof(double)) {
             p->fn = (NativeStep)(uintptr_t)address;
             p->table = (int64_t *)(uintptr_t)table;
             p->tolerance = tolerance;
+            p->max_step = max_step;
             p->owner = r; /* keeps the table object, and through it every array the table points into */
             Py_INCREF(p->owner);
             p->usable = 1;
@@ -61,7 +64,8 @@ int native_do_step(Instance *in, double t, double h, fmi2Status *status)
     }
     if (!p->usable) return 0;
     double *clock = p->clock.buf, now = clock[0];
-    if (!(isfinite(h) && h > 0.0 && isfinite(t) && fabs(t - now) <= p->tolerance * fmax(1.0, fabs(now))))
+    if (!(isfinite(h) && h > 0.0 && h <= p->max_step && isfinite(t)
+          && fabs(t - now) <= p->tolerance * fmax(1.0, fabs(now))))
         return 0;
     int64_t code = p->fn(p->table, now, h);
     if (code == 1) {

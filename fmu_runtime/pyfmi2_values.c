@@ -159,8 +159,21 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     INSTANCE(c); CHECK_ARRAYS("fmi2SetString");
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *values = PyList_New((Py_ssize_t)nvr);
-    for (size_t i = 0; values && i < nvr; i++)
-        PyList_SET_ITEM(values, (Py_ssize_t)i, PyUnicode_FromString(value[i] ? value[i] : ""));
+    for (size_t i = 0; values && i < nvr; i++) {
+        const char *text = value[i] ? value[i] : "";
+        PyObject *u = PyUnicode_DecodeUTF8(text, (Py_ssize_t)strlen(text), "strict");
+        if (!u) { /* nothing is set: the slave is not called */
+            PyErr_Clear();
+            Py_DECREF(values);
+            PyGILState_Release(gil);
+            char msg[160];
+            snprintf(msg, sizeof msg, "fmi2SetString: value %zu (value reference %u) is not UTF-8 text", i,
+                     (unsigned)vr[i]);
+            log_msg(in, fmi2Error, "logStatusError", msg);
+            return fmi2Error;
+        }
+        PyList_SET_ITEM(values, (Py_ssize_t)i, u);
+    }
     PyObject *vrs = vr_list(in, 1, vr, nvr);
     PyObject *args = (vrs && values) ? PyTuple_Pack(2, vrs, values) : NULL;
     Py_XDECREF(vrs);

@@ -17,6 +17,7 @@ fmi2Error.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -37,6 +38,10 @@ if TYPE_CHECKING:
     from wdpr.params import PhysicalParams
 
 TIME_TOLERANCE_S = 1e-9  # currentCommunicationPoint may differ from the FMU's time by this much
+# The largest communicationStepSize fmi2DoStep takes. The plant integrates with fixed sub-steps
+# of 0.25 ms or less, so a step of h costs h / 0.25 ms of them: 1 s is 4,000 (tens of ms); 1e5 s
+# would not return for minutes. The paper's steps are 0.5-1 ms.
+MAX_STEP_S = 1.0
 
 
 class Phase(StrEnum):
@@ -46,6 +51,10 @@ class Phase(StrEnum):
     terminated = "terminated"
 
 
+# the phases a state can be taken in (fmi2GetFMUstate is refused before initialisation)
+_STATE_PHASES = frozenset(
+    {Phase.initialization.value, Phase.stepping.value, Phase.terminated.value}
+)
 _PY_VAR = {
     VarType.real: Real,
     VarType.integer: Integer,
@@ -212,9 +221,9 @@ class ArraySlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         self._require(Phase.stepping, "fmi2DoStep")
-        if not (math.isfinite(step_size) and step_size > 0.0):
+        if not (math.isfinite(step_size) and 0.0 < step_size <= MAX_STEP_S):
             raise FmiCallError(
-                f"fmi2DoStep: communicationStepSize = {step_size} must be finite and > 0"
+                f"fmi2DoStep: communicationStepSize = {step_size} must be in (0, {MAX_STEP_S:g}] s"
             )
         if not math.isfinite(current_time) or abs(
             current_time - self.time_s
@@ -227,16 +236,17 @@ class ArraySlave(Fmi2Slave):
         self.time_s += float(step_size)
         return True
 
-    def step_plan(self) -> tuple[int, Any, int, np.ndarray, float] | None:
+    def step_plan(self) -> tuple[int, Any, int, np.ndarray, float, float] | None:
         """For the C layer (pyfmi2_step.c): (address of the compiled step, the table object to
-        hold, the table's address, the clock array, the time tolerance), or None when doStep
-        must come here. Asked again after every life-cycle call, like the value plans."""
+        hold, the table's address, the clock array, the time tolerance, the largest step), or
+        None when doStep must come here. Asked again after every life-cycle call, like the
+        value plans."""
         if self.phase != Phase.stepping or not native_steps_enabled():
             return None
         if self.native is None:
             return None
         address, table = self.native
-        return address, table, table.address, self._clock, TIME_TOLERANCE_S
+        return address, table, table.address, self._clock, TIME_TOLERANCE_S, MAX_STEP_S
 
     def finish_native_step(self, current_time: float, step_size: float, code: int) -> None:
         """For the C layer: the compiled step at ``current_time`` returned ``code`` (see
@@ -451,9 +461,16 @@ class ArraySlave(Fmi2Slave):
         self._set(vrs, values, VarType.string)
 
     # ---- FMU state: every value, the clock, the phase and the model's own arrays ----------
+    # Layout: [header length, 8 bytes][JSON header][the arrays' bytes][SHA-256 of all before].
+    # fmi2SetFMUstate checks the digest and the layout before it changes anything, applies the
+    # state, and if applying fails (a geometry the state names that does not load, say) puts
+    # the instance back as it was: a refused state changes nothing.
     def get_fmu_state(self) -> bytes:
         if self.phase == Phase.instantiated:
             raise FmiCallError("fmi2GetFMUstate: not allowed before fmi2EnterInitializationMode")
+        return self._state_bytes()
+
+    def _state_bytes(self) -> bytes:
         arrays = {f"values.{t.value}": self.values[t] for t in _NUMPY}
         arrays.update(
             {f"model.{k}": np.asarray(v, dtype=np.float64) for k, v in self.model_state().items()}
@@ -466,32 +483,75 @@ class ArraySlave(Fmi2Slave):
             "arrays": [[name, str(a.dtype), list(a.shape)] for name, a in arrays.items()],
         }
         blob = json.dumps(header).encode()
-        return (
+        body = (
             len(blob).to_bytes(8, "little")
             + blob
             + b"".join(np.ascontiguousarray(a).tobytes() for a in arrays.values())
         )
+        return body + hashlib.sha256(body).digest()
 
     def set_fmu_state(self, state: bytes) -> None:
+        header, arrays = self._parse_state(state)
+        before = self._state_bytes()
         try:
-            n = int.from_bytes(state[:8], "little")
-            header = json.loads(state[8 : 8 + n])
+            self._apply_state(header, arrays)
+        except Exception as exc:
+            self._apply_state(*self._parse_state(before))
+            detail = str(exc) if isinstance(exc, FmiCallError) else f"{type(exc).__name__}: {exc}"
+            raise FmiCallError(
+                f"fmi2SetFMUstate: the state does not load ({detail}); the instance is as it was"
+            ) from exc
+
+    def _parse_state(self, state: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """(header, arrays) of a state this FMU wrote, or FmiCallError naming what is wrong."""
+        what = f"fmi2SetFMUstate: not a state of this {self.modelName}"
+        digest = hashlib.sha256().digest_size
+        if len(state) < 8 + digest:
+            raise FmiCallError(f"{what} ({len(state)} bytes)")
+        body = state[:-digest]
+        if hashlib.sha256(body).digest() != state[-digest:]:
+            raise FmiCallError(f"{what}: it is corrupt (its SHA-256 does not match its content)")
+        try:
+            n = int.from_bytes(body[:8], "little")
+            header = json.loads(body[8 : 8 + n])
             offset, arrays = 8 + n, {}
             for name, dtype, shape in header["arrays"]:
                 count = int(np.prod(shape))
-                arrays[name] = (
-                    np.frombuffer(state, dtype=dtype, count=count, offset=offset)
+                arrays[str(name)] = (
+                    np.frombuffer(body, dtype=dtype, count=count, offset=offset)
                     .reshape(shape)
                     .copy()
                 )
                 offset += count * np.dtype(dtype).itemsize
+            model, time_s, phase = header["model"], header["time_s"], header["phase"]
+            strings = header["strings"]
         except (ValueError, KeyError, TypeError) as exc:
-            raise FmiCallError(f"fmi2SetFMUstate: not a state of this FMU ({exc})") from exc
-        if header.get("model") != self.modelName or offset != len(state):
-            raise FmiCallError(
-                f"fmi2SetFMUstate: state of {header.get('model')!r} ({len(state)} bytes) "
-                f"does not fit {self.modelName}"
-            )
+            raise FmiCallError(f"{what} ({type(exc).__name__}: {exc})") from exc
+        problems = []
+        if model != self.modelName:
+            problems.append(f"it is a state of {model!r}")
+        if offset != len(body):
+            problems.append(f"its arrays take {offset} of its {len(body)} bytes")
+        if not isinstance(time_s, (int, float)) or not math.isfinite(time_s):
+            problems.append(f"its time {time_s!r} is not a finite number")
+        if phase not in _STATE_PHASES:
+            problems.append(f"its phase {phase!r} is not one of {sorted(_STATE_PHASES)}")
+        own_strings = self.values[VarType.string]
+        if not (
+            isinstance(strings, list)
+            and len(strings) == len(own_strings)
+            and all(isinstance(v, str) for v in strings)
+        ):
+            problems.append(f"its strings are not {len(own_strings)} strings")
+        for t in _NUMPY:
+            own, got = self.values[t], arrays.get(f"values.{t.value}")
+            if got is None or got.dtype != own.dtype or got.shape != own.shape:
+                problems.append(f"its {t.value} values are not {own.shape[0]} of {own.dtype}")
+        if problems:
+            raise FmiCallError(f"{what}: " + "; ".join(problems))
+        return header, arrays
+
+    def _apply_state(self, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
         for t in _NUMPY:
             self.values[t][:] = arrays[f"values.{t.value}"]
         self.values[VarType.string] = list(header["strings"])

@@ -25,7 +25,9 @@ class VarType(StrEnum):
 
 @dataclass(frozen=True)
 class Var:
-    """One scalar FMI variable. ``min``/``max`` bound what an importer may set."""
+    """One scalar FMI variable. ``min``/``max`` bound what an importer may set; ``choices``
+    lists the values a String parameter takes (the model description carries them as a vendor
+    annotation, so an importer that knows it checks a value before it initialises the FMU)."""
 
     name: str
     causality: Causality
@@ -35,6 +37,7 @@ class Var:
     description: str = ""
     min: float | None = None
     max: float | None = None
+    choices: tuple[str, ...] | None = None
 
 
 def vector(

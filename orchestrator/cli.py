@@ -2,6 +2,12 @@
 
 The subcommands' modules (numpy, numba, the FMU runtime: a second or more) are imported inside
 :func:`main`, so that a Ctrl-C while they load is a one-line "interrupted", not a traceback.
+
+Whatever goes wrong is one line on stderr: bad input (a scenario, an option, a file, a port)
+exits 2 naming the thing, its value and what is allowed; an error of the machine (a disk that is
+full, a folder that cannot be written) exits 2 with the system's words; anything else is a bug,
+said as "internal error" with exit 70. ``--debug`` (before the subcommand) shows the traceback
+of the last two instead.
 """
 
 from __future__ import annotations
@@ -16,6 +22,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(
         prog="wdpr-cosim", description="FMI co-simulation of a wire-driven parallel robot"
+    )
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        help="show the traceback of an unexpected error instead of its one-line summary",
     )
     sub = parser.add_subparsers(dest="command", required=True)
     feasibility_command.add_parser(sub)
@@ -47,6 +58,21 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
+    except OSError as exc:  # the machine's: a full disk, a folder we may not write
+        if args.debug:
+            raise
+        print(f"wdpr-cosim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug: one line, and how to see more
+        if args.debug:
+            raise
+        detail = " ".join(str(exc).split())[:300]
+        print(
+            f"wdpr-cosim {args.command}: internal error {type(exc).__name__}: {detail} "
+            "(a bug; --debug shows where)",
+            file=sys.stderr,
+        )
+        return 70
 
 
 if __name__ == "__main__":

@@ -17,9 +17,11 @@ import ctypes
 import difflib
 import functools
 import math
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+from xml.etree import ElementTree as ET
 
 import numpy as np
 from fmpy import read_model_description
@@ -32,7 +34,8 @@ from fmpy.fmi2 import (
 )
 
 from component_api.component import Component, InputCopies
-from component_api.errors import CosimError, ScenarioError
+from component_api.errors import CosimError, ScenarioError, one_line
+from fmu_runtime.build import VENDOR_TOOL
 from fmu_runtime.extract import extract_cached
 
 from . import fmu_step
@@ -78,11 +81,33 @@ def _model_description(path: str, mtime_ns: int, size: int) -> ModelDescription:
     return read_model_description(path)
 
 
-def parameter_problem(var: ScalarVariable, value: Any) -> str:
-    """Why ``value`` cannot be set to the model variable ``var`` (type and declared range), or ''."""
+@functools.lru_cache(maxsize=16)
+def _string_choices(path: str, mtime_ns: int, size: int) -> dict[str, tuple[str, ...]]:
+    """String parameter -> its allowed values, from the FMU's vendor annotation (our FMUs write
+    one, fmu_runtime.build.VENDOR_TOOL; another FMU has none: its strings are its to check)."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            root = ET.fromstring(archive.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+        return {}
+    return {
+        str(node.get("variable")): tuple(str(node.get("values", "")).split())
+        for tool in root.iter("Tool")
+        if tool.get("name") == VENDOR_TOOL
+        for node in tool.iter("Choices")
+    }
+
+
+def parameter_problem(
+    var: ScalarVariable, value: Any, choices: tuple[str, ...] | None = None
+) -> str:
+    """Why ``value`` cannot be set to the model variable ``var`` (type, declared range, the
+    values a String parameter takes), or ''."""
     kind = var.type
     if kind == "String":
-        return "" if isinstance(value, str) else "must be a string"
+        if not isinstance(value, str):
+            return "must be a string"
+        return "" if not choices or value in choices else f"is not one of {list(choices)}"
     if kind == "Boolean":
         return "" if isinstance(value, bool) else "must be true or false"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -108,7 +133,14 @@ class FmuComponent(Component):
         self, name: str, path: Path, parameters: dict[str, Any], on_message: Messenger | None = None
     ) -> None:
         self.name, self.path = name, Path(path)
-        self.md = _model_description(str(self.path.resolve()), *_file_stamp(self.path))
+        stamp = (str(self.path.resolve()), *_file_stamp(self.path))
+        try:
+            self.md = _model_description(*stamp)
+        except Exception as exc:  # FMPy's reader: a zip that is not an FMU, an invalid description
+            raise ScenarioError(
+                [f"components.{name}: {path} is not an FMU FMPy can load: {one_line(exc)}"]
+            ) from exc
+        self.choices = _string_choices(*stamp)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
@@ -163,7 +195,7 @@ class FmuComponent(Component):
                     + (f" (did you mean {close[0]!r}?)" if close else "")
                 )
                 continue
-            problem = parameter_problem(self.variables[n], value)
+            problem = parameter_problem(self.variables[n], value, self.choices.get(n))
             if problem:
                 problems.append(f"components.{self.name}.parameters.{n} = {value!r} {problem}")
         if problems:

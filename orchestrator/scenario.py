@@ -276,9 +276,11 @@ def check_wiring(
         )
         return None
 
+    broken: set[str] = set()  # components a refused connection was to feed
     for i, conn in enumerate(scenario.connections):
         src, dst = expand(conn.source, i, 1), expand(conn.target, i, 0)
         if src is None or dst is None:
+            broken.add(conn.target.split(".", 1)[0])
             continue
         if len(src) != len(dst):
             problems.append(
@@ -305,14 +307,22 @@ def check_wiring(
             )
         allowed_open |= {(comp, p) for p in matched}
     for comp, (inputs, _) in ports.items():
+        undriven: dict[str, list[str]] = {}  # vector (or scalar) name -> its inputs not driven
         for port in inputs:
             count = driven.get((comp, port), 0)
             if count > 1:
                 problems.append(f"{where}: input {comp}.{port} is driven {count} times")
             elif count == 0 and (comp, port) not in allowed_open:
-                problems.append(
-                    f"{where}: input {comp}.{port} is not driven (connect it or list it in unconnected)"
-                )
+                undriven.setdefault(port.split("[", 1)[0], []).append(port)
+        if comp in broken:  # a connection to it was refused above: that is the problem to fix
+            continue
+        for name, open_ports in undriven.items():
+            if len(open_ports) == 1:
+                what = f"input {comp}.{open_ports[0]} is not driven (connect it or list it"
+            else:
+                indices = ", ".join(p[len(name) :] for p in open_ports)
+                what = f"inputs {comp}.{name} {indices} are not driven (connect them or list them"
+            problems.append(f"{where}: {what} in unconnected)")
     if problems:
         raise ScenarioError(problems)
     return links

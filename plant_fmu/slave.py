@@ -14,9 +14,8 @@ from wdpr.errors import WdprError
 from wdpr.model import build_model
 from wdpr.plant import Plant
 
-from .variables import N_WIRES, VARIABLES
+from .variables import N_WIRES, VARIABLES, WIRE_MODELS
 
-WIRE_MODELS = ("elastic", "rigid")
 _OVERRIDES = {  # FMU parameter -> wdpr parameter-file key
     "mass_kg": "end_effector.mass_kg",
     "inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
@@ -82,6 +81,11 @@ class WDPRPlant(ArraySlave):
                 f"pretension_max_N = {self.value('pretension_max_N')}"
             )
         geometry, params = self.core_inputs(_OVERRIDES, problems)
+        if geometry is not None and len(geometry.frame_points_m) != N_WIRES:
+            problems.append(
+                f"geometry = {self.value('geometry')!r} has {len(geometry.frame_points_m)} wires; "
+                f"this FMU's wire outputs (theta, T, L, ...) are {N_WIRES}"
+            )
         self.refuse(problems)
         assert geometry is not None and params is not None  # refuse() raised otherwise
         rigid = wire_model == "rigid"

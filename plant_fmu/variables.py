@@ -19,6 +19,7 @@ from fmu_runtime.variables import (
 from wdpr.params import load_physical_params
 from wdpr.trajectories import NOMINAL_POSE
 
+WIRE_MODELS = ("elastic", "rigid")
 # the causality letters of the table below
 P, I, O = Causality.parameter, Causality.input, Causality.output  # noqa: E741
 N_WIRES = 8
@@ -40,6 +41,7 @@ PARAMETERS = [
         VarType.string,
         "elastic",
         description="'elastic' (unilateral, wires go slack) or 'rigid' (bilateral, the paper's)",
+        choices=WIRE_MODELS,
     ),
     Var(
         "mass_kg",

@@ -11,13 +11,13 @@ class ParameterError(WdprError, ValueError):
     """One or more parameters are missing, of the wrong type or out of range.
 
     ``problems`` lists every problem found, each naming file, key, value and allowed range, so
-    that a user fixes a parameter file in one pass rather than one error at a time.
+    that a user fixes a parameter file in one pass rather than one error at a time. The message
+    is one line a problem.
     """
 
     def __init__(self, problems: list[str]) -> None:
         self.problems = list(problems)
-        lines = "\n  - ".join(self.problems)
-        super().__init__(f"{len(self.problems)} parameter problem(s):\n  - {lines}")
+        super().__init__("\n".join(self.problems))
 
 
 class InfeasibleTensionError(WdprError, ArithmeticError):

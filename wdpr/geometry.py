@@ -44,17 +44,24 @@ def available_geometries() -> list[str]:
 
 def load_geometry(name_or_path: str | Path) -> Geometry:
     """Load a packaged variant by name (``"table1"``) or any geometry file by path."""
+    text = str(name_or_path)
+    shown = repr(text) if len(text) <= 80 else f"{text[:40]!r}... ({len(text)} characters)"
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path = GEOMETRY_DIR / f"{name_or_path}.toml"
-        if not path.exists():
+        try:
+            exists = path.is_file()
+        except OSError:  # a name no file can have (too long, say)
+            exists = False
+        if not exists:
             raise ParameterError(
-                [f"geometry {str(name_or_path)!r} is unknown; available: {available_geometries()}"]
+                [f"geometry {shown} is unknown; available: {available_geometries()}"]
             )
     try:
         raw = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ParameterError([f"{path}: cannot read geometry file: {exc}"]) from exc
+        where = path if len(str(path)) <= 200 else shown
+        raise ParameterError([f"{where}: cannot read geometry file: {exc}"]) from exc
     return geometry_from_dict(raw, str(path))
 
 

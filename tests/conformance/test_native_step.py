@@ -151,10 +151,12 @@ def test_a_bad_do_step_is_refused_by_the_python_checks_with_the_compiled_step_on
     monkeypatch.delenv(PYTHON_STEP_ENV, raising=False)
     inst = Loaded(fmu_paths["WDPRPlant"], "native-bad").instantiate().init()
     inst.fmu.doStep(0.0, 1e-3)
-    for t, h in ((0.5, 1e-3), (1e-3, -1.0), (1e-3, float("nan"))):
+    for t, h in ((0.5, 1e-3), (1e-3, -1.0), (1e-3, float("nan")), (1e-3, 2.0)):
         assert inst.status_of("fmi2DoStep", t, h, 1) == 3
-    assert "does not match the FMU's time 0.001" in inst.messages[-3][2]
-    assert "must be finite and > 0" in inst.messages[-1][2]
+    assert "does not match the FMU's time 0.001" in inst.messages[-4][2]
+    assert "communicationStepSize = nan must be in (0, 1] s" in inst.messages[-2][2]
+    # beyond the maximum the C layer does not run the compiled step: Python refuses it
+    assert "communicationStepSize = 2.0 must be in (0, 1] s" in inst.messages[-1][2]
     inst.fmu.doStep(1e-3, 1e-3)  # and the instance steps on
     inst.close()
 

@@ -47,8 +47,9 @@ def test_unknown_keys_and_components_are_named_with_suggestions(built_fmus, tmp_
 def test_every_input_must_be_driven_exactly_once(built_fmus, tmp_path):
     with pytest.raises(ScenarioError) as info:
         _wire(_load(tmp_path, built_fmus, **{'unconnected = ["plant.w_ext"]': "unconnected = []"}))
-    assert "input plant.w_ext[1] is not driven (connect it or list it in unconnected)" in str(
-        info.value
+    assert (
+        "inputs plant.w_ext [1], [2], [3], [4], [5], [6] are not driven "
+        "(connect them or list them in unconnected)" in str(info.value)
     )
     with pytest.raises(ScenarioError) as info:
         _wire(
