@@ -37,12 +37,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _stop_listening_for_ctrl_c() -> None:
+    """Once interrupted, the way out is not interrupted again: a second Ctrl-C (or one still
+    pending from inside compiled code) would otherwise raise in the exit path, and Python then
+    ends by SIGINT instead of with status 130."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         from wdpr.errors import WdprError
 
         parser = build_parser()
     except KeyboardInterrupt:
+        _stop_listening_for_ctrl_c()
         print("wdpr-cosim: interrupted", file=sys.stderr)
         return 130
     args = parser.parse_args(argv)
@@ -52,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wdpr-cosim {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C outside a run's loop (imports, start-up, a sweep's set-up)
+        _stop_listening_for_ctrl_c()
         print(f"wdpr-cosim {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # the reader of our output went away (`| head`): nothing left to say

@@ -98,6 +98,17 @@ def _string_choices(path: str, mtime_ns: int, size: int) -> dict[str, tuple[str,
     }
 
 
+def _geometry_problems(name_or_path: str) -> list[str]:
+    from wdpr.errors import ParameterError
+    from wdpr.geometry import load_geometry
+
+    try:
+        load_geometry(name_or_path)
+    except ParameterError as exc:
+        return exc.problems
+    return []
+
+
 def parameter_problem(
     var: ScalarVariable, value: Any, choices: tuple[str, ...] | None = None
 ) -> str:
@@ -198,6 +209,13 @@ class FmuComponent(Component):
             problem = parameter_problem(self.variables[n], value, self.choices.get(n))
             if problem:
                 problems.append(f"components.{self.name}.parameters.{n} = {value!r} {problem}")
+            elif n == "geometry" and self.choices and isinstance(value, str):
+                # one of our FMUs (it carries our annotation): it loads its geometry with
+                # wdpr.geometry, as this check does, so a geometry it would refuse is refused now
+                problems += [
+                    f"components.{self.name}.parameters.geometry: {p}"
+                    for p in _geometry_problems(value)
+                ]
         if problems:
             raise ScenarioError(problems)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import json
 import signal
 import subprocess
@@ -46,23 +47,42 @@ class RunResult:
     error: Exception | None = None  # kept in memory: why the run stopped (raised otherwise)
 
 
+def _did_you_mean(word: str, options: list[str]) -> str:
+    close = difflib.get_close_matches(word, options, 1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def fmu_problem(name_or_path: str) -> str:
+    """Why a scenario's ``fmu`` names no FMU (a missing file, a name this project does not
+    build), or '': checked for every component before any FMU is built."""
+    path = Path(name_or_path)
+    if path.suffix == ".fmu":
+        return "" if path.exists() else f"FMU {path} does not exist"
+    from fmu_runtime.build_all import catalog
+
+    names = sorted(script.stem for script, _, _ in catalog())
+    if name_or_path in names:
+        return ""
+    return (
+        f"FMU {name_or_path!r} is not one this project builds ({names}; or a path to an .fmu "
+        f"file){_did_you_mean(str(name_or_path), names)}"
+    )
+
+
 def fmu_path(name_or_path: str) -> Path:
     """A packaged FMU by model name, or a path to an .fmu. A packaged FMU is (re)built into dist/
     when it is missing or was built from other sources than the current ones (an edit of
     ``wdpr/``, ``fmu_runtime/`` or its slave), so a run never steps stale physics."""
+    problem = fmu_problem(name_or_path)
+    if problem:
+        raise ScenarioError([problem])
     path = Path(name_or_path)
     if path.suffix == ".fmu":
-        if not path.exists():
-            raise ScenarioError([f"FMU {path} does not exist"])
         return path
     from fmu_runtime.build import build_fmu, is_current
     from fmu_runtime.build_all import catalog
 
     sources = {script.stem: (script, table, docs) for script, table, docs in catalog()}
-    if name_or_path not in sources:
-        raise ScenarioError(
-            [f"FMU {name_or_path!r} is not one this project builds ({sorted(sources)})"]
-        )
     script, table, docs = sources[name_or_path]
     built = DIST / f"{name_or_path}.fmu"
     if not is_current(built, script):
@@ -90,6 +110,13 @@ def make_components(
 ) -> dict[str, Component]:
     """Every component of ``scenario`` (with ``variant``'s overrides), built, not started."""
     settings = component_settings(scenario, variant)
+    problems = [
+        f"components.{name}.fmu: {problem}"
+        for name, spec in scenario.components.items()
+        if spec.type == "fmu" and (problem := fmu_problem(spec.options["fmu"]))
+    ]
+    if problems:  # before any FMU is built
+        raise ScenarioError(problems)
     components: dict[str, Component] = {}
     for name, spec in scenario.components.items():
         options = settings[name]

@@ -61,7 +61,12 @@ SCENARIO_CASES = [
     ("fmu parameter unknown", ("gamma = 300.0", "gama = 300.0"), "did you mean 'gamma'?"),
     ("fmu parameter type", ("gamma = 300.0", 'gamma = "fast"'), "gamma = 'fast'"),
     ("fmu parameter range", ("gamma = 300.0", "gamma = -300.0"), "gamma = -300.0"),
-    ("fmu geometry", ('wire_model = "rigid"', 'wire_model = "springy"'), "springy"),
+    ("fmu wire model", ('wire_model = "rigid"', 'wire_model = "springy"'), "springy"),
+    (
+        "fmu geometry",
+        ('geometry = "feasible", wire_model', 'geometry = "nope", wire_model'),
+        "parameters.geometry: geometry 'nope' is unknown; available:",
+    ),
     (
         "log every",
         ('algorithm = "gauss-seidel"', 'algorithm = "gauss-seidel"\nlog_every = 0'),
@@ -78,7 +83,7 @@ SCENARIO_CASES = [
         "variants.v: no component 'plnat'",
     ),
     ("not toml", ('name = "paper-6dof"', "name = = 1"), "not valid TOML"),
-    ("fmu missing", ('fmu = "', 'fmu = "/nowhere/X.fmu'), "does not exist"),
+    ("fmu missing", ('WDPRPlant.fmu"', 'Gone.fmu"'), "Gone.fmu does not exist"),
 ]
 
 
@@ -119,15 +124,19 @@ def _files(tmp_path: Path) -> dict[str, Path]:
     empty.write_bytes(b"")
     latin = tmp_path / "latin.toml"
     latin.write_bytes('name = "caf\xe9"\n'.encode("latin-1"))
+    typo = tmp_path / "typo.toml"
+    packaged = Path(__file__).resolve().parents[2] / "scenarios" / "paper-6dof.toml"
+    typo.write_text(packaged.read_text().replace('"WDPRPlant"', '"WDPRPlnat"'))
     sweep = tmp_path / "bad-sweep.toml"
     sweep.write_text('name = "s"\nscenario = "paper-6dof"\n[grid]\n"stop_time_s" = 1.0\n')
-    return {"text": text, "empty": empty, "latin": latin, "sweep": sweep}
+    return {"text": text, "empty": empty, "latin": latin, "sweep": sweep, "typo": typo}
 
 
 OTHER_CASES = [
     ("scenario unknown", ["run", "no-such-scenario"], "neither a file nor a packaged scenario"),
     ("variant unknown", ["run", "paper-6dof", "--variant", "nope"], "has no variant 'nope'"),
     ("scenario not utf-8", ["run", "{latin}"], "not UTF-8 text"),
+    ("fmu name", ["run", "{typo}"], "(did you mean 'WDPRPlant'?)"),
     ("live port too high", ["run", "--live", "--live-port", "70000"], "'70000': a TCP port"),
     ("live port negative", ["run", "--live", "--live-port", "-1"], "'-1': a TCP port"),
     ("report missing", ["report", "{tmp}/missing.mcap"], "missing.mcap: no such file"),

@@ -486,14 +486,24 @@ def test_a_bad_fmu_parameter_is_one_line_and_exit_2_before_any_output(
 def test_an_fmu_that_refuses_its_parameters_at_initialisation_names_them_and_the_log_keeps_the_outcome(
     built_fmus, tmp_path
 ):
-    """The plant's geometry is a string the FMU checks when it initialises (the model description
-    cannot list the variants): the message is whole on one line, and the log writer, which draws
-    the plant's geometry, no longer fails on it and leaves the log without its outcome."""
+    """What only the FMU can check, it checks when it initialises (a geometry file of 7 wires
+    loads, but the plant's outputs are for 8): the message is whole on one line, and the log
+    keeps the run's outcome. (A geometry that does not load at all is refused before the run:
+    tests/orchestrator/test_cli_bad_inputs.py.)"""
+    from wdpr.geometry import GEOMETRY_DIR
+
+    head, *wires = (GEOMETRY_DIR / "feasible.toml").read_text().split("\n[[wire]]\n")
+    seven = tmp_path / "seven.toml"
+    seven.write_text("\n[[wire]]\n".join([head, *wires[:7]]))
     scenario = short_scenario(
         tmp_path,
         "prototype-1dof",
         built_fmus,
-        **{'geometry = "feasible", wire_model': 'geometry = "nope", wire_model'},
+        **{
+            'parameters = { geometry = "feasible", wire_model': (
+                f'parameters = {{ geometry = "{seven}", wire_model'
+            )
+        },
     )
     result = subprocess.run(
         [
@@ -513,10 +523,7 @@ def test_an_fmu_that_refuses_its_parameters_at_initialisation_names_them_and_the
     )
     assert result.returncode == 3, result.stdout + result.stderr
     stopped = next(line for line in result.stdout.splitlines() if "STOPPED" in line)
-    assert (
-        "geometry 'nope' is unknown; available: ['feasible', 'table1', 'table1-corrected']"
-        in stopped
-    )
+    assert "has 7 wires; this FMU's wire outputs (theta, T, L, ...) are 8" in stopped
     run = read_run(tmp_path / "out" / "run.mcap")
     assert run.complete and run.metadata["outcome"]["status"] == "failed"
-    assert "geometry 'nope' is unknown" in run.metadata["outcome"]["detail"]
+    assert "has 7 wires" in run.metadata["outcome"]["detail"]
