@@ -4,7 +4,7 @@ against the same physics stepped directly through the core.
     python benchmarks/bench_cosim.py [--repeats 3] [--seconds 10]
 
 For each scenario:
-- "co-simulation" is `orchestrator.run.run_scenario` (FMUs through FMPy, MCAP logging of every
+- "co-simulation" is `orchestrator.cosim.run.run_scenario` (FMUs through FMPy, MCAP logging of every
   step by the log writer process beside the master, the wait for it to finish included);
 - "lz4" the same with the log's chunks in lz4 (faster, larger files);
 - "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is logged;
@@ -43,10 +43,10 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from orchestrator.log_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
-from orchestrator.master import Master
-from orchestrator.run import make_components, run_scenario
-from orchestrator.scenario import check_wiring, load_scenario
+from orchestrator.cosim.master import Master
+from orchestrator.cosim.run import make_components, run_scenario
+from orchestrator.cosim.scenario import check_wiring, load_scenario
+from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
 from wdpr.closed_loop import run_closed_loop
 from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
 from wdpr.disturbance import PAPER_COEFFICIENTS, disturbance_into, paper_disturbance

@@ -18,8 +18,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestrator.run import run_scenario  # noqa: E402
-from orchestrator.scenario import load_scenario  # noqa: E402
+from orchestrator.cosim.run import run_scenario  # noqa: E402
+from orchestrator.cosim.scenario import load_scenario  # noqa: E402
 
 
 def _client(url_box: list, stop: threading.Event, counts: list) -> None:

@@ -26,8 +26,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestrator.metrics import compute_metrics  # noqa: E402
-from orchestrator.run import run_scenario  # noqa: E402
+from orchestrator.cosim.run import run_scenario  # noqa: E402
+from orchestrator.report.metrics import compute_metrics  # noqa: E402
 from orchestrator.sweep.runner import run_sweep  # noqa: E402
 from orchestrator.sweep.runs import check_runs  # noqa: E402
 from orchestrator.sweep.spec import load_sweep  # noqa: E402

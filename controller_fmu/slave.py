@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
+from controller_fmu.variables import N_WIRES, VARIABLES
 from fmu_runtime.errors import FmiCallError
 from fmu_runtime.native import compiled_address, native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
@@ -17,8 +18,6 @@ from wdpr.controller import MODES, N_NODES, RBF_INPUTS, TENSION_HANDLING, contro
 from wdpr.jit import specialized
 from wdpr.model import build_model
 from wdpr.uncertainty import MEMORY_SIZE, new_memory
-
-from .variables import N_WIRES, VARIABLES
 
 if TYPE_CHECKING:
     from wdpr.controller import ControllerGains
@@ -81,7 +80,7 @@ class RBFAdaptivePD(ArraySlave):
         self._last = np.zeros(5)
         self.native, self._control = None, None
         if native_steps_enabled():
-            from .native_step import argument_table, controller_step
+            from controller_fmu.native_step import argument_table, controller_step
 
             at = np.array([i for _, i in kinds], dtype=np.float64)
             self.native = (

@@ -26,8 +26,8 @@ from pathlib import Path
 import fmpy
 from pythonfmu import FmuBuilder
 
-from .entry import GUID_FILE, PYTHON_PATHS_FILE
-from .variables import Causality, Var
+from fmu_runtime.entry import GUID_FILE, PYTHON_PATHS_FILE
+from fmu_runtime.variables import Causality, Var
 
 HERE = Path(__file__).parent
 REPO = HERE.parent
@@ -95,7 +95,7 @@ def compile_c_layer(out: Path) -> Path:
 
 
 # The vendor annotation that lists each String parameter's values (<StringParameters><Choices
-# variable="..." values="a b"/>...), read by orchestrator.fmu_component to refuse a bad value
+# variable="..." values="a b"/>...), read by orchestrator.cosim.fmu_component to refuse a bad value
 # before a run starts.
 VENDOR_TOOL = "wdpr-cosim"
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .build import REPO, build_fmu
-from .variables import Var
+from fmu_runtime.build import REPO, build_fmu
+from fmu_runtime.variables import Var
 
 
 def catalog() -> list[tuple[Path, list[Var], Path]]:

@@ -20,7 +20,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from .errors import FmiCallError
+from fmu_runtime.errors import FmiCallError
 
 PYTHON_PATHS_FILE = "python_paths.txt"  # site directories of the interpreter that built the FMU
 GUID_FILE = "fmu_guid.txt"
@@ -80,7 +80,7 @@ def create(resources: str, instance_name: str, guid: str) -> Any:
         raise FmiCallError(
             f"fmi2Instantiate: fmuGUID {guid!r} does not match this FMU ({expected!r})"
         )
-    from .slave_base import ArraySlave
+    from fmu_runtime.slave_base import ArraySlave
 
     module = importlib.import_module((folder / MODULE_FILE).read_text().strip())
     classes = [

@@ -29,9 +29,9 @@ from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .errors import FmiCallError
-from .native import ArgumentTable, native_steps_enabled
-from .variables import Causality, Var, VarType
+from fmu_runtime.errors import FmiCallError
+from fmu_runtime.native import ArgumentTable, native_steps_enabled
+from fmu_runtime.variables import Causality, Var, VarType
 
 if TYPE_CHECKING:
     from wdpr.geometry import Geometry

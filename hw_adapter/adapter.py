@@ -46,16 +46,8 @@ from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from component_api.component import Component, port_names
 from component_api.errors import CosimError, ScenarioError, option_number
-from wdpr.equilibrium import static_equilibrium
-from wdpr.forward_kinematics import ForwardKinematicsError, forward_kinematics
-from wdpr.geometry import load_geometry
-from wdpr.kinematics import pose_jacobian, wire_lengths
-from wdpr.model import build_model
-from wdpr.params import load_physical_params
-from wdpr.trajectories import NOMINAL_POSE
-
-from .clock import TICK_CLOCKS, wait_until
-from .realtime_priority import (
+from hw_adapter.clock import TICK_CLOCKS, wait_until
+from hw_adapter.realtime_priority import (
     RealtimePriorityError,
     Scheduling,
     check_priority,
@@ -64,8 +56,20 @@ from .realtime_priority import (
     throttle_problem,
     tick_loop_priority,
 )
-from .servo import DAC_FULL_SCALE, DAC_FULL_SCALE_V, ENCODER_COUNTS_PER_REV, I10_UNITS_PER_MS
-from .simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
+from hw_adapter.servo import (
+    DAC_FULL_SCALE,
+    DAC_FULL_SCALE_V,
+    ENCODER_COUNTS_PER_REV,
+    I10_UNITS_PER_MS,
+)
+from hw_adapter.simulator_process import SimulatorProcess, SimulatorStartError, start_simulator
+from wdpr.equilibrium import static_equilibrium
+from wdpr.forward_kinematics import ForwardKinematicsError, forward_kinematics
+from wdpr.geometry import load_geometry
+from wdpr.kinematics import pose_jacobian, wire_lengths
+from wdpr.model import build_model
+from wdpr.params import load_physical_params
+from wdpr.trajectories import NOMINAL_POSE
 
 N = 8
 MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm

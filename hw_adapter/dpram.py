@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import struct
 
-from .commands import PmacErrorCode
-from .protocol import ACK, MAX_PACKET_BYTES, Packet, Request, reply_error
+from hw_adapter.commands import PmacErrorCode
+from hw_adapter.protocol import ACK, MAX_PACKET_BYTES, Packet, Request, reply_error
 
 DPRAM_BYTES = 16384  # 8k x 16-bit words
 DPRAM_REQUESTS = frozenset({Request.GETMEM, Request.SETMEM, Request.SETBIT, Request.SETBITS})

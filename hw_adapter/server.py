@@ -26,9 +26,9 @@ import time
 from collections import deque
 from typing import cast
 
-from .commands import PmacCommandError, PmacErrorCode, Session, execute
-from .dpram import DPRAM_REQUESTS, Dpram
-from .protocol import (
+from hw_adapter.commands import PmacCommandError, PmacErrorCode, Session, execute
+from hw_adapter.dpram import DPRAM_REQUESTS, Dpram
+from hw_adapter.protocol import (
     ACK,
     CR,
     Decoder,
@@ -39,7 +39,7 @@ from .protocol import (
     reply_lines,
     split_packets,
 )
-from .servo import ServoCore
+from hw_adapter.servo import ServoCore
 
 log = logging.getLogger("wdpr.pmac")
 DEFAULT_PORT = 1025

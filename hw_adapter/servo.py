@@ -21,14 +21,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hw_adapter.commands import PmacCommandError, PmacErrorCode
 from wdpr.equilibrium import static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
 from wdpr.params import load_physical_params
 from wdpr.plant import Plant
 from wdpr.trajectories import NOMINAL_POSE
-
-from .commands import PmacCommandError, PmacErrorCode
 
 I10_UNITS_PER_MS = 8_388_608
 DAC_FULL_SCALE = 32767

@@ -92,7 +92,7 @@ def start_simulator(
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "pmac-sim",
             "--port",
             str(port),

@@ -9,12 +9,11 @@ from fmu_runtime.errors import FmiCallError
 from fmu_runtime.native import compiled_address, native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
+from plant_fmu.variables import N_WIRES, VARIABLES, WIRE_MODELS
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.errors import WdprError
 from wdpr.model import build_model
 from wdpr.plant import Plant
-
-from .variables import N_WIRES, VARIABLES, WIRE_MODELS
 
 _OVERRIDES = {  # FMU parameter -> wdpr parameter-file key
     "mass_kg": "end_effector.mass_kg",
@@ -59,7 +58,7 @@ class WDPRPlant(ArraySlave):
         self._n_slack = (self.values[kind], i)
         self.native = None
         if native_steps_enabled():
-            from .native_step import argument_table, plant_step
+            from plant_fmu.native_step import argument_table, plant_step
 
             self.native = (
                 compiled_address(plant_step),

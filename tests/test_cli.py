@@ -3,7 +3,7 @@ import sys
 
 import pytest
 
-from orchestrator.cli import main
+from orchestrator.commands.cli import main
 from wdpr.feasibility import trajectory_feasibility
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
@@ -43,7 +43,7 @@ def test_feasibility_command_rejects_inverted_tension_bounds(capsys):
 
 def test_console_script_is_installed_and_shows_help():
     result = subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", "feasibility", "--help"],
+        [sys.executable, "-m", "orchestrator.commands.cli", "feasibility", "--help"],
         capture_output=True,
         text=True,
         check=True,
@@ -66,7 +66,7 @@ def test_an_output_folder_that_cannot_be_made_is_a_clear_error(tmp_path, capsys)
 
 
 def test_fmu_messages_that_differ_only_in_their_numbers_are_one_kind():
-    from orchestrator.run_command import message_kind
+    from orchestrator.commands.run import message_kind
 
     same = [
         message_kind("plant", 1, f"t = {t} s: wire(s) {w} negative tension (rigid wires push)")
@@ -107,7 +107,7 @@ def test_a_log_command_on_a_missing_or_foreign_file_is_one_line_and_exit_2(
 @pytest.mark.parametrize("port", ["70000", "-1", "x"])
 def test_pmac_sim_refuses_a_port_outside_0_to_65535(port):
     out = subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", "pmac-sim", "--port", port],
+        [sys.executable, "-m", "orchestrator.commands.cli", "pmac-sim", "--port", port],
         capture_output=True,
         text=True,
         timeout=60,
@@ -130,7 +130,7 @@ def test_pmac_sim_on_a_port_in_use_is_one_line_and_exit_2():
             [
                 sys.executable,
                 "-m",
-                "orchestrator.cli",
+                "orchestrator.commands.cli",
                 "pmac-sim",
                 "--host",
                 "127.0.0.1",

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from .jit import inline_kernel, kernel
+from wdpr.jit import inline_kernel, kernel
 
 
 @kernel

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controller import ControllerGains, control_step
-from .jit import specialized
-from .model import PlantModel
-from .plant import Plant
-from .trajectories import SineTrajectory
-from .uncertainty import new_memory
+from wdpr.controller import ControllerGains, control_step
+from wdpr.jit import specialized
+from wdpr.model import PlantModel
+from wdpr.plant import Plant
+from wdpr.trajectories import SineTrajectory
+from wdpr.uncertainty import new_memory
 
 
 @dataclass

@@ -74,12 +74,17 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from .jit import kernel
-from .kinematics import structure_matrix
-from .nominal import nominal_model_and_jacobians
-from .spd_solve import spd_solve_in_place
-from .tension import bounded_tensions
-from .uncertainty import composite_update, measured_uncertainty, nominal_acceleration, remember_step
+from wdpr.jit import kernel
+from wdpr.kinematics import structure_matrix
+from wdpr.nominal import nominal_model_and_jacobians
+from wdpr.spd_solve import spd_solve_in_place
+from wdpr.tension import bounded_tensions
+from wdpr.uncertainty import (
+    composite_update,
+    measured_uncertainty,
+    nominal_acceleration,
+    remember_step,
+)
 
 if TYPE_CHECKING:
     from wdpr.model import PlantModel

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from .feasibility import trajectory_feasibility
-from .geometry import Geometry
-from .model import PlantModel
-from .trajectories import paper_6dof, prototype_1dof
+from wdpr.feasibility import trajectory_feasibility
+from wdpr.geometry import Geometry
+from wdpr.model import PlantModel
+from wdpr.trajectories import paper_6dof, prototype_1dof
 
 PLAN_HALF_X_M = 0.55
 PLAN_HALF_Y_M = 0.85

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .jit import kernel
+from wdpr.jit import kernel
 
 PAPER_COEFFICIENTS = (1.0, 2.0, 3.0)
 

@@ -33,10 +33,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .attitude import omega_to_rate, rotation_into, rotation_matrix
-from .jit import kernel
-from .kinematics import wire_geometry, wire_length_rate
-from .platform import platform_acceleration
+from wdpr.attitude import omega_to_rate, rotation_into, rotation_matrix
+from wdpr.jit import kernel
+from wdpr.kinematics import wire_geometry, wire_length_rate
+from wdpr.platform import platform_acceleration
 
 if TYPE_CHECKING:
     from wdpr.model import PlantModel

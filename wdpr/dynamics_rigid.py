@@ -36,11 +36,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .attitude import omega_to_rate, rotation_into
-from .jit import inline_kernel, kernel
-from .kinematics import wire_geometry
-from .platform import gyroscopic_moment, platform_inertia_into
-from .spd_solve import spd_solve_in_place
+from wdpr.attitude import omega_to_rate, rotation_into
+from wdpr.jit import inline_kernel, kernel
+from wdpr.kinematics import wire_geometry
+from wdpr.platform import gyroscopic_moment, platform_inertia_into
+from wdpr.spd_solve import spd_solve_in_place
 
 if TYPE_CHECKING:
     from wdpr.model import PlantModel

@@ -16,12 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .attitude import rate_to_omega
-from .errors import InfeasibleTensionError
-from .integrate import state_size
-from .kinematics import pose_jacobian, structure_matrix, wire_lengths
-from .model import PlantModel
-from .tension import bounded_tensions, min_norm_tensions
+from wdpr.attitude import rate_to_omega
+from wdpr.errors import InfeasibleTensionError
+from wdpr.integrate import state_size
+from wdpr.kinematics import pose_jacobian, structure_matrix, wire_lengths
+from wdpr.model import PlantModel
+from wdpr.tension import bounded_tensions, min_norm_tensions
 
 
 @dataclass(frozen=True)

@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
-from .jit import kernel
-from .kinematics import structure_matrix
-from .model import PlantModel
-from .platform import wrench_demand
-from .tension import REDUNDANCY, tension_margin
-from .trajectories import SineTrajectory
+from wdpr.errors import ParameterError
+from wdpr.jit import kernel
+from wdpr.kinematics import structure_matrix
+from wdpr.model import PlantModel
+from wdpr.platform import wrench_demand
+from wdpr.tension import REDUNDANCY, tension_margin
+from wdpr.trajectories import SineTrajectory
 
 DEFAULT_SAMPLES_PER_PERIOD = 361
 
@@ -117,7 +117,7 @@ def fully_feasible_attitude_ranges_rad(
     A scan, not a bisection: eq. (36) moves attitude and position together, so feasibility is
     not monotonic in b (a tilt can help the wires hold a displaced platform).
     """
-    from .trajectories import paper_6dof
+    from wdpr.trajectories import paper_6dof
 
     ranges: list[tuple[float, float]] = []
     start = None

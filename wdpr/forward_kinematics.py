@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ForwardKinematicsError
-from .jit import kernel
-from .kinematics import pose_jacobian, wire_lengths
+from wdpr.errors import ForwardKinematicsError
+from wdpr.jit import kernel
+from wdpr.kinematics import pose_jacobian, wire_lengths
 
 DEFAULT_STEP_TOL = 1e-12
 DEFAULT_MAX_ITERATIONS = 50

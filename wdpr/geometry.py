@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError
-from .validation import check_point
+from wdpr.errors import ParameterError
+from wdpr.validation import check_point
 
 GEOMETRY_DIR = Path(__file__).parent / "data" / "geometry"
 FRAME_POINT_LIMIT_M = 10.0

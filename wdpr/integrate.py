@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .dynamics_elastic import elastic_rhs
-from .dynamics_rigid import rigid_rhs
-from .jit import kernel
+from wdpr.dynamics_elastic import elastic_rhs
+from wdpr.dynamics_rigid import rigid_rhs
+from wdpr.jit import kernel
 
 if TYPE_CHECKING:
     from wdpr.model import PlantModel

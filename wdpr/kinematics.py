@@ -26,14 +26,14 @@ import math
 
 import numpy as np
 
-from .attitude import (
+from wdpr.attitude import (
     omega_from_rates,
     pose_rate_map,
     rate_to_omega,
     rate_to_omega_dot,
     rotation_matrix,
 )
-from .jit import inline_kernel, kernel
+from wdpr.jit import inline_kernel, kernel
 
 
 @inline_kernel

@@ -11,8 +11,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .geometry import Geometry
-from .params import PhysicalParams
+from wdpr.geometry import Geometry
+from wdpr.params import PhysicalParams
 
 
 class PlantModel(NamedTuple):

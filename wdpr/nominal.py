@@ -17,10 +17,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .attitude import omega_from_rates, rate_to_omega, rate_to_omega_dot, rotation_matrix
-from .jit import kernel
-from .kinematics import jacobians_into
-from .platform import gyroscopic_moment, platform_inertia_into
+from wdpr.attitude import omega_from_rates, rate_to_omega, rate_to_omega_dot, rotation_matrix
+from wdpr.jit import kernel
+from wdpr.kinematics import jacobians_into
+from wdpr.platform import gyroscopic_moment, platform_inertia_into
 
 if TYPE_CHECKING:
     from wdpr.model import PlantModel

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ParameterError
-from .validation import Range
+from wdpr.errors import ParameterError
+from wdpr.validation import Range
 
 DATA_DIR = Path(__file__).parent / "data"
 DEFAULT_PHYSICAL_FILE = DATA_DIR / "physical.toml"

@@ -10,11 +10,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .attitude import omega_to_rate, rotation_into
-from .integrate import integrate_window, rhs
-from .jit import kernel, specialized
-from .kinematics import wire_geometry, wire_length_rate
-from .model import PlantModel
+from wdpr.attitude import omega_to_rate, rotation_into
+from wdpr.integrate import integrate_window, rhs
+from wdpr.jit import kernel, specialized
+from wdpr.kinematics import wire_geometry, wire_length_rate
+from wdpr.model import PlantModel
 
 
 @kernel

@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .attitude import pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
-from .jit import inline_kernel, kernel
+from wdpr.attitude import pose_rate_map, rate_to_omega, rate_to_omega_dot, rotation_matrix
+from wdpr.jit import inline_kernel, kernel
 
 if TYPE_CHECKING:
     from wdpr.model import PlantModel

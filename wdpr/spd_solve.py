@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .jit import kernel
+from wdpr.jit import kernel
 
 
 @kernel

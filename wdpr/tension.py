@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import kernel
-from .spd_solve import (
+from wdpr.jit import kernel
+from wdpr.spd_solve import (
     back_substitute_in_place,
     cholesky_in_place,
     cholesky_solve_in_place,

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .jit import kernel, specialized
+from wdpr.jit import kernel, specialized
 
 NOMINAL_POSE = np.array([0.0, 0.0, -0.582, 0.0, 0.0, 0.0])  # paper, eq. (36) and section 6
 PAPER_TRANSLATION_AMPLITUDE_M = 0.2
@@ -102,7 +102,7 @@ TRAJECTORIES = {"paper-6dof": paper_6dof, "prototype-1dof": prototype_1dof}
 
 
 def trajectory_by_name(name: str, **amplitudes: float) -> SineTrajectory:
-    from .errors import ParameterError
+    from wdpr.errors import ParameterError
 
     if name not in TRAJECTORIES:
         raise ParameterError([f"trajectory {name!r} is unknown; available: {sorted(TRAJECTORIES)}"])

@@ -49,8 +49,8 @@ import math
 
 import numpy as np
 
-from .jit import kernel
-from .spd_solve import spd_solve_in_place
+from wdpr.jit import kernel
+from wdpr.spd_solve import spd_solve_in_place
 
 # The controller's memory between steps (one float64 array, part of the FMU state)
 HAS_PREVIOUS = 0  # 1 once a step has been taken

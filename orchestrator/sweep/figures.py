@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pyarrow.parquet as pq
 
-from .spec import DEFAULT_METRIC
+from orchestrator.sweep.spec import DEFAULT_METRIC
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

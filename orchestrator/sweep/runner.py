@@ -18,10 +18,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .runs import check_runs
-from .spec import Sweep, SweepError
-from .table import ResultsTable
-from .task import run_task
+from orchestrator.sweep.runs import check_runs
+from orchestrator.sweep.spec import Sweep, SweepError
+from orchestrator.sweep.table import ResultsTable
+from orchestrator.sweep.task import run_task
 
 if TYPE_CHECKING:
     from distributed import Client, LocalCluster

@@ -12,10 +12,14 @@ from typing import Any
 import tomli_w
 
 from component_api.errors import ScenarioError
-from orchestrator.run import make_components
-from orchestrator.scenario import Scenario, check_wiring, read_scenario_table, scenario_from_table
-
-from .spec import CASE_KEY, RunSpec, Sweep, SweepError
+from orchestrator.cosim.run import make_components
+from orchestrator.cosim.scenario import (
+    Scenario,
+    check_wiring,
+    read_scenario_table,
+    scenario_from_table,
+)
+from orchestrator.sweep.spec import CASE_KEY, RunSpec, Sweep, SweepError
 
 VARIANT_KEY = "variant"
 

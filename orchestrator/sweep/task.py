@@ -1,5 +1,5 @@
-"""One sweep run, as a Dask task: the single-run path of `wdpr-cosim run` (orchestrator.run and
-orchestrator.metrics, the same code), its log kept in memory unless asked for, flattened into
+"""One sweep run, as a Dask task: the single-run path of `wdpr-cosim run` (orchestrator.cosim.run and
+orchestrator.report.metrics, the same code), its log kept in memory unless asked for, flattened into
 one row of the results table.
 
 A worker process runs many tasks: the FMUs are extracted once into the content-keyed cache
@@ -30,10 +30,10 @@ from pathlib import Path
 from typing import Any
 
 from component_api.errors import CosimError
-from orchestrator.log_reader import read_run
-from orchestrator.metrics import compute_metrics
-from orchestrator.run import run_scenario
-from orchestrator.scenario import Scenario
+from orchestrator.cosim.run import run_scenario
+from orchestrator.cosim.scenario import Scenario
+from orchestrator.log.reader import read_run
+from orchestrator.report.metrics import compute_metrics
 
 SKIPPED = {
     "definitions",

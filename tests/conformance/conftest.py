@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from fmu_runtime.build_all import build_all
-
-from .harness import Loaded
+from tests.conformance.harness import Loaded
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .conftest import CASES, run
-from .harness import Loaded
+from tests.conformance.conftest import CASES, run
+from tests.conformance.harness import Loaded
 
 
 def main(paths: list[str]) -> None:

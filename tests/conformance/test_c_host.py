@@ -10,7 +10,7 @@ import fmpy
 import numpy as np
 import pytest
 
-from .harness import Loaded
+from tests.conformance.harness import Loaded
 
 HOST_SOURCE = Path(__file__).parent / "c_host" / "fmu_host.c"
 SECONDS = 1.0

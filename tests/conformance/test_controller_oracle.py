@@ -5,14 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.conformance.conftest import CASES
+from tests.conformance.harness import Loaded
 from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
 from wdpr.params import load_physical_params, with_overrides
 from wdpr.uncertainty import new_memory
-
-from .conftest import CASES
-from .harness import Loaded
 
 OUTPUT_GROUPS = ("tau", "T_cmd", "z_hat", "e", "zeta")
 

@@ -7,8 +7,8 @@ import ctypes
 import numpy as np
 from fmpy.validation import validate_fmu
 
-from .conftest import run
-from .harness import Loaded
+from tests.conformance.conftest import run
+from tests.conformance.harness import Loaded
 
 FMI2_OK, FMI2_ERROR = 0, 3
 

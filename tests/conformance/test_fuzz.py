@@ -20,8 +20,8 @@ import time
 import numpy as np
 import pytest
 
-from .conftest import CASES
-from .harness import Loaded
+from tests.conformance.conftest import CASES
+from tests.conformance.harness import Loaded
 
 FMI2_ERROR = 3
 SEED = int(os.environ.get("WDPR_FUZZ_SEED", "2026"))

@@ -13,9 +13,8 @@ from fmpy.fmi1 import FMICallException
 from fmu_runtime.errors import FmiCallError
 from fmu_runtime.native import PYTHON_STEP_ENV, ArgumentTable
 from fmu_runtime.slave_base import ArraySlave
-
-from .conftest import controller_inputs
-from .harness import Loaded
+from tests.conformance.conftest import controller_inputs
+from tests.conformance.harness import Loaded
 
 _names = itertools.count()
 

@@ -5,15 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.conformance.conftest import CASES, run
+from tests.conformance.harness import Loaded
 from wdpr.equilibrium import static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
 from wdpr.params import load_physical_params, with_overrides
 from wdpr.plant import Plant
 from wdpr.trajectories import NOMINAL_POSE
-
-from .conftest import CASES, run
-from .harness import Loaded
 
 
 @pytest.mark.parametrize("wire_model", ["elastic", "rigid"])

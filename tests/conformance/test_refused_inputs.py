@@ -8,9 +8,8 @@ import time
 
 import pytest
 
+from tests.conformance.harness import Loaded
 from wdpr.geometry import GEOMETRY_DIR
-
-from .harness import Loaded
 
 FMI2_OK, FMI2_ERROR = 0, 3
 one = ctypes.c_uint * 1

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from tests.core.conftest import random_pose
 from wdpr.dynamics_elastic import elastic_energy_J, elastic_rhs
 from wdpr.dynamics_rigid import rigid_rhs
 from wdpr.equilibrium import static_equilibrium
@@ -10,8 +11,6 @@ from wdpr.kinematics import wire_lengths
 from wdpr.model import build_model
 from wdpr.nominal import nominal_model
 from wdpr.plant import Plant
-
-from .conftest import random_pose
 
 NOMINAL = np.array([0.0, 0.0, -0.582, 0.0, 0.0, 0.0])
 

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from tests.core.test_tension import lp_feasible
 from wdpr.design import PLAN_HALF_X_M, PLAN_HALF_Y_M
 from wdpr.feasibility import trajectory_feasibility
 from wdpr.geometry import load_geometry
@@ -9,8 +10,6 @@ from wdpr.model import build_model
 from wdpr.params import with_overrides
 from wdpr.platform import wrench_demand
 from wdpr.trajectories import paper_6dof, prototype_1dof
-
-from .test_tension import lp_feasible
 
 
 @pytest.mark.parametrize("geometry", ["table1", "table1-corrected", "feasible"])

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from tests.core.conftest import random_pose
 from wdpr.attitude import omega_to_rate, pose_rate_map, rate_to_omega, rotation_matrix
 from wdpr.errors import ForwardKinematicsError
 from wdpr.forward_kinematics import forward_kinematics
@@ -11,8 +12,6 @@ from wdpr.kinematics import (
     wire_lengths,
     wire_vectors,
 )
-
-from .conftest import random_pose
 
 
 def test_rotation_is_orthonormal_with_unit_determinant(rng):

@@ -2,10 +2,9 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog, nnls
 
+from tests.core.conftest import random_pose
 from wdpr.kinematics import structure_matrix
 from wdpr.tension import bounded_tensions, min_norm_tensions, null_space_split, tension_margin
-
-from .conftest import random_pose
 
 
 def lp_feasible(S, w, t_min, t_max):

@@ -11,9 +11,9 @@ from mcap.reader import make_reader
 
 from component_api.errors import CosimError
 from hw_adapter.adapter import PmacAdapter
-from orchestrator.log_reader import read_run
-from orchestrator.run import run_scenario
-from orchestrator.scenario import load_scenario
+from orchestrator.cosim.run import run_scenario
+from orchestrator.cosim.scenario import load_scenario
+from orchestrator.log.reader import read_run
 from tests.orchestrator.conftest import short_scenario
 
 

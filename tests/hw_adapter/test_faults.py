@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.log_reader import read_run
+from orchestrator.log.reader import read_run
 from tests.orchestrator.conftest import short_scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -49,7 +49,7 @@ def test_injected_fault_stops_the_run_cleanly(built_fmus, tmp_path, kind):
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--variant",

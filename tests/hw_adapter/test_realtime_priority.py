@@ -13,7 +13,7 @@ from component_api.errors import ScenarioError
 from fmu_runtime.build import REPO
 from hw_adapter import realtime_priority
 from hw_adapter.realtime_priority import check_priority, throttle_problem
-from orchestrator.cli import main as cli_main
+from orchestrator.commands.cli import main as cli_main
 
 linux_only = pytest.mark.skipif(not hasattr(os, "SCHED_FIFO"), reason="SCHED_FIFO is Linux's")
 

@@ -11,9 +11,8 @@ from pathlib import Path
 import numpy as np
 from mcap.reader import make_reader
 
-from orchestrator import claims as cl
-
-from .conftest import short_scenario
+from orchestrator.report import claims as cl
+from tests.orchestrator.conftest import short_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -55,7 +54,7 @@ def test_default_run_prints_its_claims_and_an_independent_reader_gets_the_same_v
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--out",
@@ -109,7 +108,7 @@ def test_default_run_prints_its_claims_and_an_independent_reader_gets_the_same_v
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "report",
             str(out / "run.mcap"),
             "--out",

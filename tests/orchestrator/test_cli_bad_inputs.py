@@ -1,6 +1,6 @@
 """The CLI's one rule, walked through a table of bad inputs: each is one line on stderr naming
 the thing (its value and what is allowed, where there is a value), exit 2, no traceback, no
-"running" line and nothing written. The command is the real one (orchestrator.cli.main, what
+"running" line and nothing written. The command is the real one (orchestrator.commands.cli.main, what
 the ``wdpr-cosim`` script calls), in this process for speed; tests/test_cli.py runs it as a
 subprocess."""
 
@@ -10,9 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.cli import main
-
-from .conftest import short_scenario
+from orchestrator.commands.cli import main
+from tests.orchestrator.conftest import short_scenario
 
 # (name, how the default scenario's text changes, what stderr must contain)
 SCENARIO_CASES = [

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from orchestrator.figures import BUCKETS, _envelope
+from orchestrator.report.figures import BUCKETS, _envelope
 
 
 def test_the_envelope_keeps_every_bucket_extreme_the_ends_and_non_finite_samples():

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from component_api.errors import CosimError
-from orchestrator import fmu_step
-from orchestrator.fmu_component import FmuComponent
+from orchestrator.cosim import fmu_step
+from orchestrator.cosim.fmu_component import FmuComponent
 
 
 @pytest.fixture(params=["compiled", "ctypes"])

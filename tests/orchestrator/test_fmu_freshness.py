@@ -6,8 +6,8 @@ import zipfile
 
 from fmu_runtime import build
 from fmu_runtime.build import SOURCES_FILE, build_inputs_digest, is_current
-from orchestrator import run
-from orchestrator.run import fmu_path
+from orchestrator.cosim import run
+from orchestrator.cosim.run import fmu_path
 
 
 def _record_other_sources(fmu):

@@ -13,7 +13,7 @@ from pathlib import Path
 import websockets
 from mcap.reader import make_reader
 
-from .conftest import short_scenario
+from tests.orchestrator.conftest import short_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 TOPICS = ("/plant/state", "/reference", "/foxglove/end_effector")
@@ -58,7 +58,7 @@ def test_a_websocket_client_receives_the_logs_messages_while_the_run_goes(built_
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--out",

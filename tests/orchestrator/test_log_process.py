@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from orchestrator.log_process import LogError, LogProcess
+from orchestrator.log.writer_process import LogError, LogProcess
 
 FILE_LIMIT_BYTES = 2 << 20  # what the writer may write, as if the disk were full beyond it
 

@@ -10,12 +10,11 @@ import orjson
 import pytest
 from mcap.writer import CompressionType, Writer
 
-from orchestrator.log_reader import read_run, read_run_by_message
-from orchestrator.log_scan import read_topics
-from orchestrator.run import run_scenario
-from orchestrator.scenario import load_scenario
-
-from .conftest import short_scenario
+from orchestrator.cosim.run import run_scenario
+from orchestrator.cosim.scenario import load_scenario
+from orchestrator.log.reader import read_run, read_run_by_message
+from orchestrator.log.scan import read_topics
+from tests.orchestrator.conftest import short_scenario
 
 
 def assert_same(a, b):

@@ -13,9 +13,9 @@ from mcap.reader import make_reader
 from mcap.records import MessageIndex
 from mcap.stream_reader import StreamReader
 
-from orchestrator.log_process import LoggedComponent
-from orchestrator.mcap_log import CHUNK_SIZE_BYTES, OPTIONS, RunLogger
-from orchestrator.recorder import FOXGLOVE_PERIOD_S, GROUPS, Recorder
+from orchestrator.log.mcap_writer import CHUNK_SIZE_BYTES, OPTIONS, RunLogger
+from orchestrator.log.recorder import FOXGLOVE_PERIOD_S, GROUPS, Recorder
+from orchestrator.log.writer_process import LoggedComponent
 
 
 def _write(path, fast: bool, messages, batches, compression="zstd", zstd_level=3) -> bytes:
@@ -164,7 +164,7 @@ def _components(plant_geometry=None):
 
 def _foxglove_messages(plant, row, stamp):
     """The 3D view's two messages of a row, each built on its own."""
-    from orchestrator.foxglove import frame_transform, scene_update
+    from orchestrator.log.foxglove import frame_transform, scene_update
     from wdpr.attitude import rotation_matrix
     from wdpr.geometry import load_geometry
     from wdpr.kinematics import wire_vectors
@@ -256,7 +256,7 @@ def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every, pla
 
 
 def test_the_wire_scene_draws_each_wire_from_frame_to_platform_coloured_by_tension():
-    from orchestrator.foxglove import TENSION_FULL_SCALE_N, scene_update
+    from orchestrator.log.foxglove import TENSION_FULL_SCALE_N, scene_update
 
     frame = np.arange(24, dtype=float).reshape(8, 3)
     platform = -frame
@@ -286,7 +286,7 @@ def test_the_wire_scene_draws_each_wire_from_frame_to_platform_coloured_by_tensi
 
 @pytest.mark.parametrize("t_s", [0.0, 1.25, 2.9999999996, 1234.5678901234])
 def test_the_scene_template_writes_the_bytes_orjson_writes_for_the_scene(t_s):
-    from orchestrator.foxglove import SceneText, scene_update
+    from orchestrator.log.foxglove import SceneText, scene_update
 
     rng = np.random.default_rng(int(t_s * 1e3))
     frame = rng.normal(size=(8, 3))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from component_api.component import Component
-from orchestrator.master import Master
+from orchestrator.cosim.master import Master
 
 
 class Counter(Component):

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.log_reader import read_run
-from orchestrator.metrics import compute_metrics
-from orchestrator.run import run_scenario
-from orchestrator.scenario import load_scenario
-
-from .conftest import short_scenario
+from orchestrator.cosim.run import run_scenario
+from orchestrator.cosim.scenario import load_scenario
+from orchestrator.log.reader import read_run
+from orchestrator.report.metrics import compute_metrics
+from tests.orchestrator.conftest import short_scenario
 
 
 def test_a_run_kept_in_memory_has_the_topics_and_metrics_of_its_log(built_fmus, tmp_path):

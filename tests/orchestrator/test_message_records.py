@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import orjson
 
-from orchestrator.mcap_log import OPTIONS
-from orchestrator.message_records import Templates, number_spans
+from orchestrator.log.mcap_writer import OPTIONS
+from orchestrator.log.message_records import Templates, number_spans
 
 
 def _orjson_text(values: np.ndarray) -> np.ndarray:
@@ -80,7 +80,7 @@ import json, sys
 import numpy as np
 sys.path.insert(0, {tests!r})
 from test_log_writer import _Captured, _components
-from orchestrator.recorder import Recorder
+from orchestrator.log.recorder import Recorder
 comps, width = _components("feasible")
 rng = np.random.default_rng(5)
 block = rng.normal(size=(90, width)) * 0.1

@@ -16,11 +16,12 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from orchestrator.log_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
-from orchestrator.log_reader import read_run
-from orchestrator.report import export_csv, write_report
-from orchestrator.run import make_components, run_scenario
-from orchestrator.scenario import load_scenario
+from orchestrator.cosim.run import make_components, run_scenario
+from orchestrator.cosim.scenario import load_scenario
+from orchestrator.log.reader import read_run
+from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
+from orchestrator.report.write import export_csv, write_report
+from tests.orchestrator.conftest import short_scenario
 from wdpr.closed_loop import run_closed_loop
 from wdpr.controller import PAPER_KD, PAPER_KP, make_gains
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
@@ -29,8 +30,6 @@ from wdpr.model import build_model
 from wdpr.params import load_physical_params
 from wdpr.plant import Plant
 from wdpr.trajectories import NOMINAL_POSE, prototype_1dof
-
-from .conftest import short_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -186,7 +185,7 @@ def test_jacobi_master_runs_the_same_scenario_one_step_behind(built_fmus, tmp_pa
 def test_the_compiled_fmu_step_and_the_ctypes_calls_run_the_same_scenario_bit_for_bit(
     built_fmus, tmp_path, monkeypatch, algorithm
 ):
-    from orchestrator import fmu_step
+    from orchestrator.cosim import fmu_step
 
     scenario = load_scenario(
         short_scenario(
@@ -218,7 +217,7 @@ def _start_long_run(built_fmus, tmp_path, **popen):
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--out",
@@ -324,7 +323,7 @@ def test_killing_every_process_of_a_run_leaves_a_log_that_recover_makes_complete
                     cut_messages.append((record.channel_id, record.log_time, record.data))
         except Exception:
             pass
-    cli = [sys.executable, "-m", "orchestrator.cli"]
+    cli = [sys.executable, "-m", "orchestrator.commands.cli"]
     report = subprocess.run(
         [*cli, "report", str(log), "--out", str(tmp_path / "cut-report")],
         cwd=REPO,
@@ -364,7 +363,7 @@ def test_a_diverging_run_exits_3_and_still_writes_its_log_and_report(built_fmus,
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--out",
@@ -395,7 +394,7 @@ def test_ablation_runs_every_variant_and_prints_one_table(built_fmus, tmp_path):
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--out",
@@ -425,7 +424,7 @@ def test_ctrl_c_during_start_up_exits_130_without_a_traceback(built_fmus, tmp_pa
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--out",
@@ -466,7 +465,7 @@ def test_a_bad_fmu_parameter_is_one_line_and_exit_2_before_any_output(
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--out",
@@ -509,7 +508,7 @@ def test_an_fmu_that_refuses_its_parameters_at_initialisation_names_them_and_the
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "run",
             str(scenario),
             "--out",

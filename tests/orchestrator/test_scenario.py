@@ -2,10 +2,9 @@ import numpy as np
 import pytest
 
 from component_api.errors import ScenarioError
-from orchestrator.run import make_components
-from orchestrator.scenario import check_wiring, load_scenario
-
-from .conftest import short_scenario
+from orchestrator.cosim.run import make_components
+from orchestrator.cosim.scenario import check_wiring, load_scenario
+from tests.orchestrator.conftest import short_scenario
 
 
 def _load(tmp_path, fmus, **replace):
@@ -181,7 +180,7 @@ def test_parameters_are_refused_for_a_signal_block(built_fmus, tmp_path):
 
 
 def test_disturbance_options_that_are_not_finite_numbers_are_named():
-    from orchestrator.components import DisturbanceBlock
+    from orchestrator.cosim.blocks import DisturbanceBlock
 
     for options, named in (
         ({"scale": "big"}, r"components\.disturbance\.scale = 'big' must be a finite number"),
@@ -214,7 +213,7 @@ def test_disturbance_options_that_are_not_finite_numbers_are_named():
 
 
 def test_disturbance_scales_act_axis_by_axis():
-    from orchestrator.components import DisturbanceBlock
+    from orchestrator.cosim.blocks import DisturbanceBlock
 
     block = DisturbanceBlock(
         "disturbance", {"scale": 2.0, "force_scale": 0.1, "moment_scale": 0.01}

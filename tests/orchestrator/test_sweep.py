@@ -18,8 +18,7 @@ import pytest
 
 from orchestrator.sweep.runner import run_sweep
 from orchestrator.sweep.spec import SweepError, load_sweep
-
-from .conftest import short_scenario
+from tests.orchestrator.conftest import short_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 DASK = Path(sys.executable).with_name("dask")
@@ -160,7 +159,7 @@ def test_a_bad_sweep_file_is_one_line_per_problem_exit_2_before_anything_runs(
         [
             sys.executable,
             "-m",
-            "orchestrator.cli",
+            "orchestrator.commands.cli",
             "sweep",
             str(path),
             "--out",
@@ -227,7 +226,7 @@ def test_a_running_scheduler_gets_every_row_once_when_a_worker_is_killed_mid_swe
             [
                 sys.executable,
                 "-m",
-                "orchestrator.cli",
+                "orchestrator.commands.cli",
                 "sweep",
                 str(path),
                 "--scheduler",

@@ -2,10 +2,10 @@
  * that feed its inputs, fmi2SetReal of the inputs, fmi2DoStep, then fmi2GetReal / fmi2GetInteger / fmi2GetBoolean of the outputs, each
  * value put at its place in the component's output array (doubles). These are the FMU's own
  * FMI functions, called in the order and with the arguments the master would pass one by one
- * (orchestrator/fmu_component.py); issuing them from C saves the master about 0.25 us of Python
+ * (orchestrator/cosim/fmu_component.py); issuing them from C saves the master about 0.25 us of Python
  * and ctypes per call, four or five calls a step.
  *
- * Compiled on first use by orchestrator/fmu_step.py; without a C compiler the master makes the
+ * Compiled on first use by orchestrator/cosim/fmu_step.py; without a C compiler the master makes the
  * same calls through ctypes. */
 #include <stddef.h>
 

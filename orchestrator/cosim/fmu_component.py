@@ -37,8 +37,7 @@ from component_api.component import Component, InputCopies
 from component_api.errors import CosimError, ScenarioError, one_line
 from fmu_runtime.build import VENDOR_TOOL
 from fmu_runtime.extract import extract_cached
-
-from . import fmu_step
+from orchestrator.cosim import fmu_step
 
 if TYPE_CHECKING:
     from fmpy.model_description import ModelDescription, ScalarVariable

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import write_figures
-from .log_reader import read_run
-from .metrics import compute_metrics
+from orchestrator.log.reader import read_run
+from orchestrator.report.figures import write_figures
+from orchestrator.report.metrics import compute_metrics
 
 
 def write_report(mcap_path: Path, out_dir: Path) -> tuple[dict, list[Path]]:

@@ -19,7 +19,7 @@ from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from .log_reader import check_mcap_file
+from orchestrator.log.reader import check_mcap_file
 
 
 @dataclass

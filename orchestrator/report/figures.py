@@ -22,9 +22,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
-from .log_reader import RunData
-from .metrics import AXES, aligned, compensation_series, motor_speed_reference, reference_amplitude
+from orchestrator.log.reader import RunData
+from orchestrator.report.claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
+from orchestrator.report.metrics import (
+    AXES,
+    aligned,
+    compensation_series,
+    motor_speed_reference,
+    reference_amplitude,
+)
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

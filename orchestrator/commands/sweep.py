@@ -51,8 +51,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
 def _report(folder: Path, metric: str, swept: list[str]) -> list[str]:
     import pyarrow.parquet as pq
 
-    from .sweep.figures import write_sweep_figures
-    from .sweep.summary import summary_lines
+    from orchestrator.sweep.figures import write_sweep_figures
+    from orchestrator.sweep.summary import summary_lines
 
     rows = pq.read_table(folder / "results.parquet").to_pylist()
     lines = summary_lines(rows, metric, swept)
@@ -65,8 +65,8 @@ def _report(folder: Path, metric: str, swept: list[str]) -> list[str]:
 
 
 def sweep(args: argparse.Namespace) -> int:
-    from .sweep.runner import run_sweep
-    from .sweep.spec import load_sweep
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import load_sweep
 
     spec = load_sweep(args.sweep)
     out = args.out or Path("results") / f"sweep-{spec.name}-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -105,7 +105,7 @@ def sweep_report(args: argparse.Namespace) -> int:
     if not (folder / "results.parquet").exists() or not (folder / "sweep.toml").exists():
         raise WdprError(f"{folder}: not a sweep folder (it needs results.parquet and sweep.toml)")
     spec = tomllib.loads((folder / "sweep.toml").read_text())
-    from .sweep.spec import DEFAULT_METRIC
+    from orchestrator.sweep.spec import DEFAULT_METRIC
 
     swept = (
         list(spec.get("grid", {}))

@@ -17,8 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from component_api.component import Component
-
-from .scenario import Scenario
+from orchestrator.cosim.scenario import Scenario
 
 
 def _runs(pairs: list[tuple[int, int]]) -> list[tuple[slice, slice]]:

@@ -18,7 +18,11 @@ import sys
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import build_command, feasibility_command, pmac_command, run_command, sweep_command
+    from orchestrator.commands import build as build_command
+    from orchestrator.commands import feasibility as feasibility_command
+    from orchestrator.commands import pmac_sim as pmac_command
+    from orchestrator.commands import run as run_command
+    from orchestrator.commands import sweep as sweep_command
 
     parser = argparse.ArgumentParser(
         prog="wdpr-cosim", description="FMI co-simulation of a wire-driven parallel robot"

@@ -1,6 +1,6 @@
 """The live view: a Foxglove WebSocket server (`foxglove-sdk`) that serves a run while it goes.
 
-The same topics, schemas and message texts as the run's log (orchestrator.recorder, the JSON of
+The same topics, schemas and message texts as the run's log (orchestrator.log.recorder, the JSON of
 docs/log-format.md): every signal group of the components, and the 3D scene (the end effector's
 FrameTransform and the wires as a SceneUpdate) when the plant has a geometry. What a viewer can
 draw, not every step: the messages of one step are published at most every ``period_s`` of wall
@@ -8,7 +8,7 @@ time (50 Hz by default), each at its simulation time, so that the Foxglove app s
 moving in real time and plots the signals as they come, whatever the run's real-time factor. A
 message is byte for byte the log's message of the same topic and time (tested).
 
-It runs in a process of its own (orchestrator.live_process): the master looks at the clock in
+It runs in a process of its own (orchestrator.log.live_process): the master looks at the clock in
 the callback it already makes every few steps (every 16 steps at most with the live view on)
 and, when a publication is due, hands the process one row of the components' outputs
 (``benchmarks/bench_live.py`` measures the cost). The server listens on 127.0.0.1 unless told
@@ -20,13 +20,17 @@ from __future__ import annotations
 import numpy as np
 import orjson
 
+from orchestrator.log.foxglove import (
+    FRAME_TRANSFORM_SCHEMA,
+    SCENE_UPDATE_SCHEMA,
+    SceneText,
+    frame_transform,
+)
+from orchestrator.log.mcap_writer import OPTIONS, number_array_schema
+from orchestrator.log.recorder import GROUPS, _indices
 from wdpr.attitude import rotation_matrix
 from wdpr.errors import WdprError
 from wdpr.kinematics import wire_vectors
-
-from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, SceneText, frame_transform
-from .mcap_log import OPTIONS, number_array_schema
-from .recorder import GROUPS, _indices
 
 PERIOD_S = 0.02
 
@@ -83,7 +87,7 @@ class LiveView:
                     )
                 )
         plant = components.get("plant")
-        from .recorder import _geometry_or_none
+        from orchestrator.log.recorder import _geometry_or_none
 
         geo = _geometry_or_none(plant.geometry if plant is not None else None)
         self._scene = None

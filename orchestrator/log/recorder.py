@@ -13,14 +13,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 import orjson
 
-from wdpr.attitude import rotation_matrix
-from wdpr.errors import WdprError
-from wdpr.geometry import load_geometry
-from wdpr.kinematics import wire_vectors
-
-from .foxglove import FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE_SCHEMA, SceneText, frame_transform
-from .mcap_log import OPTIONS, RunLogger, encoded, number_array_schema
-from .message_records import (
+from orchestrator.log.foxglove import (
+    FRAME_TRANSFORM_SCHEMA,
+    SCENE_UPDATE_SCHEMA,
+    SceneText,
+    frame_transform,
+)
+from orchestrator.log.mcap_writer import OPTIONS, RunLogger, encoded, number_array_schema
+from orchestrator.log.message_records import (
     MESSAGE_HEAD_BYTES,
     TEXT_MAX_BYTES,
     ExtraMessages,
@@ -29,6 +29,10 @@ from .message_records import (
     assemble_records,
     number_spans,
 )
+from wdpr.attitude import rotation_matrix
+from wdpr.errors import WdprError
+from wdpr.geometry import load_geometry
+from wdpr.kinematics import wire_vectors
 
 if TYPE_CHECKING:
     from wdpr.geometry import Geometry
@@ -90,7 +94,7 @@ class Recorder:
     """Writes blocks of the master's rows ([k, t, initial] + every component's outputs, each
     component's from its ``column``) as the messages of docs/log-format.md.
 
-    Each group's message is a template (``orchestrator.message_records``) over the row's
+    Each group's message is a template (``orchestrator.log.message_records``) over the row's
     numbers: orjson writes a block's numbers in one call, and compiled code cuts them into the
     templates' Message records. The text is what ``orjson.dumps({"t": t, field: values, ..})``
     writes for each message on its own (tested). Messages go to the log in the order of the

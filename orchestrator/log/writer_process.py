@@ -3,7 +3,7 @@ loop instead of inside it.
 
 The master copies every component's outputs into one float64 row per step (a few numpy slice
 copies) and hands blocks of ROWS_PER_BLOCK rows to the writer process through a pipe. The writer
-(``python -m orchestrator.log_process``) turns each block into its messages (Recorder) and writes
+(``python -m orchestrator.log.writer_process``) turns each block into its messages (Recorder) and writes
 them (RunLogger).
 
 Nothing is lost: metadata and the outcome go through the same ordered pipe; if the master dies
@@ -45,16 +45,15 @@ from typing import IO, Protocol
 import numpy as np
 
 from fmu_runtime.build import REPO
+from orchestrator.log.mcap_writer import DEFAULT_COMPRESSION
+from orchestrator.log.rows import HEAD, row_layout
 from wdpr.errors import WdprError
-
-from .mcap_log import DEFAULT_COMPRESSION
 
 ROWS_PER_BLOCK = 128  # a killed master loses at most this many steps (0.06 s at 0.5 ms)
 # the pipe's buffer (Linux's default 64 KiB holds less than a block): the master
 # can run ahead of the writer by several blocks while the writer is briefly slower
 PIPE_BYTES = 1 << 20
 COALESCED_BLOCKS = 4  # the most blocks the writer takes together when they wait for it (see serve)
-HEAD = 3  # row = [k, t, initial] + every component's outputs
 _LEN = struct.Struct("<I")
 
 
@@ -92,11 +91,7 @@ class LogProcess:
         compression: str = DEFAULT_COMPRESSION,
     ) -> None:
         self.path = Path(path)
-        self._order = [c for c in components.values() if len(c.outputs)]
-        self._spans, offset = [], HEAD
-        for comp in self._order:
-            self._spans.append((offset, offset + len(comp.outputs)))
-            offset += len(comp.outputs)
+        self._order, self._spans, offset = row_layout(components)
         layout = [
             (c.name, list(c.outputs), c.geometry, a, b)
             for c, (a, b) in zip(self._order, self._spans, strict=True)
@@ -134,7 +129,7 @@ class LogProcess:
     def __enter__(self) -> LogProcess:
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen(
-            [sys.executable, "-m", "orchestrator.log_process"],
+            [sys.executable, "-m", "orchestrator.log.writer_process"],
             cwd=REPO,
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
@@ -312,8 +307,8 @@ def serve(stream: ByteStream) -> None:
     together, up to COALESCED_BLOCKS: a block costs the writer about 100 us besides its rows'
     work, and a row about 0.5 us less in a block of 512 than of 128. What a killed master loses
     does not change: the writer still reads everything that reached the pipe."""
-    from .mcap_log import RunLogger
-    from .recorder import Recorder
+    from orchestrator.log.mcap_writer import RunLogger
+    from orchestrator.log.recorder import Recorder
 
     opening = _read_frame(stream)
     if opening is None:  # the master ended before it said what to write: there is no log

@@ -30,11 +30,10 @@ from pathlib import Path
 from typing import Any
 
 from component_api.errors import ScenarioError
+from orchestrator.cosim.component_types import COMPONENT_TYPES, allowed_keys
+from orchestrator.log.mcap_writer import COMPRESSIONS, DEFAULT_COMPRESSION
 
-from .component_types import COMPONENT_TYPES, allowed_keys
-from .mcap_log import COMPRESSIONS, DEFAULT_COMPRESSION
-
-SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = {
     "name",
@@ -81,7 +80,7 @@ class Scenario:
     unconnected: list[str]
     variants: dict[str, dict[str, dict[str, Any]]]  # variant -> component -> parameter overrides
     log_every: int = 1
-    # of the MCAP chunks (orchestrator.mcap_log.COMPRESSIONS)
+    # of the MCAP chunks (orchestrator.log.mcap_writer.COMPRESSIONS)
     log_compression: str = DEFAULT_COMPRESSION
 
 

@@ -12,18 +12,17 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from component_api.errors import CosimError, one_line
+from orchestrator.commands.arguments import tcp_port
+from orchestrator.cosim.run import make_components, run_scenario
+from orchestrator.cosim.scenario import check_wiring, load_scenario
+from orchestrator.log.reader import check_mcap_file
+from orchestrator.report.ablation import ablation_lines, gap_shares
+from orchestrator.report.claims import format_table
+from orchestrator.report.write import export_csv, write_report
 from wdpr.errors import WdprError
 
-from .ablation import ablation_lines, gap_shares
-from .claims import format_table
-from .errors import tcp_port
-from .log_reader import check_mcap_file
-from .report import export_csv, write_report
-from .run import make_components, run_scenario
-from .scenario import check_wiring, load_scenario
-
 if TYPE_CHECKING:
-    from orchestrator.scenario import Scenario
+    from orchestrator.cosim.scenario import Scenario
 
 DEFAULT_SCENARIO = "paper-6dof"
 EXIT_DIVERGED = 3
@@ -210,7 +209,7 @@ def _run_one(
         _end_bar()
         print(f"  STOPPED: {one_line(exc)}")
         code = EXIT_DIVERGED
-    # Ctrl-C or SIGTERM (orchestrator.run.Stopped), between two steps
+    # Ctrl-C or SIGTERM (orchestrator.cosim.run.Stopped), between two steps
     except KeyboardInterrupt as exc:
         _end_bar()
         number = getattr(exc, "signal_number", signal.SIGINT)
@@ -316,7 +315,7 @@ def export(args: argparse.Namespace) -> int:
 
 
 def recover(args: argparse.Namespace) -> int:
-    from .recover import recover_log
+    from orchestrator.log.recover import recover_log
 
     result = recover_log(args.mcap)
     reach = (

@@ -10,7 +10,7 @@ import logging
 import selectors
 import sys
 
-from .errors import tcp_port
+from orchestrator.commands.arguments import tcp_port
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

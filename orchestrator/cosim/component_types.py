@@ -17,15 +17,15 @@ COMPONENT_TYPES = ("fmu", "trajectory", "disturbance", "pmac")
 def component_class(kind: str) -> type[Component]:
     """The class of component type ``kind`` (one of COMPONENT_TYPES)."""
     if kind == "fmu":
-        from .fmu_component import FmuComponent
+        from orchestrator.cosim.fmu_component import FmuComponent
 
         return FmuComponent
     if kind == "trajectory":
-        from .components import TrajectoryBlock
+        from orchestrator.cosim.blocks import TrajectoryBlock
 
         return TrajectoryBlock
     if kind == "disturbance":
-        from .components import DisturbanceBlock
+        from orchestrator.cosim.blocks import DisturbanceBlock
 
         return DisturbanceBlock
     if kind == "pmac":

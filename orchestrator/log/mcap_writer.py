@@ -42,7 +42,7 @@ from mcap.data_stream import RecordBuilder
 from mcap.records import Chunk, ChunkIndex
 from mcap.writer import CompressionType, Writer
 
-from .message_records import (
+from orchestrator.log.message_records import (
     MESSAGE_FIXED_BYTES,
     MESSAGE_HEAD_BYTES,
     MESSAGE_INDEX_HEAD_BYTES,

@@ -4,7 +4,7 @@ no MCAP file, and still get the same metrics and claim verdicts from the same co
 
 ``MemoryLog`` has LogProcess's interface (record, metadata, wait_ready, keep_off, the context
 manager); ``run_data()`` builds the RunData that ``read_run`` returns for the MCAP file the same
-run would have written: the topics and fields of orchestrator.recorder.GROUPS, each message at
+run would have written: the topics and fields of orchestrator.log.recorder.GROUPS, each message at
 the time the recorder stamps it (a step's start for samples, its end for the plant's values, and
 the plant's state before the first step), the metadata as strings, the scenario attached.
 Tested field by field against a logged run (tests/orchestrator/test_memory_log.py).
@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .log_reader import RunData
-from .recorder import GROUPS, _indices
-
-HEAD = 3  # k, t, initial
+from orchestrator.log.reader import RunData
+from orchestrator.log.recorder import GROUPS, _indices
+from orchestrator.log.rows import row_layout
 
 
 class MemoryLog:
@@ -30,11 +29,7 @@ class MemoryLog:
         log_every: int,
         steps: int,
     ) -> None:
-        self._order = [c for c in components.values() if len(c.outputs)]
-        self._spans, offset = [], HEAD
-        for comp in self._order:
-            self._spans.append((offset, offset + len(comp.outputs)))
-            offset += len(comp.outputs)
+        self._order, self._spans, offset = row_layout(components)
         self._components = components
         self._rows = np.full((steps // log_every + 2, offset), np.nan)
         self._n = 0

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from .claims import AXES
+from orchestrator.report.claims import AXES
 
 BASELINES = ("pd", "computed_torque")
 NETWORK_MODES = ("rbf_pd", "rbf_pd_composite")

@@ -1,6 +1,6 @@
 """Read a run's MCAP back into arrays: {topic: {"t": (n,), field: (n,) or (n, k)}}.
 
-In bulk, chunk by chunk (orchestrator.log_scan), or, for a file that reader does not take,
+In bulk, chunk by chunk (orchestrator.log.scan), or, for a file that reader does not take,
 through the `mcap` package's stream reader, message by message (``read_run_by_message``; the
 two give the same arrays, tested). Either way a file cut short by a killed process still yields
 every message of its completed chunks (``complete`` tells whether the file ended properly).
@@ -38,9 +38,8 @@ class RunData:
 
 def check_mcap_file(path: Path) -> None:
     """A WdprError naming ``path`` if it is missing or does not start as an MCAP file."""
+    from orchestrator.log.scan import MAGIC
     from wdpr.errors import WdprError
-
-    from .log_scan import MAGIC
 
     if not Path(path).is_file():
         raise WdprError(f"{path}: no such file")
@@ -50,7 +49,7 @@ def check_mcap_file(path: Path) -> None:
 
 
 def read_run(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
-    from .log_scan import read_topics
+    from orchestrator.log.scan import read_topics
 
     bulk = read_topics(path, skip_topics_prefix)
     if bulk is not None:

@@ -19,15 +19,14 @@ from typing import Any, cast
 from component_api.component import Component
 from component_api.errors import ScenarioError, one_line
 from fmu_runtime.build import REPO
+from orchestrator.cosim.component_types import component_class
+from orchestrator.cosim.fmu_component import FmuComponent, Messenger
+from orchestrator.cosim.master import Master
+from orchestrator.cosim.scenario import Scenario, check_wiring
+from orchestrator.log.memory import MemoryLog
+from orchestrator.log.reader import RunData
+from orchestrator.log.writer_process import LogProcess
 from wdpr.errors import WdprError
-
-from .component_types import component_class
-from .fmu_component import FmuComponent, Messenger
-from .log_process import LogProcess
-from .log_reader import RunData
-from .master import Master
-from .memory_log import MemoryLog
-from .scenario import Scenario, check_wiring
 
 DIST = REPO / "dist"
 # Ctrl-C and the progress bar are looked at every so many steps (a few ms at most)
@@ -196,11 +195,11 @@ def run_scenario(
     on_live: Callable[[str], None] | None = None,
 ) -> RunResult:
     """Run ``scenario`` (its ``variant``) and log it to ``out_mcap``, or, when that is None, keep
-    the log in memory (orchestrator.memory_log): RunResult.run_data is then what the log reader
+    the log in memory (orchestrator.log.memory): RunResult.run_data is then what the log reader
     would have read back. A failing component raises (CosimError) after the log is closed; kept
     in memory, the run returns instead, its error in RunResult.error (Ctrl-C still raises).
     ``live`` = (host, port): serve the run on a Foxglove WebSocket while it goes
-    (orchestrator.live_view); ``on_live`` is told its URL once it listens."""
+    (orchestrator.log.live_view); ``on_live`` is told its URL once it listens."""
     start = time.perf_counter()
     if out_mcap is None:
         return _run_in_memory(scenario, variant, on_message, on_progress, start)
@@ -285,7 +284,7 @@ def _run(
         holder["log"] = log_cm
     view = None
     if live is not None:
-        from .live_process import LivePublisher
+        from orchestrator.log.live_process import LivePublisher
 
         view = LivePublisher(components, scenario.step_s, *live)
         view.start()

@@ -16,7 +16,7 @@ Definitions (also written into metrics.json):
 - compensation relative error = (z_hat - zeta) / Z per axis over each step, z_hat the
   compensation applied over the step, Z = max |zeta| of that axis from 1 s on (the start
   transient excluded; from half the run for runs under 2 s);
-- claims: see orchestrator/claims.py (each claim's bound, measured value, verdict, and the time
+- claims: see orchestrator/report/claims.py (each claim's bound, measured value, verdict, and the time
   from which it holds).
 """
 
@@ -26,10 +26,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from orchestrator.log.reader import RunData
+from orchestrator.report import claims as cl
 from wdpr.params import load_physical_params
-
-from . import claims as cl
-from .log_reader import RunData
 
 if TYPE_CHECKING:
     from wdpr.model import PlantModel
@@ -293,7 +292,7 @@ def compute_metrics(run: RunData) -> dict:
 
 
 def judge_claims(run: RunData, metrics: dict, comp: Any, tracking: Any, speeds: Any) -> dict:
-    """The verdicts of the claims that apply to this run (orchestrator.claims), from what
+    """The verdicts of the claims that apply to this run (orchestrator.report.claims), from what
     compute_metrics has already computed: the compensation series, the tracking errors
     (t, e, e', amplitudes) and the motor speeds."""
     completed = metrics.get("outcome", {}).get("status") == "completed"

@@ -1,7 +1,7 @@
 """The live view in its own process, as the log writer is: the master hands it one row of every
 component's outputs when a publication is due (about 50 a second), and the process
-(``python -m orchestrator.live_process``) turns it into the messages and serves them
-(orchestrator.live_view, in the process: foxglove-sdk's server and its sending threads).
+(``python -m orchestrator.log.live_process``) turns it into the messages and serves them
+(orchestrator.log.live_view, in the process: foxglove-sdk's server and its sending threads).
 
 Why a process: in the master, the server's threads ran on the master's core; in a real-time
 PMAC run with a client subscribed, 3.5 % of the ticks were late against 0.26 % without a client
@@ -24,11 +24,9 @@ from typing import IO
 import numpy as np
 
 from fmu_runtime.build import REPO
-from wdpr.errors import WdprError
-
-from .live_view import PERIOD_S
-from .log_process import (
-    HEAD,
+from orchestrator.log.live_view import PERIOD_S
+from orchestrator.log.rows import row_layout
+from orchestrator.log.writer_process import (
     ByteStream,
     PipeReader,
     _read_frame,
@@ -36,6 +34,7 @@ from .log_process import (
     pipes_of,
     place_helper,
 )
+from wdpr.errors import WdprError
 
 
 class LivePublisher:
@@ -44,11 +43,7 @@ class LivePublisher:
     def __init__(
         self, components: dict, step_s: float, host: str, port: int, period_s: float = PERIOD_S
     ) -> None:
-        self._order = [c for c in components.values() if len(c.outputs)]
-        self._spans, offset = [], HEAD
-        for comp in self._order:
-            self._spans.append((offset, offset + len(comp.outputs)))
-            offset += len(comp.outputs)
+        self._order, self._spans, offset = row_layout(components)
         self._row = np.zeros(offset)
         layout = [
             (c.name, list(c.outputs), c.geometry, a, b)
@@ -63,7 +58,7 @@ class LivePublisher:
 
     def start(self) -> str:
         process = subprocess.Popen(
-            [sys.executable, "-m", "orchestrator.live_process"],
+            [sys.executable, "-m", "orchestrator.log.live_process"],
             cwd=REPO,
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
@@ -125,7 +120,7 @@ class LivePublisher:
 
 
 def serve(stream: ByteStream) -> None:
-    from .live_view import LiveView
+    from orchestrator.log.live_view import LiveView
 
     opening = _read_frame(stream)
     if opening is None:  # the master ended before it said what to serve

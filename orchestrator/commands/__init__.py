@@ -1,0 +1,1 @@
+"""The wdpr-cosim command line: one module per subcommand."""
