@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import importlib
 import inspect
-import site
 import sys
 import traceback
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from fmu_runtime.environment import use_environment
 from fmu_runtime.errors import FmiCallError
 
 PYTHON_PATHS_FILE = "python_paths.txt"  # site directories of the interpreter that built the FMU
@@ -71,10 +71,12 @@ def create(resources: str, instance_name: str, guid: str) -> Any:
     folder = Path(resources)
     check_one_build(folder)
     paths = folder / PYTHON_PATHS_FILE
-    if paths.exists():
-        for line in paths.read_text().splitlines():
-            if line.strip() and line.strip() not in sys.path:
-                site.addsitedir(line.strip())
+    recorded = [
+        line.strip()
+        for line in (paths.read_text().splitlines() if paths.exists() else [])
+        if line.strip()
+    ]
+    used = use_environment(recorded)
     expected = (folder / GUID_FILE).read_text().strip()
     if guid != expected:
         raise FmiCallError(
@@ -92,7 +94,9 @@ def create(resources: str, instance_name: str, guid: str) -> Any:
         raise FmiCallError(
             f"fmi2Instantiate: {module.__name__} must define one slave class, found {classes}"
         )
-    return classes[0](instance_name=instance_name, resources=resources)
+    slave = classes[0](instance_name=instance_name, resources=resources)
+    slave.log(f"fmi2Instantiate: numpy, scipy and numba from {used}", category="logAll")
+    return slave
 
 
 def describe_exception(

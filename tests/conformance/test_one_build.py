@@ -69,7 +69,7 @@ def other_build(tmp_path_factory) -> Path:
 
 def test_an_fmu_of_another_build_refuses_to_run_on_the_code_already_loaded(fmu_paths, other_build):
     out = _load_in_one_process(fmu_paths["WDPRPlant"], other_build)
-    lines = out.splitlines()
+    lines = [line for line in out.splitlines() if not line.startswith("[OK]")]  # (info lines)
     assert lines[0] == "INSTANTIATED WDPRPlant" and any(
         line.startswith("REFUSED WDPRPlant") for line in lines
     ), out
