@@ -28,10 +28,7 @@ MODULE_FILE = "slavemodule.txt"  # written by pythonfmu's builder
 
 
 # what a package's behaviour depends on (data included, caches not)
-PACKAGE_FILES = (
-    "*.py",
-    "*.toml",
-)
+PACKAGE_FILES = ("*.py", "*.toml")
 
 
 def first_difference(ours: Path, theirs: Path) -> str | None:

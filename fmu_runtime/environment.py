@@ -26,6 +26,7 @@ import os
 import shutil
 import subprocess
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -94,50 +95,48 @@ def _checked(candidate: Candidate) -> Candidate:
     return candidate
 
 
-def candidates(recorded: list[str]) -> list[Candidate]:
-    """The places to look, in order (see the module docstring); each evaluated only when the
-    ones before it failed."""
-    out: list[Candidate] = []
-
-    def done() -> bool:
-        return bool(out) and not out[-1].problem
-
+def _candidates(recorded: list[str]) -> Iterator[Candidate]:
+    """The places to look, in order (see the module docstring). A generator: each is asked only
+    when the ones before it did not do."""
     given = os.environ.get(PYTHON_ENV, "")
     if given:
-        out.append(_ask(f"{PYTHON_ENV}={given}", _interpreter_of(given)))
-    if done():
-        return out
+        yield _ask(f"{PYTHON_ENV}={given}", _interpreter_of(given))
     here = [n for n in REQUIRED if importlib.util.find_spec(n) is None]
-    out.append(
-        Candidate(
-            "the interpreter this FMU runs in", (), f"lacks {', '.join(here)}" if here else ""
-        )
+    yield Candidate(
+        "the interpreter this FMU runs in", (), f"lacks {', '.join(here)}" if here else ""
     )
-    if not done() and os.environ.get("VIRTUAL_ENV"):
-        venv = os.environ["VIRTUAL_ENV"]
-        out.append(_ask(f"VIRTUAL_ENV={venv}", _interpreter_of(venv)))
-    if not done() and recorded:
+    venv = os.environ.get("VIRTUAL_ENV", "")
+    if venv:
+        yield _ask(f"VIRTUAL_ENV={venv}", _interpreter_of(venv))
+    if recorded:
         existing = tuple(d for d in recorded if Path(d).is_dir())
-        building = Candidate("the environment that built this FMU", existing)
-        out.append(
-            _checked(building)
+        source = "the environment that built this FMU"
+        yield (
+            _checked(Candidate(source, existing))
             if existing
-            else Candidate(building.source, (), f"{', '.join(recorded)} no longer exist(s)")
+            else Candidate(source, (), f"{', '.join(recorded)} no longer exist(s)")
         )
-    if not done():
-        on_path = shutil.which("python3")
-        out.append(_ask("python3 on PATH", on_path))
-    return out
+    yield _ask("python3 on PATH", shutil.which("python3"))
+
+
+_chosen: str | None = None  # what the first instantiation in this process used
 
 
 def use_environment(recorded: list[str]) -> str:
     """Add the first usable candidate's site directories to ``sys.path``; return what was used,
-    for the log. Raises FmiCallError naming every candidate's problem when none is usable."""
+    for the log. Raises FmiCallError naming every candidate's problem when none is usable.
+    Chosen once a process: the packages, once imported, are the process's whichever FMU asks."""
     import site
 
-    tried = candidates(recorded)
-    chosen = tried[-1]
-    if chosen.problem:
+    global _chosen
+    if _chosen is not None:
+        return _chosen
+    tried: list[Candidate] = []
+    for candidate in _candidates(recorded):
+        tried.append(candidate)
+        if not candidate.problem:
+            break
+    else:
         ours = f"{sys.version_info[0]}.{sys.version_info[1]}"
         said = "; ".join(f"{c.source}: {c.problem}" for c in tried)
         raise FmiCallError(
@@ -146,11 +145,12 @@ def use_environment(recorded: list[str]) -> str:
             f"CPython {ours} that has them (pip install numpy scipy numba)"
         )
     before = list(sys.path)
-    for d in chosen.site_dirs:
+    for d in candidate.site_dirs:
         if d not in sys.path:
             site.addsitedir(d)
     added = [p for p in sys.path if p not in before]
     if added:  # ahead of the first site directory that was there
         first = next((i for i, p in enumerate(before) if "-packages" in p), len(before))
         sys.path[:] = before[:first] + added + before[first:]
-    return chosen.source
+    _chosen = candidate.source
+    return _chosen

@@ -17,8 +17,6 @@ fmi2Error.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from collections.abc import Callable, Sequence
 from enum import StrEnum
@@ -30,6 +28,7 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from fmu_runtime.errors import FmiCallError
+from fmu_runtime.fmu_state import decode_state, encode_state, state_problems
 from fmu_runtime.native import ArgumentTable, native_steps_enabled
 from fmu_runtime.variables import Causality, Var, VarType
 
@@ -461,10 +460,9 @@ class ArraySlave(Fmi2Slave):
         self._set(vrs, values, VarType.string)
 
     # ---- FMU state: every value, the clock, the phase and the model's own arrays ----------
-    # Layout: [header length, 8 bytes][JSON header][the arrays' bytes][SHA-256 of all before].
-    # fmi2SetFMUstate checks the digest and the layout before it changes anything, applies the
-    # state, and if applying fails (a geometry the state names that does not load, say) puts
-    # the instance back as it was: a refused state changes nothing.
+    # (fmu_runtime.fmu_state: the bytes and their checks.) fmi2SetFMUstate checks a state whole
+    # before it changes anything, applies it, and if applying fails (a geometry the state names
+    # that does not load, say) puts the instance back as it was: a refused state changes nothing.
     def get_fmu_state(self) -> bytes:
         if self.phase == Phase.instantiated:
             raise FmiCallError("fmi2GetFMUstate: not allowed before fmi2EnterInitializationMode")
@@ -480,15 +478,8 @@ class ArraySlave(Fmi2Slave):
             "time_s": self.time_s,
             "phase": self.phase.value,
             "strings": self.values[VarType.string],
-            "arrays": [[name, str(a.dtype), list(a.shape)] for name, a in arrays.items()],
         }
-        blob = json.dumps(header).encode()
-        body = (
-            len(blob).to_bytes(8, "little")
-            + blob
-            + b"".join(np.ascontiguousarray(a).tobytes() for a in arrays.values())
-        )
-        return body + hashlib.sha256(body).digest()
+        return encode_state(header, arrays)
 
     def set_fmu_state(self, state: bytes) -> None:
         header, arrays = self._parse_state(state)
@@ -505,48 +496,15 @@ class ArraySlave(Fmi2Slave):
     def _parse_state(self, state: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         """(header, arrays) of a state this FMU wrote, or FmiCallError naming what is wrong."""
         what = f"fmi2SetFMUstate: not a state of this {self.modelName}"
-        digest = hashlib.sha256().digest_size
-        if len(state) < 8 + digest:
-            raise FmiCallError(f"{what} ({len(state)} bytes)")
-        body = state[:-digest]
-        if hashlib.sha256(body).digest() != state[-digest:]:
-            raise FmiCallError(f"{what}: it is corrupt (its SHA-256 does not match its content)")
-        try:
-            n = int.from_bytes(body[:8], "little")
-            header = json.loads(body[8 : 8 + n])
-            offset, arrays = 8 + n, {}
-            for name, dtype, shape in header["arrays"]:
-                count = int(np.prod(shape))
-                arrays[str(name)] = (
-                    np.frombuffer(body, dtype=dtype, count=count, offset=offset)
-                    .reshape(shape)
-                    .copy()
-                )
-                offset += count * np.dtype(dtype).itemsize
-            model, time_s, phase = header["model"], header["time_s"], header["phase"]
-            strings = header["strings"]
-        except (ValueError, KeyError, TypeError) as exc:
-            raise FmiCallError(f"{what} ({type(exc).__name__}: {exc})") from exc
-        problems = []
-        if model != self.modelName:
-            problems.append(f"it is a state of {model!r}")
-        if offset != len(body):
-            problems.append(f"its arrays take {offset} of its {len(body)} bytes")
-        if not isinstance(time_s, (int, float)) or not math.isfinite(time_s):
-            problems.append(f"its time {time_s!r} is not a finite number")
-        if phase not in _STATE_PHASES:
-            problems.append(f"its phase {phase!r} is not one of {sorted(_STATE_PHASES)}")
-        own_strings = self.values[VarType.string]
-        if not (
-            isinstance(strings, list)
-            and len(strings) == len(own_strings)
-            and all(isinstance(v, str) for v in strings)
-        ):
-            problems.append(f"its strings are not {len(own_strings)} strings")
-        for t in _NUMPY:
-            own, got = self.values[t], arrays.get(f"values.{t.value}")
-            if got is None or got.dtype != own.dtype or got.shape != own.shape:
-                problems.append(f"its {t.value} values are not {own.shape[0]} of {own.dtype}")
+        header, arrays, problems = decode_state(state, what)
+        problems += state_problems(
+            header,
+            arrays,
+            self.modelName,
+            _STATE_PHASES,
+            len(self.values[VarType.string]),
+            {f"values.{t.value}": self.values[t] for t in _NUMPY},
+        )
         if problems:
             raise FmiCallError(f"{what}: " + "; ".join(problems))
         return header, arrays

@@ -15,10 +15,10 @@ and n_slack read 0.
 Like a careful lab program it checks every tick: each motor's status word (amplifier fault,
 fatal following error, a motor that is no longer in open loop), encoder jumps no motor can make
 in the servo cycles that passed (beyond MAX_MOTOR_SPEED_RAD_PER_S), wire lengths that fit no
-pose, a lost connection and replies slower than ``max_reply_s`` (default MAX_REPLY_S of the
-mode). Any of them raises CosimError, the master stops, and terminate() kills every motor
-(Ctrl-K, over a new connection if the old one was lost) and reads every status word back
-before the simulator is stopped; the log's metadata says whether every amplifier was off
+pose, a lost connection and replies slower than ``max_reply_s`` (by default the mode's
+MAX_REPLY_S, hw_adapter/adapter_options.py). Any of them raises CosimError, the master stops,
+and terminate() kills every motor (Ctrl-K, over a new connection if the old one was lost) and
+reads every status word back before the simulator is stopped; the log's metadata says whether every amplifier was off
 (``motors``), and the log stays complete. Faults listed in the scenario (``faults = [{ kind =
 "amplifier", motor = 3, at_s = 0.05 }, ...]``; kinds amplifier, encoder_glitch (counts),
 following_error, slow (ms), drop) are injected through the simulator's side channel when their
@@ -45,12 +45,12 @@ import numpy as np
 from dls_pmaclib.dls_pmacremote import PmacEthernetInterface
 
 from component_api.component import Component, port_names
-from component_api.errors import CosimError, ScenarioError, option_number
+from component_api.errors import CosimError
+from hw_adapter.adapter_options import FAULT_COMMANDS, AdapterOptions
 from hw_adapter.clock import TICK_CLOCKS, wait_until
 from hw_adapter.realtime_priority import (
     RealtimePriorityError,
     Scheduling,
-    check_priority,
     restore,
     set_fifo,
     throttle_problem,
@@ -73,21 +73,10 @@ from wdpr.trajectories import NOMINAL_POSE
 
 N = 8
 MAX_MOTOR_SPEED_RAD_PER_S = 2 * math.pi * 6000 / 60  # SGM7J-04A maximum speed, 6000 rpm
-# Default reply limits. In real time a reply later than 50 ms has missed dozens of ticks; in
-# lock-step, simulated time waits for the reply, so only a controller that hangs should stop the
-# run, not a busy host (a loaded test machine was seen taking 60 ms for one lock-step reply).
-MAX_REPLY_S = {"realtime": 0.05, "lockstep": 0.5}
 # real-time mode: this many overruns in a row -> the loop cannot keep real time
 MAX_LATE_TICKS_IN_A_ROW = 20
 # real-time mode: a tick that starts later than this share of a tick is an overrun
 OVERRUN_FRACTION = 0.1
-FAULT_COMMANDS = {
-    "amplifier": "FAULT AMP {motor}",
-    "encoder_glitch": "FAULT GLITCH {motor} {counts}",
-    "following_error": "FAULT FOLLOWING {motor}",
-    "slow": "FAULT SLOW {ms}",
-    "drop": "FAULT DROP",
-}
 AMP_FAULT_BIT, FATAL_FE_BIT, AMP_ENABLED_BIT = 1 << 3, 1 << 2, 1 << 19
 COUNT_RAD = 2 * math.pi / ENCODER_COUNTS_PER_REV
 STATUS_QUERY = "".join(f"#{i}?" for i in range(1, N + 1))
@@ -98,7 +87,6 @@ QUERY = (
     + STATUS_QUERY
     + "M0"
 )
-SERVO_CLOCKS = ("auto", "spin", "sleep")
 
 
 class PmacAdapter(Component):
@@ -133,82 +121,18 @@ class PmacAdapter(Component):
         )
         self.in_values = np.zeros(len(self.inputs))
         self.out_values = np.zeros(len(self.outputs))
-        self.mode = str(options.get("mode", "lockstep"))
-        if self.mode not in ("lockstep", "realtime"):
-            raise ScenarioError(
-                [f"components.{name}.mode = {self.mode!r} is not 'lockstep' or 'realtime'"]
-            )
-        self.geometry = str(options.get("geometry", "feasible"))
-        self.amp_gain = float(options.get("amp_gain_N_m_per_V", 0.127))
-        self.max_reply_s = option_number(
-            name, "max_reply_s", options.get("max_reply_s", MAX_REPLY_S[self.mode]), "seconds", 0.0
+        o = AdapterOptions.from_table(name, options)
+        self.mode, self.geometry, self.amp_gain = o.mode, o.geometry, o.amp_gain
+        self.max_reply_s, self.delay_cycles = o.max_reply_s, o.delay_cycles
+        self.servo_clock, self.tick_clock, self.rt_priority = (
+            o.servo_clock,
+            o.tick_clock,
+            o.rt_priority,
         )
-        self.delay_cycles = int(options.get("command_delay_cycles", 0))
-        if self.delay_cycles < 0 or (self.delay_cycles and self.mode != "lockstep"):
-            raise ScenarioError(
-                [
-                    (
-                        f"components.{name}.command_delay_cycles = {self.delay_cycles}: allowed 0 or more, "
-                        "and only in lock-step mode (real time has its own latency)"
-                    )
-                ]
-            )
-        self.servo_clock = str(options.get("servo_clock", "auto"))
-        if self.servo_clock not in SERVO_CLOCKS:
-            raise ScenarioError(
-                [
-                    f"components.{name}.servo_clock = {self.servo_clock!r} is not one of {SERVO_CLOCKS}"
-                ]
-            )
-        self.tick_clock = str(options.get("tick_clock", "sleep-spin"))
-        if self.tick_clock not in TICK_CLOCKS:
-            raise ScenarioError(
-                [
-                    f"components.{name}.tick_clock = {self.tick_clock!r} is not one of {tuple(TICK_CLOCKS)}"
-                ]
-            )
-        if "tick_clock" in options and self.mode != "realtime":
-            raise ScenarioError(
-                [
-                    (
-                        f"components.{name}.tick_clock = {self.tick_clock!r}: only in real-time mode "
-                        "(lock-step waits for no clock)"
-                    )
-                ]
-            )
-        self.rt_priority = options.get("rt_priority")
-        if self.rt_priority is not None:
-            try:
-                check_priority(self.rt_priority, f"components.{name}.rt_priority")
-            except (ValueError, RealtimePriorityError) as exc:
-                raise ScenarioError([str(exc)]) from None
-            if self.mode != "realtime":
-                raise ScenarioError(
-                    [
-                        (
-                            f"components.{name}.rt_priority = {self.rt_priority}: only in real-time mode "
-                            "(lock-step runs on no clock)"
-                        )
-                    ]
-                )
+        self.faults = o.faults
         self._scheduling_before: Scheduling | None = None
         # real time; a run that never started has none
-        self.ticks, self.overruns, self.slip_s, self.worst_late_s = (
-            0,
-            0,
-            0.0,
-            0.0,
-        )
-        self.faults = sorted(
-            (dict(f) for f in options.get("faults", [])), key=lambda f: f.get("at_s", 0.0)
-        )
-        for f in self.faults:
-            if f.get("kind") not in FAULT_COMMANDS:
-                raise ScenarioError(
-                    [
-                        f"components.{name}.faults: kind {f.get('kind')!r} is not one of {sorted(FAULT_COMMANDS)}"
-                    ]
-                )
+        self.ticks, self.overruns, self.slip_s, self.worst_late_s = (0, 0, 0.0, 0.0)
         params = load_physical_params()
         self.model = build_model(load_geometry(self.geometry), params)
         eq = static_equilibrium(
@@ -312,11 +236,7 @@ class PmacAdapter(Component):
         try:
             reply, ok = self.pmac.sendCommand(line)
         # dls-pmaclib indexes an empty reply when the peer closes
-        except (
-            OSError,
-            IndexError,
-            ValueError,
-        ) as exc:
+        except (OSError, IndexError, ValueError) as exc:
             reply, ok = f"{type(exc).__name__}: {exc}", False
         elapsed = time.perf_counter() - start
         if not ok:
@@ -435,11 +355,7 @@ class PmacAdapter(Component):
                 self.pmac.sendCommand("\x0b")
                 reply, ok = self.pmac.sendCommand(STATUS_QUERY)
             # dls-pmaclib indexes an empty reply when the peer closes
-            except (
-                OSError,
-                IndexError,
-                ValueError,
-            ) as exc:
+            except (OSError, IndexError, ValueError) as exc:
                 reply, ok = f"{type(exc).__name__}: {exc}", False
             words = reply.split("\r")[:-1] if ok else []
             if len(words) == N and all(len(w) == 12 for w in words):

@@ -52,13 +52,7 @@ def frame_points_from(params: np.ndarray) -> np.ndarray:
     return points
 
 
-def _score(
-    params: np.ndarray,
-    base: PlantModel,
-    t_min: float,
-    t_max: float,
-    samples: int,
-) -> float:
+def _score(params: np.ndarray, base: PlantModel, t_min: float, t_max: float, samples: int) -> float:
     model = base._replace(frame_points_m=frame_points_from(params))
     six = trajectory_feasibility(model, paper_6dof(), t_min, t_max, samples)
     one = trajectory_feasibility(model, prototype_1dof(), t_min, t_max, samples)

@@ -45,11 +45,7 @@ class SineTrajectory:
         sine_many(self.centre, self.amplitude, self.omega_rad_per_s, t.ravel(), out)
         out = out.reshape((*t.shape, 3 * n))
         # contiguous, as numba wants
-        return (
-            out[..., :n].copy(),
-            out[..., n : 2 * n].copy(),
-            out[..., 2 * n :].copy(),
-        )
+        return (out[..., :n].copy(), out[..., n : 2 * n].copy(), out[..., 2 * n :].copy())
 
     def sampler(self, out: np.ndarray) -> Callable[[float], None]:
         """``f(t)`` writes [Xd, Xd', Xd''] at time t into this one ``out`` (contiguous float64,

@@ -25,13 +25,7 @@ from fmu_runtime.extract import user_cache_dir
 SOURCE = Path(__file__).with_name("fmu_step.c")
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 # the CALL_ codes of fmu_step.c
-CALLS = (
-    "fmi2SetReal",
-    "fmi2DoStep",
-    "fmi2GetReal",
-    "fmi2GetInteger",
-    "fmi2GetBoolean",
-)
+CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")
 DISABLE = "WDPR_COSIM_PYTHON_FMU_CALLS"
 
 

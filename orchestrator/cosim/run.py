@@ -326,8 +326,7 @@ def _steps(
             if holder is not None:
                 holder["startup"] = startup
             check_every = max(
-                1,
-                min(STOP_CHECK_STEPS if view is None else LIVE_CHECK_STEPS, master.steps // 100),
+                1, min(STOP_CHECK_STEPS if view is None else LIVE_CHECK_STEPS, master.steps // 100)
             )
             next_progress = 0.01  # the progress bar moves in steps of 1 %
 

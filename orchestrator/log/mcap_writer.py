@@ -87,10 +87,7 @@ def encoded(channel_id: int, t_s: float, message: dict) -> tuple[int, int, bytes
 
 
 # of the chunks; see docs/log-format.md
-COMPRESSIONS = {
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-}
+COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
 DEFAULT_COMPRESSION = "zstd"  # the smaller files; lz4 writes faster
 
 

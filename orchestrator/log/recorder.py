@@ -84,10 +84,7 @@ def _geometry_or_none(name: str | None) -> Geometry | None:
 
 
 # the columns of a block's numbers that hold a message's "t" (see record_block)
-END_STAMP, START_STAMP = (
-    0,
-    1,
-)
+END_STAMP, START_STAMP = (0, 1)
 
 
 class Recorder:

@@ -69,10 +69,7 @@ def run_scenario_of(
     values.pop(CASE_KEY, None)  # a name, not a scenario key
     variant = values.pop(VARIANT_KEY, sweep.variant) or None
     # a scale stands for its keys, each at base x scale
-    for name, (
-        keys,
-        unit_values,
-    ) in sweep.scales.items():
+    for name, (keys, unit_values) in sweep.scales.items():
         if name in values:
             factor = float(values.pop(name))
             values.update({key: b * factor for key, b in zip(keys, unit_values, strict=True)})

@@ -128,8 +128,4 @@ def test_the_same_sources_in_a_fresh_folder_reuse_the_compiled_code_and_other_so
     os.utime(second / "mod.py", (1e9, 1e9))
     assert _run_module(second, cache) == ("42", 1, 0)  # loaded, from another folder
     # other content: compiled, never the cached 42
-    assert _run_module(edited, cache) == (
-        "41",
-        0,
-        1,
-    )
+    assert _run_module(edited, cache) == ("41", 0, 1)

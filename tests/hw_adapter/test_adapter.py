@@ -104,10 +104,7 @@ def test_the_encoder_check_allows_for_the_servo_cycles_that_really_passed():
     with pytest.raises(CosimError, match=r"motor 1: encoder jumped \d+ counts in 2 servo cycles"):
         adapter._check_status(ok, late + 9 * per_cycle, 1012)
     # the 24-bit counter wraps
-    adapter._last_counts, adapter._last_servo_counter = (
-        np.zeros(8),
-        2**24 - 1,
-    )
+    adapter._last_counts, adapter._last_servo_counter = (np.zeros(8), 2**24 - 1)
     adapter._check_status(ok, np.full(8, 5 * per_cycle), 9)
 
 

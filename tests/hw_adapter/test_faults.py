@@ -27,10 +27,7 @@ FAULTS = {
         "motor 5: fatal following error",
     ),
     # lock-step's limit is 0.5 s
-    "slow": (
-        '{ kind = "slow", ms = 800, at_s = 0.02 }',
-        "reply took",
-    ),
+    "slow": ('{ kind = "slow", ms = 800, at_s = 0.02 }', "reply took"),
     "drop": ('{ kind = "drop", at_s = 0.02 }', "connection lost or unusable"),
 }
 

@@ -140,9 +140,7 @@ def test_pmac_sim_whose_priority_is_refused_exits_before_its_banner_with_the_rea
         pytest.skip("SCHED_FIFO is Linux's")
 
     # as the kernel refuses a process without CAP_SYS_NICE (tested above, for real)
-    def refused(
-        priority,
-    ):
+    def refused(priority):
         raise realtime_priority.RealtimePriorityError(
             f"SCHED_FIFO priority {priority} refused (Operation not permitted)"
         )

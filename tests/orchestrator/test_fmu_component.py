@@ -61,10 +61,7 @@ def test_controller_outputs_of_every_type_match_fmpys_getters(
             n: comp.out_values[comp.outputs.index(n)] for n in ("saturated", "tensions_feasible")
         }
         # each flag in its own place
-        assert flags == {
-            "saturated": saturated,
-            "tensions_feasible": 1.0,
-        }
+        assert flags == {"saturated": saturated, "tensions_feasible": 1.0}
     finally:
         comp.terminate()
 
