@@ -278,6 +278,7 @@ def _run(
             scenario.step_s,
             scenario.log_every,
             scenario.log_compression,
+            scenario.log_encoding,
         )
     )
     if holder is not None:
@@ -286,7 +287,7 @@ def _run(
     if live is not None:
         from orchestrator.log.live_process import LivePublisher
 
-        view = LivePublisher(components, scenario.step_s, *live)
+        view = LivePublisher(components, scenario.step_s, *live, encoding=scenario.log_encoding)
         view.start()
         if on_live is not None:
             on_live(view.url)

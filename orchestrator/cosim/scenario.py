@@ -31,7 +31,12 @@ from typing import Any
 
 from component_api.errors import ScenarioError
 from orchestrator.cosim.component_types import COMPONENT_TYPES, allowed_keys
-from orchestrator.log.mcap_writer import COMPRESSIONS, DEFAULT_COMPRESSION
+from orchestrator.log.mcap_writer import (
+    COMPRESSIONS,
+    DEFAULT_COMPRESSION,
+    DEFAULT_ENCODING,
+    LOG_ENCODINGS,
+)
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -48,6 +53,7 @@ TOP_KEYS = {
     "variants",
     "log_every",
     "log_compression",
+    "log_encoding",
 }
 
 
@@ -82,6 +88,7 @@ class Scenario:
     log_every: int = 1
     # of the MCAP chunks (orchestrator.log.mcap_writer.COMPRESSIONS)
     log_compression: str = DEFAULT_COMPRESSION
+    log_encoding: str = DEFAULT_ENCODING
 
 
 def _suggest(word: str, options: Iterable[str]) -> str:
@@ -232,6 +239,11 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
         problems.append(
             f"{where}: log_compression = {log_compression!r} must be one of {list(COMPRESSIONS)}"
         )
+    log_encoding = raw.get("log_encoding", DEFAULT_ENCODING)
+    if not isinstance(log_encoding, str) or log_encoding not in LOG_ENCODINGS:
+        problems.append(
+            f"{where}: log_encoding = {log_encoding!r} must be one of {list(LOG_ENCODINGS)}"
+        )
     if problems:
         raise ScenarioError(problems)
     return Scenario(
@@ -249,6 +261,7 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
         variants,
         log_every,
         log_compression,
+        log_encoding,
     )
 
 

@@ -1,10 +1,12 @@
-"""Foxglove's well-known message shapes (JSON encoding), so a run can be watched in its 3D panel:
-``foxglove.FrameTransform`` for the end effector and ``foxglove.SceneUpdate`` for the wires
-(coloured by tension: blue slack -> red at TENSION_FULL_SCALE_N) and the frame points."""
+"""Foxglove's well-known message shapes, as JSON and as protobuf (foxglove-schemas-protobuf),
+so a run can be watched in its 3D panel: ``foxglove.FrameTransform`` for the end effector and
+``foxglove.SceneUpdate`` for the wires (coloured by tension: blue slack -> red at
+TENSION_FULL_SCALE_N) and the frame points."""
 
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import numpy as np
 import orjson
@@ -212,3 +214,69 @@ class SceneText:
             1:-1
         ].split(b",")
         return self._template % (str(sec).encode(), str(nsec).encode(), *texts)
+
+
+def _protobuf_schema(message: Any) -> tuple[str, bytes]:
+    from mcap_protobuf.schema import build_file_descriptor_set
+
+    return message.DESCRIPTOR.full_name, build_file_descriptor_set(message).SerializeToString()
+
+
+class ProtobufScene:
+    """The end effector's FrameTransform and the wires' SceneUpdate as protobuf messages
+    (foxglove-schemas-protobuf), with the content of :func:`frame_transform` and
+    :func:`scene_update`. The messages are built once; each call sets what changes (the time,
+    the pose, the platform points and the colours) and serializes them."""
+
+    def __init__(self, frame_points: np.ndarray) -> None:
+        from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+        from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+        from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+        self.frame_transform_schema = _protobuf_schema(FrameTransform)
+        self.scene_update_schema = _protobuf_schema(SceneUpdate)
+        self._transform = FrameTransform(parent_frame_id="world", child_frame_id="end_effector")
+        self._update = SceneUpdate()
+        entity = self._update.entities.add(frame_id="world", id="wdpr", frame_locked=False)
+        entity.lifetime.SetInParent()
+        self._entity = entity
+        for b in np.asarray(frame_points, dtype=float).tolist():
+            sphere = entity.spheres.add()
+            sphere.pose.position.x, sphere.pose.position.y, sphere.pose.position.z = b
+            sphere.pose.orientation.w = 1.0
+            sphere.size.x = sphere.size.y = sphere.size.z = FRAME_POINT_SIZE_M
+            c = _SPHERE_COLOUR
+            sphere.color.r, sphere.color.g, sphere.color.b, sphere.color.a = (
+                c["r"],
+                c["g"],
+                c["b"],
+                c["a"],
+            )
+            line = entity.lines.add(
+                type=LinePrimitive.LINE_STRIP, thickness=WIRE_THICKNESS_PX, scale_invariant=True
+            )
+            line.pose.orientation.w = 1.0
+            start = line.points.add()
+            start.x, start.y, start.z = b
+            line.points.add()
+            line.color.g, line.color.a = 0.2, 1.0
+
+    def transform(self, t_s: float, pose: np.ndarray, R: np.ndarray) -> bytes:
+        m = self._transform
+        m.timestamp.seconds, m.timestamp.nanos = divmod(int(round(t_s * 1e9)), 1_000_000_000)
+        m.translation.x, m.translation.y, m.translation.z = (float(v) for v in pose[:3])
+        q = quaternion(R)
+        m.rotation.x, m.rotation.y, m.rotation.z, m.rotation.w = q["x"], q["y"], q["z"], q["w"]
+        return m.SerializeToString()
+
+    def scene(self, t_s: float, attachments: np.ndarray, tensions: np.ndarray) -> bytes:
+        entity = self._entity
+        entity.timestamp.seconds, entity.timestamp.nanos = divmod(
+            int(round(t_s * 1e9)), 1_000_000_000
+        )
+        share = _shares(tensions).tolist()
+        for line, a, s in zip(entity.lines, attachments.tolist(), share, strict=True):
+            end = line.points[1]
+            end.x, end.y, end.z = a
+            line.color.r, line.color.b = s, 1.0 - s
+        return self._update.SerializeToString()

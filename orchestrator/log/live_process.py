@@ -25,6 +25,7 @@ import numpy as np
 
 from fmu_runtime.build import REPO
 from orchestrator.log.live_view import PERIOD_S
+from orchestrator.log.mcap_writer import DEFAULT_ENCODING
 from orchestrator.log.rows import row_layout
 from orchestrator.log.writer_process import (
     ByteStream,
@@ -41,7 +42,13 @@ class LivePublisher:
     """Master side: ``maybe_publish(t)`` after a step; ``url`` once ``start`` returns."""
 
     def __init__(
-        self, components: dict, step_s: float, host: str, port: int, period_s: float = PERIOD_S
+        self,
+        components: dict,
+        step_s: float,
+        host: str,
+        port: int,
+        period_s: float = PERIOD_S,
+        encoding: str = DEFAULT_ENCODING,
     ) -> None:
         self._order, self._spans, offset = row_layout(components)
         self._row = np.zeros(offset)
@@ -49,7 +56,7 @@ class LivePublisher:
             (c.name, list(c.outputs), c.geometry, a, b)
             for c, (a, b) in zip(self._order, self._spans, strict=True)
         ]
-        self._opening = ("open", layout, offset, step_s, host, port, period_s)
+        self._opening = ("open", layout, offset, step_s, host, port, period_s, encoding)
         self.period_s, self._due = period_s, 0.0
         self.url = ""
         # set by start(): the view's process and its pipes
@@ -125,13 +132,13 @@ def serve(stream: ByteStream) -> None:
     opening = _read_frame(stream)
     if opening is None:  # the master ended before it said what to serve
         return
-    _, layout, width, step_s, host, port, period_s = opening
+    _, layout, width, step_s, host, port, period_s, encoding = opening
     row = np.zeros(width)
     components = {
         name: SimpleNamespace(name=name, outputs=outputs, geometry=geometry, out_values=row[a:b])
         for name, outputs, geometry, a, b in layout
     }
-    view = LiveView(components, step_s, host, port, period_s)
+    view = LiveView(components, step_s, host, port, period_s, encoding)
     sys.stdout.write(f"ready {view.url}\n")
     sys.stdout.flush()
     try:

@@ -2,7 +2,8 @@
 killed, leaves every completed chunk readable (chunks are small, and written and flushed as
 they fill, by a thread of their own: compressing one overlaps filling the next).
 
-JSON messages with JSON schemas; log time = simulation time in integer nanoseconds.
+Protobuf messages (or JSON ones) with their schemas; log time = simulation time in integer
+nanoseconds.
 
 Messages go into the `mcap` library's Writer, which writes everything else (header, schemas,
 channels, metadata, attachments, the summary with its chunk indexes). A logged run writes
@@ -16,7 +17,7 @@ seven messages a step, so two of the Writer's per-message costs are done here in
   field through a small call. ``write_many`` encodes (channel, time, data) messages for it.
 - ``close_chunk`` closes a full chunk as the Writer does (the Chunk record, then one MessageIndex
   record per channel, then a ChunkIndex for the summary), each MessageIndex packed from those
-  arrays, and zstd with ZSTD_PARAMETERS instead of the Writer's fixed level 3.
+  arrays, and zstd with ZSTD_PARAMETERS (by encoding) instead of the Writer's fixed level 3.
 
 With the zstd level set to 3, the file is byte for byte the one the Writer's ``add_message``
 writes (tested). This needs three attributes of the Writer that are not public API (its chunk
@@ -57,14 +58,23 @@ OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 # opcode, record length, channel id, sequence, log time, publish time
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 assert _MESSAGE_HEAD.size == MESSAGE_HEAD_BYTES
-# zstd for our chunks: level 1 (on these logs 42 % faster than the Writer's level 3, and the
-# files 9 % smaller), matching 7 bytes at least instead of its 6 and a 2^13-entry hash table
-# instead of 2^14 (18 % faster again, the same size: what repeats in a chunk of JSON numbers is
-# field names and leading digits), in a window of one chunk (each is compressed on its own).
-# docs/log-format.md has the measurements.
-ZSTD_PARAMETERS = zstandard.ZstdCompressionParameters.from_level(
-    1, min_match=7, hash_log=13, window_log=(CHUNK_SIZE_BYTES - 1).bit_length()
-)
+# zstd for our chunks, by message encoding (docs/log-format.md has the measurements), each in a
+# window of one chunk (a chunk is compressed on its own). JSON: level 1 (on these logs 42 %
+# faster than the Writer's level 3, and the files 9 % smaller), matching 7 bytes at least
+# instead of its 6 and a 2^13-entry hash table instead of 2^14 (18 % faster again, the same
+# size: what repeats in a chunk of JSON numbers is field names and leading digits). Protobuf:
+# raw doubles, which no level compresses much (1.60 at level -1, 1.65 at 1, 1.68 at 3), so
+# level -1 with a 2^12-entry table and matches of 6: 1.5 times level 1's speed for 3 % more
+# bytes.
+_WINDOW_LOG = (CHUNK_SIZE_BYTES - 1).bit_length()
+ZSTD_PARAMETERS = {
+    "json": zstandard.ZstdCompressionParameters.from_level(
+        1, min_match=7, hash_log=13, window_log=_WINDOW_LOG
+    ),
+    "protobuf": zstandard.ZstdCompressionParameters.from_level(
+        -1, min_match=6, hash_log=12, window_log=_WINDOW_LOG
+    ),
+}
 
 
 def number_array_schema(title: str, fields: dict[str, int]) -> bytes:
@@ -89,6 +99,9 @@ def encoded(channel_id: int, t_s: float, message: dict) -> tuple[int, int, bytes
 # of the chunks; see docs/log-format.md
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
 DEFAULT_COMPRESSION = "zstd"  # the smaller files; lz4 writes faster
+# of the messages (orchestrator.log.recorder); see docs/log-format.md
+LOG_ENCODINGS = ("protobuf", "json")
+DEFAULT_ENCODING = "protobuf"  # faster both ways; JSON can be read by eye
 
 
 class RunLogger:
@@ -99,7 +112,10 @@ class RunLogger:
         attachments: dict[str, tuple[str, bytes]],
         compression: str = DEFAULT_COMPRESSION,
         zstd_level: int | None = None,
+        encoding: str = "protobuf",
     ) -> None:
+        """zstd_level: the Writer's plain levels, for comparisons; else our parameters for the
+        messages' ``encoding``."""
         if compression not in COMPRESSIONS:
             raise ValueError(
                 f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}"
@@ -114,7 +130,7 @@ class RunLogger:
         # what the Writer calls for a chunk, but zstd at our level
         # a level: for comparisons with the Writer's 3
         zstd = (
-            zstandard.ZstdCompressor(compression_params=ZSTD_PARAMETERS)
+            zstandard.ZstdCompressor(compression_params=ZSTD_PARAMETERS[encoding])
             if zstd_level is None
             else zstandard.ZstdCompressor(level=zstd_level)
         )
@@ -151,12 +167,20 @@ class RunLogger:
         self._file.flush()
         return self
 
-    def channel(self, topic: str, schema_name: str, schema: bytes) -> int:
+    def channel(
+        self,
+        topic: str,
+        schema_name: str,
+        schema: bytes,
+        schema_encoding: str = "jsonschema",
+        message_encoding: str = "json",
+    ) -> int:
+        """A channel of this topic, its schema (protobuf: a FileDescriptorSet) registered."""
         schema_id = self._writer.register_schema(
-            name=schema_name, encoding="jsonschema", data=schema
+            name=schema_name, encoding=schema_encoding, data=schema
         )
         return self._writer.register_channel(
-            topic=topic, message_encoding="json", schema_id=schema_id
+            topic=topic, message_encoding=message_encoding, schema_id=schema_id
         )
 
     def write_many(self, messages: list[tuple[int, int, bytes]]) -> None:

@@ -1,8 +1,10 @@
 """MCAP Message records of a block of logged rows, assembled in compiled code.
 
-A logged row becomes seven messages (docs/log-format.md), each a JSON text made from a
-template: literal bytes (``{"t":``, ``,"X":[``, ``,``, ``]``, ``}``) and the numbers of some of
-the row's columns, in the text orjson writes for them. orjson writes a block's whole number
+A logged row becomes seven messages (docs/log-format.md), each made from a template over the
+numbers of the row's columns. Protobuf: tag and length bytes around the doubles' own eight
+bytes each (``orchestrator.log.protobuf_schemas``). JSON, described here: literal bytes
+(``{"t":``, ``,"X":[``, ``,``, ``]``, ``}``) and the numbers of some of the row's columns, in
+the text orjson writes for them. orjson writes a block's whole number
 matrix in one call; :func:`number_spans` finds where each number's text is in it, and
 :func:`assemble_records` copies the templates' literals and numbers, each message behind its
 Message record head (opcode 0x05, record length, channel id, sequence 0, log time, publish
@@ -242,22 +244,40 @@ def message_index_records(
 class Templates:
     """Message templates as ops over a literal pool (see the module docstring)."""
 
-    def __init__(self) -> None:
+    def __init__(
+        self, separator: bytes = b",", number_bytes: int = NUMBER_TEXT_MAX_BYTES + 1
+    ) -> None:
+        """separator: what the numbers' text has between two columns of a row (JSON: a comma;
+        the raw doubles of a protobuf message: nothing); number_bytes: the most a column's text
+        takes, its separator included."""
         self._literals: dict[bytes, int] = {}
         self._templates: list[list[tuple[int, int]]] = []
+        self._separator, self._number_bytes = separator, number_bytes
 
     def add(self, parts: list[bytes | int]) -> int:
         """A template of literal bytes and column numbers, in order; returns its index. Columns
-        c, c + 1, .. with a comma between each are joined into one op."""
+        c, c + 1, .. with the separator between each are joined into one op."""
         ops: list[tuple[int, int]] = []
-        comma = -1 - self._literals.setdefault(b",", len(self._literals))
+        separator = (
+            -1 - self._literals.setdefault(self._separator, len(self._literals))
+            if self._separator
+            else None
+        )
         for part in parts:
             if isinstance(part, bytes):
                 if part:
                     ops.append((-1 - self._literals.setdefault(part, len(self._literals)), 0))
                 continue
             c = int(part)
-            if len(ops) >= 2 and ops[-1][0] == comma and ops[-2][0] >= 0 and ops[-2][1] == c - 1:
+            if separator is None and ops and ops[-1][0] >= 0 and ops[-1][1] == c - 1:
+                ops[-1] = (ops[-1][0], c)
+            elif (
+                separator is not None
+                and len(ops) >= 2
+                and ops[-1][0] == separator
+                and ops[-2][0] >= 0
+                and ops[-2][1] == c - 1
+            ):
                 ops.pop()
                 ops[-1] = (ops[-1][0], c)
             else:
@@ -278,9 +298,7 @@ class Templates:
             [
                 MESSAGE_HEAD_BYTES
                 + sum(
-                    (NUMBER_TEXT_MAX_BYTES + 1) * (last - first + 1)
-                    if first >= 0
-                    else len(pool[-first - 1])
+                    self._number_bytes * (last - first + 1) if first >= 0 else len(pool[-first - 1])
                     for first, last in t
                 )
                 for t in self._templates

@@ -1,7 +1,8 @@
 """Read a run's MCAP back into arrays: {topic: {"t": (n,), field: (n,) or (n, k)}}.
 
-In bulk, chunk by chunk (orchestrator.log.scan), or, for a file that reader does not take,
-through the `mcap` package's stream reader, message by message (``read_run_by_message``; the
+Protobuf or JSON messages (docs/log-format.md). In bulk, chunk by chunk
+(orchestrator.log.scan), or, for a file that reader does not take, through the `mcap`
+package's stream reader, message by message (``read_run_by_message``; the
 two give the same arrays, tested). Either way a file cut short by a killed process still yields
 every message of its completed chunks (``complete`` tells whether the file ended properly).
 """
@@ -9,12 +10,13 @@ every message of its completed chunks (``complete`` tells whether the file ended
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import orjson
-from mcap.records import Attachment, Channel, Footer, Message, Metadata
+from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 
@@ -58,18 +60,41 @@ def read_run(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
 
 
 def read_run_by_message(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
-    channels: dict[int, str] = {}
+    """Through the `mcap` package's stream reader, a message at a time: JSON by orjson, protobuf
+    by mcap-protobuf-support's decoder (google.protobuf, the classes from the channel's schema)."""
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from orchestrator.log.protobuf_schemas import as_numbers
+
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    decoders: dict[int, Callable[[bytes], dict]] = {}
+    protobuf = DecoderFactory()
     rows: dict[str, list[dict]] = {}
     metadata, attachments, complete = {}, {}, False
+
+    def decoder(channel: Channel) -> Callable[[bytes], dict]:
+        if channel.message_encoding == "protobuf":
+            decode = protobuf.decoder_for("protobuf", schemas[channel.schema_id])
+            if decode is None:
+                raise ValueError(f"{channel.topic}: no protobuf schema")
+            return lambda data: as_numbers(decode(data))
+        return orjson.loads
+
     with open(path, "rb") as f:
         try:
             for record in StreamReader(f, skip_magic=False).records:
-                if isinstance(record, Channel):
-                    channels[record.id] = record.topic
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
                 elif isinstance(record, Message):
-                    topic = channels[record.channel_id]
-                    if not topic.startswith(skip_topics_prefix):
-                        rows.setdefault(topic, []).append(orjson.loads(record.data))
+                    channel = channels[record.channel_id]
+                    if not channel.topic.startswith(skip_topics_prefix):
+                        if record.channel_id not in decoders:
+                            decoders[record.channel_id] = decoder(channel)
+                        message = decoders[record.channel_id](record.data)
+                        rows.setdefault(channel.topic, []).append(message)
                 elif isinstance(record, Metadata):
                     metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, Attachment):

@@ -16,10 +16,18 @@ import orjson
 from orchestrator.log.foxglove import (
     FRAME_TRANSFORM_SCHEMA,
     SCENE_UPDATE_SCHEMA,
+    ProtobufScene,
     SceneText,
     frame_transform,
 )
-from orchestrator.log.mcap_writer import OPTIONS, RunLogger, encoded, number_array_schema
+from orchestrator.log.mcap_writer import (
+    DEFAULT_ENCODING,
+    LOG_ENCODINGS,
+    OPTIONS,
+    RunLogger,
+    encoded,
+    number_array_schema,
+)
 from orchestrator.log.message_records import (
     MESSAGE_HEAD_BYTES,
     TEXT_MAX_BYTES,
@@ -29,6 +37,7 @@ from orchestrator.log.message_records import (
     assemble_records,
     number_spans,
 )
+from orchestrator.log.protobuf_schemas import signal_schema
 from wdpr.attitude import rotation_matrix
 from wdpr.errors import WdprError
 from wdpr.geometry import load_geometry
@@ -87,20 +96,48 @@ def _geometry_or_none(name: str | None) -> Geometry | None:
 END_STAMP, START_STAMP = (0, 1)
 
 
+def _json_template(stamp: int, fields: dict[str, tuple[np.ndarray, bool]]) -> list[bytes | int]:
+    """A group's JSON message as literal bytes and row columns: ``{"t":<stamp>,"X":[..],..}``."""
+    parts: list[bytes | int] = [b'{"t":', stamp]
+    for f, (cols, scalar) in fields.items():
+        name = b"," + orjson.dumps(f) + b":"
+        if scalar:
+            parts += [name, int(cols[0])]
+        else:
+            parts += [name + b"[", int(cols[0])]
+            parts += [p for c in cols[1:] for p in (b",", int(c))]
+            parts.append(b"]")
+    return [*parts, b"}"]
+
+
 class Recorder:
     """Writes blocks of the master's rows ([k, t, initial] + every component's outputs, each
     component's from its ``column``) as the messages of docs/log-format.md.
 
     Each group's message is a template (``orchestrator.log.message_records``) over the row's
-    numbers: orjson writes a block's numbers in one call, and compiled code cuts them into the
-    templates' Message records. The text is what ``orjson.dumps({"t": t, field: values, ..})``
-    writes for each message on its own (tested). Messages go to the log in the order of the
-    rows, a row's groups in the order of GROUPS, then the row's Foxglove messages.
+    numbers, which compiled code fills into the Message records of a block. Protobuf (the
+    default): the template is the message's tags and lengths around the raw doubles of the
+    row's columns (``orchestrator.log.protobuf_schemas``). JSON: orjson writes a block's numbers
+    in one call, and the template is the keys and brackets around their texts; the text is what
+    ``orjson.dumps({"t": t, field: values, ..})`` writes for each message on its own (tested).
+    Messages go to the log in the order of the rows, a row's groups in the order of GROUPS,
+    then the row's Foxglove messages.
     """
 
-    def __init__(self, log: RunLogger, components: dict, step_s: float, log_every: int) -> None:
+    def __init__(
+        self,
+        log: RunLogger,
+        components: dict,
+        step_s: float,
+        log_every: int,
+        encoding: str = DEFAULT_ENCODING,
+    ) -> None:
+        if encoding not in LOG_ENCODINGS:
+            raise ValueError(f"log encoding {encoding!r} is not one of {list(LOG_ENCODINGS)}")
         self.log, self.step_s, self.log_every = log, step_s, log_every
-        templates, channels, at_end = Templates(), [], []
+        self.protobuf = encoding == "protobuf"
+        templates = Templates(b"", 8) if self.protobuf else Templates()
+        channels, at_end = [], []
         for g in GROUPS:
             comp = components.get(g.component)
             if comp is None:
@@ -112,21 +149,21 @@ class Recorder:
                     fields[f] = (comp.column + idx, scalar)
             if not fields:
                 continue
-            schema = number_array_schema(
-                g.topic, {f: 0 if s else len(i) for f, (i, s) in fields.items()}
-            )
-            channels.append(log.channel(g.topic, "wdpr" + g.topic.replace("/", "."), schema))
+            sizes = {f: 0 if s else len(i) for f, (i, s) in fields.items()}
+            stamp = END_STAMP if g.at_end else START_STAMP
+            if self.protobuf:
+                schema = signal_schema(g.topic, sizes)
+                channels.append(
+                    log.channel(g.topic, schema.name, schema.data, "protobuf", "protobuf")
+                )
+                templates.add(schema.template(stamp, {f: i for f, (i, _) in fields.items()}))
+            else:
+                json_schema = number_array_schema(g.topic, sizes)
+                channels.append(
+                    log.channel(g.topic, "wdpr" + g.topic.replace("/", "."), json_schema)
+                )
+                templates.add(_json_template(stamp, fields))
             at_end.append(g.at_end)
-            parts: list[bytes | int] = [b'{"t":', END_STAMP if g.at_end else START_STAMP]
-            for f, (cols, scalar) in fields.items():
-                name = b"," + orjson.dumps(f) + b":"
-                if scalar:
-                    parts += [name, int(cols[0])]
-                else:
-                    parts += [name + b"[", int(cols[0])]
-                    parts += [p for c in cols[1:] for p in (b",", int(c))]
-                    parts.append(b"]")
-            templates.add([*parts, b"}"])
         self._channels = np.array(channels, dtype=np.int64)
         self._at_end = np.array(at_end, dtype=bool)
         self._templates, self._most_bytes = templates.arrays()
@@ -139,13 +176,20 @@ class Recorder:
         if self._geometry is not None and self._plant is not None:
             self._pose_cols = self._plant.column + _indices(self._plant.outputs, "X")[0]
             self._tension_cols = self._plant.column + _indices(self._plant.outputs, "T")[0]
-            self._tf = log.channel(
-                "/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA
-            )
-            self._scene = log.channel(
-                "/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA
-            )
-            self._scene_text = SceneText(self._geometry.frame_points_m, OPTIONS)
+            if self.protobuf:
+                self._proto_scene = ProtobufScene(self._geometry.frame_points_m)
+                tf_schema = self._proto_scene.frame_transform_schema
+                scene_schema = self._proto_scene.scene_update_schema
+                self._tf = log.channel("/foxglove/end_effector", *tf_schema, "protobuf", "protobuf")
+                self._scene = log.channel("/foxglove/wires", *scene_schema, "protobuf", "protobuf")
+            else:
+                self._tf = log.channel(
+                    "/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA
+                )
+                self._scene = log.channel(
+                    "/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA
+                )
+                self._scene_text = SceneText(self._geometry.frame_points_m, OPTIONS)
             # load the compiled kernels now, not inside the first step
             wire_vectors(
                 self._geometry.frame_points_m, self._geometry.platform_points_m, np.zeros(6)
@@ -180,7 +224,9 @@ class Recorder:
                 for message in self._foxglove(float(end[i]), numbers[i])
             ]
         )
-        text, starts, ends = self._number_texts(numbers)
+        text, starts, ends = (
+            self._number_bytes(numbers) if self.protobuf else self._number_texts(numbers)
+        )
         out = self._records(
             len(numbers) * int(self._most_bytes.sum())
             + len(extra.data)
@@ -203,6 +249,14 @@ class Recorder:
             self.log.write_records(
                 out.records[: out.ends[m - 1]], out.channels[:m], out.times_ns[:m], out.ends[:m]
             )
+
+    @staticmethod
+    def _number_bytes(numbers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rows' doubles as bytes (little-endian, as protobuf writes them), and where each
+        number's eight begin and end."""
+        raw = np.ascontiguousarray(numbers, dtype="<f8").view(np.uint8).reshape(-1)
+        starts = np.arange(0, len(raw) + 8, 8, dtype=np.int64)
+        return raw, starts, starts + 8
 
     @staticmethod
     def _number_texts(numbers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -235,6 +289,13 @@ class Recorder:
         if geometry is None or not np.all(np.isfinite(pose)):
             return []
         r, _, _ = wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)
+        if self.protobuf:
+            stamp_ns = int(round(stamp * 1e9))
+            scene = self._proto_scene
+            return [
+                (self._tf, stamp_ns, scene.transform(stamp, pose, rotation_matrix(*pose[3:]))),
+                (self._scene, stamp_ns, scene.scene(stamp, pose[:3] + r, row[self._tension_cols])),
+            ]
         return [
             encoded(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:]))),
             (

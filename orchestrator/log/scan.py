@@ -28,13 +28,16 @@ from typing import Any
 
 import numpy as np
 import orjson
+from google.protobuf.message import DecodeError
 from mcap.data_stream import ReadDataStream
-from mcap.records import Attachment, Channel, Metadata
+from mcap.records import Attachment, Channel, Metadata, Schema
 
+from orchestrator.log.scan_protobuf import ProtobufTopic
 from wdpr.jit import kernel
 
 MAGIC = b"\x89MCAP0\r\n"
-FOOTER, CHANNEL, MESSAGE, CHUNK, ATTACHMENT, METADATA = 0x02, 0x04, 0x05, 0x06, 0x09, 0x0C
+FOOTER, SCHEMA, CHANNEL, MESSAGE = 0x02, 0x03, 0x04, 0x05
+CHUNK, ATTACHMENT, METADATA = 0x06, 0x09, 0x0C
 MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
 RECORD_HEAD = 9  # opcode, u64 length
 
@@ -146,8 +149,9 @@ def _layout(first: dict) -> list[tuple[str, int]] | None:
     return out
 
 
-class _Topic:
-    """One channel's messages: stripped number texts per chunk, and the raw messages for a fallback."""
+class _JsonTopic:
+    """One JSON channel's messages: stripped number texts per chunk, and the raw messages for a
+    fallback."""
 
     def __init__(self) -> None:
         self.texts: list[bytes] = []
@@ -205,8 +209,8 @@ def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, 
     top = np.frombuffer(data, dtype=np.uint8)[len(MAGIC) :]
     opcodes, starts, lengths, cut = _records(top)
     starts = starts + len(MAGIC)
-    channels: dict[int, str] = {}
-    found: dict[int, _Topic] = {}
+    known = _Known()
+    known.skip_prefix = skip_topics_prefix
     metadata, attachments, complete = {}, {}, False
     try:
         for opcode, start, length in zip(
@@ -218,12 +222,11 @@ def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, 
                 (records_length,) = struct.unpack_from("<Q", data, start + 32 + name_length)
                 body = start + 40 + name_length
                 chunk = _decompress(compression, data[body : body + records_length], size)
-                _add_records(chunk, channels, found)
-            elif opcode == CHANNEL:
-                channel = _read(Channel, data, start, length)
-                channels[channel.id] = channel.topic
+                _add_records(chunk, known)
+            elif opcode in (SCHEMA, CHANNEL):
+                known.add(opcode, data, start, length)
             elif opcode == MESSAGE:
-                _add_records(data[start - RECORD_HEAD : start + length], channels, found)
+                _add_records(data[start - RECORD_HEAD : start + length], known)
             elif opcode == METADATA:
                 record = _read(Metadata, data, start, length)
                 metadata[record.name] = dict(record.metadata)
@@ -232,34 +235,72 @@ def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, 
                 attachments[record.name] = record.data
             elif opcode == FOOTER:
                 complete = not cut
-    except (ValueError, struct.error, UnicodeDecodeError, orjson.JSONDecodeError, IndexError):
+        topics = {}
+        for channel_id in sorted(known.found):
+            channel = known.channels.get(channel_id)
+            if channel is not None and known.found[channel_id].count:
+                topics[channel.topic] = known.found[channel_id].arrays()
+    except (
+        ValueError,
+        KeyError,
+        struct.error,
+        UnicodeDecodeError,
+        orjson.JSONDecodeError,
+        IndexError,
+        DecodeError,
+    ):
         return None  # not as this project writes it: the message-by-message reader decides
-    topics = {}
-    for channel_id in sorted(found):
-        topic = channels.get(channel_id)
-        if (
-            topic is not None
-            and not topic.startswith(skip_topics_prefix)
-            and found[channel_id].count
-        ):
-            topics[topic] = found[channel_id].arrays()
     return topics, metadata, attachments, complete
 
 
-def _add_records(data: bytes, channels: dict[int, str], found: dict[int, _Topic]) -> None:
-    """The channels and messages of a run of records (a decompressed chunk, or one record)."""
+class _Known:
+    """The schemas and channels read so far, and each read channel's messages."""
+
+    def __init__(self) -> None:
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.found: dict[int, _JsonTopic | ProtobufTopic] = {}
+        self.skip_prefix = ""
+
+    def add(self, opcode: int, data: bytes, start: int, length: int) -> None:
+        """A Schema or Channel record."""
+        if opcode == SCHEMA:
+            schema = _read(Schema, data, start, length)
+            self.schemas[schema.id] = schema
+        else:
+            channel = _read(Channel, data, start, length)
+            self.channels[channel.id] = channel
+
+    def topic(self, channel_id: int) -> _JsonTopic | ProtobufTopic | None:
+        """Where a channel's messages go; None for a channel that is skipped."""
+        if channel_id not in self.found:
+            channel = self.channels[channel_id]  # a message before its channel: KeyError
+            if channel.topic.startswith(self.skip_prefix):
+                return None
+            if channel.message_encoding == "json":
+                self.found[channel_id] = _JsonTopic()
+            elif channel.message_encoding == "protobuf":
+                schema = self.schemas[channel.schema_id]
+                self.found[channel_id] = ProtobufTopic(schema.name, schema.data)
+            else:
+                raise ValueError(f"message encoding {channel.message_encoding!r}")
+        return self.found[channel_id]
+
+
+def _add_records(data: bytes, known: _Known) -> None:
+    """The schemas, channels and messages of a run of records (a decompressed chunk, or one
+    record)."""
     buf = np.frombuffer(data, dtype=np.uint8)
     opcodes, starts, lengths, cut = _records(buf)
     if cut:
         raise ValueError("a chunk record runs past the chunk's end")
-    for s, n in zip(
-        starts[opcodes == CHANNEL].tolist(), lengths[opcodes == CHANNEL].tolist(), strict=True
-    ):
-        channel = _read(Channel, data, s, n)
-        channels[channel.id] = channel.topic
+    for i in np.flatnonzero((opcodes == SCHEMA) | (opcodes == CHANNEL)).tolist():
+        known.add(int(opcodes[i]), data, int(starts[i]), int(lengths[i]))
     messages = opcodes == MESSAGE
     m_starts, m_lengths = starts[messages], lengths[messages]
     ids = buf[m_starts].astype(np.int64) | (buf[m_starts + 1].astype(np.int64) << 8)
     for channel_id in np.unique(ids).tolist():
-        picked = ids == channel_id
-        found.setdefault(channel_id, _Topic()).add(data, buf, m_starts[picked], m_lengths[picked])
+        topic = known.topic(channel_id)
+        if topic is not None:
+            picked = ids == channel_id
+            topic.add(data, buf, m_starts[picked], m_lengths[picked])

@@ -45,7 +45,7 @@ from typing import IO, Protocol
 import numpy as np
 
 from fmu_runtime.build import REPO
-from orchestrator.log.mcap_writer import DEFAULT_COMPRESSION
+from orchestrator.log.mcap_writer import DEFAULT_COMPRESSION, DEFAULT_ENCODING
 from orchestrator.log.rows import HEAD, row_layout
 from wdpr.errors import WdprError
 
@@ -89,6 +89,7 @@ class LogProcess:
         step_s: float,
         log_every: int,
         compression: str = DEFAULT_COMPRESSION,
+        encoding: str = DEFAULT_ENCODING,
     ) -> None:
         self.path = Path(path)
         self._order, self._spans, offset = row_layout(components)
@@ -107,6 +108,7 @@ class LogProcess:
             step_s,
             log_every,
             compression,
+            encoding,
         )  # the first frame
         self._block = np.zeros((ROWS_PER_BLOCK, offset))
         # each row of the block as views, made once: (its [k, t, initial], its (slice, outputs) pairs)
@@ -313,13 +315,15 @@ def serve(stream: ByteStream) -> None:
     opening = _read_frame(stream)
     if opening is None:  # the master ended before it said what to write: there is no log
         return
-    _, path, metadata, attachments, layout, width, step_s, log_every, compression = opening
+    _, path, metadata, attachments, layout, width, step_s, log_every, compression, encoding = (
+        opening
+    )
     components = {
         name: LoggedComponent(name, outputs, geometry, a)
         for name, outputs, geometry, a, _ in layout
     }
-    with RunLogger(Path(path), metadata, attachments, compression) as log:
-        recorder = Recorder(log, components, step_s, log_every)
+    with RunLogger(Path(path), metadata, attachments, compression, encoding=encoding) as log:
+        recorder = Recorder(log, components, step_s, log_every, encoding)
         sys.stdout.write("ready\n")
         sys.stdout.flush()
         pending: list[np.ndarray] = []

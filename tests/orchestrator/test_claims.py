@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from orchestrator.report import claims as cl
 from tests.orchestrator.conftest import short_scenario
@@ -36,12 +37,17 @@ def test_a_bound_is_met_only_by_a_completed_run_and_only_from_the_claims_start()
 
 
 def _messages(path: Path) -> dict[str, list[dict]]:
+    """The messages as the mcap reader and its protobuf decoder give them (google.protobuf)."""
     out: dict[str, list[dict]] = {}
     with open(path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, decoded in reader.iter_decoded_messages(
             topics=["/reference", "/plant/state", "/controller/rbf"]
         ):
-            out.setdefault(channel.topic, []).append(json.loads(message.data))
+            message = {
+                field.name: getattr(decoded, field.name) for field in decoded.DESCRIPTOR.fields
+            }
+            out.setdefault(channel.topic, []).append(message)
     return {k: sorted(v, key=lambda m: m["t"]) for k, v in out.items()}
 
 

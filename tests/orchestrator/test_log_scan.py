@@ -4,10 +4,13 @@ same log cut short, and on a log whose messages do not share one layout."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import struct
 
 import numpy as np
 import orjson
 import pytest
+from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from orchestrator.cosim.run import run_scenario
@@ -26,15 +29,19 @@ def assert_same(a, b):
             np.testing.assert_array_equal(a.topics[topic][name], values, err_msg=f"{topic} {name}")
 
 
-@pytest.fixture(scope="module")
-def logged(built_fmus, tmp_path_factory):
+@pytest.fixture(scope="module", params=["protobuf", "json"])
+def logged(request, built_fmus, tmp_path_factory):
     folder = tmp_path_factory.mktemp("scan")
     scenario = load_scenario(
         short_scenario(folder, "paper-6dof-literal", built_fmus, stop_time_s=0.2)
     )
+    scenario = dataclasses.replace(scenario, log_encoding=request.param)
     path = folder / "run.mcap"
     with contextlib.suppress(Exception):
         run_scenario(scenario, path)
+    with open(path, "rb") as f:
+        encodings = {c.message_encoding for c in make_reader(f).get_summary().channels.values()}
+    assert encodings == {request.param}
     return path
 
 
@@ -87,3 +94,89 @@ def test_another_writers_file_and_messages_of_other_layouts_read_the_same(tmp_pa
     assert np.all(np.diff(data[0]["/plain"]["t"]) > 0)
     np.testing.assert_array_equal(data[0]["/odd"]["a"], by_message.topics["/odd"]["a"])
     assert data[0]["/odd"]["a"][0] == 1.0  # the True, first in time
+
+
+def _protobuf_log(path, messages, compression=CompressionType.ZSTD):
+    """A log of the mcap package's own writer: (topic, schema, t, payload) messages, the
+    schemas of orchestrator.log.protobuf_schemas."""
+    with open(path, "wb") as f:
+        writer = Writer(f, compression=compression, chunk_size=300)
+        writer.start()
+        channels = {}
+        for topic, schema, t, payload in messages:
+            if topic not in channels:
+                schema_id = writer.register_schema(schema.name, "protobuf", schema.data)
+                channels[topic] = writer.register_channel(topic, "protobuf", schema_id)
+            writer.add_message(channels[topic], int(t * 1e9), payload, int(t * 1e9))
+        writer.finish()
+
+
+def test_protobuf_messages_as_google_protobuf_writes_them_read_the_same_in_bulk(tmp_path):
+    """Zero scalars left out, fields in another order, an unpacked vector, an unknown field:
+    wire format that any protobuf writer may produce, read in bulk all the same."""
+    from orchestrator.log.protobuf_schemas import field_tag, message_class, signal_schema
+
+    schema = signal_schema("/controller/output", {"tau": 3, "saturated": 0})
+    cls = message_class(schema.name, schema.data)
+    messages = []
+    for k in range(60):
+        t = 0.01 * (60 - k)  # out of time order: the reader sorts
+        if k % 3 == 0:  # google.protobuf's own bytes: saturated = 0 left out
+            payload = cls(t=t, tau=[k, -k, 0.5], saturated=float(k % 2)).SerializeToString()
+        elif k % 3 == 1:  # ours, then an unknown varint field and an unknown string field
+            payload = schema.encode(t, {"tau": [k, -k, 0.5], "saturated": 1.0}) + (
+                field_tag(9, 0) + b"\x96\x01" + field_tag(10, 2) + b"\x03abc"
+            )
+        else:  # tau unpacked (one fixed64 a value) and after saturated
+            payload = (
+                field_tag(3, 1)
+                + struct.pack("<d", 1.0)
+                + field_tag(1, 1)
+                + struct.pack("<d", t)
+                + b"".join(field_tag(2, 1) + struct.pack("<d", v) for v in (k, -k, 0.5))
+            )
+        messages.append(("/controller/output", schema, t, payload))
+    path = tmp_path / "protobuf.mcap"
+    _protobuf_log(path, messages)
+    data = read_topics(path, "/foxglove")
+    assert data is not None
+    topic = data[0]["/controller/output"]
+    by_message = read_run_by_message(path).topics["/controller/output"]
+    for name in ("t", "tau", "saturated"):
+        np.testing.assert_array_equal(topic[name], by_message[name], err_msg=name)
+    assert np.all(np.diff(topic["t"]) > 0) and topic["tau"].shape == (60, 3)
+    k = 60 - np.rint(topic["t"] / 0.01).astype(int)
+    np.testing.assert_array_equal(topic["tau"][:, 1], -k)
+    np.testing.assert_array_equal(topic["saturated"], np.where(k % 3 == 0, k % 2, 1.0))
+
+
+def test_a_protobuf_message_the_bulk_pass_cannot_take_makes_its_topic_fall_back(tmp_path):
+    """A varint where the schema has the double t: google.protobuf keeps it as an unknown field
+    (t reads 0), and so does the bulk reader, through google.protobuf, for that topic alone."""
+    from orchestrator.log.protobuf_schemas import field_tag, signal_schema
+    from orchestrator.log.scan_protobuf import decode_doubles
+
+    schema = signal_schema("/plant/state", {"X": 3})
+    messages = [
+        ("/plant/state", schema, 0.1 * k, schema.encode(0.1 * k, {"X": [k, k, -k]}))
+        for k in range(1, 10)
+    ]
+    messages[4] = ("/plant/state", schema, 0.5, field_tag(1, 0) + b"\x05" + messages[4][3][9:])
+    path = tmp_path / "odd.mcap"
+    _protobuf_log(path, messages)
+    bulk = read_topics(path, "/foxglove")
+    assert bulk is not None
+    by_message = read_run_by_message(path).topics["/plant/state"]
+    for name in ("t", "X"):
+        np.testing.assert_array_equal(bulk[0]["/plant/state"][name], by_message[name])
+    assert bulk[0]["/plant/state"]["t"][0] == 0.0  # the message whose t is not a double
+    np.testing.assert_array_equal(bulk[0]["/plant/state"]["X"][0], [5, 5, -5])
+    # the compiled pass on its own refuses message 4 (22 bytes of record head before each)
+    records = [b"\0" * 22 + payload for _, _, _, payload in messages]
+    lengths = np.array([len(r) for r in records])
+    starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
+    column_of, size_of = np.array([-1, 0, 1]), np.array([0, 1, 3])  # t, then X
+    out = np.zeros((len(messages), 4))
+    buf = np.frombuffer(b"".join(records), np.uint8)
+    assert decode_doubles(buf, starts, lengths, column_of, size_of, out.view(np.uint64)) == 4
+    np.testing.assert_array_equal(out[0], [0.1, 1, 1, -1])

@@ -1,6 +1,6 @@
 """The log writer's fast paths write what the plain ones would: the same MCAP bytes as the mcap
 library's add_message and chunk finalisation, the same JSON text as orjson of each message on
-its own."""
+its own, protobuf messages that google.protobuf reads back to every value, bit for bit."""
 
 from __future__ import annotations
 
@@ -115,10 +115,11 @@ class _Captured:
     """A RunLogger stand-in that keeps what it is given."""
 
     def __init__(self):
-        self.messages, self.topics = [], {}
+        self.messages, self.topics, self.schemas = [], {}, {}
 
-    def channel(self, topic, schema_name, schema):
+    def channel(self, topic, schema_name, schema, schema_encoding="jsonschema", encoding="json"):
         self.topics[len(self.topics)] = topic
+        self.schemas[topic] = (schema_name, schema, schema_encoding, encoding)
         return len(self.topics) - 1
 
     def write_records(self, records, channels, times_ns, ends):
@@ -163,7 +164,7 @@ def _components(plant_geometry=None):
 
 
 def _foxglove_messages(plant, row, stamp):
-    """The 3D view's two messages of a row, each built on its own."""
+    """The 3D view's two messages of a row, each built on its own, as dicts."""
     from orchestrator.log.foxglove import frame_transform, scene_update
     from wdpr.attitude import rotation_matrix
     from wdpr.geometry import load_geometry
@@ -177,23 +178,17 @@ def _foxglove_messages(plant, row, stamp):
     rotation = rotation_matrix(*pose[3:])
     ends = pose[:3] + wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)[0]
     return [
-        (
-            "/foxglove/end_effector",
-            int(round(stamp * 1e9)),
-            orjson.dumps(frame_transform(stamp, pose, rotation), option=OPTIONS),
-        ),
+        ("/foxglove/end_effector", int(round(stamp * 1e9)), frame_transform(stamp, pose, rotation)),
         (
             "/foxglove/wires",
             int(round(stamp * 1e9)),
-            orjson.dumps(
-                scene_update(stamp, geometry.frame_points_m, ends, tensions), option=OPTIONS
-            ),
+            scene_update(stamp, geometry.frame_points_m, ends, tensions),
         ),
     ]
 
 
 def _expected(comps, block, step_s, log_every):
-    """Each message built on its own, as a dict, written by orjson."""
+    """Each message built on its own, as a dict of its values (topic, log time in ns, dict)."""
     out = []
     for row in block:
         k, t, initial = int(row[0]), float(row[1]), bool(row[2])
@@ -215,16 +210,15 @@ def _expected(comps, block, step_s, log_every):
                     if cols:
                         message[f] = row[cols]
             if len(message) > 1:
-                out.append(
-                    (g.topic, int(round(stamp * 1e9)), orjson.dumps(message, option=OPTIONS))
-                )
+                out.append((g.topic, int(round(stamp * 1e9)), message))
         if comps["plant"].geometry and (initial or k % round(FOXGLOVE_PERIOD_S / step_s) == 0):
             out += _foxglove_messages(comps["plant"], row, t if initial else t + step_s)
     return out
 
 
-@pytest.mark.parametrize("log_every, plant_geometry", [(1, None), (3, None), (1, "feasible")])
-def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every, plant_geometry):
+def _block(plant_geometry):
+    """200 rows of numbers of every size, NaN and infinities among them, after the state
+    before the first step."""
     comps, width = _components(plant_geometry)
     rng = np.random.default_rng(7)
     block = rng.normal(size=(200, width)) * 10.0 ** rng.integers(-300, 300, size=(200, width))
@@ -244,14 +238,80 @@ def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every, pla
     k = np.arange(200)
     block[:, 0], block[:, 1], block[:, 2] = k, k * 5e-4, 0.0
     block[0, 2] = 1.0  # the state before the first step, then step 0 at the same t
-    block = np.vstack([block[:1], block])
+    return comps, np.vstack([block[:1], block])
+
+
+@pytest.mark.parametrize("log_every, plant_geometry", [(1, None), (3, None), (1, "feasible")])
+def test_a_block_is_written_as_orjson_writes_each_of_its_messages(log_every, plant_geometry):
+    comps, block = _block(plant_geometry)
     log = _Captured()
-    Recorder(log, comps, 5e-4, log_every).record_block(block)
-    expected = _expected(comps, block, 5e-4, log_every)
+    Recorder(log, comps, 5e-4, log_every, "json").record_block(block)
+    expected = [
+        (topic, t_ns, orjson.dumps(message, option=OPTIONS))
+        for topic, t_ns, message in _expected(comps, block, 5e-4, log_every)
+    ]
     assert len(log.messages) == len(expected) > 0
     assert log.messages == expected
     if plant_geometry:
         # rows 0 (twice), 40, 120, 160
+        assert sum(topic.startswith("/foxglove") for topic, _, _ in log.messages) == 2 * 5
+
+
+def _bits(values) -> np.ndarray:
+    return np.asarray(values, dtype=np.float64).reshape(-1).view(np.uint64)
+
+
+def _check_foxglove(topic, data, expected):
+    """A protobuf Foxglove message holds what the JSON one built on its own holds."""
+    from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+    def xyz(v, keys="xyz"):
+        return [getattr(v, k) for k in keys]
+
+    if topic == "/foxglove/end_effector":
+        m = FrameTransform.FromString(data)
+        assert (m.timestamp.seconds, m.timestamp.nanos) == tuple(expected["timestamp"].values())
+        assert (m.parent_frame_id, m.child_frame_id) == ("world", "end_effector")
+        assert xyz(m.translation) == list(expected["translation"].values())
+        assert xyz(m.rotation, "xyzw") == list(expected["rotation"].values())
+        return
+    entity, want = SceneUpdate.FromString(data).entities[0], expected["entities"][0]
+    assert (entity.timestamp.seconds, entity.timestamp.nanos) == tuple(want["timestamp"].values())
+    assert (entity.frame_id, entity.id) == ("world", "wdpr")
+    for line, w in zip(entity.lines, want["lines"], strict=True):
+        assert [xyz(p) for p in line.points] == [list(p.values()) for p in w["points"]]
+        assert np.array_equal(xyz(line.color, "rgba"), list(w["color"].values()), equal_nan=True)
+        assert (line.thickness, line.scale_invariant) == (w["thickness"], True)
+    assert [xyz(s.pose.position) for s in entity.spheres] == [
+        list(s["pose"]["position"].values()) for s in want["spheres"]
+    ]
+
+
+@pytest.mark.parametrize("log_every, plant_geometry", [(1, None), (3, None), (1, "feasible")])
+def test_a_block_is_written_in_protobuf_with_every_value_of_each_message_bit_for_bit(
+    log_every, plant_geometry
+):
+    from orchestrator.log.protobuf_schemas import message_class
+
+    comps, block = _block(plant_geometry)
+    log = _Captured()
+    Recorder(log, comps, 5e-4, log_every, "protobuf").record_block(block)
+    expected = _expected(comps, block, 5e-4, log_every)
+    assert [(topic, t_ns) for topic, t_ns, _ in log.messages] == [
+        (topic, t_ns) for topic, t_ns, _ in expected
+    ]
+    for (topic, _, data), (_, _, want) in zip(log.messages, expected, strict=True):
+        name, schema, schema_encoding, encoding = log.schemas[topic]
+        assert (schema_encoding, encoding) == ("protobuf", "protobuf")
+        if topic.startswith("/foxglove"):
+            _check_foxglove(topic, data, want)
+            continue
+        message = message_class(name, schema).FromString(data)
+        assert [f.name for f in message.DESCRIPTOR.fields] == list(want)
+        for field, value in want.items():
+            assert np.array_equal(_bits(getattr(message, field)), _bits(value)), (topic, field)
+    if plant_geometry:
         assert sum(topic.startswith("/foxglove") for topic, _, _ in log.messages) == 2 * 5
 
 

@@ -18,6 +18,7 @@ from mcap.reader import make_reader
 
 from orchestrator.cosim.run import make_components, run_scenario
 from orchestrator.cosim.scenario import load_scenario
+from orchestrator.log.protobuf_schemas import message_class
 from orchestrator.log.reader import read_run
 from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
 from orchestrator.report.write import export_csv, write_report
@@ -92,11 +93,11 @@ def test_mcap_log_round_trips_with_schemas_metadata_and_the_scenario_attached(pr
         } <= set(topics)
         schemas = {s.id: s for s in summary.schemas.values()}
         assert schemas[topics["/foxglove/end_effector"].schema_id].name == "foxglove.FrameTransform"
-        assert json.loads(schemas[topics["/plant/state"].schema_id].data)["required"] == [
-            "t",
-            "X",
-            "dX",
-        ]
+        state_schema = schemas[topics["/plant/state"].schema_id]
+        assert (state_schema.name, state_schema.encoding) == ("wdpr.PlantState", "protobuf")
+        assert topics["/plant/state"].message_encoding == "protobuf"
+        state_class = message_class(state_schema.name, state_schema.data)
+        assert [f.name for f in state_class.DESCRIPTOR.fields] == ["t", "X", "dX"]
         assert summary.chunk_indexes and summary.chunk_indexes[0].compression == "zstd"
         steps = int(round(scenario.stop_time_s / scenario.step_s))
         counts = summary.statistics.channel_message_counts
@@ -104,7 +105,8 @@ def test_mcap_log_round_trips_with_schemas_metadata_and_the_scenario_attached(pr
         assert counts[topics["/plant/state"].id] == steps + 1
         assert counts[topics["/reference"].id] == steps
         first = next(reader.iter_messages(topics=["/plant/state"]))
-        assert first[2].log_time == 0 and json.loads(first[2].data)["X"][2] == pytest.approx(-0.582)
+        assert first[2].log_time == 0
+        assert state_class.FromString(first[2].data).X[2] == pytest.approx(-0.582)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert meta["run"]["scenario"] == "prototype-1dof" and meta["versions"]["mcap"]
         attachment = next(reader.iter_attachments())
