@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import orjson
+import pytest
 
 from orchestrator.log.mcap_writer import OPTIONS
 from orchestrator.log.message_records import Templates, number_spans
@@ -86,18 +87,19 @@ rng = np.random.default_rng(5)
 block = rng.normal(size=(90, width)) * 0.1
 block[:, 0], block[:, 1], block[:, 2] = np.arange(90), np.arange(90) * 5e-4, 0.0
 log = _Captured()
-Recorder(log, comps, 5e-4, 1).record_block(block)
-print(json.dumps([(topic, t, data.decode()) for topic, t, data in log.messages]))
+Recorder(log, comps, 5e-4, 1, {encoding!r}).record_block(block)
+print(json.dumps([(topic, t, data.hex()) for topic, t, data in log.messages]))
 """
 
 
-def test_the_writer_kernels_write_the_same_messages_compiled_and_as_plain_python():
+@pytest.mark.parametrize("encoding", ["protobuf", "json"])
+def test_the_writer_kernels_write_the_same_messages_compiled_and_as_plain_python(encoding):
     tests = str(Path(__file__).parent)
     runs = {}
     for jit in ("0", "1"):
         env = {**os.environ, "NUMBA_DISABLE_JIT": jit}
         out = subprocess.run(
-            [sys.executable, "-c", _BLOCK_SCRIPT.format(tests=tests)],
+            [sys.executable, "-c", _BLOCK_SCRIPT.format(tests=tests, encoding=encoding)],
             env=env,
             capture_output=True,
             text=True,
