@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import dataclasses
 import io
 import subprocess
@@ -346,6 +347,11 @@ def main() -> None:
         ratio_bare = [b[1] / c for b, c in zip(bare, core, strict=True)]
         log, rows = run_rows(scenario, min(steps, 20000))
         writer = np.median([writer_only(log, rows) for _ in range(args.repeats)]) / len(rows)
+        json_log = copy.copy(log)
+        json_log.opening = (*log.opening[:-1], "json")
+        writer_json = np.median([writer_only(json_log, rows) for _ in range(args.repeats)]) / len(
+            rows
+        )
         m_loop, m_bare, m_core = (
             np.median([row[0] for row in loop]),
             np.median([b[1] for b in bare]),
@@ -395,8 +401,12 @@ def main() -> None:
             f"{1e6 * m_floor / steps:6.1f} us/step  (the same physics with no Python in the loop: the floor)"
         )
         print(
-            f"  log writer process alone    : {1e6 * writer:6.1f} us/row (7 messages a row; a "
-            f"run's first {len(rows)} rows)"
+            f"  log writer process alone    : {1e6 * writer:6.1f} us/row (7 messages a row, protobuf; "
+            f"a run's first {len(rows)} rows; target <= 5)"
+        )
+        print(
+            f"  the same, log in JSON       : {1e6 * writer_json:6.1f} us/row "
+            '(log_encoding = "json")'
         )
         print(
             f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, "
@@ -411,7 +421,11 @@ def main() -> None:
         ]
         print(
             f"  ratio to the compiled loop  : {floor_ratios[0]:.2f} with log, {floor_ratios[1]:.2f} without, "
-            f"{floor_ratios[2]:.2f} for the direct core loop"
+            f"{floor_ratios[2]:.2f} for the direct core loop (times)"
+        )
+        print(
+            f"  speed of the compiled loop's: {1 / floor_ratios[0]:.2f}x with log (target >= 0.7), "
+            f"{1 / floor_ratios[1]:.2f}x without (target >= 0.85)"
         )
         # one RK4 step per window of up to 1 ms: a 1 ms step would cost what this one does
         if SCENARIOS[name]["rigid"]:

@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 import orjson
 
+from orchestrator.log.protobuf_schemas import LENGTH_DELIMITED, VARINT, field_tag, varint
+
 TENSION_FULL_SCALE_N = 100.0
 WIRE_THICKNESS_PX = 3.0
 FRAME_POINT_SIZE_M = 0.02
@@ -260,6 +262,7 @@ class ProtobufScene:
             start.x, start.y, start.z = b
             line.points.add()
             line.color.g, line.color.a = 0.2, 1.0
+        self._scene_template()
 
     def transform(self, t_s: float, pose: np.ndarray, R: np.ndarray) -> bytes:
         m = self._transform
@@ -270,6 +273,21 @@ class ProtobufScene:
         return m.SerializeToString()
 
     def scene(self, t_s: float, attachments: np.ndarray, tensions: np.ndarray) -> bytes:
+        """The SceneUpdate: ``scene_message``'s bytes, from a template (see ``_scene_template``)."""
+        values = self._values
+        share = _shares(tensions)
+        values[:, :3], values[:, 3], values[:, 4] = attachments, share, 1.0 - share
+        body = self._body
+        body[self._holes] = values.view(np.uint8).reshape(-1)
+        sec, nsec = divmod(int(round(t_s * 1e9)), 1_000_000_000)
+        stamp = (field_tag(1, VARINT) + varint(sec) if sec else b"") + (
+            field_tag(2, VARINT) + varint(nsec) if nsec else b""
+        )
+        entity = self._stamp_tag + varint(len(stamp)) + stamp + body.tobytes()
+        return self._entities_tag + varint(len(entity)) + entity
+
+    def scene_message(self, t_s: float, attachments: np.ndarray, tensions: np.ndarray) -> Any:
+        """The SceneUpdate as a google.protobuf message, its fields set one by one."""
         entity = self._entity
         entity.timestamp.seconds, entity.timestamp.nanos = divmod(
             int(round(t_s * 1e9)), 1_000_000_000
@@ -279,4 +297,34 @@ class ProtobufScene:
             end = line.points[1]
             end.x, end.y, end.z = a
             line.color.r, line.color.b = s, 1.0 - s
-        return self._update.SerializeToString()
+        return self._update
+
+    def _scene_template(self) -> None:
+        """The entity without its timestamp, serialized once with a distinct placeholder in
+        each double that changes (each line's end point and its red and blue), and where those
+        placeholders' eight bytes are. A call writes the numbers' bytes there: every double of
+        these messages is a fixed64 field, and one written as 0 is still read as 0 (proto3
+        leaves zeros out, and takes them explicitly too). Only the timestamp, of varints, is
+        made each time, and the two lengths before it. Faster than setting the 40
+        fields of ``scene_message`` and serializing it (12 against 20 us)."""
+        n = len(self._entity.lines)
+        placeholders = np.array([1.0e300 + k * 1.0e285 for k in range(5 * n)]).reshape(n, 5)
+        # the templates holes in the order of values: each line's end x, y, z, red, blue
+        self.scene_message(0.0, placeholders[:, :3], np.zeros(n))
+        for line, p in zip(self._entity.lines, placeholders, strict=True):
+            line.color.r, line.color.b = p[3], p[4]
+        self._entity.ClearField("timestamp")
+        body = self._entity.SerializeToString()
+        holes = []
+        for value in placeholders.reshape(-1):
+            at = body.find(np.float64(value).tobytes())
+            if at < 0 or body.count(np.float64(value).tobytes()) != 1:
+                raise AssertionError("a scene placeholder is not in the template once")
+            holes.append(np.arange(at, at + 8))
+        self._body = np.frombuffer(body, dtype=np.uint8).copy()
+        self._holes = np.concatenate(holes)
+        self._values = np.empty((n, 5))
+        fields = self._update.DESCRIPTOR.fields_by_name
+        self._entities_tag = field_tag(fields["entities"].number, LENGTH_DELIMITED)
+        stamp = self._entity.DESCRIPTOR.fields_by_name["timestamp"].number
+        self._stamp_tag = field_tag(stamp, LENGTH_DELIMITED)

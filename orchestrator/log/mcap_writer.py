@@ -72,7 +72,7 @@ ZSTD_PARAMETERS = {
         1, min_match=7, hash_log=13, window_log=_WINDOW_LOG
     ),
     "protobuf": zstandard.ZstdCompressionParameters.from_level(
-        -1, min_match=6, hash_log=12, window_log=_WINDOW_LOG
+        -3, min_match=5, hash_log=12, window_log=_WINDOW_LOG
     ),
 }
 

@@ -171,8 +171,7 @@ class ProtobufTopic:
                 for s, n in zip(starts.tolist(), lengths.tolist(), strict=True)
             ]
             out = {k: np.array([m[k] for m in messages], dtype=float) for k in messages[0]}
-        order = np.argsort(out["t"], kind="stable")
-        return {k: np.ascontiguousarray(v[order]) for k, v in out.items()}
+        return in_time_order(out)
 
 
 def _double_fields(schema_name: str, schema_data: bytes) -> dict[str, int]:
@@ -189,3 +188,13 @@ def _double_fields(schema_name: str, schema_data: bytes) -> dict[str, int]:
                     return fields
                 return {}
     return {}
+
+
+def in_time_order(fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A topic's fields sorted by ``t`` (stable), each a contiguous array; a topic already in
+    time order, as a log's are, is not sorted."""
+    t = fields["t"]
+    if np.all(t[1:] >= t[:-1]):
+        return {k: np.ascontiguousarray(v) for k, v in fields.items()}
+    order = np.argsort(t, kind="stable")
+    return {k: np.ascontiguousarray(v[order]) for k, v in fields.items()}

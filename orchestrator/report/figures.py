@@ -37,6 +37,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
+MARGIN_LEFT_IN, MARGIN_RIGHT_IN, MARGIN_BOTTOM_IN, MARGIN_TOP_IN = 1.1, 0.25, 0.55, 0.4
 PLOT_POINTS = 4000
 BUCKETS = 1000
 
@@ -78,9 +79,19 @@ def _plot(ax: Axes, t: np.ndarray, y: np.ndarray, *args: Any, **kwargs: Any) -> 
 
 
 def _save(fig: Figure, folder: Path, name: str, written: list[Path]) -> None:
-    fig.tight_layout()
+    """The figure as PNG, with margins of fixed inches (room for the tick labels, the axis
+    label and the title; ``tight_layout`` would measure every text first: a third of a figure's
+    time) and zlib level 1 (a figure's PNG in 4 ms instead of 16, the file 30 % larger)."""
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=MARGIN_LEFT_IN / width,
+        right=1 - MARGIN_RIGHT_IN / width,
+        bottom=MARGIN_BOTTOM_IN / height,
+        top=1 - MARGIN_TOP_IN / height,
+        hspace=0.3,
+    )
     path = folder / name
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     written.append(path)
 

@@ -171,18 +171,18 @@ def motor_speed_reference(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndar
     """(t, desired, measured) speeds of every motor: theta'_d = -J(Xd) Xd' / mu (rigid wires)."""
     if not {"/reference", "/plant/motors"} <= set(run.topics):
         return None
-    from wdpr.kinematics import pose_jacobian
+    from wdpr.kinematics import wire_length_rates
 
     model, _ = controller_model(run)
     i_r, i_m, t = aligned(run, "/reference", "/plant/motors")
     ref = run.topics["/reference"]
-    desired = np.array(
-        [
-            -(pose_jacobian(model.frame_points_m, model.platform_points_m, X) @ dX)
-            / model.mu_m_per_rad
-            for X, dX in zip(ref["Xd"][i_r], ref["dXd"][i_r], strict=True)
-        ]
+    rates = wire_length_rates(
+        model.frame_points_m,
+        model.platform_points_m,
+        np.ascontiguousarray(ref["Xd"][i_r]),
+        np.ascontiguousarray(ref["dXd"][i_r]),
     )
+    desired = -rates / model.mu_m_per_rad
     return t, desired, run.topics["/plant/motors"]["dtheta"][i_m]
 
 

@@ -9,6 +9,7 @@ from wdpr.kinematics import (
     pose_jacobian,
     pose_jacobian_dot,
     structure_matrix,
+    wire_length_rates,
     wire_lengths,
     wire_vectors,
 )
@@ -49,6 +50,14 @@ def test_jacobian_matches_finite_differences_of_wire_lengths(model, rng):
             ]
         )
         np.testing.assert_allclose(J, J_fd, atol=1e-8)
+
+
+def test_wire_length_rates_of_many_samples_are_each_samples_jacobian_times_its_rate(model, rng):
+    B, P = model.frame_points_m, model.platform_points_m
+    poses = np.array([random_pose(rng) for _ in range(25)])
+    rates = rng.uniform(-1.0, 1.0, (25, 6))
+    expected = np.array([pose_jacobian(B, P, X) @ dX for X, dX in zip(poses, rates, strict=True)])
+    np.testing.assert_array_equal(wire_length_rates(B, P, poses, rates), expected)
 
 
 def test_jacobian_time_derivative_matches_finite_differences(model, rng):

@@ -77,6 +77,11 @@ SCENARIO_CASES = [
         "log_compression = 'gzip'",
     ),
     (
+        "log encoding",
+        ('algorithm = "gauss-seidel"', 'algorithm = "gauss-seidel"\nlog_encoding = "cbor"'),
+        "log_encoding = 'cbor' must be one of ['protobuf', 'json']",
+    ),
+    (
         "variant of no component",
         ('algorithm = "gauss-seidel"', 'algorithm = "gauss-seidel"\n[variants.v.plnat]\nx = 1'),
         "variants.v: no component 'plnat'",

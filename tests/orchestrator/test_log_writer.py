@@ -355,3 +355,24 @@ def test_the_scene_template_writes_the_bytes_orjson_writes_for_the_scene(t_s):
     assert SceneText(frame, OPTIONS)(t_s, attachments, tensions) == orjson.dumps(
         scene_update(t_s, frame, attachments, tensions), option=OPTIONS
     )
+
+
+@pytest.mark.parametrize("t_s", [0.0, 1.25, 2.9999999996, 1234.5678901234])
+def test_the_protobuf_scene_template_writes_the_bytes_google_protobuf_writes(t_s):
+    """Zeros included: the template writes them, google.protobuf leaves them out, and both
+    read back to the same message."""
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+    from orchestrator.log.foxglove import ProtobufScene
+
+    rng = np.random.default_rng(int(t_s * 1e3))
+    frame = rng.normal(size=(8, 3))
+    scene = ProtobufScene(frame)
+    attachments = rng.normal(size=(8, 3)) * 10.0 ** rng.integers(-8, 8, size=(8, 3))
+    attachments[2] = 0.0
+    tensions = np.array([0.0, 25.0, 50.0, 1e9, -3.0, 100.0, np.inf, 75.123456789])
+    fast = SceneUpdate.FromString(scene.scene(t_s, attachments, tensions))
+    slow = scene.scene_message(t_s, attachments, tensions)
+    assert fast == slow
+    assert fast.SerializeToString() == slow.SerializeToString()
+    assert scene.scene(t_s, attachments, tensions) != slow.SerializeToString()  # its zeros

@@ -1,0 +1,121 @@
+"""What a user waits for: the whole `wdpr-cosim run` command, `wdpr-cosim report` of its log,
+and the log reader's bulk read-back.
+
+    python benchmarks/bench_report.py [--repeats 3] [--scenario paper-6dof]
+
+- "run, whole command": `wdpr-cosim run SCENARIO --quiet` in a fresh process, start to exit,
+  warm (the FMUs built and their kernels cached by a first run, which is not counted);
+- "report, whole command": `wdpr-cosim report RUN.mcap` of that run's log in a fresh process;
+- "report in a warm process": `orchestrator.report.write.write_report` again in this process
+  (what the run command spends on its report after the simulation);
+- "bulk read": `orchestrator.log.reader.read_run` of the log in this process, messages of the
+  signal topics a second, for the protobuf log and for the same run logged in JSON.
+Medians of the repeats (this shared 2-core machine varies by 30 % from hour to hour).
+Targets (issue 20): run <= 3 s, report of a 10 s log <= 1 s, read-back >= 2 million messages/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _command(*args: str) -> float:
+    start = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-m", "orchestrator.commands.cli", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
+    elapsed = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"wdpr-cosim {' '.join(args)} exited {done.returncode}: {done.stderr}")
+    return elapsed
+
+
+def _read_rate(path: Path, repeats: int) -> tuple[float, int]:
+    from orchestrator.log.reader import read_run
+
+    read_run(path)  # kernels loaded
+    times, count = [], 0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run = read_run(path)
+        times.append(time.perf_counter() - start)
+        count = sum(len(fields["t"]) for fields in run.topics.values())
+    return count / float(np.median(times)), count
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--scenario", default="paper-6dof")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        _command("run", args.scenario, "--quiet", "--out", str(folder / "warm"))
+        runs = [
+            _command("run", args.scenario, "--quiet", "--out", str(folder / f"r{i}"))
+            for i in range(args.repeats)
+        ]
+        log = folder / "r0" / "run.mcap"
+        reports = [
+            _command("report", str(log), "--out", str(folder / f"report{i}"))
+            for i in range(args.repeats)
+        ]
+        from orchestrator.report.write import write_report
+
+        write_report(log, folder / "warm-report")
+        in_process = []
+        for i in range(args.repeats):
+            start = time.perf_counter()
+            write_report(log, folder / f"in-process{i}")
+            in_process.append(time.perf_counter() - start)
+        rate, count = _read_rate(log, args.repeats)
+        json_log = folder / "json" / "run.mcap"
+        _json_run(args.scenario, json_log)
+        json_rate, _ = _read_rate(json_log, args.repeats)
+        print(f"{args.scenario}: medians of {args.repeats}")
+        print(
+            f"  run, whole command        : {np.median(runs):5.2f} s  "
+            f"({min(runs):.2f} .. {max(runs):.2f}; target <= 3 s)"
+        )
+        print(
+            f"  report, whole command     : {np.median(reports):5.2f} s  "
+            f"({min(reports):.2f} .. {max(reports):.2f}; target <= 1 s; log of "
+            f"{log.stat().st_size / 1e6:.1f} MB)"
+        )
+        print(f"  report in a warm process  : {np.median(in_process):5.2f} s")
+        print(
+            f"  bulk read, protobuf log   : {rate / 1e6:5.2f} million messages/s "
+            f"({count} messages; target >= 2)"
+        )
+        print(
+            f"  bulk read, the same in JSON: {json_rate / 1e6:5.2f} million messages/s "
+            f'(log_encoding = "json", {json_log.stat().st_size / 1e6:.1f} MB)'
+        )
+
+
+def _json_run(scenario_name: str, path: Path) -> None:
+    import contextlib
+    import dataclasses
+
+    from orchestrator.cosim.run import run_scenario
+    from orchestrator.cosim.scenario import load_scenario
+
+    scenario = dataclasses.replace(load_scenario(scenario_name), log_encoding="json")
+    with contextlib.suppress(Exception):
+        run_scenario(scenario, path)
+
+
+if __name__ == "__main__":
+    main()
