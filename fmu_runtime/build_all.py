@@ -12,7 +12,9 @@ from fmu_runtime.variables import Var
 def catalog() -> list[tuple[Path, list[Var], Path]]:
     """(slave script, variable table, documentation folder) of each FMU."""
     from controller_fmu.variables import VARIABLES as CONTROLLER
+    from disturbance_fmu.variables import VARIABLES as DISTURBANCE
     from plant_fmu.variables import VARIABLES as PLANT
+    from trajectory_fmu.variables import VARIABLES as TRAJECTORY
 
     return [
         (REPO / "plant_fmu" / "WDPRPlant.py", PLANT, REPO / "plant_fmu" / "documentation"),
@@ -20,6 +22,16 @@ def catalog() -> list[tuple[Path, list[Var], Path]]:
             REPO / "controller_fmu" / "RBFAdaptivePD.py",
             CONTROLLER,
             REPO / "controller_fmu" / "documentation",
+        ),
+        (
+            REPO / "trajectory_fmu" / "WDPRTrajectory.py",
+            TRAJECTORY,
+            REPO / "trajectory_fmu" / "documentation",
+        ),
+        (
+            REPO / "disturbance_fmu" / "WDPRDisturbance.py",
+            DISTURBANCE,
+            REPO / "disturbance_fmu" / "documentation",
         ),
     ]
 

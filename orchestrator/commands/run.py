@@ -36,7 +36,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "run", help=f"run a scenario (default {DEFAULT_SCENARIO}), log it, report it"
     )
     p.add_argument(
-        "scenario", nargs="?", default=DEFAULT_SCENARIO, help="packaged scenario name or .toml path"
+        "scenario",
+        nargs="?",
+        default=DEFAULT_SCENARIO,
+        help="packaged scenario name, .toml path, or an SSP package (.ssp)",
     )
     p.add_argument(
         "--out", type=Path, help="output folder (default results/<scenario>-<timestamp>/)"
@@ -62,6 +65,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     r.add_argument("mcap", type=Path)
     r.add_argument("--out", type=Path, help="output folder (default: the log's folder)")
     r.set_defaults(handler=report)
+    x = sub.add_parser(
+        "export-ssp", help="a scenario as an SSP 1.0 package: its FMUs, parameters, connections"
+    )
+    x.add_argument("scenario", help="packaged scenario name or .toml path")
+    x.add_argument("--variant", help="the variant to export (a scenario with variants needs one)")
+    x.add_argument("--out", type=Path, help="the package (default <scenario>.ssp here)")
+    x.set_defaults(handler=export_ssp_command)
     c = sub.add_parser(
         "recover", help="rewrite a log cut short (the run killed) as a complete MCAP file"
     )
@@ -230,7 +240,12 @@ def _run_one(
 
 
 def run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    if str(args.scenario).endswith(".ssp"):
+        from orchestrator.ssp.load import load_ssp
+
+        scenario = load_ssp(Path(args.scenario))
+    else:
+        scenario = load_scenario(args.scenario)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = args.out or Path("results") / f"{scenario.name}-{stamp}"
     variants: list[str | None] = (
@@ -311,6 +326,20 @@ def export(args: argparse.Namespace) -> int:
         print(line)
     for path in written:
         print(f"wrote {path}")
+    return 0
+
+
+def export_ssp_command(args: argparse.Namespace) -> int:
+    from orchestrator.ssp.export import export_ssp
+
+    scenario = load_scenario(args.scenario)
+    if args.variant and args.variant not in scenario.variants:
+        raise WdprError(
+            f"scenario {scenario.name} has no variant {args.variant!r}; variants: {sorted(scenario.variants)}"
+        )
+    name = scenario.name + (f"-{args.variant}" if args.variant else "")
+    out = export_ssp(scenario, args.variant, args.out or Path(f"{name}.ssp"))
+    print(f"wrote {out} ({len(scenario.components)} components)")
     return 0
 
 

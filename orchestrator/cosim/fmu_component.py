@@ -424,6 +424,8 @@ class FmuComponent(Component):
         self._read_outputs("fmi2GetReal")
 
     def terminate(self) -> None:
+        if self._fmu is not None and not hasattr(self, "_dll"):  # fmi2Instantiate failed
+            self._fmu = None
         if self._fmu is not None:
             self._dll.fmi2Terminate(self._c)
             self._fmu.freeInstance()

@@ -266,7 +266,11 @@ def _run(
         "parameters": {n: json.dumps(p) for n, p in params.items()},
         "versions": _versions(),
     }
-    attachments = {scenario.path.name: ("application/toml", scenario.text.encode())}
+    attachments = (
+        {"SystemStructure.ssd": ("application/xml", scenario.text.encode())}
+        if scenario.path.suffix == ".ssp"
+        else {scenario.path.name: ("application/toml", scenario.text.encode())}
+    )
     log_cm = (
         MemoryLog(meta, attachments, components, scenario.step_s, scenario.log_every, master.steps)
         if out_mcap is None

@@ -139,7 +139,8 @@ def compensation_series(
 
 
 def trajectory_spec(run: RunData) -> dict | None:
-    """The trajectory component's table of the scenario attached to the log, if any."""
+    """The trajectory component's table of the scenario attached to the log, or the parameters
+    of a trajectory FMU named ``trajectory``; None if neither."""
     import tomllib
 
     for text in run.attachments.values():
@@ -150,6 +151,11 @@ def trajectory_spec(run: RunData) -> dict | None:
         for spec in scenario.get("components", {}).values():
             if spec.get("type") == "trajectory":
                 return spec
+    # the trajectory as an FMU (WDPRTrajectory, as in an SSP package): its parameters
+    parameters = run.parameters("trajectory")
+    if isinstance(parameters.get("trajectory"), str):
+        amplitudes = {k: v for k, v in parameters.items() if k.endswith(("_m", "_rad"))}
+        return {"trajectory": parameters["trajectory"], "amplitudes": amplitudes}
     return None
 
 

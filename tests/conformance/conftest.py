@@ -50,6 +50,25 @@ def controller_inputs(inst: Loaded, t: float, memo: dict) -> dict[str, float]:
     return values
 
 
+def no_inputs(inst: Loaded, t: float, memo: dict) -> dict[str, float]:
+    return {}
+
+
+def disturbance_inputs(inst: Loaded, t: float, memo: dict) -> dict[str, float]:
+    from wdpr.trajectories import paper_6dof
+
+    Xd, dXd, _ = paper_6dof().evaluate(t)
+    values = {}
+    for name, vec in (
+        ("Xd", Xd),
+        ("dXd", dXd),
+        ("X", Xd + 1e-3 * np.sin(3.0 * t + np.arange(6))),
+        ("dX", dXd + 3e-3 * np.cos(3.0 * t + np.arange(6))),
+    ):
+        values.update({f"{name}[{i + 1}]": float(v) for i, v in enumerate(vec)})
+    return values
+
+
 CASES = {
     "WDPRPlant": Case(
         "WDPRPlant",
@@ -75,6 +94,20 @@ CASES = {
         },
         step_s=5e-4,
         state_outputs=("weight_norm",),
+    ),
+    "WDPRTrajectory": Case(
+        "WDPRTrajectory",
+        no_inputs,
+        {"trajectory": "spiral", "translation_amplitude_m": -1.0, "attitude_amplitude_rad": 4.0},
+        step_s=5e-4,
+        state_outputs=(),
+    ),
+    "WDPRDisturbance": Case(
+        "WDPRDisturbance",
+        disturbance_inputs,
+        {"mass_kg": -1.0, "d1": float("nan"), "axis_scales[4]": float("inf")},
+        step_s=5e-4,
+        state_outputs=(),
     ),
 }
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes
 
 import numpy as np
+import pytest
 from fmpy.validation import validate_fmu
 
 from tests.conformance.conftest import run
@@ -95,6 +96,17 @@ def test_variable_step_sizes_agree_with_fixed_steps(case):
         return dict(_case.inputs(inst, 0.0, hold).items())
 
     const_case = type(c)(c.name, constant, c.bad_parameters, c.step_s)
+    if c.state_outputs == ():  # a memory-less block: its outputs are samples at the step's start
+        a, b = run(fixed, const_case, 100), run(variable, const_case, 100, step_sizes=sizes)
+        assert np.any(a != 0.0)
+        # whatever the steps, the outputs are the sample at the start of the last one: what a
+        # fresh instance started there gives after one step
+        start = 0.0
+        for h in sizes[:-1]:  # summed as the FMU sums its time
+            start += float(h)
+        again = Loaded(path, "again").instantiate().init(start=start)
+        np.testing.assert_array_equal(b[-1], run(again, const_case, 1, t0=start)[-1])
+        return
     columns = [fixed.outputs().index(n) for n in (c.state_outputs or fixed.outputs())]
     a = run(fixed, const_case, 100)[-1, columns]
     b = run(variable, const_case, 100, step_sizes=sizes)[-1, columns]
@@ -139,12 +151,13 @@ def test_bad_calls_return_fmi2error_with_a_logged_message(case):
     assert "fmi2DoStep: not allowed in instantiated" in _last_error(inst)
     assert inst.status_of("fmi2GetReal", one(0), 1, real()) == FMI2_ERROR
     inst.init()
-    an_input = next(n for n, v in inst.variables.items() if v.causality == "input")
+    # a source (the trajectory) has none
+    an_input = next((n for n, v in inst.variables.items() if v.causality == "input"), None)
     an_output = inst.outputs()[0]
     a_param = next(
         n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real"
     )
-    for value in (float("nan"), float("inf"), -float("inf")):
+    for value in (float("nan"), float("inf"), -float("inf")) if an_input else ():
         assert inst.status_of("fmi2SetReal", one(inst.vr[an_input]), 1, real(value)) == FMI2_ERROR
         assert f"{an_input} = " in _last_error(inst) and "not finite" in _last_error(inst)
     assert inst.status_of("fmi2SetReal", one(10**6), 1, real(1.0)) == FMI2_ERROR
@@ -173,7 +186,9 @@ def test_repeated_get_and_set_with_the_same_references_follow_phase_reset_and_st
     param = next(
         n for n, v in inst.variables.items() if v.causality == "parameter" and v.type == "Real"
     )
-    an_input = next(n for n, v in inst.variables.items() if v.causality == "input")
+    an_input = next((n for n, v in inst.variables.items() if v.causality == "input"), None)
+    if an_input is None:
+        pytest.skip("a source FMU (the trajectory) has no input to set")
     start = float(inst.variables[param].start)
     p_vr, i_vr = (ctypes.c_uint * 1)(inst.vr[param]), (ctypes.c_uint * 1)(inst.vr[an_input])
     real = ctypes.c_double * 1

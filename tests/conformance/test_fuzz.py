@@ -25,7 +25,7 @@ from tests.conformance.harness import Loaded
 
 FMI2_ERROR = 3
 SEED = int(os.environ.get("WDPR_FUZZ_SEED", "2026"))
-CASES_PER_FMU = 600  # both FMUs: 1,200 cases, each a bad call after 0-3 good ones
+CASES_PER_FMU = 600  # four FMUs: 2,400 cases, each a bad call after 0-3 good ones
 FRESH_EVERY = 150  # a new pair of instances (and a new random initialisation) this often
 SLOWEST_CALL_S = 5.0  # a bad call that takes longer than this is a hang
 
@@ -96,7 +96,13 @@ class Pair:
                 ]
             )
         )
-        an_input = next(n for n, v in a.variables.items() if v.causality == "input")
+        # a source (the trajectory) has no input; the disturbance has no String
+        an_input = next((n for n, v in a.variables.items() if v.causality == "input"), None)
+        a_string = next((n for n, v in a.variables.items() if v.type == "String"), None)
+        if kind == "input not finite" and an_input is None:
+            kind = "fixed parameter"
+        if kind == "state that does not load" and a_string is None:
+            kind = "state with a wrong array"
         if kind == "step size":
             h = float(rng.choice([0.0, -1e-3, np.nan, np.inf, 1e5, 1.000001, -np.inf]))
             return kind, a.status_of("fmi2DoStep", ctypes.c_double(self.t), ctypes.c_double(h), 1)
@@ -121,9 +127,9 @@ class Pair:
             return kind, a.status_of("fmi2SetReal", one(a.vr[name]), 1, real(1.0))
         if kind in ("string not utf-8", "string of a fixed parameter"):
             text = bytes(rng.integers(128, 256, 8).tolist()) if kind == "string not utf-8" else b"x"
-            return kind, a.status_of(
-                "fmi2SetString", one(a.vr["geometry"]), 1, (ctypes.c_char_p * 1)(text)
-            )
+            # without a String, a Real: refused as not a String
+            target = a.vr[a_string] if a_string is not None else self.outputs[0]
+            return kind, a.status_of("fmi2SetString", one(target), 1, (ctypes.c_char_p * 1)(text))
         if kind == "read unknown reference":
             return kind, a.status_of("fmi2GetReal", one(10**6), 1, real())
         if kind == "debug category":

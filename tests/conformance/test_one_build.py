@@ -42,7 +42,14 @@ def _load_in_one_process(*fmus: Path) -> str:
 def other_build(tmp_path_factory) -> Path:
     """The plant FMU built from a copy of the sources with one comment more in wdpr/params.py."""
     copy = tmp_path_factory.mktemp("other-revision")
-    for package in ("wdpr", "fmu_runtime", "plant_fmu", "controller_fmu"):
+    for package in (
+        "wdpr",
+        "fmu_runtime",
+        "plant_fmu",
+        "controller_fmu",
+        "trajectory_fmu",
+        "disturbance_fmu",
+    ):
         shutil.copytree(
             REPO / package, copy / package, ignore=shutil.ignore_patterns("__pycache__")
         )

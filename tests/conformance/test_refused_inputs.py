@@ -43,11 +43,25 @@ def test_a_step_beyond_the_documented_maximum_is_refused_at_once(case):
     inst.close()
 
 
+def _string_parameter(inst: Loaded) -> str | None:
+    return next((n for n, v in inst.variables.items() if v.type == "String"), None)
+
+
+def _with_geometry(path) -> Loaded:
+    inst = Loaded(path)
+    if "geometry" not in inst.variables:
+        pytest.skip(f"{path.stem} has no geometry parameter")
+    return inst
+
+
 def test_a_string_that_is_not_utf8_is_refused_before_the_slave_sees_it(case):
     _, path = case
     inst = Loaded(path).instantiate()
     bad = (ctypes.c_char_p * 1)(b"feas\xffible")
-    assert inst.status_of("fmi2SetString", one(inst.vr["geometry"]), 1, bad) == FMI2_ERROR
+    name = _string_parameter(inst)
+    if name is None:
+        pytest.skip(f"{path.stem} has no String variable")
+    assert inst.status_of("fmi2SetString", one(inst.vr[name]), 1, bad) == FMI2_ERROR
     assert "is not UTF-8 text" in _errors(inst)[-1]
     inst.init()  # the start value is still there: the instance initialises
     inst.close()
@@ -55,6 +69,7 @@ def test_a_string_that_is_not_utf8_is_refused_before_the_slave_sees_it(case):
 
 def test_a_geometry_name_no_file_can_have_is_an_unknown_geometry(case):
     _, path = case
+    _with_geometry(path)
     inst = _exit_with(path, {"geometry": b"x" * 100_000})
     message = _errors(inst)[-1]
     assert "(100000 characters) is unknown; available:" in message
@@ -65,6 +80,7 @@ def test_a_geometry_name_no_file_can_have_is_an_unknown_geometry(case):
 @pytest.mark.parametrize("wires", [7, 9])
 def test_a_geometry_of_another_wire_count_is_refused_at_initialisation(case, tmp_path, wires):
     _, path = case
+    _with_geometry(path)
     text = (GEOMETRY_DIR / "feasible.toml").read_text()
     head, *blocks = text.split("\n[[wire]]\n")
     assert len(blocks) == 8

@@ -1,0 +1,56 @@
+"""WDPRTrajectory: the desired motion as an FMI 2.0 co-simulation slave. Glue only: the motion is
+``wdpr.trajectories``. A sampled block (fmu_runtime.sampled): after ``fmi2DoStep(t, h)`` the
+outputs are the reference at t, the step's start; after ``fmi2ExitInitializationMode``, at the
+start time. A master that steps the trajectory, then the controller, then the plant at each
+communication point (the scenarios' order) gives the controller the reference at t, as the
+paper's diagram does."""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+from pythonfmu.default_experiment import DefaultExperiment
+
+from fmu_runtime.sampled import SampledBlock
+from fmu_runtime.slave_base import Phase
+from fmu_runtime.variables import VarType
+from trajectory_fmu.variables import VARIABLES
+from wdpr.trajectories import TRAJECTORIES, trajectory_by_name
+
+AMPLITUDES = ("translation_amplitude_m", "attitude_amplitude_rad")
+
+
+class WDPRTrajectory(SampledBlock):
+    """Xd, dXd, ddXd of a named sine trajectory (eq. 36 or the prototype's) at the step's start."""
+
+    VARIABLES = VARIABLES
+    description = "desired motion of the WDPR end effector: eq. (36) or the prototype's 1-DOF sine"
+    author = "wdpr-cosim"
+    version = "0.1.0"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=5e-4)
+
+    def initialize(self) -> None:
+        self._build()
+        self._sample(self.time_s)
+
+    def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """A state's parameters may be another instance's: build from them (its outputs are in
+        the state)."""
+        if self.phase in (Phase.stepping, Phase.terminated):
+            self._build()
+
+    def _build(self) -> None:
+        name = str(self.value("trajectory"))
+        if name not in TRAJECTORIES:
+            self.refuse([f"trajectory = {name!r} is unknown; available: {sorted(TRAJECTORIES)}"])
+        # the amplitudes this trajectory takes (prototype-1dof has no rotation)
+        takes = inspect.signature(TRAJECTORIES[name]).parameters
+        amplitudes = {a: float(self.value(a)) for a in AMPLITUDES if a in takes}
+        # Xd, dXd, ddXd are 18 consecutive Reals of the value table: the sampler writes there
+        first = self._dense[self.position["Xd[1]"]][1]
+        out = self.values[VarType.real][first : first + 18]
+        self._sample = trajectory_by_name(name, **amplitudes).sampler(out)
+
+    def step(self, t: float, h: float) -> None:
+        self._sample(t)
