@@ -6,6 +6,7 @@ TENSION_FULL_SCALE_N) and the frame points."""
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 import numpy as np
@@ -54,38 +55,40 @@ SCENE_UPDATE_SCHEMA = json.dumps(
 
 
 def quaternion(R: np.ndarray) -> dict:
-    """Unit quaternion {x, y, z, w} of a rotation matrix (Shepperd's method)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    """Unit quaternion {x, y, z, w} of a rotation matrix (Shepperd's method; in Python floats,
+    a fifth of numpy scalars' time and the same doubles)."""
+    m = R.tolist()
+    tr = m[0][0] + m[1][1] + m[2][2]
     if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
+        s = 2.0 * math.sqrt(tr + 1.0)
         w, x, y, z = (
             0.25 * s,
-            (R[2, 1] - R[1, 2]) / s,
-            (R[0, 2] - R[2, 0]) / s,
-            (R[1, 0] - R[0, 1]) / s,
+            (m[2][1] - m[1][2]) / s,
+            (m[0][2] - m[2][0]) / s,
+            (m[1][0] - m[0][1]) / s,
         )
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+    elif m[0][0] > m[1][1] and m[0][0] > m[2][2]:
+        s = 2.0 * math.sqrt(1.0 + m[0][0] - m[1][1] - m[2][2])
         w, x, y, z = (
-            (R[2, 1] - R[1, 2]) / s,
+            (m[2][1] - m[1][2]) / s,
             0.25 * s,
-            (R[0, 1] + R[1, 0]) / s,
-            (R[0, 2] + R[2, 0]) / s,
+            (m[0][1] + m[1][0]) / s,
+            (m[0][2] + m[2][0]) / s,
         )
-    elif R[1, 1] > R[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+    elif m[1][1] > m[2][2]:
+        s = 2.0 * math.sqrt(1.0 + m[1][1] - m[0][0] - m[2][2])
         w, x, y, z = (
-            (R[0, 2] - R[2, 0]) / s,
-            (R[0, 1] + R[1, 0]) / s,
+            (m[0][2] - m[2][0]) / s,
+            (m[0][1] + m[1][0]) / s,
             0.25 * s,
-            (R[1, 2] + R[2, 1]) / s,
+            (m[1][2] + m[2][1]) / s,
         )
     else:
-        s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        s = 2.0 * math.sqrt(1.0 + m[2][2] - m[0][0] - m[1][1])
         w, x, y, z = (
-            (R[1, 0] - R[0, 1]) / s,
-            (R[0, 2] + R[2, 0]) / s,
-            (R[1, 2] + R[2, 1]) / s,
+            (m[1][0] - m[0][1]) / s,
+            (m[0][2] + m[2][0]) / s,
+            (m[1][2] + m[2][1]) / s,
             0.25 * s,
         )
     return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}

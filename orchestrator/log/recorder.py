@@ -7,6 +7,7 @@ samples taken there), the plant's outputs at its end.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -286,7 +287,7 @@ class Recorder:
     def _foxglove(self, stamp: float, row: np.ndarray) -> list[tuple[int, int, bytes]]:
         pose = row[self._pose_cols]
         geometry = self._geometry
-        if geometry is None or not np.all(np.isfinite(pose)):
+        if geometry is None or not all(map(math.isfinite, pose.tolist())):
             return []
         r, _, _ = wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)
         if self.protobuf:
