@@ -238,8 +238,9 @@ class RunLogger:
             t_min if stats.message_count == 0 else min(stats.message_start_time, t_min)
         )
         stats.message_end_time = max(stats.message_end_time, t_max)
-        for channel_id, count in zip(*np.unique(channels, return_counts=True), strict=True):
-            stats.channel_message_counts[int(channel_id)] += int(count)
+        counts = np.bincount(channels)  # channel ids are small: faster than np.unique's sort
+        for channel_id in np.flatnonzero(counts).tolist():
+            stats.channel_message_counts[channel_id] += int(counts[channel_id])
         stats.message_count += n
         lo, start = 0, 0  # the first message of this chunk's share, and where its record starts
         while lo < n:

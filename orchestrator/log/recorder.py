@@ -42,6 +42,7 @@ from orchestrator.log.protobuf_schemas import signal_schema
 from wdpr.attitude import rotation_matrix
 from wdpr.errors import WdprError
 from wdpr.geometry import load_geometry
+from wdpr.jit import specialized
 from wdpr.kinematics import wire_vectors
 
 if TYPE_CHECKING:
@@ -191,11 +192,15 @@ class Recorder:
                     "/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA
                 )
                 self._scene_text = SceneText(self._geometry.frame_points_m, OPTIONS)
-            # load the compiled kernels now, not inside the first step
-            wire_vectors(
-                self._geometry.frame_points_m, self._geometry.platform_points_m, np.zeros(6)
+            # the compiled kernels' entry points, loaded now, not inside the first step, and
+            # called without numba's dispatch (2.3 against 0.6 us a call)
+            self._wire_vectors = specialized(
+                wire_vectors,
+                self._geometry.frame_points_m,
+                self._geometry.platform_points_m,
+                np.zeros(6),
             )
-            rotation_matrix(0.0, 0.0, 0.0)
+            self._rotation = specialized(rotation_matrix, 0.0, 0.0, 0.0)
         # compiles (or loads) the record kernels before the first block
         self.record_block(np.zeros((0, 3)))
 
@@ -287,18 +292,20 @@ class Recorder:
     def _foxglove(self, stamp: float, row: np.ndarray) -> list[tuple[int, int, bytes]]:
         pose = row[self._pose_cols]
         geometry = self._geometry
+        angles = pose.tolist()[3:]
         if geometry is None or not all(map(math.isfinite, pose.tolist())):
             return []
-        r, _, _ = wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)
+        r, _, _ = self._wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)
+        R = self._rotation(*angles)
         if self.protobuf:
             stamp_ns = int(round(stamp * 1e9))
             scene = self._proto_scene
             return [
-                (self._tf, stamp_ns, scene.transform(stamp, pose, rotation_matrix(*pose[3:]))),
+                (self._tf, stamp_ns, scene.transform(stamp, pose, R)),
                 (self._scene, stamp_ns, scene.scene(stamp, pose[:3] + r, row[self._tension_cols])),
             ]
         return [
-            encoded(self._tf, stamp, frame_transform(stamp, pose, rotation_matrix(*pose[3:]))),
+            encoded(self._tf, stamp, frame_transform(stamp, pose, R)),
             (
                 self._scene,
                 int(round(stamp * 1e9)),
