@@ -51,6 +51,20 @@ def _stop_listening_for_ctrl_c() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+    if words[:1] != ["run"]:
+        return _main(argv)
+    # its log writer starts now, beside this process's imports
+    from orchestrator.log.writer_spawn import discard_spare, start_spare
+
+    start_spare()
+    try:
+        return _main(argv)
+    finally:
+        discard_spare()
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         from wdpr.errors import WdprError
 

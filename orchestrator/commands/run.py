@@ -175,7 +175,10 @@ def _run_one(
     variant: str | None,
     quiet: bool,
     live: tuple[str, int] | None = None,
+    more: bool = False,
 ) -> tuple[int, dict]:
+    """One run and its report; ``more``: another run follows, whose log writer starts while
+    this one's report is made."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -232,6 +235,10 @@ def _run_one(
             f"  interrupted by {signal.Signals(number).name}: the log was closed properly; reporting what ran"
         )
         code = 128 + number
+    if more:
+        from orchestrator.log.writer_spawn import start_spare
+
+        start_spare()
     metrics, figures = write_report(mcap_path, out)
     for line in _summary(label, metrics):
         print(line)
@@ -240,6 +247,9 @@ def _run_one(
 
 
 def run(args: argparse.Namespace) -> int:
+    from orchestrator.log.writer_spawn import start_spare
+
+    start_spare()  # its start overlaps reading the scenario and building the components
     if str(args.scenario).endswith(".ssp"):
         from orchestrator.ssp.load import load_ssp
 
@@ -261,13 +271,14 @@ def run(args: argparse.Namespace) -> int:
         check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
     results: dict[str, dict] = {}  # variant name -> its metrics
     worst = 0
-    for variant in variants:
+    for i, variant in enumerate(variants):
         code, metrics = _run_one(
             scenario,
             out / variant if variant and len(variants) > 1 else out,
             variant,
             args.quiet,
             (args.live_host, args.live_port) if args.live else None,
+            more=i + 1 < len(variants),
         )
         results[variant or scenario.name] = metrics
         worst = max(worst, code)

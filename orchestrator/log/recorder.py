@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import orjson
@@ -312,3 +312,34 @@ class Recorder:
                 self._scene_text(stamp, pose[:3] + r, row[self._tension_cols]),
             ),
         ]
+
+
+class _NoLog:
+    """A RunLogger that keeps nothing (for load_kernels)."""
+
+    def channel(self, *args: object) -> int:
+        return 0
+
+    def write_records(self, *args: object) -> None:
+        pass
+
+
+def load_kernels() -> None:
+    """Import what a log writer needs and load its compiled kernels (the records of both
+    encodings, the 3D scene's, the message indexes'), as a Recorder and a RunLogger would on
+    their first use, so that a writer started ahead of its run does this before it is told
+    what to write."""
+    from types import SimpleNamespace
+
+    from orchestrator.log.mcap_writer import RunLogger
+
+    plant = SimpleNamespace(
+        name="plant",
+        outputs=[f"X[{i}]" for i in range(1, 7)] + [f"T[{i}]" for i in range(1, 9)],
+        geometry="feasible",
+        column=3,
+    )
+    for encoding in LOG_ENCODINGS:
+        Recorder(cast("RunLogger", _NoLog()), {"plant": plant}, 5e-4, 1, encoding)
+    one = np.zeros(1, dtype=np.int64)
+    RunLogger._message_indexes(0, one, one, one)

@@ -36,7 +36,6 @@ import signal
 import struct
 import subprocess
 import sys
-import tempfile
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,9 +43,9 @@ from typing import IO, Protocol
 
 import numpy as np
 
-from fmu_runtime.build import REPO
 from orchestrator.log.mcap_writer import DEFAULT_COMPRESSION, DEFAULT_ENCODING
 from orchestrator.log.rows import HEAD, row_layout
+from orchestrator.log.writer_spawn import take_writer
 from wdpr.errors import WdprError
 
 ROWS_PER_BLOCK = 128  # a killed master loses at most this many steps (0.06 s at 0.5 ms)
@@ -129,14 +128,7 @@ class LogProcess:
         self._stdout: IO[bytes]
 
     def __enter__(self) -> LogProcess:
-        self._stderr = tempfile.TemporaryFile()
-        self._process = subprocess.Popen(
-            [sys.executable, "-m", "orchestrator.log.writer_process"],
-            cwd=REPO,
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=self._stderr,
-        )
+        self._process, self._stderr = take_writer()
         self._stdin, self._stdout = pipes_of(self._process)
         # Linux: room for ten blocks, not half of one
         with contextlib.suppress(AttributeError, OSError):
@@ -353,6 +345,10 @@ if __name__ == "__main__":
     # whole group, they would otherwise end the writer before the master closes the log
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # before the first frame: a spare writer (start_spare) is ready by the time its run starts
+    from orchestrator.log.recorder import load_kernels
+
+    load_kernels()
     serve(PipeReader(sys.stdin.fileno()))
     # The file is closed and complete. Skip the interpreter's teardown (unloading numpy, numba,
     # llvmlite: 0.1-0.2 s), which the master would otherwise wait for at the end of every run.
