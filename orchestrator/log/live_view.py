@@ -18,22 +18,16 @@ otherwise; port 0 takes any free port (``url`` says which).
 
 from __future__ import annotations
 
-import numpy as np
-import orjson
-
-from orchestrator.log.foxglove import (
-    FRAME_TRANSFORM_SCHEMA,
-    SCENE_UPDATE_SCHEMA,
-    ProtobufScene,
-    SceneText,
-    frame_transform,
+from orchestrator.log.channels import (
+    TRANSFORM_TOPIC,
+    WIRES_TOPIC,
+    ChannelSchema,
+    Scene3D,
+    group_channel,
 )
-from orchestrator.log.mcap_writer import DEFAULT_ENCODING, OPTIONS, number_array_schema
-from orchestrator.log.protobuf_schemas import signal_schema
-from orchestrator.log.recorder import GROUPS, _indices
-from wdpr.attitude import rotation_matrix
+from orchestrator.log.mcap_writer import DEFAULT_ENCODING
+from orchestrator.log.recorder import GROUPS, _geometry_or_none, _indices
 from wdpr.errors import WdprError
-from wdpr.kinematics import wire_vectors
 
 PERIOD_S = 0.02
 
@@ -51,7 +45,6 @@ class LiveView:
         import foxglove
 
         self.step_s, self.period_s = step_s, period_s
-        self._protobuf = encoding == "protobuf"
         self._context = foxglove.Context()
         try:
             self.server = foxglove.start_server(
@@ -64,19 +57,17 @@ class LiveView:
             ) from exc
         self.url = f"ws://{host}:{self.server.port}"
 
-        def channel(topic: str, schema_name: str, schema: bytes) -> foxglove.Channel:
+        def channel(topic: str, schema: ChannelSchema) -> foxglove.Channel:
             return foxglove.Channel(
                 topic,
                 schema=foxglove.Schema(
-                    name=schema_name,
-                    encoding="protobuf" if self._protobuf else "jsonschema",
-                    data=schema,
+                    name=schema.name, encoding=schema.encoding, data=schema.data
                 ),
-                message_encoding="protobuf" if self._protobuf else "json",
+                message_encoding=schema.message_encoding,
                 context=self._context,
             )
 
-        # (channel, at_end, component's out_values, [(field, indices, scalar)], protobuf schema)
+        # (channel, its encoding, at_end, component's out_values, [(field, indices, scalar)])
         self._groups = []
         for g in GROUPS:
             comp = components.get(g.component)
@@ -86,87 +77,44 @@ class LiveView:
             fields = [(f, idx, scalar) for f, idx, scalar in fields if len(idx)]
             if fields:
                 sizes = {f: 0 if scalar else len(idx) for f, idx, scalar in fields}
-                proto = signal_schema(g.topic, sizes) if self._protobuf else None
+                group = group_channel(g.topic, sizes, encoding)
                 self._groups.append(
-                    (
-                        channel(g.topic, proto.name, proto.data)
-                        if proto is not None
-                        else channel(
-                            g.topic,
-                            "wdpr" + g.topic.replace("/", "."),
-                            number_array_schema(g.topic, sizes),
-                        ),
-                        g.at_end,
-                        comp.out_values,
-                        fields,
-                        proto,
-                    )
+                    (channel(g.topic, group.schema), group, g.at_end, comp.out_values, fields)
                 )
         plant = components.get("plant")
-        from orchestrator.log.recorder import _geometry_or_none
-
         geo = _geometry_or_none(plant.geometry if plant is not None else None)
         self._scene = None
         if geo is not None and plant is not None:
-            pose_idx, tension_idx = _indices(plant.outputs, "X")[0], _indices(plant.outputs, "T")[0]
-            # load the compiled kernels now,
-            # not in the first publication (0.5 s of a fresh process's time)
-            wire_vectors(geo.frame_points_m, geo.platform_points_m, np.zeros(6))
-            rotation_matrix(0.0, 0.0, 0.0)
-            proto_scene = ProtobufScene(geo.frame_points_m) if self._protobuf else None
-            transform_schema, wires_schema = (
-                (proto_scene.frame_transform_schema, proto_scene.scene_update_schema)
-                if proto_scene is not None
-                else (
-                    ("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA),
-                    ("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA),
-                )
-            )
+            # its kernels loaded now, not in the first publication (0.5 s of a fresh process)
+            scene = Scene3D(geo, encoding)
             self._scene = (
-                geo,
+                scene,
                 plant.out_values,
-                pose_idx,
-                tension_idx,
-                proto_scene or SceneText(geo.frame_points_m, OPTIONS),
-                channel("/foxglove/end_effector", *transform_schema),
-                channel("/foxglove/wires", *wires_schema),
+                _indices(plant.outputs, "X")[0],
+                _indices(plant.outputs, "T")[0],
+                channel(TRANSFORM_TOPIC, scene.transform_schema),
+                channel(WIRES_TOPIC, scene.wires_schema),
             )
         self.published = 0  # steps published
 
     def publish(self, t: float, initial: bool = False) -> None:
         """The messages of the step that began at t (the state at t before any step: ``initial``)."""
         end = t if initial else t + self.step_s
-        for channel, at_end, values, fields, proto in self._groups:
+        for channel, group, at_end, values, fields in self._groups:
             if initial and not at_end:
                 continue
             stamp = end if at_end else t
-            message = {"t": stamp}
-            for name, idx, scalar in fields:
-                message[name] = values[idx[0]] if scalar else values[idx]
-            data = (
-                proto.encode(stamp, message)
-                if proto is not None
-                else orjson.dumps(message, option=OPTIONS)
-            )
-            channel.log(data, log_time=int(round(stamp * 1e9)))
+            message = {
+                name: values[idx[0]] if scalar else values[idx] for name, idx, scalar in fields
+            }
+            channel.log(group.encode(stamp, message), log_time=int(round(stamp * 1e9)))
         if self._scene is not None:
-            geo, values, pose_idx, tension_idx, scene, transform, wires = self._scene
-            pose = values[pose_idx]
-            if np.all(np.isfinite(pose)):
-                r, _, _ = wire_vectors(geo.frame_points_m, geo.platform_points_m, pose)
+            scene, values, pose_idx, tension_idx, transform, wires = self._scene
+            pair = scene.messages(end, values[pose_idx], values[tension_idx])
+            if pair is not None:
                 stamp_ns = int(round(end * 1e9))
-                R = rotation_matrix(*pose[3:])
-                if isinstance(scene, ProtobufScene):
-                    transform.log(scene.transform(end, pose, R), log_time=stamp_ns)
-                    wires.log(
-                        scene.scene(end, pose[:3] + r, values[tension_idx]), log_time=stamp_ns
-                    )
-                else:
-                    transform.log(
-                        orjson.dumps(frame_transform(end, pose, R), option=OPTIONS),
-                        log_time=stamp_ns,
-                    )
-                    wires.log(scene(end, pose[:3] + r, values[tension_idx]), log_time=stamp_ns)
+                transform.log(pair[0], log_time=stamp_ns)
+                wires.log(pair[1], log_time=stamp_ns)
         self.published += 1
 
     def close(self) -> None:

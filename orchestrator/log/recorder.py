@@ -7,28 +7,20 @@ samples taken there), the plant's outputs at its end.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import orjson
 
-from orchestrator.log.foxglove import (
-    FRAME_TRANSFORM_SCHEMA,
-    SCENE_UPDATE_SCHEMA,
-    ProtobufScene,
-    SceneText,
-    frame_transform,
+from orchestrator.log.channels import (
+    TRANSFORM_TOPIC,
+    WIRES_TOPIC,
+    Scene3D,
+    check_encoding,
+    group_channel,
 )
-from orchestrator.log.mcap_writer import (
-    DEFAULT_ENCODING,
-    LOG_ENCODINGS,
-    OPTIONS,
-    RunLogger,
-    encoded,
-    number_array_schema,
-)
+from orchestrator.log.mcap_writer import DEFAULT_ENCODING, LOG_ENCODINGS, OPTIONS, RunLogger
 from orchestrator.log.message_records import (
     MESSAGE_HEAD_BYTES,
     TEXT_MAX_BYTES,
@@ -38,12 +30,8 @@ from orchestrator.log.message_records import (
     assemble_records,
     number_spans,
 )
-from orchestrator.log.protobuf_schemas import signal_schema
-from wdpr.attitude import rotation_matrix
 from wdpr.errors import WdprError
 from wdpr.geometry import load_geometry
-from wdpr.jit import specialized
-from wdpr.kinematics import wire_vectors
 
 if TYPE_CHECKING:
     from wdpr.geometry import Geometry
@@ -134,8 +122,7 @@ class Recorder:
         log_every: int,
         encoding: str = DEFAULT_ENCODING,
     ) -> None:
-        if encoding not in LOG_ENCODINGS:
-            raise ValueError(f"log encoding {encoding!r} is not one of {list(LOG_ENCODINGS)}")
+        check_encoding(encoding)
         self.log, self.step_s, self.log_every = log, step_s, log_every
         self.protobuf = encoding == "protobuf"
         templates = Templates(b"", 8) if self.protobuf else Templates()
@@ -153,18 +140,13 @@ class Recorder:
                 continue
             sizes = {f: 0 if s else len(i) for f, (i, s) in fields.items()}
             stamp = END_STAMP if g.at_end else START_STAMP
-            if self.protobuf:
-                schema = signal_schema(g.topic, sizes)
-                channels.append(
-                    log.channel(g.topic, schema.name, schema.data, "protobuf", "protobuf")
-                )
-                templates.add(schema.template(stamp, {f: i for f, (i, _) in fields.items()}))
-            else:
-                json_schema = number_array_schema(g.topic, sizes)
-                channels.append(
-                    log.channel(g.topic, "wdpr" + g.topic.replace("/", "."), json_schema)
-                )
-                templates.add(_json_template(stamp, fields))
+            channel = group_channel(g.topic, sizes, encoding)
+            channels.append(log.channel(g.topic, *channel.schema.fields()))
+            templates.add(
+                channel.protobuf.template(stamp, {f: i for f, (i, _) in fields.items()})
+                if channel.protobuf is not None
+                else _json_template(stamp, fields)
+            )
             at_end.append(g.at_end)
         self._channels = np.array(channels, dtype=np.int64)
         self._at_end = np.array(at_end, dtype=bool)
@@ -178,29 +160,9 @@ class Recorder:
         if self._geometry is not None and self._plant is not None:
             self._pose_cols = self._plant.column + _indices(self._plant.outputs, "X")[0]
             self._tension_cols = self._plant.column + _indices(self._plant.outputs, "T")[0]
-            if self.protobuf:
-                self._proto_scene = ProtobufScene(self._geometry.frame_points_m)
-                tf_schema = self._proto_scene.frame_transform_schema
-                scene_schema = self._proto_scene.scene_update_schema
-                self._tf = log.channel("/foxglove/end_effector", *tf_schema, "protobuf", "protobuf")
-                self._scene = log.channel("/foxglove/wires", *scene_schema, "protobuf", "protobuf")
-            else:
-                self._tf = log.channel(
-                    "/foxglove/end_effector", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA
-                )
-                self._scene = log.channel(
-                    "/foxglove/wires", "foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA
-                )
-                self._scene_text = SceneText(self._geometry.frame_points_m, OPTIONS)
-            # the compiled kernels' entry points, loaded now, not inside the first step, and
-            # called without numba's dispatch (2.3 against 0.6 us a call)
-            self._wire_vectors = specialized(
-                wire_vectors,
-                self._geometry.frame_points_m,
-                self._geometry.platform_points_m,
-                np.zeros(6),
-            )
-            self._rotation = specialized(rotation_matrix, 0.0, 0.0, 0.0)
+            self._scene3d = Scene3D(self._geometry, encoding)
+            self._tf = log.channel(TRANSFORM_TOPIC, *self._scene3d.transform_schema.fields())
+            self._scene = log.channel(WIRES_TOPIC, *self._scene3d.wires_schema.fields())
         # compiles (or loads) the record kernels before the first block
         self.record_block(np.zeros((0, 3)))
 
@@ -290,28 +252,11 @@ class Recorder:
         return Records(self._out, *(np.empty(n_messages, dtype=np.int64) for _ in range(3)))
 
     def _foxglove(self, stamp: float, row: np.ndarray) -> list[tuple[int, int, bytes]]:
-        pose = row[self._pose_cols]
-        geometry = self._geometry
-        angles = pose.tolist()[3:]
-        if geometry is None or not all(map(math.isfinite, pose.tolist())):
+        pair = self._scene3d.messages(stamp, row[self._pose_cols], row[self._tension_cols])
+        if pair is None:
             return []
-        r, _, _ = self._wire_vectors(geometry.frame_points_m, geometry.platform_points_m, pose)
-        R = self._rotation(*angles)
-        if self.protobuf:
-            stamp_ns = int(round(stamp * 1e9))
-            scene = self._proto_scene
-            return [
-                (self._tf, stamp_ns, scene.transform(stamp, pose, R)),
-                (self._scene, stamp_ns, scene.scene(stamp, pose[:3] + r, row[self._tension_cols])),
-            ]
-        return [
-            encoded(self._tf, stamp, frame_transform(stamp, pose, R)),
-            (
-                self._scene,
-                int(round(stamp * 1e9)),
-                self._scene_text(stamp, pose[:3] + r, row[self._tension_cols]),
-            ),
-        ]
+        stamp_ns = int(round(stamp * 1e9))
+        return [(self._tf, stamp_ns, pair[0]), (self._scene, stamp_ns, pair[1])]
 
 
 class _NoLog:
