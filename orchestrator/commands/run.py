@@ -247,9 +247,7 @@ def _run_one(
 
 
 def run(args: argparse.Namespace) -> int:
-    from orchestrator.log.writer_spawn import start_spare
-
-    start_spare()  # its start overlaps reading the scenario and building the components
+    # (its log writer was started by orchestrator.commands.cli.main, before the imports)
     if str(args.scenario).endswith(".ssp"):
         from orchestrator.ssp.load import load_ssp
 
