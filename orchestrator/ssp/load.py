@@ -124,11 +124,15 @@ def _parameters(where: str, archive: zipfile.ZipFile, component: etree._Element)
     return out
 
 
-def _extracted(path: Path, archive: zipfile.ZipFile, member: str) -> Path:
-    """An FMU of the package as a file of its own, in a folder keyed by the package's content."""
+def _package_folder(path: Path) -> Path:
+    """Where the package's FMUs are extracted: a folder keyed by the package's content."""
     digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    folder = base / "wdpr-cosim" / "ssp" / digest
+    return base / "wdpr-cosim" / "ssp" / digest
+
+
+def _extracted(folder: Path, archive: zipfile.ZipFile, member: str) -> Path:
+    """An FMU of the package as a file of its own in ``folder``."""
     target = folder / Path(member).name
     if not target.exists():
         folder.mkdir(parents=True, exist_ok=True)
@@ -158,8 +162,9 @@ def load_ssp(path: Path) -> Scenario:
     root = _parse(where, text, "SystemStructureDescription.xsd")
     system = root.find("ssd:System", NS)
     _refuse_unsupported(where, system)
+    folder = _package_folder(path)
     components: dict[str, dict] = {}
-    connectors: dict[str, dict[str, tuple[str, str]]] = {}  # component -> name -> (kind, type)
+    ports: dict[str, dict[str, str | None]] = {}  # component -> connector -> its type
     inputs: dict[str, list[str]] = {}
     order: list[str] = []
     suggested_steps: list[float | None] = []
@@ -183,7 +188,7 @@ def load_ssp(path: Path) -> Scenario:
                 [f"{at}: component {name!r}: its FMU {source!r} is not in the package"]
             )
         try:
-            fmu = _extracted(path, archive, source)
+            fmu = _extracted(folder, archive, source)
             md = read_model_description(str(fmu))
         except Exception as exc:  # FMPy's own errors: not a zip, no modelDescription.xml, ...
             raise ScenarioError(
@@ -196,27 +201,25 @@ def load_ssp(path: Path) -> Scenario:
         )
         if md.coSimulation is None:
             raise ScenarioError([f"{at}: component {name!r}: {source} is not a co-simulation FMU"])
-        variables = {v.name: (v.causality, v.type) for v in md.modelVariables}
-        declared = {}
-        for connector in component.findall("ssd:Connectors/ssd:Connector", NS):
-            typed = [etree.QName(c).localname for c in connector if etree.QName(c).namespace == SSC]
-            declared[connector.get("name")] = (connector.get("kind"), typed[0] if typed else None)
-        # a connector the SSD does not type has its FMU variable's type
-        connectors[name] = {
-            n: (k, t or variables.get(n, (None, None))[1]) for n, (k, t) in declared.items()
+        types = {v.name: v.type for v in md.modelVariables}
+        declared = {  # each SSD connector's type, None where the SSD gives none
+            connector.get("name"): next(
+                (etree.QName(c).localname for c in connector if etree.QName(c).namespace == SSC),
+                None,
+            )
+            for connector in component.findall("ssd:Connectors/ssd:Connector", NS)
         }
-        for n, (_, t) in connectors[name].items():
-            if n in variables and t is not None and t != variables[n][1]:
+        for n, t in declared.items():
+            if n in types and t is not None and t != types[n]:
                 raise ScenarioError(
-                    [
-                        f"{at}: connector {name}.{n} is {t} in the SSD and {variables[n][1]} in {source}"
-                    ]
+                    [f"{at}: connector {name}.{n} is {t} in the SSD and {types[n]} in {source}"]
                 )
-        inputs[name] = [n for n, (c, _) in variables.items() if c == "input"]
+        # the FMU's variables, and the connectors the SSD declares besides (of its type)
+        ports[name] = {**types, **{n: t for n, t in declared.items() if n not in types}}
+        inputs[name] = [v.name for v in md.modelVariables if v.causality == "input"]
         parameters = _parameters(where, archive, component)
         components[name] = {"type": "fmu", "fmu": str(fmu), "parameters": parameters}
         order.append(name)
-        connectors[name] = {**{n: (c, t) for n, (c, t) in variables.items()}, **connectors[name]}
     connections, driven = [], set()
     for c in system.findall("ssd:Connections/ssd:Connection", NS):
         at = f"{where} line {c.sourceline}"
@@ -229,13 +232,13 @@ def load_ssp(path: Path) -> Scenario:
                         f"{at}: a connection to the system's own connector {connector!r} is not supported"
                     ]
                 )
-            if element not in connectors:
+            if element not in ports:
                 raise ScenarioError(
                     [f"{at}: {side}Element {element!r} is not a component; components: {order}"]
                 )
-            if connector not in connectors[element]:
+            if connector not in ports[element]:
                 raise ScenarioError([f"{at}: component {element!r} has no connector {connector!r}"])
-            ends.append((element, connector, connectors[element][connector][1]))
+            ends.append((element, connector, ports[element][connector]))
         (a, p, ta), (b, q, tb) = ends
         if ta != tb:
             raise ScenarioError(
