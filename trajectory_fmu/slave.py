@@ -7,8 +7,6 @@ paper's diagram does."""
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -16,7 +14,7 @@ from fmu_runtime.sampled import SampledBlock
 from fmu_runtime.slave_base import Phase
 from fmu_runtime.variables import VarType
 from trajectory_fmu.variables import VARIABLES
-from wdpr.trajectories import TRAJECTORIES, trajectory_by_name
+from wdpr.trajectories import TRAJECTORIES, amplitudes_taken, trajectory_by_name
 
 AMPLITUDES = ("translation_amplitude_m", "attitude_amplitude_rad")
 
@@ -44,9 +42,7 @@ class WDPRTrajectory(SampledBlock):
         name = str(self.value("trajectory"))
         if name not in TRAJECTORIES:
             self.refuse([f"trajectory = {name!r} is unknown; available: {sorted(TRAJECTORIES)}"])
-        # the amplitudes this trajectory takes (prototype-1dof has no rotation)
-        takes = inspect.signature(TRAJECTORIES[name]).parameters
-        amplitudes = {a: float(self.value(a)) for a in AMPLITUDES if a in takes}
+        amplitudes = amplitudes_taken(name, {a: self.value(a) for a in AMPLITUDES})
         # Xd, dXd, ddXd are 18 consecutive Reals of the value table: the sampler writes there
         first = self._dense[self.position["Xd[1]"]][1]
         out = self.values[VarType.real][first : first + 18]

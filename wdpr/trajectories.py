@@ -9,8 +9,9 @@ The amplitudes are parameters so that a feasibility study can shrink them.
 
 from __future__ import annotations
 
+import inspect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,6 +96,14 @@ def prototype_1dof(
 
 
 TRAJECTORIES = {"paper-6dof": paper_6dof, "prototype-1dof": prototype_1dof}
+
+
+def amplitudes_taken(name: str, values: Mapping[str, float]) -> dict[str, float]:
+    """Of ``values``, the amplitudes the trajectory ``name`` takes (prototype-1dof has no
+    rotation): what amplitude parameters that every trajectory is given (the trajectory FMU's)
+    mean for this one."""
+    takes = inspect.signature(TRAJECTORIES[name]).parameters
+    return {k: float(v) for k, v in values.items() if k in takes}
 
 
 def trajectory_by_name(name: str, **amplitudes: float) -> SineTrajectory:

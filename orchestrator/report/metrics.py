@@ -152,10 +152,13 @@ def trajectory_spec(run: RunData) -> dict | None:
             if spec.get("type") == "trajectory":
                 return spec
     # the trajectory as an FMU (WDPRTrajectory, as in an SSP package): its parameters
+    from wdpr.trajectories import TRAJECTORIES, amplitudes_taken
+
     parameters = run.parameters("trajectory")
-    if isinstance(parameters.get("trajectory"), str):
-        amplitudes = {k: v for k, v in parameters.items() if k.endswith(("_m", "_rad"))}
-        return {"trajectory": parameters["trajectory"], "amplitudes": amplitudes}
+    name = parameters.get("trajectory")
+    if isinstance(name, str):
+        amplitudes = amplitudes_taken(name, parameters) if name in TRAJECTORIES else {}
+        return {"trajectory": name, "amplitudes": amplitudes}
     return None
 
 

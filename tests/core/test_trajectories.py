@@ -42,3 +42,14 @@ def test_disturbance_grows_with_error_norms_as_eq34_states():
     np.testing.assert_allclose(paper_disturbance(e, de, 1.5, 9.81), np.full(6, 1 + 2 * 5 + 3 * 2))
     with_weight = paper_disturbance(e, de, 1.5, 9.81, include_weight=True)
     assert with_weight[2] == pytest.approx(17 + 1.5 * 9.81)
+
+
+def test_each_trajectory_takes_only_the_amplitudes_it_has():
+    from wdpr.trajectories import amplitudes_taken
+
+    given = {"translation_amplitude_m": 0.1, "attitude_amplitude_rad": 0.2, "trajectory": "x"}
+    assert amplitudes_taken("paper-6dof", given) == {
+        "translation_amplitude_m": 0.1,
+        "attitude_amplitude_rad": 0.2,
+    }
+    assert amplitudes_taken("prototype-1dof", given) == {"translation_amplitude_m": 0.1}
