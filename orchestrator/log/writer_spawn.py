@@ -59,9 +59,8 @@ def discard_spare() -> None:
         process, stderr = SPARE.pop()
         if process.stdin is not None:
             process.stdin.close()  # it ends at the pipe's end, having written nothing
-        for stream in (process.stdout,):
-            if stream is not None:
-                stream.close()
+        if process.stdout is not None:
+            process.stdout.close()
         stderr.close()
         try:
             process.wait(5)
