@@ -23,7 +23,7 @@ import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 PACKAGE = "wdpr"
-VARINT, FIXED64, LENGTH_DELIMITED = 0, 1, 2  # protobuf wire types
+VARINT, FIXED64, LENGTH_DELIMITED, FIXED32 = 0, 1, 2, 5  # protobuf wire types
 STAMP_FIELD = 1  # t, s
 
 if sys.byteorder != "little":  # the templates copy the doubles' bytes as they are in memory

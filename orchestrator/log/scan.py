@@ -219,8 +219,7 @@ def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, 
     top = np.frombuffer(data, dtype=np.uint8)[len(MAGIC) :]
     opcodes, starts, lengths, cut = _records(top)
     starts = starts + len(MAGIC)
-    known = _Known()
-    known.skip_prefix = skip_topics_prefix
+    known = _Known(skip_topics_prefix)
     metadata, attachments, complete = {}, {}, False
     try:
         # every chunk decompressed by two threads while this one reads them in order
@@ -270,13 +269,14 @@ def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, 
 
 
 class _Known:
-    """The schemas and channels read so far, and each read channel's messages."""
+    """The schemas and channels read so far, and the messages of each channel whose topic does
+    not start with ``skip_prefix``."""
 
-    def __init__(self) -> None:
+    def __init__(self, skip_prefix: str) -> None:
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.found: dict[int, _JsonTopic | ProtobufTopic] = {}
-        self.skip_prefix = ""
+        self.skip_prefix = skip_prefix
 
     def add(self, opcode: int, data: bytes, start: int, length: int) -> None:
         """A Schema or Channel record."""

@@ -16,11 +16,17 @@ from __future__ import annotations
 import numpy as np
 from google.protobuf import descriptor_pb2
 
-from orchestrator.log.protobuf_schemas import FIXED64, LENGTH_DELIMITED, as_numbers, message_class
+from orchestrator.log.protobuf_schemas import (
+    FIXED32,
+    FIXED64,
+    LENGTH_DELIMITED,
+    VARINT,
+    as_numbers,
+    message_class,
+)
 from wdpr.jit import kernel
 
 MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
-VARINT, FIXED32 = 0, 5
 
 
 @kernel
