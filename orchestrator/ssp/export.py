@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from lxml import etree
 
+from component_api.component import Component
 from component_api.errors import ScenarioError
 from orchestrator.cosim.blocks import DisturbanceBlock, TrajectoryBlock
 from orchestrator.cosim.scenario import Scenario, check_wiring
@@ -38,14 +39,13 @@ def _q(namespace: str, tag: str) -> str:
     return f"{{{namespace}}}{tag}"
 
 
-def block_parameters(name: str, kind: str, options: dict[str, Any]) -> dict[str, Any]:
+def block_parameters(block: Component, options: dict[str, Any]) -> dict[str, Any]:
     """The FMU parameters that make the FMU of a signal block compute what the block does (the
-    block's own resolution of its options: the same numbers, bit for bit)."""
-    if kind == "trajectory":
-        block = TrajectoryBlock(name, options)
+    block's own resolution of its ``options``: the same numbers, bit for bit)."""
+    if isinstance(block, TrajectoryBlock):
         amplitudes = dict(options.get("amplitudes", {}))
         return {"trajectory": block.trajectory.name, **{k: float(v) for k, v in amplitudes.items()}}
-    block_d = DisturbanceBlock(name, options)
+    block_d = cast("DisturbanceBlock", block)
     out: dict[str, Any] = {f"d{k + 1}": c for k, c in enumerate(block_d.coefficients)}
     out.update(
         include_weight=block_d.include_weight,
@@ -105,22 +105,21 @@ def export_ssp(scenario: Scenario, variant: str | None, out: Path) -> Path:
             ]
         )
     settings = component_settings(scenario, variant)
-    sources: dict[str, tuple[Path, dict[str, Any]]] = {}  # component -> (FMU, parameters)
-    problems = []
-    for name, spec in scenario.components.items():
-        if spec.type == "fmu":
-            sources[name] = (fmu_path(spec.options["fmu"]), dict(settings[name]))
-        elif spec.type in BLOCK_FMUS:
-            parameters = block_parameters(name, spec.type, settings[name])
-            sources[name] = (fmu_path(BLOCK_FMUS[spec.type]), parameters)
-        else:
-            problems.append(
-                f"components.{name}: a {spec.type} component has no FMU: SSP holds FMUs only"
-            )
+    problems = [
+        f"components.{name}: a {spec.type} component has no FMU: SSP holds FMUs only"
+        for name, spec in scenario.components.items()
+        if spec.type != "fmu" and spec.type not in BLOCK_FMUS
+    ]
     if problems:
         raise ScenarioError(problems)
     components = make_components(scenario, variant, None)
     links = check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
+    sources: dict[str, tuple[Path, dict[str, Any]]] = {  # component -> (FMU, parameters)
+        name: (fmu_path(spec.options["fmu"]), dict(settings[name]))
+        if spec.type == "fmu"
+        else (fmu_path(BLOCK_FMUS[spec.type]), block_parameters(components[name], settings[name]))
+        for name, spec in scenario.components.items()
+    }
     descriptions = {name: read_model_description(str(path)) for name, (path, _) in sources.items()}
 
     root = etree.Element(
