@@ -3,9 +3,7 @@
 
 from __future__ import annotations
 
-import math
-
-from fmu_runtime.slave_base import TIME_TOLERANCE_S, ArraySlave
+from fmu_runtime.slave_base import ArraySlave
 
 
 class SampledBlock(ArraySlave):
@@ -14,9 +12,4 @@ class SampledBlock(ArraySlave):
     clock's sum of step sizes (which drifts from k h by rounding, 1e-14 s in 2,000 steps, and
     would make the reference differ from the orchestrator's own block in the last bits)."""
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if math.isfinite(current_time) and abs(current_time - self.time_s) <= (
-            TIME_TOLERANCE_S * max(1.0, abs(self.time_s))
-        ):
-            self.time_s = float(current_time)
-        return super().do_step(current_time, step_size)
+    steps_at_communication_point = True

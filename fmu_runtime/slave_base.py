@@ -76,6 +76,9 @@ class ArraySlave(Fmi2Slave):
     # bound, or None: every step in Python. The step must do what ``step`` does, and leave to
     # ``finish_step`` what needs Python.
     native: tuple[int, ArgumentTable] | None = None
+    # a step starts at the importer's currentCommunicationPoint (within the time tolerance),
+    # not at the clock's sum of step sizes (fmu_runtime.sampled)
+    steps_at_communication_point: ClassVar[bool] = False
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -231,8 +234,9 @@ class ArraySlave(Fmi2Slave):
                 f"fmi2DoStep: currentCommunicationPoint = {current_time!r} does not match the "
                 f"FMU's time {self.time_s!r} (tolerance {TIME_TOLERANCE_S:g} s)"
             )
-        self.step(self.time_s, float(step_size))
-        self.time_s += float(step_size)
+        start = float(current_time) if self.steps_at_communication_point else self.time_s
+        self.step(start, float(step_size))
+        self.time_s = start + float(step_size)
         return True
 
     def step_plan(self) -> tuple[int, Any, int, np.ndarray, float, float] | None:
