@@ -3,10 +3,10 @@
 Subclasses give ``VARIABLES`` (a list of :class:`Var`) and implement four hooks:
 ``initialize()`` (parameters are final: build the model), ``step(t, h)`` (advance),
 ``model_state()`` / ``load_model_state(arrays)`` (everything beyond the variable values that the
-future depends on); optionally ``native`` (an attribute) and ``finish_step(t, h)``: the same step
-as compiled code that the C layer runs without Python (fmu_runtime.native). This base class owns
-the values, the checks and the call sequence, so that a slave is only the glue between the table
-and the ``wdpr`` core.
+future depends on; the FMU state's calls are fmu_runtime.state_calls); optionally ``native`` (an
+attribute) and ``finish_step(t, h)``: the same step as compiled code that the C layer runs
+without Python (fmu_runtime.native). This base class owns the values, the checks and the call
+sequence, so that a slave is only the glue between the table and the ``wdpr`` core.
 
 Values live in one numpy array per FMI type, indexed by a dense position; value references are
 the table positions. The arrays are made once per instance (``__init__``, so also by reset) and
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from enum import StrEnum
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -28,9 +27,12 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from fmu_runtime.errors import FmiCallError
-from fmu_runtime.fmu_state import decode_state, encode_state, state_problems
 from fmu_runtime.native import ArgumentTable, native_steps_enabled
-from fmu_runtime.variables import Causality, Var, VarType
+from fmu_runtime.phase import Phase
+from fmu_runtime.state_calls import FmuStateCalls
+from fmu_runtime.variables import NUMPY_TYPES, Causality, Var, VarType
+
+__all__ = ["MAX_STEP_S", "TIME_TOLERANCE_S", "ArraySlave", "Phase"]
 
 if TYPE_CHECKING:
     from wdpr.geometry import Geometry
@@ -43,17 +45,6 @@ TIME_TOLERANCE_S = 1e-9  # currentCommunicationPoint may differ from the FMU's t
 MAX_STEP_S = 1.0
 
 
-class Phase(StrEnum):
-    instantiated = "instantiated"
-    initialization = "initialization mode"
-    stepping = "step complete"
-    terminated = "terminated"
-
-
-# the phases a state can be taken in (fmi2GetFMUstate is refused before initialisation)
-_STATE_PHASES = frozenset(
-    {Phase.initialization.value, Phase.stepping.value, Phase.terminated.value}
-)
 _PY_VAR = {
     VarType.real: Real,
     VarType.integer: Integer,
@@ -65,12 +56,11 @@ _CAUSALITY = {
     Causality.input: Fmi2Causality.input,
     Causality.output: Fmi2Causality.output,
 }
-_NUMPY = {VarType.real: np.float64, VarType.integer: np.int64, VarType.boolean: np.bool_}
 # "Real" -> VarType.real, without Enum's slower call on the hot path
 _BY_VALUE = {t.value: t for t in VarType}
 
 
-class ArraySlave(Fmi2Slave):
+class ArraySlave(FmuStateCalls, Fmi2Slave):
     VARIABLES: ClassVar[list[Var]] = []
     # (address of the compiled step, its argument table), set by a subclass once its arrays are
     # bound, or None: every step in Python. The step must do what ``step`` does, and leave to
@@ -90,7 +80,7 @@ class ArraySlave(Fmi2Slave):
             self._dense.append((v.type, counts[v.type]))
             counts[v.type] += 1
         self.values: dict[VarType, Any] = {
-            t: (np.zeros(counts[t], dtype=_NUMPY[t]) if t in _NUMPY else [""] * counts[t])
+            t: (np.zeros(counts[t], dtype=NUMPY_TYPES[t]) if t in NUMPY_TYPES else [""] * counts[t])
             for t in VarType
         }
         self._start_values()
@@ -196,12 +186,6 @@ class ArraySlave(Fmi2Slave):
 
     def finish_step(self, t: float, h: float) -> None:
         """Complete a compiled step that returned FINISH_IN_PYTHON (log, or raise)."""
-
-    def model_state(self) -> dict[str, np.ndarray]:
-        return {}
-
-    def load_model_state(self, arrays: dict[str, np.ndarray]) -> None:
-        pass
 
     # ---- FMI calls, in the order an importer makes them -----------------------------------
     def setup_experiment(
@@ -462,64 +446,6 @@ class ArraySlave(Fmi2Slave):
 
     def set_string(self, vrs: Sequence[int], values: Sequence[Any]) -> None:
         self._set(vrs, values, VarType.string)
-
-    # ---- FMU state: every value, the clock, the phase and the model's own arrays ----------
-    # (fmu_runtime.fmu_state: the bytes and their checks.) fmi2SetFMUstate checks a state whole
-    # before it changes anything, applies it, and if applying fails (a geometry the state names
-    # that does not load, say) puts the instance back as it was: a refused state changes nothing.
-    def get_fmu_state(self) -> bytes:
-        if self.phase == Phase.instantiated:
-            raise FmiCallError("fmi2GetFMUstate: not allowed before fmi2EnterInitializationMode")
-        return self._state_bytes()
-
-    def _state_bytes(self) -> bytes:
-        arrays = {f"values.{t.value}": self.values[t] for t in _NUMPY}
-        arrays.update(
-            {f"model.{k}": np.asarray(v, dtype=np.float64) for k, v in self.model_state().items()}
-        )
-        header = {
-            "model": self.modelName,
-            "time_s": self.time_s,
-            "phase": self.phase.value,
-            "strings": self.values[VarType.string],
-        }
-        return encode_state(header, arrays)
-
-    def set_fmu_state(self, state: bytes) -> None:
-        header, arrays = self._parse_state(state)
-        before = self._state_bytes()
-        try:
-            self._apply_state(header, arrays)
-        except Exception as exc:
-            self._apply_state(*self._parse_state(before))
-            detail = str(exc) if isinstance(exc, FmiCallError) else f"{type(exc).__name__}: {exc}"
-            raise FmiCallError(
-                f"fmi2SetFMUstate: the state does not load ({detail}); the instance is as it was"
-            ) from exc
-
-    def _parse_state(self, state: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-        """(header, arrays) of a state this FMU wrote, or FmiCallError naming what is wrong."""
-        what = f"fmi2SetFMUstate: not a state of this {self.modelName}"
-        header, arrays, problems = decode_state(state, what)
-        problems += state_problems(
-            header,
-            arrays,
-            self.modelName,
-            _STATE_PHASES,
-            len(self.values[VarType.string]),
-            {f"values.{t.value}": self.values[t] for t in _NUMPY},
-        )
-        if problems:
-            raise FmiCallError(f"{what}: " + "; ".join(problems))
-        return header, arrays
-
-    def _apply_state(self, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-        for t in _NUMPY:
-            self.values[t][:] = arrays[f"values.{t.value}"]
-        self.values[VarType.string] = list(header["strings"])
-        self.time_s = float(header["time_s"])
-        self.phase = Phase(header["phase"])
-        self.load_model_state({k[6:]: v for k, v in arrays.items() if k.startswith("model.")})
 
     # ---- plumbing -------------------------------------------------------------------------
     def drain_log(self) -> list[tuple[int, str, str]]:

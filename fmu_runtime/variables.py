@@ -23,6 +23,10 @@ class VarType(StrEnum):
     string = "String"
 
 
+# the numpy dtype each numeric type's values are kept in (Strings are a list)
+NUMPY_TYPES = {VarType.real: np.float64, VarType.integer: np.int64, VarType.boolean: np.bool_}
+
+
 @dataclass(frozen=True)
 class Var:
     """One scalar FMI variable. ``min``/``max`` bound what an importer may set; ``choices``
