@@ -14,7 +14,10 @@ way instead of probing for attributes:
   writer and the live view keep off;
 - ``run_report()``: what it reports of its run (real-time timing), logged as metadata;
 - ``take_input_copies(copies)``: whether it makes the copies of the links that feed it itself
-  (an FMU's compiled step does, just before its FMI calls).
+  (an FMU's compiled step does, just before its FMI calls);
+- ``native_step()``: its step as compiled code (a ``NativeStep``), for the master's compiled
+  loop, which steps a co-simulation without Python when every component has one (None: it
+  has none, and the master steps in Python). Asked after ``initialize``.
 
 ``OPTIONS`` declares the scenario options a type takes (besides ``type``): a scenario that gives
 a type an option it does not declare is refused before anything runs.
@@ -22,8 +25,9 @@ a type an option it does not declare is refused before anything runs.
 
 from __future__ import annotations
 
-from collections.abc import Set
-from typing import ClassVar
+from collections.abc import Callable, Set
+from dataclasses import dataclass
+from typing import ClassVar, NoReturn
 
 import numpy as np
 
@@ -35,6 +39,31 @@ InputCopies = tuple[tuple[np.ndarray, np.ndarray], ...]
 def port_names(name: str, n: int = 6) -> list[str]:
     """``name[1]`` .. ``name[n]`` (FMI structured naming, 1-based as in the paper)."""
     return [f"{name}[{i}]" for i in range(1, n + 1)]
+
+
+@dataclass(frozen=True)
+class NativeStep:
+    """A component's step as compiled code (orchestrator/cosim/master_loop.c calls it):
+
+    - ``FMU_PLAN``: ``address`` is an fmu_step.c StepPlan of the component's FMU, which the loop
+      steps with fmu_step (the plan makes the component's input copies itself);
+    - ``KERNEL``: ``address`` is a C function ``int64 step(int64 *table, double t, double h)``
+      (fmu_runtime.native's signature) that returns 1 when it stepped, ``table`` its argument
+      table's address.
+
+    ``keep`` holds what the addresses point into, for as long as the step may be called.
+    ``failed(t, status, detail)`` is called when the step at t failed (``status`` what the code
+    returned, ``detail`` an FMU's failed CALL_): it raises the error the component's Python
+    ``advance`` would have raised."""
+
+    FMU_PLAN = 0
+    KERNEL = 1
+
+    kind: int
+    address: int
+    table: int
+    keep: object
+    failed: Callable[[float, int, int], NoReturn]
 
 
 class Component:
@@ -68,3 +97,7 @@ class Component:
         """Whether the component makes these copies itself at the start of each advance (the
         master then does not); the default leaves them to the master."""
         return False
+
+    def native_step(self) -> NativeStep | None:
+        """The component's step as compiled code, or None (the default): see NativeStep."""
+        return None

@@ -1,17 +1,19 @@
 """Signal blocks: the trajectory (eq. 36, prototype 1-DOF) and the disturbance (eq. 34-35).
 
 Each is a ``component_api.component.Component``: a block's outputs after ``advance(t, h)`` are
-its values at t (a sampled, memory-less block).
+its values at t (a sampled, memory-less block). Each also offers its step as a C function
+(orchestrator/cosim/block_steps.py) to the master's compiled loop.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
-from component_api.component import Component, port_names
-from component_api.errors import ScenarioError, option_number
+from component_api.component import Component, NativeStep, port_names
+from component_api.errors import CosimError, ScenarioError, option_number
+from fmu_runtime.native import ArgumentTable, native_steps_enabled
 from wdpr.disturbance import PAPER_COEFFICIENTS, disturbance_into
 from wdpr.errors import WdprError
 from wdpr.jit import specialized
@@ -32,6 +34,19 @@ class Block(Component):
     def initialize(self, start_time_s: float) -> None:
         self.advance(start_time_s, 0.0)
 
+    def native_step(self) -> NativeStep | None:
+        if not native_steps_enabled():
+            return None
+        address, table = self._kernel_step()
+        return NativeStep(NativeStep.KERNEL, address, table.address, table, self._failed)
+
+    def _kernel_step(self) -> tuple[int, ArgumentTable]:
+        """(the address of the block's step as a C function, its argument table)."""
+        raise NotImplementedError
+
+    def _failed(self, t: float, status: int, detail: int) -> NoReturn:
+        raise CosimError(self.name, "its compiled step", t, f"the kernel returned {status}")
+
 
 class TrajectoryBlock(Block):
     """Outputs Xd, dXd, ddXd (m, rad and their rates) of a named trajectory at t."""
@@ -51,6 +66,14 @@ class TrajectoryBlock(Block):
 
     def advance(self, t: float, h: float) -> None:
         self._sample(t)
+
+    def _kernel_step(self) -> tuple[int, ArgumentTable]:
+        from orchestrator.cosim.block_steps import sine_plan
+
+        trajectory = self.trajectory
+        return sine_plan(
+            trajectory.centre, trajectory.amplitude, trajectory.omega_rad_per_s, self.out_values
+        )
 
 
 def disturbance_scales(name: str, options: dict[str, Any]) -> np.ndarray:
@@ -141,3 +164,8 @@ class DisturbanceBlock(Block):
 
     def advance(self, t: float, h: float) -> None:
         self._evaluate(*self._args)
+
+    def _kernel_step(self) -> tuple[int, ArgumentTable]:
+        from orchestrator.cosim.block_steps import disturbance_plan
+
+        return disturbance_plan(*self._args)

@@ -20,7 +20,7 @@ import math
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 from xml.etree import ElementTree as ET
 
 import numpy as np
@@ -33,7 +33,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
-from component_api.component import Component, InputCopies
+from component_api.component import Component, InputCopies, NativeStep
 from component_api.errors import CosimError, ScenarioError, one_line
 from fmu_runtime.build import VENDOR_TOOL
 from fmu_runtime.extract import extract_cached
@@ -325,6 +325,20 @@ class FmuComponent(Component):
         if self._fmu is not None:  # already initialised: plan the step again with them
             self._native_step = self._plan_native_step()
         return True
+
+    def native_step(self) -> NativeStep | None:
+        """The compiled step's plan, for the master's compiled loop (None: no compiled step)."""
+        if self._native_step is None:
+            return None
+        return NativeStep(
+            NativeStep.FMU_PLAN, ctypes.addressof(self._plan), 0, self._plan_keep, self._failed
+        )
+
+    def _failed(self, t: float, status: int, call: int) -> NoReturn:
+        """The compiled loop's step at t failed in the FMU's call ``call`` (fmu_step.CALLS)."""
+        self.time_s = t
+        self._check(status, fmu_step.CALLS[call])
+        raise AssertionError(f"{self.name}: status {status} is not a failure")
 
     def _plan_native_step(self) -> Callable | None:
         """The compiled step (``fmu_step.c``) with its plan of this instance's calls, or None

@@ -1,9 +1,14 @@
-"""The compiled step of an FMU (``fmu_step.c``): its FMI calls of one co-simulation step in one
-call from the master. Compiled on first use with the system C compiler against the FMI 2.0
-headers that FMPy ships, into ``$XDG_CACHE_HOME/wdpr-cosim/fmu_step/<digest>/`` (a digest of the
-source, the headers and the compiler), so every later process loads it at once. Without a
-compiler (or with ``WDPR_COSIM_PYTHON_FMU_CALLS=1``) there is none, and the master makes the
-same calls through ctypes.
+"""The master's compiled code: the step of an FMU (``fmu_step.c``: its FMI calls of one
+co-simulation step in one call) and the master's loop over many steps (``master_loop.c``, whose
+plan is orchestrator/cosim/master_loop.py). Both are one library, compiled on first use with the
+system C compiler against the FMI 2.0 headers that FMPy ships, into
+``$XDG_CACHE_HOME/wdpr-cosim/fmu_step/<digest>/`` (a digest of the sources, the headers and the
+compiler), so every later process loads it at once. Without a compiler (or with
+``WDPR_COSIM_PYTHON_FMU_CALLS=1``) there is none, and the master makes the same calls through
+ctypes, one step at a time.
+
+Written by hand, in C, because it is what calls the FMUs' C functions between two Python calls:
+no library offers an FMI 2.0 stepping loop that takes numba kernels and a log buffer beside FMUs.
 """
 
 from __future__ import annotations
@@ -22,7 +27,9 @@ import fmpy
 
 from fmu_runtime.extract import user_cache_dir
 
-SOURCE = Path(__file__).with_name("fmu_step.c")
+SOURCES = tuple(
+    Path(__file__).with_name(name) for name in ("fmu_step.c", "master_loop.c", "fmu_step.h")
+)
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 # the CALL_ codes of fmu_step.c
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")
@@ -79,34 +86,58 @@ def _compiler() -> str | None:
 
 
 @lru_cache(maxsize=1)
-def load() -> Callable[..., int] | None:
-    """``fmu_step(StepPlan*) -> status``, called with a pointer to a StepPlan (a lean ctypes
-    function: nothing is converted), or None (no compiler, the build failed, or disabled)."""
+def library() -> ctypes.CDLL | None:
+    """The compiled library, or None (no compiler, the build failed, or disabled)."""
     if os.environ.get(DISABLE, "") not in ("", "0"):
         return None
     cc = _compiler()
     if cc is None:
         return None
-    library = library_path(cc)
+    path = library_path(cc)
     # a library that does not load (cut short by a crash) is built again, once
     for attempt in range(2):
-        if (attempt or not library.exists()) and not _compile(cc, library):
+        if (attempt or not path.exists()) and not _compile(cc, path):
             return None
         try:
-            _loaded.append(ctypes.CDLL(str(library)))
+            loaded = ctypes.CDLL(str(path))
         except OSError:
             continue
-        address = ctypes.cast(_loaded[-1].fmu_step, ctypes.c_void_p).value
-        if address is None:  # a library without the function: not ours
-            continue
-        return ctypes.CFUNCTYPE(ctypes.c_int)(address)
+        if not all(hasattr(loaded, name) for name in ("fmu_step", "master_run")):
+            continue  # a library without our functions: not ours
+        _loaded.append(loaded)
+        return loaded
     return None
+
+
+def _function_address(name: str) -> int | None:
+    lib = library()
+    return None if lib is None else ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+
+
+@lru_cache(maxsize=1)
+def load() -> Callable[..., int] | None:
+    """``fmu_step(StepPlan*) -> status``, called with a pointer to a StepPlan (a lean ctypes
+    function: nothing is converted), or None (no compiler, the build failed, or disabled)."""
+    address = _function_address("fmu_step")
+    return None if address is None else ctypes.CFUNCTYPE(ctypes.c_int)(address)
+
+
+@lru_cache(maxsize=1)
+def load_loop() -> Callable[..., int] | None:
+    """``master_run(MasterPlan*, k0, k1) -> the step to go on from`` (see master_loop.c), or
+    None. It releases the GIL while it runs, as every ctypes call of a C function does."""
+    address = _function_address("master_run")
+    if address is None:
+        return None
+    return ctypes.CFUNCTYPE(ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64)(
+        address
+    )
 
 
 def library_path(cc: str) -> Path:
     """Where the library built by ``cc`` is cached: named by a digest of its inputs."""
     digest = hashlib.sha256(
-        SOURCE.read_bytes()
+        b"".join(source.read_bytes() for source in SOURCES)
         + (HEADERS / "fmi2FunctionTypes.h").read_bytes()
         + (HEADERS / "fmi2TypesPlatform.h").read_bytes()
         + cc.encode()
@@ -132,7 +163,7 @@ def _compile(cc: str, library: Path) -> bool:
                 f"-I{HEADERS}",
                 "-o",
                 str(partial),
-                str(SOURCE),
+                *(str(source) for source in SOURCES if source.suffix == ".c"),
             ],
             capture_output=True,
             text=True,

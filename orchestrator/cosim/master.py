@@ -8,6 +8,10 @@ arrays and one advance per component. Components keep their in_values / out_valu
 their whole life, so a slice link is compiled once more, into a pair of views of those arrays:
 copying a view into a view costs a third of slicing both each step. An FMU takes the view pairs
 of its own inputs and makes the copies in its compiled step, just before its FMI calls.
+
+When every component has a compiled step, ``run`` steps in C (orchestrator/cosim/master_loop.py:
+the same copies and advances, in the same order, with the log's rows written there too), one
+call per batch of steps; ``step`` is always the Python loop.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from component_api.component import Component
+from orchestrator.cosim.master_loop import CompiledLoop, RowLog, compiled_loop
 from orchestrator.cosim.scenario import Scenario
 
 
@@ -72,6 +77,7 @@ class Master:
             self._step_jacobi if scenario.algorithm == "jacobi" else self._step_gauss_seidel
         )
         self.steps = int(round(scenario.stop_time_s / scenario.step_s))
+        self.loop_kind = ""  # what ran: "compiled" or "python" (set by run)
 
     def _plan(
         self, comp: Component, sources: dict[str, np.ndarray]
@@ -116,25 +122,44 @@ class Master:
         for advance, _, _ in self._plans:
             advance(t, h)
 
+    def _compiled_loop(self) -> CompiledLoop | None:
+        """The compiled loop, when every component has a compiled step (asked after initialize,
+        when an FMU has its plan)."""
+        return compiled_loop(
+            self.order,
+            [(views, gathers) for _, views, gathers in self._plans],
+            [(snap, self.components[n].out_values) for n, snap in self._snapshot.items()],
+            self.scenario.algorithm == "jacobi",
+            self.scenario.step_s,
+            self.components,
+        )
+
     def run(
         self,
-        on_step: Callable[[int, float], None] | None = None,
+        log: RowLog | None = None,
         on_every: Callable[[int, float], None] | None = None,
         every: int = 1,
     ) -> int:
-        """Run to stop time; ``on_step(k, t)`` after each step k (which began at t), and
+        """Run to stop time; log each step k (which began at t) into ``log``, and call
         ``on_every(k, t)`` after every ``every`` steps and the last. Returns the steps."""
         h, step = self.scenario.step_s, self._step
-        for first in range(0, self.steps, max(1, every)):
-            last = min(first + max(1, every), self.steps) - 1
-            if on_step is None:
+        loop = self._compiled_loop()
+        self.loop_kind = "python" if loop is None else "compiled"
+        # with nothing to call between batches, the compiled loop runs all steps in one call
+        every = max(1, every if on_every is not None or loop is None else self.steps)
+        for first in range(0, self.steps, every):
+            last = min(first + every, self.steps) - 1
+            if loop is not None:
+                loop.run(first, last + 1, log)
+            elif log is None:
                 for k in range(first, last + 1):
                     step(k * h, h)
             else:
+                record = log.record
                 for k in range(first, last + 1):
                     t = k * h
                     step(t, h)
-                    on_step(k, t)
+                    record(k, t)
             if on_every is not None:
                 on_every(last, last * h)
         return self.steps

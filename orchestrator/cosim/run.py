@@ -357,7 +357,7 @@ def _steps(
 
             outcome = {"status": "completed", "detail": ""}
             try:
-                steps = master.run(log.record, on_every, check_every)
+                steps = master.run(log, on_every, check_every)
             except KeyboardInterrupt as exc:
                 outcome = {"status": "interrupted", "detail": str(exc)}
                 raise
@@ -379,6 +379,8 @@ def _steps(
                     "detail": "before the first step" + (f": {one_line(failed)}" if failed else ""),
                 }
                 log.metadata("outcome", locals().get("outcome", before))
+                if master.loop_kind:
+                    log.metadata("master", {"loop": master.loop_kind})
     if out_mcap is None:
         return RunResult(None, steps, time.perf_counter() - start, startup, log_cm.run_data())
     return RunResult(Path(out_mcap), steps, time.perf_counter() - start, startup)

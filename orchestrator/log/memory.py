@@ -2,8 +2,8 @@
 per-step record nobody will read (the runs of a sweep), so that they cost no writer process and
 no MCAP file, and still get the same metrics and claim verdicts from the same code.
 
-``MemoryLog`` has LogProcess's interface (record, metadata, wait_ready, keep_off, the context
-manager); ``run_data()`` builds the RunData that ``read_run`` returns for the MCAP file the same
+``MemoryLog`` has LogProcess's interface (record, the row buffer, metadata, wait_ready,
+keep_off, the context manager); ``run_data()`` builds the RunData that ``read_run`` returns for the MCAP file the same
 run would have written: the topics and fields of orchestrator.log.recorder.GROUPS, each message at
 the time the recorder stamps it (a step's start for samples, its end for the plant's values, and
 the plant's state before the first step), the metadata as strings, the scenario attached.
@@ -33,7 +33,7 @@ class MemoryLog:
         self._components = components
         self._rows = np.full((steps // log_every + 2, offset), np.nan)
         self._n = 0
-        self._step_s, self._log_every = step_s, log_every
+        self._step_s, self.log_every = step_s, log_every
         self._metadata = {
             name: {str(k): str(v) for k, v in values.items()} for name, values in metadata.items()
         }
@@ -52,15 +52,27 @@ class MemoryLog:
         pass
 
     def record(self, k: int, t: float, initial: bool = False) -> None:
-        if k % self._log_every and not initial:
+        if k % self.log_every and not initial:
             return
-        if self._n == len(self._rows):  # more steps than planned (a master that rounds up): grow
-            self._rows = np.vstack([self._rows, np.full_like(self._rows, np.nan)])
+        if self._n == len(self._rows):  # more steps than planned (a master that rounds up)
+            self._grow()
         row = self._rows[self._n]
         row[0], row[1], row[2] = k, t, initial
         for comp, (a, b) in zip(self._order, self._spans, strict=True):
             row[a:b] = comp.out_values
         self._n += 1
+
+    def row_buffer(self) -> tuple[np.ndarray, int]:
+        """The rows and how many are used, for the master's compiled loop to write into."""
+        if self._n == len(self._rows):
+            self._grow()
+        return self._rows, self._n
+
+    def rows_filled(self, used: int) -> None:
+        self._n = used
+
+    def _grow(self) -> None:
+        self._rows = np.vstack([self._rows, np.full_like(self._rows, np.nan)])
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self._metadata[name] = {str(k): str(v) for k, v in values.items()}

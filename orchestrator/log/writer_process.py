@@ -77,7 +77,8 @@ class LoggedComponent:
 
 
 class LogProcess:
-    """Master side: ``with LogProcess(...) as log: log.record(k, t); log.metadata(name, values)``."""
+    """Master side: ``with LogProcess(...) as log: log.record(k, t); log.metadata(name, values)``
+    (or, from the master's compiled loop, rows written into ``row_buffer()``)."""
 
     def __init__(
         self,
@@ -121,7 +122,7 @@ class LogProcess:
             )
             for row in self._block
         ]
-        self._rows, self._log_every = 0, log_every
+        self._rows, self.log_every = 0, log_every
         # set by __enter__: the writer process and its pipes (stdin and stdout are PIPEs)
         self._process: subprocess.Popen[bytes]
         self._stdin: IO[bytes]
@@ -170,7 +171,7 @@ class LogProcess:
 
     def record(self, k: int, t: float, initial: bool = False) -> None:
         """After step k (which began at t), or the state at t before any step when ``initial``."""
-        if k % self._log_every and not initial:
+        if k % self.log_every and not initial:
             return
         head, copies = self._row_views[self._rows]
         head[0], head[1], head[2] = k, t, initial
@@ -178,6 +179,17 @@ class LogProcess:
             view[...] = values
         self._rows += 1
         if self._rows == ROWS_PER_BLOCK:
+            self.flush()
+
+    def row_buffer(self) -> tuple[np.ndarray, int]:
+        """The block of rows and how many are used, for the master's compiled loop to write
+        into (then ``rows_filled``)."""
+        return self._block, self._rows
+
+    def rows_filled(self, used: int) -> None:
+        """The compiled loop has filled the block's first ``used`` rows: a full block goes."""
+        self._rows = used
+        if used == ROWS_PER_BLOCK:
             self.flush()
 
     def fill_row(self, row: np.ndarray, k: int, t: float, initial: bool = False) -> None:

@@ -99,30 +99,32 @@ def test_a_refused_input_is_reported_as_the_fmi2SetReal_that_failed_and_when(bui
         comp.terminate()
 
 
-def test_the_compiled_step_is_built_once_into_the_cache_and_is_skipped_without_a_compiler(
+def test_the_compiled_library_is_built_once_into_the_cache_and_is_skipped_without_a_compiler(
     monkeypatch, tmp_path
 ):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.delenv(fmu_step.DISABLE, raising=False)
     monkeypatch.delenv("CC", raising=False)
-    assert fmu_step.load.__wrapped__() is not None
+    assert fmu_step.library.__wrapped__() is not None
     assert len(list((tmp_path / "wdpr-cosim" / "fmu_step").glob("*/fmu_step.so"))) == 1
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "other"))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
-    assert fmu_step.load.__wrapped__() is None  # the master then calls the FMU through ctypes
+    assert (
+        fmu_step.library.__wrapped__() is None
+    )  # the master then steps in Python, the FMUs through ctypes
     monkeypatch.delenv("CC")
     monkeypatch.setenv(fmu_step.DISABLE, "1")
-    assert fmu_step.load.__wrapped__() is None
+    assert fmu_step.library.__wrapped__() is None
 
 
-def test_a_cached_step_library_that_does_not_load_is_built_again(monkeypatch, tmp_path):
+def test_a_cached_library_that_does_not_load_is_built_again(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.delenv(fmu_step.DISABLE, raising=False)
     monkeypatch.delenv("CC", raising=False)
     library = fmu_step.library_path(fmu_step._compiler())
     library.parent.mkdir(parents=True)
     library.write_bytes(b"\x7fELF cut short")  # as if a crash had cut it short
-    assert fmu_step.load.__wrapped__() is not None
+    assert fmu_step.library.__wrapped__() is not None
     assert library.stat().st_size > 100
 
 

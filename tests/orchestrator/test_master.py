@@ -55,7 +55,7 @@ def test_scrambled_and_consecutive_ports_all_reach_their_inputs(algorithm, mappi
 
 
 @pytest.mark.parametrize("every", [1, 4, 10, 25])
-def test_run_calls_on_step_after_each_step_and_on_every_after_each_batch_and_the_last(every):
+def test_run_logs_after_each_step_and_calls_on_every_after_each_batch_and_the_last(every):
     src = Counter("src", 0, 1, 0.0)
     scenario = SimpleNamespace(
         order=["src"], stop_time_s=10e-3, step_s=1e-3, algorithm="gauss-seidel"
@@ -63,16 +63,15 @@ def test_run_calls_on_step_after_each_step_and_on_every_after_each_batch_and_the
     master = Master(scenario, {"src": src}, [])
     master.initialize(0.0)
     calls = []
-    steps = master.run(
-        lambda k, t: calls.append(("step", k, t, src.out_values[0])),
-        lambda k, t: calls.append(("every", k, t)),
-        every,
+    log = SimpleNamespace(
+        log_every=1, record=lambda k, t: calls.append(("step", k, t, src.out_values[0]))
     )
+    steps = master.run(log, lambda k, t: calls.append(("every", k, t)), every)
     assert steps == 10
     assert [c[1:] for c in calls if c[0] == "step"] == [
         (k, k * 1e-3, 100.0 * (k + 1)) for k in range(10)
     ]
     batch_ends = sorted({min(k + every, 10) - 1 for k in range(0, 10, every)})
     assert [c[1:] for c in calls if c[0] == "every"] == [(k, k * 1e-3) for k in batch_ends]
-    # after the last step's on_step
+    # after the last step's record
     assert [c[1] for c in calls][-1] == 9 and calls[-1][0] == "every"
