@@ -8,7 +8,8 @@ For each scenario:
   step by the log writer process beside the master, the wait for it to finish included);
 - "lz4" the same with the log's chunks in lz4 (faster, larger files);
 - "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is logged;
-- "no log" the same master loop without the logger;
+- "no log" the same master loop without the logger (its loop in C, orchestrator/cosim/master_loop.c),
+  and the same with the loop in Python (WDPR_COSIM_PYTHON_MASTER=1);
 - "no log, beside a busy core" the same while another process spins on the other core: what
   this machine takes from a loop when both of its cores are busy, as they are in a logged run
   (on the shared 2-core VM of 2026-12-14: 0-25 %, depending on the hour);
@@ -35,6 +36,7 @@ import contextlib
 import copy
 import dataclasses
 import io
+import os
 import subprocess
 import sys
 import tempfile
@@ -45,6 +47,7 @@ import numpy as np
 from numba import njit
 
 from orchestrator.cosim.master import Master
+from orchestrator.cosim.master_loop import DISABLE as MASTER_LOOP_ENV
 from orchestrator.cosim.run import make_components, run_scenario
 from orchestrator.cosim.scenario import check_wiring, load_scenario
 from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
@@ -251,7 +254,27 @@ def compiled_core(name: str, scenario) -> float:
     return elapsed
 
 
-def master_only(scenario) -> tuple[float, float]:
+def master_only(scenario, loop: str = "compiled") -> tuple[float, float]:
+    """(start-up, stepping) seconds of the master without a log, its loop in C ("compiled", when
+    the library is there) or in Python ("python")."""
+    with _master_loop(loop):
+        return _master_only(scenario, loop)
+
+
+@contextlib.contextmanager
+def _master_loop(loop: str):
+    before = os.environ.get(MASTER_LOOP_ENV)
+    os.environ[MASTER_LOOP_ENV] = "1" if loop == "python" else "0"
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ[MASTER_LOOP_ENV]
+        else:
+            os.environ[MASTER_LOOP_ENV] = before
+
+
+def _master_only(scenario, loop: str) -> tuple[float, float]:
     start = time.perf_counter()
     comps = make_components(scenario, None, None)
     master = Master(
@@ -265,6 +288,8 @@ def master_only(scenario) -> tuple[float, float]:
     master.run()
     wall = time.perf_counter() - t0
     master.terminate()
+    if master.loop_kind != loop:
+        raise SystemExit(f"the master's loop ran in {master.loop_kind}, not {loop}")
     return startup, wall
 
 
@@ -326,6 +351,7 @@ def main() -> None:
         sparse = scenario_for(name, args.seconds, every_ms)
         lz4 = dataclasses.replace(scenario, log_compression="lz4")
         loop, loop_lz4, loop_1k, bare, busy, core, floor = [], [], [], [], [], [], []
+        bare_python = []
         with tempfile.TemporaryDirectory() as tmp:
             # loads the caches into this process
             # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
@@ -338,6 +364,7 @@ def main() -> None:
                 r = run_scenario(sparse, Path(tmp) / f"s{i}.mcap")
                 loop_1k.append(r.wall_s - r.startup_s)
                 bare.append(master_only(scenario))
+                bare_python.append(master_only(scenario, "python")[1])
                 busy.append(master_beside_busy_core(scenario))
                 core.append(direct_core(name, scenario))
                 floor.append(compiled_core(name, scenario))
@@ -385,6 +412,12 @@ def main() -> None:
             f"  co-simulation, no log       : {m_bare:7.2f} s  real-time factor {scenario.stop_time_s / m_bare:6.2f}  "
             f"{1e6 * m_bare / steps:6.1f} us/step  start-up {np.median([b[0] for b in bare]):.2f} s"
         )
+        m_python = np.median(bare_python)
+        print(
+            f"  no log, master loop in Python: {m_python:6.2f} s  real-time factor "
+            f"{scenario.stop_time_s / m_python:6.2f}  {1e6 * m_python / steps:6.1f} us/step  "
+            f"(WDPR_COSIM_PYTHON_MASTER=1; the line above: the loop in C)"
+        )
         m_busy = np.median(busy)
         print(
             f"  no log, beside a busy core  : {m_busy:7.2f} s  real-time factor {scenario.stop_time_s / m_busy:6.2f}  "
@@ -417,7 +450,7 @@ def main() -> None:
         )
         floor_ratios = [
             np.median([a / f for a, f in zip(x, floor, strict=True)])
-            for x in ([row[0] for row in loop], [b[1] for b in bare], core)
+            for x in ([row[0] for row in loop], [b[1] for b in bare], core, bare_python)
         ]
         print(
             f"  ratio to the compiled loop  : {floor_ratios[0]:.2f} with log, {floor_ratios[1]:.2f} without, "
@@ -425,7 +458,8 @@ def main() -> None:
         )
         print(
             f"  speed of the compiled loop's: {1 / floor_ratios[0]:.2f}x with log (target >= 0.7), "
-            f"{1 / floor_ratios[1]:.2f}x without (target >= 0.85)"
+            f"{1 / floor_ratios[1]:.2f}x without (target >= 0.85); "
+            f"{1 / floor_ratios[3]:.2f}x without, the master loop in Python"
         )
         # one RK4 step per window of up to 1 ms: a 1 ms step would cost what this one does
         if SCENARIOS[name]["rigid"]:

@@ -14,12 +14,14 @@ import orjson
 from orchestrator.log.foxglove import (
     FRAME_TRANSFORM_SCHEMA,
     SCENE_UPDATE_SCHEMA,
+    TENSION_FULL_SCALE_N,
     ProtobufScene,
     SceneText,
     frame_transform,
 )
 from orchestrator.log.mcap_writer import LOG_ENCODINGS, OPTIONS, number_array_schema
 from orchestrator.log.protobuf_schemas import SignalSchema, signal_schema
+from orchestrator.log.scene_kernels import SCENE_VALUES, TRANSFORM_VALUES, frame_values
 from wdpr.attitude import rotation_matrix
 from wdpr.jit import specialized
 from wdpr.kinematics import wire_vectors
@@ -89,6 +91,20 @@ class Scene3D:
         self._protobuf: ProtobufScene | None = None
         if encoding == "protobuf":
             self._protobuf = ProtobufScene(self._frame)
+            # the frame's numbers in one compiled call (orchestrator.log.scene_kernels)
+            self._transform_values = np.zeros(TRANSFORM_VALUES)
+            self._scene_values = np.zeros((len(self._frame), SCENE_VALUES))
+            self._scene_flat = self._scene_values.reshape(-1)
+            self._frame_values = specialized(
+                frame_values,
+                self._frame,
+                self._platform,
+                np.zeros(6),
+                np.zeros(len(self._frame)),
+                TENSION_FULL_SCALE_N,
+                self._transform_values,
+                self._scene_values,
+            )
             self.transform_schema = ChannelSchema(
                 *self._protobuf.frame_transform_schema, "protobuf", "protobuf"
             )
@@ -109,14 +125,26 @@ class Scene3D:
     ) -> tuple[bytes, bytes] | None:
         """(the FrameTransform, the SceneUpdate) at ``pose`` (6,) with the wires' ``tensions``,
         or None for a pose that is not finite (nothing to draw)."""
+        if self._protobuf is not None:
+            transform, scene = self._transform_values, self._scene_values
+            if not self._frame_values(
+                self._frame,
+                self._platform,
+                np.ascontiguousarray(pose, dtype=np.float64),
+                np.ascontiguousarray(tensions, dtype=np.float64),
+                TENSION_FULL_SCALE_N,
+                transform,
+                scene,
+            ):
+                return None
+            protobuf = self._protobuf
+            return protobuf.transform_of(t_s, transform), protobuf.scene_of(t_s, self._scene_flat)
         values = pose.tolist()
         if not all(map(math.isfinite, values)):
             return None
         r, _, _ = self._wire_vectors(self._frame, self._platform, pose)
         R = self._rotation(*values[3:])
         ends = pose[:3] + r
-        if self._protobuf is not None:
-            return self._protobuf.transform(t_s, pose, R), self._protobuf.scene(t_s, ends, tensions)
         return (
             orjson.dumps(frame_transform(t_s, pose, R), option=OPTIONS),
             self._text(t_s, ends, tensions),

@@ -6,13 +6,18 @@ TENSION_FULL_SCALE_N) and the frame points."""
 from __future__ import annotations
 
 import json
-import math
 from typing import Any
 
 import numpy as np
 import orjson
 
 from orchestrator.log.protobuf_schemas import LENGTH_DELIMITED, VARINT, field_tag, varint
+from orchestrator.log.scene_kernels import (
+    SCENE_VALUES,
+    TRANSFORM_VALUES,
+    fill_doubles,
+    quaternion_xyzw,
+)
 
 TENSION_FULL_SCALE_N = 100.0
 WIRE_THICKNESS_PX = 3.0
@@ -55,42 +60,9 @@ SCENE_UPDATE_SCHEMA = json.dumps(
 
 
 def quaternion(R: np.ndarray) -> dict:
-    """Unit quaternion {x, y, z, w} of a rotation matrix (Shepperd's method; in Python floats,
-    a fifth of numpy scalars' time and the same doubles)."""
-    m = R.tolist()
-    tr = m[0][0] + m[1][1] + m[2][2]
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        w, x, y, z = (
-            0.25 * s,
-            (m[2][1] - m[1][2]) / s,
-            (m[0][2] - m[2][0]) / s,
-            (m[1][0] - m[0][1]) / s,
-        )
-    elif m[0][0] > m[1][1] and m[0][0] > m[2][2]:
-        s = 2.0 * math.sqrt(1.0 + m[0][0] - m[1][1] - m[2][2])
-        w, x, y, z = (
-            (m[2][1] - m[1][2]) / s,
-            0.25 * s,
-            (m[0][1] + m[1][0]) / s,
-            (m[0][2] + m[2][0]) / s,
-        )
-    elif m[1][1] > m[2][2]:
-        s = 2.0 * math.sqrt(1.0 + m[1][1] - m[0][0] - m[2][2])
-        w, x, y, z = (
-            (m[0][2] - m[2][0]) / s,
-            (m[0][1] + m[1][0]) / s,
-            0.25 * s,
-            (m[1][2] + m[2][1]) / s,
-        )
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2][2] - m[0][0] - m[1][1])
-        w, x, y, z = (
-            (m[1][0] - m[0][1]) / s,
-            (m[0][2] + m[2][0]) / s,
-            (m[1][2] + m[2][1]) / s,
-            0.25 * s,
-        )
+    """Unit quaternion {x, y, z, w} of a rotation matrix (Shepperd's method:
+    orchestrator.log.scene_kernels.quaternion_xyzw)."""
+    x, y, z, w = quaternion_xyzw(np.ascontiguousarray(R, dtype=np.float64))
     return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}
 
 
@@ -266,28 +238,51 @@ class ProtobufScene:
             line.points.add()
             line.color.g, line.color.a = 0.2, 1.0
         self._scene_template()
+        self._transform_template()
 
     def transform(self, t_s: float, pose: np.ndarray, R: np.ndarray) -> bytes:
+        """The FrameTransform of ``pose`` with rotation matrix ``R``."""
+        q = quaternion(R)
+        values = np.array([*(float(v) for v in pose[:3]), q["x"], q["y"], q["z"], q["w"]])
+        return self.transform_of(t_s, values)
+
+    def transform_of(self, t_s: float, values: np.ndarray) -> bytes:
+        """The FrameTransform of ``values`` (TRANSFORM_VALUES: translation x, y, z, rotation x,
+        y, z, w; scene_kernels.frame_values makes them), from its template."""
+        fill_doubles(self._transform_body, self._transform_holes, values)
+        return self._stamp(t_s, self._transform_stamp_tag) + self._transform_body.tobytes()
+
+    def transform_message(self, t_s: float, pose: np.ndarray, R: np.ndarray) -> Any:
+        """The FrameTransform as a google.protobuf message, its fields set one by one."""
         m = self._transform
         m.timestamp.seconds, m.timestamp.nanos = divmod(int(round(t_s * 1e9)), 1_000_000_000)
         m.translation.x, m.translation.y, m.translation.z = (float(v) for v in pose[:3])
         q = quaternion(R)
         m.rotation.x, m.rotation.y, m.rotation.z, m.rotation.w = q["x"], q["y"], q["z"], q["w"]
-        return m.SerializeToString()
+        return m
 
     def scene(self, t_s: float, attachments: np.ndarray, tensions: np.ndarray) -> bytes:
         """The SceneUpdate: ``scene_message``'s bytes, from a template (see ``_scene_template``)."""
-        values = self._values
+        values = np.empty((len(attachments), SCENE_VALUES))
         share = _shares(tensions)
         values[:, :3], values[:, 3], values[:, 4] = attachments, share, 1.0 - share
-        body = self._body
-        body[self._holes] = values.view(np.uint8).reshape(-1)
+        return self.scene_of(t_s, values.reshape(-1))
+
+    def scene_of(self, t_s: float, values: np.ndarray) -> bytes:
+        """The SceneUpdate of ``values`` (wires x SCENE_VALUES, flat: each wire's end x, y, z,
+        red, blue; scene_kernels.frame_values makes them), from its template."""
+        fill_doubles(self._body, self._holes, values)
+        entity = self._stamp(t_s, self._stamp_tag) + self._body.tobytes()
+        return self._entities_tag + varint(len(entity)) + entity
+
+    @staticmethod
+    def _stamp(t_s: float, tag: bytes) -> bytes:
+        """The timestamp field (``tag``) of time t_s: varints, made each time."""
         sec, nsec = divmod(int(round(t_s * 1e9)), 1_000_000_000)
         stamp = (field_tag(1, VARINT) + varint(sec) if sec else b"") + (
             field_tag(2, VARINT) + varint(nsec) if nsec else b""
         )
-        entity = self._stamp_tag + varint(len(stamp)) + stamp + body.tobytes()
-        return self._entities_tag + varint(len(entity)) + entity
+        return tag + varint(len(stamp)) + stamp
 
     def scene_message(self, t_s: float, attachments: np.ndarray, tensions: np.ndarray) -> Any:
         """The SceneUpdate as a google.protobuf message, its fields set one by one."""
@@ -318,16 +313,39 @@ class ProtobufScene:
             line.color.r, line.color.b = p[3], p[4]
         self._entity.ClearField("timestamp")
         body = self._entity.SerializeToString()
-        holes = []
-        for value in placeholders.reshape(-1):
-            at = body.find(np.float64(value).tobytes())
-            if at < 0 or body.count(np.float64(value).tobytes()) != 1:
-                raise AssertionError("a scene placeholder is not in the template once")
-            holes.append(np.arange(at, at + 8))
         self._body = np.frombuffer(body, dtype=np.uint8).copy()
-        self._holes = np.concatenate(holes)
-        self._values = np.empty((n, 5))
+        self._holes = _holes(body, placeholders)
         fields = self._update.DESCRIPTOR.fields_by_name
         self._entities_tag = field_tag(fields["entities"].number, LENGTH_DELIMITED)
         stamp = self._entity.DESCRIPTOR.fields_by_name["timestamp"].number
         self._stamp_tag = field_tag(stamp, LENGTH_DELIMITED)
+
+    def _transform_template(self) -> None:
+        """The FrameTransform without its timestamp, with a placeholder in each of its seven
+        doubles, as ``_scene_template`` does for the scene."""
+        placeholders = np.array([1.0e300 + k * 1.0e285 for k in range(TRANSFORM_VALUES)])
+        m = self._transform
+        m.translation.x, m.translation.y, m.translation.z = placeholders[:3].tolist()
+        m.rotation.x, m.rotation.y, m.rotation.z, m.rotation.w = placeholders[3:].tolist()
+        m.ClearField("timestamp")
+        body = m.SerializeToString()
+        self._transform_body = np.frombuffer(body, dtype=np.uint8).copy()
+        self._transform_holes = _holes(body, placeholders)
+        # writes the placeholders where they are: loads the kernel now, not at the first frame
+        fill_doubles(self._transform_body, self._transform_holes, placeholders)
+        stamp = m.DESCRIPTOR.fields_by_name["timestamp"].number
+        self._transform_stamp_tag = field_tag(stamp, LENGTH_DELIMITED)
+
+
+def _holes(body: bytes, placeholders: np.ndarray) -> np.ndarray:
+    """Where each placeholder's eight bytes begin in ``body`` (each must be there once), in the
+    placeholders' order; the timestamp field, left out of ``body``, must come first (the lowest
+    field number: serialized first), as the callers prepend it."""
+    starts = []
+    for value in placeholders.reshape(-1):
+        raw = np.float64(value).tobytes()
+        at = body.find(raw)
+        if at < 0 or body.count(raw) != 1:
+            raise AssertionError("a placeholder is not in the template once")
+        starts.append(at)
+    return np.array(starts, dtype=np.int64)

@@ -4,7 +4,7 @@ loop instead of inside it.
 The master copies every component's outputs into one float64 row per step (a few numpy slice
 copies) and hands blocks of ROWS_PER_BLOCK rows to the writer process through a pipe. The writer
 (``python -m orchestrator.log.writer_process``) turns each block into its messages (Recorder) and writes
-them (RunLogger).
+them (RunLogger), at a lower priority than the master (nice 10).
 
 Nothing is lost: metadata and the outcome go through the same ordered pipe; if the master dies
 without closing the log, the writer sees the pipe's end, records the outcome "aborted" and
@@ -53,6 +53,7 @@ ROWS_PER_BLOCK = 128  # a killed master loses at most this many steps (0.06 s at
 # can run ahead of the writer by several blocks while the writer is briefly slower
 PIPE_BYTES = 1 << 20
 COALESCED_BLOCKS = 4  # the most blocks the writer takes together when they wait for it (see serve)
+WRITER_NICE = 10  # the writer process's nice value, above the master's (see the end of this file)
 _LEN = struct.Struct("<I")
 
 
@@ -246,6 +247,18 @@ def place_helper(pid: int, cpus: set[int]) -> None:
         os.setpriority(os.PRIO_PROCESS, pid, 19)
 
 
+def lower_priority(increment: int) -> None:
+    """Raise the nice value of every thread of this process by ``increment`` (Linux's nice is a
+    thread's: the threads numpy and numba started at import keep theirs otherwise)."""
+    try:
+        threads = [int(tid) for tid in os.listdir("/proc/self/task")]
+    except OSError:  # no /proc: this thread only
+        threads = [0]
+    for tid in threads:
+        with contextlib.suppress(OSError):
+            os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
+
+
 class ByteStream(Protocol):
     """What the writer reads frames from: the master's pipe (PipeReader) or, in the tests and
     benchmarks, an in-memory stream."""
@@ -361,6 +374,13 @@ if __name__ == "__main__":
     from orchestrator.log.recorder import load_kernels
 
     load_kernels()
+    # Below the master's priority from here on (the threads it starts later inherit it):
+    # the writer's two busy threads and the master share two cores, and at equal priority the
+    # master lost a third of its core to them. Measured on paper-6dof / honest (2026-12-21, six
+    # alternating runs each): the logged run at 0.79x / 0.83x of the compiled core loop's speed
+    # (medians) against 0.68x / 0.78x at nice 0. The writer still gets a whole core when one is
+    # free, and a writer that falls behind holds the master back through the pipe, nothing lost.
+    lower_priority(WRITER_NICE)
     serve(PipeReader(sys.stdin.fileno()))
     # The file is closed and complete. Skip the interpreter's teardown (unloading numpy, numba,
     # llvmlite: 0.1-0.2 s), which the master would otherwise wait for at the end of every run.

@@ -1,14 +1,16 @@
-"""The log writer process: a failure to write stops the run with the writer's own message."""
+"""The log writer process: a failure to write stops the run with the writer's own message; it runs
+below the master's priority."""
 
 from __future__ import annotations
 
+import os
 import resource
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from orchestrator.log.writer_process import LogError, LogProcess
+from orchestrator.log.writer_process import WRITER_NICE, LogError, LogProcess
 
 FILE_LIMIT_BYTES = 2 << 20  # what the writer may write, as if the disk were full beyond it
 
@@ -46,3 +48,15 @@ def test_a_writer_that_cannot_write_stops_the_run_with_its_own_message(tmp_path)
     assert "stopped" in str(raised.value) and str(tmp_path / "run.mcap") in str(raised.value)
     assert k < 150_000  # the run stopped soon after the writer did, not at its end
     log.__exit__(LogError, raised.value, None)
+
+
+def test_every_thread_of_the_writer_runs_below_the_masters_priority(tmp_path):
+    components = _components()
+    with LogProcess(tmp_path / "run.mcap", {}, {}, components, 5e-4, 1) as log:
+        log.wait_ready()
+        log.record(0, 0.0, initial=True)
+        log.flush()
+        threads = os.listdir(f"/proc/{log._process.pid}/task")
+        nice = [os.getpriority(os.PRIO_PROCESS, int(tid)) for tid in threads]
+    expected = min(19, os.getpriority(os.PRIO_PROCESS, 0) + WRITER_NICE)
+    assert nice and nice == [expected] * len(threads), nice

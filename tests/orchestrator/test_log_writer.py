@@ -376,3 +376,21 @@ def test_the_protobuf_scene_template_writes_the_bytes_google_protobuf_writes(t_s
     assert fast == slow
     assert fast.SerializeToString() == slow.SerializeToString()
     assert scene.scene(t_s, attachments, tensions) != slow.SerializeToString()  # its zeros
+
+
+@pytest.mark.parametrize("t_s", [0.0, 1.25, 2.9999999996, 1234.5678901234])
+def test_the_protobuf_transform_template_gives_the_message_google_protobuf_gives(t_s):
+    from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+
+    from orchestrator.log.foxglove import ProtobufScene
+    from wdpr.attitude import rotation_matrix
+
+    rng = np.random.default_rng(int(t_s * 1e3) + 1)
+    scene = ProtobufScene(rng.normal(size=(8, 3)))
+    pose = rng.normal(size=6)
+    pose[1] = 0.0  # a zero, which google.protobuf leaves out and the template writes
+    R = rotation_matrix(*pose[3:])
+    fast = FrameTransform.FromString(scene.transform(t_s, pose, R))
+    slow = scene.transform_message(t_s, pose, R)
+    assert fast == slow and fast.child_frame_id == "end_effector"
+    assert fast.SerializeToString() == slow.SerializeToString()
