@@ -125,6 +125,7 @@ class Recorder:
         check_encoding(encoding)
         self.log, self.step_s, self.log_every = log, step_s, log_every
         self.protobuf = encoding == "protobuf"
+        self._byte_starts = self._byte_ends = np.zeros(0, dtype=np.int64)  # see _number_bytes
         templates = Templates(b"", 8) if self.protobuf else Templates()
         channels, at_end = [], []
         for g in GROUPS:
@@ -170,7 +171,10 @@ class Recorder:
         """Rows [k, t, initial, outputs..]: row k after step k (which began at t), or, ``initial``
         (k = 0), the plant's state at t before any step (only the groups that hold at a step's end)."""
         k, initial = block[:, 0].astype(np.int64), block[:, 2] != 0
-        numbers = block[initial | (k % self.log_every == 0)]  # the logged rows (a copy)
+        # the logged rows (a copy; a plain one when every row is: half a masked one's time)
+        numbers = (
+            block.copy() if self.log_every == 1 else block[initial | (k % self.log_every == 0)]
+        )
         k, t, initial = numbers[:, 0].astype(np.int64), numbers[:, 1].copy(), numbers[:, 2] != 0
         # the stamp of the values that hold at a step's end
         end = np.where(initial, t, t + self.step_s)
@@ -218,13 +222,15 @@ class Recorder:
                 out.records[: out.ends[m - 1]], out.channels[:m], out.times_ns[:m], out.ends[:m]
             )
 
-    @staticmethod
-    def _number_bytes(numbers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _number_bytes(self, numbers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rows' doubles as bytes (little-endian, as protobuf writes them), and where each
-        number's eight begin and end."""
+        number's eight begin and end (views of spans made once, for the largest block yet)."""
         raw = np.ascontiguousarray(numbers, dtype="<f8").view(np.uint8).reshape(-1)
-        starts = np.arange(0, len(raw) + 8, 8, dtype=np.int64)
-        return raw, starts, starts + 8
+        n = numbers.size + 1
+        if len(self._byte_starts) < n:
+            self._byte_starts = np.arange(0, 8 * n, 8, dtype=np.int64)
+            self._byte_ends = self._byte_starts + 8
+        return raw, self._byte_starts[:n], self._byte_ends[:n]
 
     @staticmethod
     def _number_texts(numbers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
