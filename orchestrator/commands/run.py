@@ -7,6 +7,7 @@ import json
 import re
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -18,7 +19,6 @@ from orchestrator.cosim.scenario import check_wiring, load_scenario
 from orchestrator.log.reader import check_mcap_file
 from orchestrator.report.ablation import ablation_lines, gap_shares
 from orchestrator.report.claims import format_table
-from orchestrator.report.write import export_csv, write_report
 from wdpr.errors import WdprError
 
 if TYPE_CHECKING:
@@ -102,6 +102,33 @@ def _progress(fraction: float) -> None:
     _bar["open"] = fraction < 1.0
     if fraction >= 1.0:
         sys.stderr.write("\n")
+
+
+class ReportPreload:
+    """The report's modules (matplotlib and the figures: 0.4 s, and up to 1.5 s on a slow hour)
+    imported in a thread while the master's compiled loop steps, which leaves the interpreter
+    free (it releases the GIL for each batch of steps), instead of before the run or after it,
+    where the user waits for them. Not beside a loop in Python (a real-time PMAC run's): it
+    would take the GIL from it. Joined before the report, so that the report's fork of its
+    second figure process sees one thread."""
+
+    def __init__(self) -> None:
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        if self._thread is None and "orchestrator.report.write" not in sys.modules:
+            self._thread = threading.Thread(
+                target=_import_report, name="report import", daemon=True
+            )
+            self._thread.start()
+
+    def join(self) -> None:
+        if self._thread is not None:
+            self._thread.join()
+
+
+def _import_report() -> None:
+    import orchestrator.report.write  # noqa: F401 (imported for its side effect: loaded once)
 
 
 def _end_bar() -> None:
@@ -202,6 +229,7 @@ def _run_one(
             )
             _message_line(f"  [{component} {STATUS.get(status, status)}] {_first_line(text)}{more}")
 
+    preload = ReportPreload()
     try:
         result = run_scenario(
             scenario,
@@ -213,6 +241,7 @@ def _run_one(
             lambda url: _stdout_line(
                 f"  live view: {url} (Foxglove app: Open connection, Foxglove WebSocket)"
             ),
+            beside_compiled_loop=preload.start,
         )
         print(
             f"  {result.steps} steps in {result.wall_s:.2f} s (start-up {result.startup_s:.2f} s), "
@@ -239,6 +268,9 @@ def _run_one(
         from orchestrator.log.writer_spawn import start_spare
 
         start_spare()
+    preload.join()
+    from orchestrator.report.write import write_report
+
     metrics, figures = write_report(mcap_path, out)
     for line in _summary(label, metrics):
         print(line)
@@ -318,6 +350,8 @@ def _cut_short_note(path: Path, complete: bool, duration_s: float | None) -> lis
 def report(args: argparse.Namespace) -> int:
     check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent
+    from orchestrator.report.write import write_report
+
     metrics, figures = write_report(args.mcap, out)
     for line in _cut_short_note(
         args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")
@@ -330,6 +364,8 @@ def report(args: argparse.Namespace) -> int:
 def export(args: argparse.Namespace) -> int:
     check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent / "csv"
+    from orchestrator.report.write import export_csv
+
     written, complete, duration = export_csv(args.mcap, out)
     for line in _cut_short_note(args.mcap, complete, duration):
         print(line)

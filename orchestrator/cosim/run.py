@@ -193,18 +193,29 @@ def run_scenario(
     on_progress: Callable[[float], None] | None = None,
     live: tuple[str, int] | None = None,
     on_live: Callable[[str], None] | None = None,
+    beside_compiled_loop: Callable[[], None] | None = None,
 ) -> RunResult:
     """Run ``scenario`` (its ``variant``) and log it to ``out_mcap``, or, when that is None, keep
     the log in memory (orchestrator.log.memory): RunResult.run_data is then what the log reader
     would have read back. A failing component raises (CosimError) after the log is closed; kept
     in memory, the run returns instead, its error in RunResult.error (Ctrl-C still raises).
     ``live`` = (host, port): serve the run on a Foxglove WebSocket while it goes
-    (orchestrator.log.live_view); ``on_live`` is told its URL once it listens."""
+    (orchestrator.log.live_view); ``on_live`` is told its URL once it listens.
+    ``beside_compiled_loop`` is called once, after the first batch of steps, when the master's
+    loop runs in C (it leaves the interpreter free: a caller can start work in a thread then)."""
     start = time.perf_counter()
     if out_mcap is None:
         return _run_in_memory(scenario, variant, on_message, on_progress, start)
     return _run(
-        scenario, out_mcap, variant, on_message, on_progress, start, live=live, on_live=on_live
+        scenario,
+        out_mcap,
+        variant,
+        on_message,
+        on_progress,
+        start,
+        live=live,
+        on_live=on_live,
+        beside_compiled_loop=beside_compiled_loop,
     )
 
 
@@ -246,6 +257,7 @@ def _run(
     holder: dict | None = None,
     live: tuple[str, int] | None = None,
     on_live: Callable[[str], None] | None = None,
+    beside_compiled_loop: Callable[[], None] | None = None,
 ) -> RunResult:
     components = make_components(scenario, variant, on_message)
     links = check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
@@ -297,7 +309,16 @@ def _run(
             on_live(view.url)
     try:
         return _steps(
-            scenario, master, components, log_cm, out_mcap, start, holder, view, on_progress
+            scenario,
+            master,
+            components,
+            log_cm,
+            out_mcap,
+            start,
+            holder,
+            view,
+            on_progress,
+            beside_compiled_loop,
         )
     finally:
         if view is not None:
@@ -314,6 +335,7 @@ def _steps(
     holder: Any,
     view: Any,
     on_progress: Callable[[float], None] | None,
+    beside_compiled_loop: Callable[[], None] | None = None,
 ) -> RunResult:
     # from before start-up: a SIGTERM then stops the run at its first step
     with _StopRequest() as stop, log_cm as log:
@@ -335,8 +357,14 @@ def _steps(
             )
             next_progress = 0.01  # the progress bar moves in steps of 1 %
 
+            beside = [beside_compiled_loop]  # called once, after the first batch
+
             def on_every(k: int, t: float) -> None:
                 nonlocal next_progress
+                if beside[0] is not None:
+                    if master.loop_kind == "compiled":
+                        beside[0]()
+                    beside[0] = None
                 if stop.requested is not None:
                     who = (
                         "the user (Ctrl-C)"

@@ -176,3 +176,14 @@ def test_a_failing_kernel_step_raises_at_its_step_after_the_rows_before_it_are_l
         master.run(log, every=16)
     rows, used = log.row_buffer()
     assert used == 5 and rows[:5, 0].tolist() == [0.0, 1.0, 2.0, 3.0, 4.0]
+
+
+@pytest.mark.parametrize("loop", ["compiled", "python"])
+def test_work_beside_the_loop_starts_once_and_only_beside_a_compiled_one(
+    built_fmus, tmp_path, monkeypatch, loop
+):
+    scenario = load_scenario(short_scenario(tmp_path, "paper-6dof", built_fmus, stop_time_s=0.1))
+    monkeypatch.setenv(master_loop.DISABLE, "1" if loop == "python" else "0")
+    calls = []
+    run_scenario(scenario, tmp_path / "run.mcap", beside_compiled_loop=lambda: calls.append(1))
+    assert calls == ([1] if loop == "compiled" else [])
