@@ -113,15 +113,27 @@ def _tracking(
 
 
 def write_figures(run: RunData, folder: Path) -> list[Path]:
-    """Every figure of the run: the simulation figures here and the prototype figures in a forked
-    child at the same time (2 cores: a 10 s run's 15 figures in 1.9-2.1 s against 3.1-3.2 s), or all here
-    where forking is not safe (other threads running, or no fork on this system)."""
+    """Every figure of the run, on two processes where forking is safe: Figures 6-11 here, and
+    12-13 and the prototype figures 17-23 in a forked child at the same time. (Timed one by one
+    on 2026-12-21, Figures 6-13 took 4.2 s and 17-23 2.6 s; with 12-13 in the child, a 10 s
+    run's figures took 2.24-2.29 s against 2.69-2.70 s in alternating runs. All in one process:
+    3.1-3.2 s against 1.9-2.1 on two, 2026-12-18.) All here where forking is not safe (other
+    threads running, or no fork on this system)."""
     folder.mkdir(parents=True, exist_ok=True)
-    child = _fork_for(lambda: prototype_figures(run, folder))
+    child = _fork_for(lambda: _second_half(run, folder))
     written = simulation_figures(run, folder)
     if child is None or not _child_succeeded(child):
-        return written + prototype_figures(run, folder)
-    return written + sorted(folder.glob("fig1[7-9]_*.png")) + sorted(folder.glob("fig2[0-3]_*.png"))
+        return written + sorted(_second_half(run, folder))
+    return (
+        written
+        + sorted(folder.glob("fig1[2-3]_*.png"))
+        + sorted(folder.glob("fig1[7-9]_*.png"))
+        + sorted(folder.glob("fig2[0-3]_*.png"))
+    )
+
+
+def _second_half(run: RunData, folder: Path) -> list[Path]:
+    return approximation_and_tension_figures(run, folder) + prototype_figures(run, folder)
 
 
 def _fork_for(job: Callable[[], object]) -> int | None:
@@ -147,7 +159,8 @@ def _child_succeeded(pid: int) -> bool:
 
 
 def simulation_figures(run: RunData, folder: Path) -> list[Path]:
-    """Figures that correspond to the paper's simulation results, Figures 6-13."""
+    """Figures that correspond to the paper's simulation results, Figures 6-11 (12 and 13:
+    ``approximation_and_tension_figures``)."""
     written: list[Path] = []
     if "/reference" in run.topics and "/plant/state" in run.topics:
         _tracking(
@@ -226,6 +239,15 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
             "Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)"
         )
         _save(fig, folder, "fig11_compensation_relative_error.png", written)
+    return written
+
+
+def approximation_and_tension_figures(run: RunData, folder: Path) -> list[Path]:
+    """Figures 12 and 13 of the paper's simulation results (drawn beside Figures 6-11)."""
+    written: list[Path] = []
+    comp = compensation_series(run)
+    if comp is not None:
+        t_c, z_hat, zeta, _, _ = comp
         fig, ax = plt.subplots(figsize=(8, 4))
         _plot(ax, t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
         _plot(ax, t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
