@@ -306,20 +306,10 @@ class FmuComponent(Component):
         source's outputs) pairs of float64 views that stay valid for the run: made at the start of
         each advance, by the compiled step when there is one (one Python copy less a link)."""
         for dst, src in copies:
-            if not (
-                dst.dtype == src.dtype == np.float64
-                and dst.shape == src.shape
-                and dst.ndim == 1
-                and dst.flags.c_contiguous
-                and src.flags.c_contiguous
-            ):
-                described = [
-                    f"{a.dtype} {a.shape}{'' if a.flags.c_contiguous else ' strided'}"
-                    for a in (dst, src)
-                ]
+            if not fmu_step.copies_as_one_run(dst, src):
                 raise ValueError(
                     f"{self.name}: an input copy needs two contiguous float64 runs of one length; "
-                    f"got inputs {described[0]} from source {described[1]}"
+                    f"got inputs {fmu_step.described(dst)} from source {fmu_step.described(src)}"
                 )
         self._input_copies = tuple(copies)
         if self._fmu is not None:  # already initialised: plan the step again with them
@@ -361,12 +351,7 @@ class FmuComponent(Component):
             inputs=self.in_values.ctypes.data,
             out_values=self.out_values.ctypes.data,
         )
-        copies = (fmu_step.Copy * max(1, len(self._input_copies)))(
-            *[
-                fmu_step.Copy(dst.ctypes.data, src.ctypes.data, len(dst))
-                for dst, src in self._input_copies
-            ]
-        )
+        copies = fmu_step.copy_array(self._input_copies)
         plan.n_copies, plan.copies = len(self._input_copies), ctypes.addressof(copies)
         keep = [plan, copies, self._input_copies]
         for kind, field in (("Real", "real"), ("Integer", "integer"), ("Boolean", "boolean")):

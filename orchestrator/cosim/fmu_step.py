@@ -19,11 +19,12 @@ import os
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import lru_cache
 from pathlib import Path
 
 import fmpy
+import numpy as np
 
 from fmu_runtime.extract import user_cache_dir
 
@@ -47,6 +48,36 @@ class Outputs(ctypes.Structure):
 
 class Copy(ctypes.Structure):
     _fields_ = [("dst", ctypes.c_void_p), ("src", ctypes.c_void_p), ("n", ctypes.c_size_t)]
+
+
+def copies_as_one_run(dst: np.ndarray, src: np.ndarray) -> bool:
+    """Whether C can copy ``src`` into ``dst`` as one run of doubles (a Copy)."""
+    return (
+        dst.dtype == src.dtype == np.float64
+        and dst.shape == src.shape
+        and dst.ndim == 1
+        and dst.flags.c_contiguous
+        and src.flags.c_contiguous
+    )
+
+
+def described(array: np.ndarray) -> str:
+    """An array as a copy's error message names it: its dtype, shape, and whether strided."""
+    return f"{array.dtype} {array.shape}{'' if array.flags.c_contiguous else ' strided'}"
+
+
+def copy_array(pairs: Sequence[tuple[np.ndarray, np.ndarray]]) -> ctypes.Array:
+    """(destination, source) pairs as a C array of Copies (at least one element: C takes its
+    address even when there is none); each pair must pass :func:`copies_as_one_run`."""
+    for dst, src in pairs:
+        if not copies_as_one_run(dst, src):
+            raise ValueError(
+                "a compiled copy needs two contiguous float64 runs of one length; "
+                f"got {described(dst)} from {described(src)}"
+            )
+    return (Copy * max(1, len(pairs)))(
+        *[Copy(dst.ctypes.data, src.ctypes.data, dst.size) for dst, src in pairs]
+    )
 
 
 class StepPlan(ctypes.Structure):

@@ -91,21 +91,6 @@ class MasterPlan(ctypes.Structure):
     ]
 
 
-def _copies(pairs: Sequence[tuple[np.ndarray, np.ndarray]]) -> ctypes.Array:
-    """(destination view, source view) pairs as fmu_step.c Copies (contiguous float64 runs)."""
-    for dst, src in pairs:
-        if not (
-            dst.dtype == src.dtype == np.float64
-            and dst.shape == src.shape
-            and dst.flags.c_contiguous
-            and src.flags.c_contiguous
-        ):
-            raise ValueError("a compiled copy needs two contiguous float64 runs of one length")
-    return (fmu_step.Copy * max(1, len(pairs)))(
-        *[fmu_step.Copy(dst.ctypes.data, src.ctypes.data, dst.size) for dst, src in pairs]
-    )
-
-
 class CompiledLoop:
     """A master's steps in C. Built from the master's per-component plans: ``inputs`` per
     component in order, ((input view, source view) pairs, (inputs, indices, source, indices)
@@ -122,11 +107,11 @@ class CompiledLoop:
         h: float,
         components: dict[str, Component],
     ) -> None:
-        self._run, self._order, self._steps = run, order, steps
+        self._run, self._steps = run, steps
         keep: list[object] = [steps]
         entries = (Entry * len(order))()
         for entry, step, (views, gathers) in zip(entries, steps, inputs, strict=True):
-            copies = _copies(views)
+            copies = fmu_step.copy_array(views)
             gather_array = (Gather * max(1, len(gathers)))()
             for g, (dst, d, src, s) in zip(gather_array, gathers, strict=False):
                 d = np.ascontiguousarray(d, dtype=np.intp)
@@ -147,7 +132,7 @@ class CompiledLoop:
             else:
                 entry.kernel, entry.table = step.address, step.table
             keep += [copies, gather_array, views]
-        snapshot_copies = _copies(snapshots)
+        snapshot_copies = fmu_step.copy_array(snapshots)
         order_with_outputs, spans, width = row_layout(components)
         row_copies = (RowCopy * max(1, len(spans)))(
             *[
