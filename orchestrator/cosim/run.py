@@ -357,14 +357,12 @@ def _steps(
             )
             next_progress = 0.01  # the progress bar moves in steps of 1 %
 
-            beside = [beside_compiled_loop]  # called once, after the first batch
-
             def on_every(k: int, t: float) -> None:
-                nonlocal next_progress
-                if beside[0] is not None:
+                nonlocal next_progress, beside_compiled_loop
+                if beside_compiled_loop is not None:  # called once, after the first batch
                     if master.loop_kind == "compiled":
-                        beside[0]()
-                    beside[0] = None
+                        beside_compiled_loop()
+                    beside_compiled_loop = None
                 if stop.requested is not None:
                     who = (
                         "the user (Ctrl-C)"

@@ -17,6 +17,7 @@ from orchestrator.log.scene_kernels import (
     TRANSFORM_VALUES,
     fill_doubles,
     quaternion_xyzw,
+    tension_shares,
 )
 
 TENSION_FULL_SCALE_N = 100.0
@@ -134,8 +135,9 @@ def _scene(timestamp: dict, frame: list, attachments: list, red: list, blue: lis
 
 
 def _shares(tensions: np.ndarray) -> np.ndarray:
-    """Each wire's colour: 0 (blue, slack) .. 1 (red, TENSION_FULL_SCALE_N and more)."""
-    return np.clip(np.asarray(tensions, dtype=float) / TENSION_FULL_SCALE_N, 0.0, 1.0)
+    """Each wire's colour: 0 (blue, slack) .. 1 (red, TENSION_FULL_SCALE_N and more), by the
+    kernel the compiled 3D frames use (scene_kernels.tension_share)."""
+    return tension_shares(np.ascontiguousarray(tensions, dtype=np.float64), TENSION_FULL_SCALE_N)
 
 
 def scene_update(
@@ -181,6 +183,7 @@ class SceneText:
             assert text.count(quoted) == 1, hole
             text = text.replace(quoted, b"%s")
         self._template = text  # the holes in ``order``, which is how the numbers are laid out below
+        _shares(np.zeros(self.n))  # loads its kernel now, not at the first frame
 
     def __call__(self, t_s: float, attachments: np.ndarray, tensions: np.ndarray) -> bytes:
         sec, nsec = divmod(int(round(t_s * 1e9)), 1_000_000_000)

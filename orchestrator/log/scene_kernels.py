@@ -71,6 +71,15 @@ def tension_share(tension_N: float, full_scale_N: float) -> float:
 
 
 @kernel
+def tension_shares(tensions: np.ndarray, full_scale_N: float) -> np.ndarray:
+    """:func:`tension_share` of each wire."""
+    out = np.empty(tensions.shape[0])
+    for i in range(tensions.shape[0]):
+        out[i] = tension_share(tensions[i], full_scale_N)
+    return out
+
+
+@kernel
 def frame_values(
     B: np.ndarray,
     P: np.ndarray,
