@@ -127,8 +127,19 @@ class ReportPreload:
             self._thread.join()
 
 
+# While the import runs, the master's thread waits for the GIL at the end of each batch of steps
+# until the import thread gives it up: after the switch interval, 5 ms by default, against about
+# 1.3 ms for a batch of 64 steps. A short interval for the import's time gives it back sooner.
+PRELOAD_SWITCH_INTERVAL_S = 2e-4
+
+
 def _import_report() -> None:
-    import orchestrator.report.write  # noqa: F401 (imported for its side effect: loaded once)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(PRELOAD_SWITCH_INTERVAL_S)
+    try:
+        import orchestrator.report.write  # noqa: F401 (imported for its side effect: loaded once)
+    finally:
+        sys.setswitchinterval(interval)
 
 
 def _end_bar() -> None:
