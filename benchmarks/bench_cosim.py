@@ -10,6 +10,9 @@ For each scenario:
 - "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is logged;
 - "no log" the same master loop without the logger (its loop in C, orchestrator/cosim/master_loop.c),
   and the same with the loop in Python (WDPR_COSIM_PYTHON_MASTER=1);
+- "no log, its SSP export" the same scenario exported (`wdpr-cosim export-ssp`) and loaded back:
+  four FMUs, the trajectory and the disturbance FMUs stepping through their compiled doStep
+  instead of the master's own blocks;
 - "no log, beside a busy core" the same while another process spins on the other core: what
   this machine takes from a loop when both of its cores are busy, as they are in a logged run
   (on the shared 2-core VM of 2026-12-14: 0-25 %, depending on the hour);
@@ -51,6 +54,8 @@ from orchestrator.cosim.master_loop import DISABLE as MASTER_LOOP_ENV
 from orchestrator.cosim.run import make_components, run_scenario
 from orchestrator.cosim.scenario import check_wiring, load_scenario
 from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
+from orchestrator.ssp.export import export_ssp
+from orchestrator.ssp.load import load_ssp
 from wdpr.closed_loop import run_closed_loop
 from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
 from wdpr.disturbance import PAPER_COEFFICIENTS, disturbance_into, paper_disturbance
@@ -351,8 +356,10 @@ def main() -> None:
         sparse = scenario_for(name, args.seconds, every_ms)
         lz4 = dataclasses.replace(scenario, log_compression="lz4")
         loop, loop_lz4, loop_1k, bare, busy, core, floor = [], [], [], [], [], [], []
-        bare_python = []
+        bare_python, bare_ssp = [], []
         with tempfile.TemporaryDirectory() as tmp:
+            package = load_ssp(export_ssp(scenario, None, Path(tmp) / "scenario.ssp"))
+            master_only(package)  # its FMUs' kernels loaded
             # loads the caches into this process
             # interleaved, so each repeat's ratio compares the same minutes of a noisy machine
             first = run_scenario(scenario, Path(tmp) / "warm.mcap")
@@ -365,6 +372,7 @@ def main() -> None:
                 loop_1k.append(r.wall_s - r.startup_s)
                 bare.append(master_only(scenario))
                 bare_python.append(master_only(scenario, "python")[1])
+                bare_ssp.append(master_only(package)[1])
                 busy.append(master_beside_busy_core(scenario))
                 core.append(direct_core(name, scenario))
                 floor.append(compiled_core(name, scenario))
@@ -417,6 +425,11 @@ def main() -> None:
             f"  no log, master loop in Python: {m_python:6.2f} s  real-time factor "
             f"{scenario.stop_time_s / m_python:6.2f}  {1e6 * m_python / steps:6.1f} us/step  "
             f"(WDPR_COSIM_PYTHON_MASTER=1; the line above: the loop in C)"
+        )
+        m_ssp = np.median(bare_ssp)
+        print(
+            f"  no log, its SSP export      : {m_ssp:7.2f} s  real-time factor {scenario.stop_time_s / m_ssp:6.2f}  "
+            f"{1e6 * m_ssp / steps:6.1f} us/step  (four FMUs; {m_ssp / m_bare:.2f} x the scenario's time)"
         )
         m_busy = np.median(busy)
         print(

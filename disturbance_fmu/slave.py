@@ -1,6 +1,8 @@
 """WDPRDisturbance: eq. (34)-(35) as an FMI 2.0 co-simulation slave. Glue only: the wrench is
 ``wdpr.disturbance.disturbance_into``. A sampled block (fmu_runtime.sampled): after
-``fmi2DoStep(t, h)`` the outputs are the wrench of the inputs at t, the step's start."""
+``fmi2DoStep(t, h)`` the outputs are the wrench of the inputs at t, the step's start. The
+evaluation is also a compiled step (disturbance_fmu.native_step) that the C layer runs without
+Python."""
 
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from disturbance_fmu.variables import VARIABLES
+from fmu_runtime.native import native_steps_enabled
 from fmu_runtime.sampled import SampledBlock
 from fmu_runtime.slave_base import Phase
 from wdpr.disturbance import disturbance_into
@@ -51,6 +54,12 @@ class WDPRDisturbance(SampledBlock):
             self.view("w"),
         )
         self._evaluate = specialized(disturbance_into, *self._args)
+        # the same evaluation as compiled code, which the C layer runs without Python
+        self.native = None
+        if native_steps_enabled():
+            from disturbance_fmu.native_step import disturbance_plan
+
+            self.native = disturbance_plan(*self._args)
 
     def step(self, t: float, h: float) -> None:
         self._evaluate(*self._args)

@@ -68,6 +68,7 @@ typedef struct {
     int64_t *table;
     double tolerance; /* |t - clock| allowed, relative to max(1, |clock|) */
     double max_step;  /* the largest communication step size the slave takes (s) */
+    int at_point;     /* 1: a step starts at currentCommunicationPoint, not at the clock */
     Py_buffer clock;  /* the slave's time, float64[1] */
     PyObject *owner;  /* the plan tuple, holding the table and its arrays */
 } StepPlan;

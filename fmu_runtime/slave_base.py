@@ -223,17 +223,25 @@ class ArraySlave(FmuStateCalls, Fmi2Slave):
         self.time_s = start + float(step_size)
         return True
 
-    def step_plan(self) -> tuple[int, Any, int, np.ndarray, float, float] | None:
+    def step_plan(self) -> tuple[int, Any, int, np.ndarray, float, float, bool] | None:
         """For the C layer (pyfmi2_step.c): (address of the compiled step, the table object to
-        hold, the table's address, the clock array, the time tolerance, the largest step), or
-        None when doStep must come here. Asked again after every life-cycle call, like the
-        value plans."""
+        hold, the table's address, the clock array, the time tolerance, the largest step,
+        whether a step starts at currentCommunicationPoint), or None when doStep must come
+        here. Asked again after every life-cycle call, like the value plans."""
         if self.phase != Phase.stepping or not native_steps_enabled():
             return None
         if self.native is None:
             return None
         address, table = self.native
-        return address, table, table.address, self._clock, TIME_TOLERANCE_S, MAX_STEP_S
+        return (
+            address,
+            table,
+            table.address,
+            self._clock,
+            TIME_TOLERANCE_S,
+            MAX_STEP_S,
+            self.steps_at_communication_point,
+        )
 
     def finish_native_step(self, current_time: float, step_size: float, code: int) -> None:
         """For the C layer: the compiled step at ``current_time`` returned ``code`` (see

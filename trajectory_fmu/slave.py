@@ -3,13 +3,15 @@
 outputs are the reference at t, the step's start; after ``fmi2ExitInitializationMode``, at the
 start time. A master that steps the trajectory, then the controller, then the plant at each
 communication point (the scenarios' order) gives the controller the reference at t, as the
-paper's diagram does."""
+paper's diagram does. The sample is also a compiled step (trajectory_fmu.native_step) that the
+C layer runs without Python."""
 
 from __future__ import annotations
 
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
+from fmu_runtime.native import native_steps_enabled
 from fmu_runtime.sampled import SampledBlock
 from fmu_runtime.slave_base import Phase
 from fmu_runtime.variables import VarType
@@ -46,7 +48,14 @@ class WDPRTrajectory(SampledBlock):
         # Xd, dXd, ddXd are 18 consecutive Reals of the value table: the sampler writes there
         first = self._dense[self.position["Xd[1]"]][1]
         out = self.values[VarType.real][first : first + 18]
-        self._sample = trajectory_by_name(name, **amplitudes).sampler(out)
+        trajectory = trajectory_by_name(name, **amplitudes)
+        self._sample = trajectory.sampler(out)
+        # the same sample as compiled code, which the C layer runs without Python
+        self.native = None
+        if native_steps_enabled():
+            from trajectory_fmu.native_step import sine_plan
+
+            self.native = sine_plan(trajectory, out)
 
     def step(self, t: float, h: float) -> None:
         self._sample(t)

@@ -1,8 +1,9 @@
 """Signal blocks: the trajectory (eq. 36, prototype 1-DOF) and the disturbance (eq. 34-35).
 
 Each is a ``component_api.component.Component``: a block's outputs after ``advance(t, h)`` are
-its values at t (a sampled, memory-less block). Each also offers its step as a C function
-(orchestrator/cosim/block_steps.py) to the master's compiled loop.
+its values at t (a sampled, memory-less block). Each also offers its step as a C function to
+the master's compiled loop: the one its FMU's C layer calls (trajectory_fmu.native_step,
+disturbance_fmu.native_step), so a scenario and its SSP export step through the same code.
 """
 
 from __future__ import annotations
@@ -68,12 +69,9 @@ class TrajectoryBlock(Block):
         self._sample(t)
 
     def _kernel_step(self) -> tuple[int, ArgumentTable]:
-        from orchestrator.cosim.block_steps import sine_plan
+        from trajectory_fmu.native_step import sine_plan
 
-        trajectory = self.trajectory
-        return sine_plan(
-            trajectory.centre, trajectory.amplitude, trajectory.omega_rad_per_s, self.out_values
-        )
+        return sine_plan(self.trajectory, self.out_values)
 
 
 def disturbance_scales(name: str, options: dict[str, Any]) -> np.ndarray:
@@ -166,6 +164,6 @@ class DisturbanceBlock(Block):
         self._evaluate(*self._args)
 
     def _kernel_step(self) -> tuple[int, ArgumentTable]:
-        from orchestrator.cosim.block_steps import disturbance_plan
+        from disturbance_fmu.native_step import disturbance_plan
 
         return disturbance_plan(*self._args)

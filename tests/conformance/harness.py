@@ -73,6 +73,8 @@ class Loaded:
             self.fmu.setString([self.vr[name]], [value])
         elif kind == "Integer":
             self.fmu.setInteger([self.vr[name]], [int(value)])
+        elif kind == "Boolean":
+            self.fmu.setBoolean([self.vr[name]], [bool(value)])
         else:
             self.fmu.setReal([self.vr[name]], [float(value)])
 

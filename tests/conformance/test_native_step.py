@@ -13,7 +13,7 @@ from fmpy.fmi1 import FMICallException
 from fmu_runtime.errors import FmiCallError
 from fmu_runtime.native import PYTHON_STEP_ENV, ArgumentTable
 from fmu_runtime.slave_base import ArraySlave
-from tests.conformance.conftest import controller_inputs
+from tests.conformance.conftest import controller_inputs, disturbance_inputs, no_inputs
 from tests.conformance.harness import Loaded
 
 _names = itertools.count()
@@ -63,8 +63,11 @@ def drive(path, parameters, inputs, steps: int, h: float, python_step: bool, mon
         ]
         for k in ("Real", "Integer", "Boolean")
     }
-    rows, memo, t, end = [], {}, 0.0, None
-    for _ in range(steps):
+    rows, memo, end = [], {}, None
+    for k in range(steps):
+        # the communication points k h, not a sum of steps (which differs in the last bits): a
+        # sampled block samples at them, whichever path serves the step
+        t = k * h
         values = inputs(inst, t, memo)
         inst.fmu.setReal(inst.refs(values), list(values.values()))
         try:
@@ -72,7 +75,6 @@ def drive(path, parameters, inputs, steps: int, h: float, python_step: bool, mon
         except FMICallException:
             end = inst.messages[-1][2]
             break
-        t += h
         rows.append(
             inst.fmu.getReal(kinds["Real"])
             + [float(v) for v in inst.fmu.getInteger(kinds["Integer"])]
@@ -117,7 +119,24 @@ CASES = {
         80,
         5e-4,
     ),
+    "trajectory, eq. (36)": ("WDPRTrajectory", {}, no_inputs, 400, 5e-4),
+    "trajectory, prototype 1-DOF": (
+        "WDPRTrajectory",
+        {"trajectory": "prototype-1dof"},
+        no_inputs,
+        400,
+        5e-4,
+    ),
+    "disturbance, scaled, with the weight": (
+        "WDPRDisturbance",
+        {"include_weight": True, "d2": 40.0, "axis_scales[4]": 0.1},
+        disturbance_inputs,
+        400,
+        5e-4,
+    ),
 }
+# the cases whose compiled step leaves some steps to Python to finish (a warning, an error)
+FINISH_IN_PYTHON = {"WDPRPlant", "RBFAdaptivePD"}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -141,7 +160,8 @@ def test_compiled_step_gives_what_the_python_step_gives_bit_for_bit(case, fmu_pa
         assert isinstance(end, str) and "the plant diverged" in end, end
     else:
         assert isinstance(end, bytes)
-        assert warned, messages  # the case really took the path that finishes a step in Python
+        # the case really took the path that finishes a step in Python
+        assert bool(warned) == (fmu in FINISH_IN_PYTHON), messages
 
 
 def test_a_bad_do_step_is_refused_by_the_python_checks_with_the_compiled_step_on(
