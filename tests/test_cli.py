@@ -51,6 +51,29 @@ def test_console_script_is_installed_and_shows_help():
     assert "--trajectory" in result.stdout
 
 
+def test_the_parser_is_built_without_numba_scipy_or_the_cosimulation_and_still_lists_choices():
+    probe = (
+        "import sys; from orchestrator.commands.cli import build_parser; "
+        "parser = build_parser(); "
+        "print(sorted(m for m in ('numba', 'scipy', 'fmpy', 'orchestrator.cosim.run') "
+        "if m in sys.modules))"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True
+    )
+    assert result.stdout.strip() == "[]"
+    # the trajectories' names are read when a value is checked or a help printed
+    helped = subprocess.run(
+        [sys.executable, "-m", "orchestrator.commands.cli", "feasibility", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "paper-6dof, prototype-1dof" in helped.stdout
+    with pytest.raises(SystemExit):
+        main(["feasibility", "--trajectory", "nope"])
+
+
 def test_unknown_geometry_is_refused_by_the_parser():
     with pytest.raises(SystemExit):
         main(["feasibility", "--geometry", "nope"])

@@ -1,7 +1,10 @@
 """The ``wdpr-cosim`` command: one entry point, one subcommand per job.
 
-The subcommands' modules (numpy, numba, the FMU runtime: a second or more) are imported inside
-:func:`main`, so that a Ctrl-C while they load is a one-line "interrupted", not a traceback.
+The subcommands' modules are imported inside :func:`main`, so that a Ctrl-C while they load is a
+one-line "interrupted", not a traceback. Building the parser imports numpy and the commands'
+argument tables only; what a command needs besides (numba's kernels, scipy, FMPy and the FMU
+runtime: a second or more) it imports when it runs, so ``--help`` or a mistyped option does not
+wait for them (tests/test_cli.py).
 
 Whatever goes wrong is one line on stderr: bad input (a scenario, an option, a file, a port)
 exits 2 naming the thing, its value and what is allowed; an error of the machine (a disk that is

@@ -3,18 +3,16 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wdpr.feasibility import (
-    FeasibilityReport,
-    fully_feasible_attitude_ranges_rad,
-    trajectory_feasibility,
-)
+from orchestrator.commands.arguments import LazyChoices
 from wdpr.geometry import available_geometries, load_geometry
-from wdpr.model import build_model
 from wdpr.params import load_physical_params, with_overrides
-from wdpr.trajectories import TRAJECTORIES, trajectory_by_name
+
+if TYPE_CHECKING:
+    from wdpr.feasibility import FeasibilityReport
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -27,7 +25,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--geometry", choices=available_geometries(), help="geometry variant (default: all)"
     )
-    p.add_argument("--trajectory", choices=sorted(TRAJECTORIES), help="trajectory (default: both)")
+    p.add_argument(
+        "--trajectory",
+        choices=LazyChoices(_trajectory_names),
+        metavar="NAME",  # a metavar of the choices would list them now
+        help="trajectory: %(choices)s (default: all)",
+    )
     p.add_argument(
         "--mass", type=float, metavar="KG", help="end-effector mass (default: parameter file)"
     )
@@ -49,7 +52,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=run)
 
 
+def _trajectory_names() -> list[str]:
+    from wdpr.trajectories import TRAJECTORIES
+
+    return list(TRAJECTORIES)
+
+
 def run(args: argparse.Namespace) -> int:
+    # here, not at the top: every other command builds this parser too (numba's kernels, scipy's
+    # LP solver)
+    from wdpr.feasibility import fully_feasible_attitude_ranges_rad, trajectory_feasibility
+    from wdpr.model import build_model
+    from wdpr.trajectories import TRAJECTORIES, trajectory_by_name
+
     params = load_physical_params()
     if args.mass is not None:
         params = with_overrides(params, {"end_effector.mass_kg": args.mass})

@@ -14,8 +14,6 @@ from typing import TYPE_CHECKING
 
 from component_api.errors import CosimError, one_line
 from orchestrator.commands.arguments import tcp_port
-from orchestrator.cosim.run import make_components, run_scenario
-from orchestrator.cosim.scenario import check_wiring, load_scenario
 from orchestrator.log.reader import check_mcap_file
 from orchestrator.report.ablation import ablation_lines, gap_shares
 from orchestrator.report.claims import format_table
@@ -240,6 +238,8 @@ def _run_one(
             )
             _message_line(f"  [{component} {STATUS.get(status, status)}] {_first_line(text)}{more}")
 
+    from orchestrator.cosim.run import run_scenario
+
     preload = ReportPreload()
     try:
         result = run_scenario(
@@ -291,6 +291,9 @@ def _run_one(
 
 def run(args: argparse.Namespace) -> int:
     # (its log writer was started by orchestrator.commands.cli.main, before the imports)
+    from orchestrator.cosim.run import make_components
+    from orchestrator.cosim.scenario import check_wiring, load_scenario
+
     if str(args.scenario).endswith(".ssp"):
         from orchestrator.ssp.load import load_ssp
 
@@ -386,6 +389,7 @@ def export(args: argparse.Namespace) -> int:
 
 
 def export_ssp_command(args: argparse.Namespace) -> int:
+    from orchestrator.cosim.scenario import load_scenario
     from orchestrator.ssp.export import export_ssp
 
     scenario = load_scenario(args.scenario)
