@@ -114,7 +114,7 @@ class ReportPreload:
         self._thread: threading.Thread | None = None
 
     def start(self) -> None:
-        if self._thread is None and "orchestrator.report.write" not in sys.modules:
+        if self._thread is None and "orchestrator.report.figures" not in sys.modules:
             self._thread = threading.Thread(
                 target=_import_report, name="report import", daemon=True
             )
@@ -135,7 +135,9 @@ def _import_report() -> None:
     interval = sys.getswitchinterval()
     sys.setswitchinterval(PRELOAD_SWITCH_INTERVAL_S)
     try:
-        import orchestrator.report.write  # noqa: F401 (imported for its side effect: loaded once)
+        # imported for their side effect: loaded once
+        import orchestrator.report.figures
+        import orchestrator.report.write  # noqa: F401
     finally:
         sys.setswitchinterval(interval)
 
@@ -280,7 +282,10 @@ def _run_one(
 
         start_spare()
     preload.join()
+    from orchestrator.log.writer_process import join_exited_writers
     from orchestrator.report.write import write_report
+
+    join_exited_writers()  # its thread gone, the report may fork its second figure process
 
     metrics, figures = write_report(mcap_path, out)
     for line in _summary(label, metrics):
@@ -364,9 +369,13 @@ def _cut_short_note(path: Path, complete: bool, duration_s: float | None) -> lis
 def report(args: argparse.Namespace) -> int:
     check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent
-    from orchestrator.report.write import write_report
+    from orchestrator.report.figure_processes import FigureWorker
 
-    metrics, figures = write_report(args.mcap, out)
+    # forked now: it loads matplotlib while this process reads the log
+    with FigureWorker() as worker:
+        from orchestrator.report.write import write_report
+
+        metrics, figures = write_report(args.mcap, out, worker)
     for line in _cut_short_note(
         args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")
     ) + _summary(args.mcap.name, metrics):

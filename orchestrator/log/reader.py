@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import orjson
 from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
+
+# an MCAP file's first bytes (here, not in orchestrator.log.scan: checking a file's start does
+# not load numba's kernels)
+MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass
@@ -26,6 +31,8 @@ class RunData:
     metadata: dict[str, dict[str, str]]
     attachments: dict[str, bytes]
     complete: bool
+    # series computed from the topics once (orchestrator.report.metrics.derived_once), by name
+    derived: dict[str, Any] = field(default_factory=dict)
 
     def reaches_s(self) -> float | None:
         """The last time any of the log's messages holds, or None if it has none."""
@@ -40,7 +47,6 @@ class RunData:
 
 def check_mcap_file(path: Path) -> None:
     """A WdprError naming ``path`` if it is missing or does not start as an MCAP file."""
-    from orchestrator.log.scan import MAGIC
     from wdpr.errors import WdprError
 
     if not Path(path).is_file():

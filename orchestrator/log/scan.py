@@ -33,10 +33,10 @@ from google.protobuf.message import DecodeError
 from mcap.data_stream import ReadDataStream
 from mcap.records import Attachment, Channel, Metadata, Schema
 
+from orchestrator.log.reader import MAGIC
 from orchestrator.log.scan_protobuf import ProtobufTopic, in_time_order
 from wdpr.jit import kernel
 
-MAGIC = b"\x89MCAP0\r\n"
 FOOTER, SCHEMA, CHANNEL, MESSAGE = 0x02, 0x03, 0x04, 0x05
 CHUNK, ATTACHMENT, METADATA = 0x06, 0x09, 0x0C
 MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time

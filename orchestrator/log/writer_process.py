@@ -37,6 +37,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Protocol
@@ -55,6 +56,20 @@ PIPE_BYTES = 1 << 20
 COALESCED_BLOCKS = 4  # the most blocks the writer takes together when they wait for it (see serve)
 WRITER_NICE = 10  # the writer process's nice value, above the master's (see the end of this file)
 _LEN = struct.Struct("<I")
+# threads that reap writers which closed their file (LogProcess.__exit__), until they exit
+_REAPERS: list[threading.Thread] = []
+
+
+def join_exited_writers(timeout_s: float = 1.0) -> None:
+    """Wait (at most ``timeout_s`` in all) for the writers whose files are closed to exit, so
+    that this process runs no thread of theirs: a fork is then safe (the report's figure
+    processes)."""
+    deadline = time.monotonic() + timeout_s
+    while _REAPERS:
+        _REAPERS[0].join(max(0.0, deadline - time.monotonic()))
+        if _REAPERS[0].is_alive():
+            return
+        _REAPERS.pop(0)
 
 
 def encode_frame(message: tuple) -> bytes:
@@ -220,7 +235,11 @@ class LogProcess:
             self._stdin.close()
         # the file is complete; its exit is not waited for
         if self._stdout.readline() == b"closed\n":
-            threading.Thread(target=self._process.wait, name="log writer exit", daemon=True).start()
+            reaper = threading.Thread(
+                target=self._process.wait, name="log writer exit", daemon=True
+            )
+            reaper.start()
+            _REAPERS.append(reaper)
             self._stdout.close()
             self._stderr.close()
             return

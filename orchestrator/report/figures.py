@@ -9,10 +9,7 @@ line at 0.5 ms).
 
 from __future__ import annotations
 
-import os
-import sys
-import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -114,48 +111,38 @@ def _tracking(
 
 def write_figures(run: RunData, folder: Path) -> list[Path]:
     """Every figure of the run, on two processes where forking is safe: Figures 6-11 here, and
-    12-13 and the prototype figures 17-23 in a forked child at the same time. (Timed one by one
-    on 2026-12-21, Figures 6-13 took 4.2 s and 17-23 2.6 s; with 12-13 in the child, a 10 s
-    run's figures took 2.24-2.29 s against 2.69-2.70 s in alternating runs. All in one process:
-    3.1-3.2 s against 1.9-2.1 on two, 2026-12-18.) All here where forking is not safe (other
-    threads running, or no fork on this system)."""
+    12-13 and the prototype figures 17-23 in a forked child at the same time
+    (orchestrator.report.figure_processes). (Timed one by one on 2026-12-21, Figures 6-13 took
+    4.2 s and 17-23 2.6 s; with 12-13 in the child, a 10 s run's figures took 2.24-2.29 s against
+    2.69-2.70 s in alternating runs. All in one process: 3.1-3.2 s against 1.9-2.1 on two,
+    2026-12-18.) All here where forking is not safe (other threads running, or no fork on this
+    system), and the child's half here if the child failed."""
+    from orchestrator.report.figure_processes import draw_in_child
+
     folder.mkdir(parents=True, exist_ok=True)
-    child = _fork_for(lambda: _second_half(run, folder))
-    written = simulation_figures(run, folder)
-    if child is None or not _child_succeeded(child):
-        return written + sorted(_second_half(run, folder))
-    return (
-        written
-        + sorted(folder.glob("fig1[2-3]_*.png"))
-        + sorted(folder.glob("fig1[7-9]_*.png"))
-        + sorted(folder.glob("fig2[0-3]_*.png"))
-    )
+    child = draw_in_child("second_half", run, folder)
+    written = first_half(run, folder)
+    drawn = child.written() if child is not None else None
+    return written + sorted(drawn if drawn is not None else second_half(run, folder))
 
 
-def _second_half(run: RunData, folder: Path) -> list[Path]:
+# the figures in two halves of about equal time, for two processes
+def first_half(run: RunData, folder: Path) -> list[Path]:
+    return simulation_figures(run, folder)
+
+
+def second_half(run: RunData, folder: Path) -> list[Path]:
     return approximation_and_tension_figures(run, folder) + prototype_figures(run, folder)
 
 
-def _fork_for(job: Callable[[], object]) -> int | None:
-    """The pid of a child that runs ``job`` and exits (0 if it succeeded), or None."""
-    if not hasattr(os, "fork") or threading.active_count() > 1:
-        return None
-    sys.stdout.flush()
-    sys.stderr.flush()
-    pid = os.fork()
-    if pid == 0:
-        code = 1
-        try:
-            job()
-            code = 0
-        finally:
-            os._exit(code)
-    return pid
-
-
-def _child_succeeded(pid: int) -> bool:
-    _, status = os.waitpid(pid, 0)
-    return os.waitstatus_to_exitcode(status) == 0
+def warm_up() -> None:
+    """Draw a small figure and drop it: matplotlib's first draw loads the fonts and the backend
+    (a third of a second on this machine), for a process that draws later."""
+    fig, ax = plt.subplots(figsize=(2, 1))
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    ax.set_title("t (s)")
+    fig.canvas.draw()
+    plt.close(fig)
 
 
 def simulation_figures(run: RunData, folder: Path) -> list[Path]:

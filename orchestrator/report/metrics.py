@@ -22,7 +22,9 @@ Definitions (also written into metrics.json):
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+import functools
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -36,6 +38,22 @@ if TYPE_CHECKING:
 SETTLE_SHARE = 0.05
 STATIC_TOLERANCE = np.array([1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])  # m and rad
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+Series = TypeVar("Series")
+
+
+def derived_once(compute: Callable[[RunData], Series]) -> Callable[[RunData], Series]:
+    """``compute(run)`` once per run, kept in ``run.derived``: the metrics and the figures both
+    use these series, and a figure process that gets the run with them (figure_workers) draws
+    without numba's kernels."""
+    name = compute.__name__
+
+    @functools.wraps(compute)
+    def once(run: RunData) -> Series:
+        if name not in run.derived:
+            run.derived[name] = compute(run)
+        return run.derived[name]
+
+    return once
 
 
 def aligned(run: RunData, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,6 +109,7 @@ def zeta_of_run(run: RunData) -> tuple[np.ndarray, np.ndarray] | None:
     return t, zeta
 
 
+@derived_once
 def compensation_series(
     run: RunData,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str] | None:
@@ -162,6 +181,7 @@ def trajectory_spec(run: RunData) -> dict | None:
     return None
 
 
+@derived_once
 def reference_amplitude(run: RunData) -> tuple[np.ndarray, np.ndarray]:
     """Per-axis amplitude of the desired pose and of its rate."""
     from wdpr.trajectories import trajectory_by_name
@@ -176,6 +196,7 @@ def reference_amplitude(run: RunData) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (Xd.max(axis=0) - Xd.min(axis=0)), 0.5 * (dXd.max(axis=0) - dXd.min(axis=0))
 
 
+@derived_once
 def motor_speed_reference(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """(t, desired, measured) speeds of every motor: theta'_d = -J(Xd) Xd' / mu (rigid wires)."""
     if not {"/reference", "/plant/motors"} <= set(run.topics):

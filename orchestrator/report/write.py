@@ -5,19 +5,30 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from orchestrator.log.reader import read_run
-from orchestrator.report.figures import write_figures
 from orchestrator.report.metrics import compute_metrics
 
+if TYPE_CHECKING:
+    from orchestrator.report.figure_processes import FigureWorker
 
-def write_report(mcap_path: Path, out_dir: Path) -> tuple[dict, list[Path]]:
+
+def write_report(
+    mcap_path: Path, out_dir: Path, worker: FigureWorker | None = None
+) -> tuple[dict, list[Path]]:
+    """metrics.json and the figures; the figures by ``worker`` (forked before, see
+    orchestrator.report.figure_processes) or by this process and a child forked now."""
     run = read_run(Path(mcap_path))
     metrics = compute_metrics(run)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=True) + "\n")
+    if worker is not None:
+        return metrics, worker.draw(run, out_dir)
+    from orchestrator.report.figures import write_figures  # matplotlib
+
     return metrics, write_figures(run, out_dir)
 
 

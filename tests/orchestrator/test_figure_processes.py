@@ -1,0 +1,127 @@
+"""The report's figures drawn by forked processes (orchestrator.report.figure_processes): the
+same files as in one process, a failed child's part drawn here, and no numba where they draw."""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from orchestrator.cosim.run import run_scenario
+from orchestrator.cosim.scenario import load_scenario
+from orchestrator.log.reader import read_run
+from orchestrator.log.writer_process import join_exited_writers
+from orchestrator.report import figure_processes
+from orchestrator.report.figure_processes import FigureWorker, can_fork
+from orchestrator.report.figures import first_half, second_half, write_figures
+from orchestrator.report.metrics import compute_metrics
+from tests.orchestrator.conftest import short_scenario
+
+
+@pytest.fixture(scope="module")
+def paper_log(built_fmus, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("figures")
+    scenario = load_scenario(short_scenario(folder, "paper-6dof", built_fmus, stop_time_s=0.3))
+    return run_scenario(scenario, folder / "run.mcap").mcap_path
+
+
+def _forking_allowed() -> None:
+    join_exited_writers()  # the fixture's run leaves a thread until its writer exits
+    if not can_fork():
+        pytest.skip("this test process runs other threads: nothing is forked")
+
+
+def _contents(paths) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in paths}
+
+
+def test_the_early_worker_draws_byte_for_byte_what_one_process_draws(paper_log, tmp_path):
+    _forking_allowed()
+    with FigureWorker() as worker:
+        assert worker.child is not None
+        run = read_run(paper_log)
+        compute_metrics(run)
+        drawn = worker.draw(run, tmp_path / "worker")
+    alone = read_run(paper_log)
+    (tmp_path / "here").mkdir()
+    here = first_half(alone, tmp_path / "here") + sorted(second_half(alone, tmp_path / "here"))
+    assert [p.name for p in drawn] == [p.name for p in here]
+    assert len(drawn) >= 12  # the simulation's and the prototype's figures
+    assert _contents(drawn) == _contents(here)
+    assert write_figures(alone, tmp_path / "two") and _contents(
+        sorted((tmp_path / "two").glob("*.png"))
+    ) == _contents(sorted(here))
+
+
+def test_a_worker_that_fails_leaves_the_figures_to_this_process(paper_log, tmp_path, monkeypatch):
+    _forking_allowed()
+
+    def broken(request_fd):
+        raise RuntimeError("the child cannot draw")
+
+    monkeypatch.setattr(figure_processes, "_wait_for_run", broken)
+    drawn_here = []
+    with FigureWorker() as worker:  # forked with the broken wait
+        draw = figure_processes._draw
+        monkeypatch.setattr(
+            figure_processes, "_draw", lambda *a: drawn_here.append(a[0]) or draw(*a)
+        )
+        run = read_run(paper_log)
+        written = worker.draw(run, tmp_path)
+    assert drawn_here == ["write_figures"]
+    assert {p.name for p in written} == {p.name for p in tmp_path.glob("*.png")}
+    assert len(written) >= 12
+
+
+def test_a_worker_given_no_run_exits_without_drawing_and_is_reaped(tmp_path):
+    _forking_allowed()
+    with FigureWorker() as worker:
+        assert worker.child is not None
+        pid = worker.child.pid
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_metrics_series_travel_with_the_run_and_are_computed_once(paper_log):
+    run = read_run(paper_log)
+    compute_metrics(run)
+    assert {"compensation_series", "motor_speed_reference", "reference_amplitude"} <= set(
+        run.derived
+    )
+    first = run.derived["motor_speed_reference"]
+    compute_metrics(run)
+    assert run.derived["motor_speed_reference"] is first
+    assert set(pickle.loads(pickle.dumps(run)).derived) == set(run.derived)
+
+
+def test_the_report_command_draws_in_processes_that_never_load_numba(paper_log, tmp_path):
+    """The point of the early worker: the figures are drawn where numba was never imported (it
+    is, meanwhile, in the process that reads the log)."""
+    probe = textwrap.dedent(
+        f"""
+        import sys
+        from pathlib import Path
+        import orchestrator.report.figure_processes as fp
+        draw = fp._draw
+        def watched(part, run, folder):
+            written = draw(part, run, folder)
+            with open({str(tmp_path / "seen")!r}, "a") as f:
+                f.write(f"{{part}} {{'numba' in sys.modules}}\\n")
+            return written
+        fp._draw = watched
+        from orchestrator.commands.cli import main
+        sys.exit(main(["report", {str(paper_log)!r}, "--out", {str(tmp_path / "out")!r}]))
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    drawn = len(list((tmp_path / "out").glob("*.png")))
+    assert drawn >= 12 and f"and {drawn} figures" in done.stdout
+    seen = sorted((tmp_path / "seen").read_text().split("\n")[:-1])
+    # the early worker drew with write_figures, and its own child the second half
+    assert seen == ["second_half False", "write_figures False"]
