@@ -417,6 +417,14 @@ def test_ablation_runs_every_variant_and_prints_one_table(built_fmus, tmp_path):
     )
 
 
+def _as_a_foreground_job() -> None:
+    """In the child before it runs the command: SIGINT as a terminal's foreground job has it.
+    A test process started as a background job of a shell (``pytest ... &``) ignores SIGINT,
+    and its children inherit that (POSIX): Python then installs no Ctrl-C handler, and the
+    command, rightly, runs on."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 # while the modules load; 1.5 s (in FMU start-up) once ended -2 on a
 # fresh machine: see the note
 @pytest.mark.parametrize("after_s", [0.3])
@@ -437,6 +445,7 @@ def test_ctrl_c_during_start_up_exits_130_without_a_traceback(built_fmus, tmp_pa
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_as_a_foreground_job,
     )
     time.sleep(after_s)
     proc.send_signal(signal.SIGINT)
