@@ -5,14 +5,14 @@
  * the argument table it reads, its clock (a float64 array of one element: the FMU's time), the
  * time tolerance of doStep, its largest step, and where a step starts: at the clock, or (a
  * sampled block, fmu_runtime.sampled) at currentCommunicationPoint itself, as the slave's own
- * do_step starts it. A doStep whose arguments the slave would
- * accept (a step size in (0, max_step], communication point within the tolerance of the clock)
- * then runs that function with
- * no GIL and no Python objects. It returns 1 when the step is complete (the clock advances here),
- * or anything else when Python must finish the step (a warning to log, an error to word, or 0:
- * the compiled code raised); the slave's finish_native_step does that. Every other doStep, and
- * every doStep of a slave without a plan, goes to the slave's do_step, which gives the errors.
- * Like the value plans, a step plan holds for one epoch: every life-cycle call asks again. */
+ * do_step starts it. A doStep whose arguments the slave would accept (a step size in
+ * (0, max_step], communication point within the tolerance of the clock) then runs that function
+ * with no GIL and no Python objects. It returns 1 when the step is complete (the clock advances
+ * here), or anything else when Python must finish the step (a warning to log, an error to word,
+ * or 0: the compiled code raised); the slave's finish_native_step does that. Every other doStep,
+ * and every doStep of a slave without a plan, goes to the slave's do_step, which gives the
+ * errors. Like the value plans, a step plan holds for one epoch: every life-cycle call asks
+ * again. */
 #include "pyfmi2.h"
 
 #include <math.h>

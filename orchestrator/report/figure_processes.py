@@ -27,6 +27,7 @@ before numba and the log are loaded, and fall back to drawing here.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import sys
@@ -163,17 +164,23 @@ class FigureWorker:
 
     def draw(self, run: RunData, folder: Path) -> list[Path]:
         """Every figure of ``run`` in ``folder``, in write_figures' order: by the child, or here
-        if it failed (or none could be forked)."""
+        if it failed, if the run found no room in the temporary folder, or if none could be
+        forked."""
         folder.mkdir(parents=True, exist_ok=True)
         written = None
         if self.child is not None:
-            fd, name = tempfile.mkstemp(prefix="wdpr-figures-", suffix=".pickle")
+            child, self.child = self.child, None
+            name = None
             try:
+                fd, name = tempfile.mkstemp(prefix="wdpr-figures-", suffix=".pickle")
                 with os.fdopen(fd, "wb") as f:
                     pickle.dump((run, folder), f, protocol=pickle.HIGHEST_PROTOCOL)
-                self.child.send(Path(name))
-                written = self.child.written()
+                child.send(Path(name))
+            except OSError:  # no room for the run (a full disk): the child gets none
+                pass
             finally:
-                self.child = None
-                os.unlink(name)
+                written = child.written()  # a child given no run exits without drawing
+                if name is not None:
+                    with contextlib.suppress(OSError):
+                        os.unlink(name)
         return written if written is not None else _draw("write_figures", run, folder)

@@ -121,8 +121,10 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
 
     folder.mkdir(parents=True, exist_ok=True)
     child = draw_in_child("second_half", run, folder)
-    written = first_half(run, folder)
-    drawn = child.written() if child is not None else None
+    try:
+        written = first_half(run, folder)
+    finally:  # the child is waited for, whatever happened here
+        drawn = child.written() if child is not None else None
     return written + sorted(drawn if drawn is not None else second_half(run, folder))
 
 

@@ -425,8 +425,20 @@ def _as_a_foreground_job() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-# while the modules load; 1.5 s (in FMU start-up) once ended -2 on a
-# fresh machine: see the note
+def _wait_for_its_python(pid: int, timeout_s: float = 30.0) -> None:
+    """Until the command's Python runs its own code: the first thing it does is start a log
+    writer process. (A Ctrl-C before the interpreter has its handler ends any program, by the
+    signal: exit -2, not this test's subject.)"""
+    children = Path(f"/proc/{pid}/task/{pid}/children")
+    deadline = time.monotonic() + timeout_s
+    while children.exists() and not children.read_text().split():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"the command (pid {pid}) started no log writer in {timeout_s} s")
+        time.sleep(0.01)
+
+
+# 0.3 s after its Python started: while the modules load; 1.5 s (in FMU start-up) once ended -2
+# on a fresh machine: see the note
 @pytest.mark.parametrize("after_s", [0.3])
 def test_ctrl_c_during_start_up_exits_130_without_a_traceback(built_fmus, tmp_path, after_s):
     scenario = short_scenario(tmp_path, "prototype-1dof", built_fmus, stop_time_s=60.0)
@@ -447,10 +459,11 @@ def test_ctrl_c_during_start_up_exits_130_without_a_traceback(built_fmus, tmp_pa
         text=True,
         preexec_fn=_as_a_foreground_job,
     )
+    _wait_for_its_python(proc.pid)
     time.sleep(after_s)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, out + err
+    assert proc.returncode == 130, f"exit {proc.returncode}: {out}{err}"
     assert "Traceback" not in err and "Traceback" not in out
 
 
