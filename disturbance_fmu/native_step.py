@@ -46,6 +46,5 @@ def disturbance_plan(*arguments: object) -> tuple[int, ArgumentTable]:
     if len(arguments) != OUT + 1:
         raise ValueError(f"disturbance_plan: {len(arguments)} arguments, needs {OUT + 1}")
     table = ArgumentTable()
-    for value in arguments:
-        table.add(value)
+    table.add_all(arguments)
     return compiled_address(disturbance_step), table

@@ -39,6 +39,5 @@ def sine_plan(trajectory: SineTrajectory, out: np.ndarray) -> tuple[int, Argumen
     """(the step's address, its argument table) for ``trajectory`` sampled into ``out``
     ([Xd, dXd, ddXd], contiguous float64)."""
     table = ArgumentTable()
-    for value in (trajectory.centre, trajectory.amplitude, float(trajectory.omega_rad_per_s), out):
-        table.add(value)
+    table.add_all((trajectory.centre, trajectory.amplitude, trajectory.omega_rad_per_s, out))
     return compiled_address(sine_step), table

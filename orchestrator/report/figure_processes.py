@@ -71,8 +71,8 @@ class FigureChild:
     """One forked child drawing a part of the figures (a function of
     orchestrator.report.figures); :meth:`written` waits for it."""
 
-    def __init__(self, part: str, pid: int, request_fd: int | None, result_fd: int) -> None:
-        self.part, self.pid, self.request_fd, self.result_fd = part, pid, request_fd, result_fd
+    def __init__(self, pid: int, request_fd: int | None, result_fd: int) -> None:
+        self.pid, self.request_fd, self.result_fd = pid, request_fd, result_fd
 
     @classmethod
     def fork(cls, part: str, given: tuple[RunData, Path] | None) -> FigureChild:
@@ -83,7 +83,7 @@ class FigureChild:
         sys.stdout.flush()
         sys.stderr.flush()
         pid = os.fork()
-        if pid == 0:  # the child: never returns
+        if pid == 0:  # the child: never returns, and exits 1 on any exception, saying nothing
             code = 1
             try:
                 os.close(result_r)
@@ -94,14 +94,12 @@ class FigureChild:
                     written = _draw(part, *given)
                     _write_all(result_w, "\n".join(str(p) for p in written).encode())
                 code = 0
-            except BaseException:
-                code = 1
             finally:
                 os._exit(code)
         os.close(result_w)
         if given is None:
             os.close(request_r)
-        return cls(part, pid, request_w if given is None else None, result_r)
+        return cls(pid, request_w if given is None else None, result_r)
 
     def send(self, path: Path | None) -> None:
         """Name the pickled (run, folder) to draw, or None: nothing to draw, exit."""

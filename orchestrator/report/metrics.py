@@ -43,7 +43,7 @@ Series = TypeVar("Series")
 
 def derived_once(compute: Callable[[RunData], Series]) -> Callable[[RunData], Series]:
     """``compute(run)`` once per run, kept in ``run.derived``: the metrics and the figures both
-    use these series, and a figure process that gets the run with them (figure_workers) draws
+    use these series, and a figure process that gets the run with them (figure_processes) draws
     without numba's kernels."""
     name = compute.__name__
 
