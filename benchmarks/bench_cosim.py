@@ -6,7 +6,8 @@ against the same physics stepped directly through the core.
 For each scenario:
 - "co-simulation" is `orchestrator.cosim.run.run_scenario` (FMUs through FMPy, MCAP logging of every
   step by the log writer process beside the master, the wait for it to finish included);
-- "lz4" the same with the log's chunks in lz4 (faster, larger files);
+- "log in zstd" the same with the log's chunks in zstd (the default for protobuf messages is lz4:
+  files 5 % larger, written and read back faster);
 - "log at 1 kHz" the same with the scenario's log_every set so that every 1 ms is logged;
 - "no log" the same master loop without the logger (its loop in C, orchestrator/cosim/master_loop.c),
   and the same with the loop in Python (WDPR_COSIM_PYTHON_MASTER=1);
@@ -53,6 +54,7 @@ from orchestrator.cosim.master import Master
 from orchestrator.cosim.master_loop import DISABLE as MASTER_LOOP_ENV
 from orchestrator.cosim.run import make_components, run_scenario
 from orchestrator.cosim.scenario import check_wiring, load_scenario
+from orchestrator.log.mcap_writer import DEFAULT_COMPRESSIONS
 from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
 from orchestrator.ssp.export import export_ssp
 from orchestrator.ssp.load import load_ssp
@@ -354,8 +356,8 @@ def main() -> None:
         steps = int(round(scenario.stop_time_s / scenario.step_s))
         every_ms = max(1, int(round(1e-3 / scenario.step_s)))  # the log at 1 kHz
         sparse = scenario_for(name, args.seconds, every_ms)
-        lz4 = dataclasses.replace(scenario, log_compression="lz4")
-        loop, loop_lz4, loop_1k, bare, busy, core, floor = [], [], [], [], [], [], []
+        zstd = dataclasses.replace(scenario, log_compression="zstd")
+        loop, loop_zstd, loop_1k, bare, busy, core, floor = [], [], [], [], [], [], []
         bare_python, bare_ssp = [], []
         with tempfile.TemporaryDirectory() as tmp:
             package = load_ssp(export_ssp(scenario, None, Path(tmp) / "scenario.ssp"))
@@ -366,8 +368,8 @@ def main() -> None:
             for i in range(args.repeats):
                 r = run_scenario(scenario, Path(tmp) / f"r{i}.mcap")
                 loop.append((r.wall_s - r.startup_s, r.startup_s))
-                r = run_scenario(lz4, Path(tmp) / f"z{i}.mcap")
-                loop_lz4.append(r.wall_s - r.startup_s)
+                r = run_scenario(zstd, Path(tmp) / f"z{i}.mcap")
+                loop_zstd.append(r.wall_s - r.startup_s)
                 r = run_scenario(sparse, Path(tmp) / f"s{i}.mcap")
                 loop_1k.append(r.wall_s - r.startup_s)
                 bare.append(master_only(scenario))
@@ -378,12 +380,12 @@ def main() -> None:
                 floor.append(compiled_core(name, scenario))
         ratio_log = [row[0] / c for row, c in zip(loop, core, strict=True)]
         ratio_1k = [t / c for t, c in zip(loop_1k, core, strict=True)]
-        ratio_lz4 = [t / c for t, c in zip(loop_lz4, core, strict=True)]
+        ratio_zstd = [t / c for t, c in zip(loop_zstd, core, strict=True)]
         ratio_bare = [b[1] / c for b, c in zip(bare, core, strict=True)]
         log, rows = run_rows(scenario, min(steps, 20000))
         writer = np.median([writer_only(log, rows) for _ in range(args.repeats)]) / len(rows)
         json_log = copy.copy(log)
-        json_log.opening = (*log.opening[:-1], "json")
+        json_log.opening = (*log.opening[:-2], DEFAULT_COMPRESSIONS["json"], "json")
         writer_json = np.median([writer_only(json_log, rows) for _ in range(args.repeats)]) / len(
             rows
         )
@@ -406,10 +408,10 @@ def main() -> None:
             f"{scenario.stop_time_s / first_loop:6.2f}  "
             f"{1e6 * first_loop / steps:6.1f} us/step  start-up {first.startup_s:.2f} s  (as `wdpr-cosim run` starts)"
         )
-        m_lz4 = np.median(loop_lz4)
+        m_zstd = np.median(loop_zstd)
         print(
-            f"  co-simulation, log in lz4   : {m_lz4:7.2f} s  real-time factor {scenario.stop_time_s / m_lz4:6.2f}  "
-            f'{1e6 * m_lz4 / steps:6.1f} us/step  (log_compression = "lz4")'
+            f"  co-simulation, log in zstd  : {m_zstd:7.2f} s  real-time factor {scenario.stop_time_s / m_zstd:6.2f}  "
+            f'{1e6 * m_zstd / steps:6.1f} us/step  (log_compression = "zstd")'
         )
         m_1k = np.median(loop_1k)
         print(
@@ -456,7 +458,7 @@ def main() -> None:
         )
         print(
             f"  ratio co-simulation / core  : {np.median(ratio_log):.2f} with log, "
-            f"{np.median(ratio_lz4):.2f} with it in lz4, "
+            f"{np.median(ratio_zstd):.2f} with it in zstd, "
             f"{np.median(ratio_1k):.2f} with the log at 1 kHz, {np.median(ratio_bare):.2f} "
             "without (medians of the repeats' ratios; with log "
             f"{min(ratio_log):.2f} .. {max(ratio_log):.2f})"

@@ -293,7 +293,7 @@ def _run(
             components,
             scenario.step_s,
             scenario.log_every,
-            scenario.log_compression,
+            scenario.chunk_compression,
             scenario.log_encoding,
         )
     )

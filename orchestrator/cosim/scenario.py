@@ -33,7 +33,7 @@ from component_api.errors import ScenarioError
 from orchestrator.cosim.component_types import COMPONENT_TYPES, allowed_keys
 from orchestrator.log.mcap_writer import (
     COMPRESSIONS,
-    DEFAULT_COMPRESSION,
+    DEFAULT_COMPRESSIONS,
     DEFAULT_ENCODING,
     LOG_ENCODINGS,
 )
@@ -87,8 +87,13 @@ class Scenario:
     variants: dict[str, dict[str, dict[str, Any]]]  # variant -> component -> parameter overrides
     log_every: int = 1
     # of the MCAP chunks (orchestrator.log.mcap_writer.COMPRESSIONS)
-    log_compression: str = DEFAULT_COMPRESSION
+    log_compression: str | None = None  # None: the encoding's (DEFAULT_COMPRESSIONS)
     log_encoding: str = DEFAULT_ENCODING
+
+    @property
+    def chunk_compression(self) -> str:
+        """The log's chunk compression: the scenario's, else its encoding's default."""
+        return self.log_compression or DEFAULT_COMPRESSIONS[self.log_encoding]
 
 
 def _suggest(word: str, options: Iterable[str]) -> str:
@@ -234,15 +239,17 @@ def scenario_from_table(raw: dict, path: Path, text: str) -> Scenario:
     log_every = raw.get("log_every", 1)
     if not isinstance(log_every, int) or log_every < 1:
         problems.append(f"{where}: log_every = {log_every!r} must be an integer >= 1")
-    log_compression = raw.get("log_compression", DEFAULT_COMPRESSION)
-    if not isinstance(log_compression, str) or log_compression not in COMPRESSIONS:
-        problems.append(
-            f"{where}: log_compression = {log_compression!r} must be one of {list(COMPRESSIONS)}"
-        )
     log_encoding = raw.get("log_encoding", DEFAULT_ENCODING)
     if not isinstance(log_encoding, str) or log_encoding not in LOG_ENCODINGS:
         problems.append(
             f"{where}: log_encoding = {log_encoding!r} must be one of {list(LOG_ENCODINGS)}"
+        )
+    log_compression = raw.get("log_compression")  # None: the encoding's
+    if log_compression is not None and (
+        not isinstance(log_compression, str) or log_compression not in COMPRESSIONS
+    ):
+        problems.append(
+            f"{where}: log_compression = {log_compression!r} must be one of {list(COMPRESSIONS)}"
         )
     if problems:
         raise ScenarioError(problems)

@@ -98,7 +98,10 @@ def encoded(channel_id: int, t_s: float, message: dict) -> tuple[int, int, bytes
 
 # of the chunks; see docs/log-format.md
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
-DEFAULT_COMPRESSION = "zstd"  # the smaller files; lz4 writes faster
+# by message encoding (docs/log-format.md, "Compression"): protobuf's raw doubles compress little
+# either way (a 10 s run: 1.47x in lz4, 1.54x in zstd), and lz4 writes them faster and reads them
+# back several times faster; JSON's text compresses far better in zstd (3.2x against 1.8x)
+DEFAULT_COMPRESSIONS = {"protobuf": "lz4", "json": "zstd"}
 # of the messages (orchestrator.log.recorder); see docs/log-format.md
 LOG_ENCODINGS = ("protobuf", "json")
 DEFAULT_ENCODING = "protobuf"  # faster both ways; JSON can be read by eye
@@ -110,12 +113,14 @@ class RunLogger:
         path: Path,
         metadata: dict[str, dict[str, str]],
         attachments: dict[str, tuple[str, bytes]],
-        compression: str = DEFAULT_COMPRESSION,
+        compression: str | None = None,
         zstd_level: int | None = None,
         encoding: str = "protobuf",
     ) -> None:
-        """zstd_level: the Writer's plain levels, for comparisons; else our parameters for the
-        messages' ``encoding``."""
+        """compression: None for the ``encoding``'s default (DEFAULT_COMPRESSIONS); zstd_level:
+        the Writer's plain levels, for comparisons; else our parameters for the encoding."""
+        if compression is None:
+            compression = DEFAULT_COMPRESSIONS[encoding]
         if compression not in COMPRESSIONS:
             raise ValueError(
                 f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}"

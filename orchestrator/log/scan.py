@@ -34,7 +34,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.records import Attachment, Channel, Metadata, Schema
 
 from orchestrator.log.reader import MAGIC
-from orchestrator.log.scan_protobuf import ProtobufTopic, in_time_order
+from orchestrator.log.scan_protobuf import ProtobufChunks, ProtobufTopic, in_time_order
 from wdpr.jit import kernel
 
 FOOTER, SCHEMA, CHANNEL, MESSAGE = 0x02, 0x03, 0x04, 0x05
@@ -276,6 +276,7 @@ class _Known:
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.found: dict[int, _JsonTopic | ProtobufTopic] = {}
+        self.protobuf = ProtobufChunks()
         self.skip_prefix = skip_prefix
 
     def add(self, opcode: int, data: bytes, start: int, length: int) -> None:
@@ -297,7 +298,7 @@ class _Known:
                 self.found[channel_id] = _JsonTopic()
             elif channel.message_encoding == "protobuf":
                 schema = self.schemas[channel.schema_id]
-                self.found[channel_id] = ProtobufTopic(schema.name, schema.data)
+                self.found[channel_id] = self.protobuf.topic(channel_id, schema.name, schema.data)
             else:
                 raise ValueError(f"message encoding {channel.message_encoding!r}")
         return self.found[channel_id]
@@ -315,8 +316,12 @@ def _add_records(data: bytes, known: _Known) -> None:
     messages = opcodes == MESSAGE
     m_starts, m_lengths = starts[messages], lengths[messages]
     ids = buf[m_starts].astype(np.int64) | (buf[m_starts + 1].astype(np.int64) << 8)
-    for channel_id in np.unique(ids).tolist():
+    per_channel = np.bincount(ids)
+    for channel_id in np.flatnonzero(per_channel).tolist():
         topic = known.topic(channel_id)
-        if topic is not None:
+        if isinstance(topic, ProtobufTopic):
+            topic.add(data, m_starts, m_lengths, ids, channel_id, int(per_channel[channel_id]))
+        elif topic is not None:
             picked = ids == channel_id
             topic.add(data, buf, m_starts[picked], m_lengths[picked])
+    known.protobuf.decode(buf, m_starts, m_lengths, ids)

@@ -44,7 +44,7 @@ from typing import IO, Protocol
 
 import numpy as np
 
-from orchestrator.log.mcap_writer import DEFAULT_COMPRESSION, DEFAULT_ENCODING
+from orchestrator.log.mcap_writer import DEFAULT_ENCODING
 from orchestrator.log.rows import HEAD, row_layout
 from orchestrator.log.writer_spawn import take_writer
 from wdpr.errors import WdprError
@@ -104,7 +104,7 @@ class LogProcess:
         components: dict,
         step_s: float,
         log_every: int,
-        compression: str = DEFAULT_COMPRESSION,
+        compression: str | None = None,  # the encoding's default
         encoding: str = DEFAULT_ENCODING,
     ) -> None:
         self.path = Path(path)

@@ -152,31 +152,89 @@ def test_protobuf_messages_as_google_protobuf_writes_them_read_the_same_in_bulk(
 
 def test_a_protobuf_message_the_bulk_pass_cannot_take_makes_its_topic_fall_back(tmp_path):
     """A varint where the schema has the double t: google.protobuf keeps it as an unknown field
-    (t reads 0), and so does the bulk reader, through google.protobuf, for that topic alone."""
+    (t reads 0), and so does the bulk reader, through google.protobuf, for that topic alone: a
+    second topic in the same chunks stays in the compiled pass, with the same arrays."""
+    from orchestrator.log import scan_protobuf
     from orchestrator.log.protobuf_schemas import field_tag, signal_schema
-    from orchestrator.log.scan_protobuf import decode_doubles
 
     schema = signal_schema("/plant/state", {"X": 3})
-    messages = [
-        ("/plant/state", schema, 0.1 * k, schema.encode(0.1 * k, {"X": [k, k, -k]}))
-        for k in range(1, 10)
-    ]
-    messages[4] = ("/plant/state", schema, 0.5, field_tag(1, 0) + b"\x05" + messages[4][3][9:])
+    other = signal_schema("/controller/output", {"tau": 2, "saturated": 0})
+    messages = []
+    for k in range(1, 10):
+        messages.append(
+            ("/plant/state", schema, 0.1 * k, schema.encode(0.1 * k, {"X": [k, k, -k]}))
+        )
+        messages.append(
+            (
+                "/controller/output",
+                other,
+                0.1 * k,
+                other.encode(0.1 * k, {"tau": [k, 2 * k], "saturated": 1.0}),
+            )
+        )
+    odd = messages[8]  # /plant/state at k = 5
+    messages[8] = (*odd[:3], field_tag(1, 0) + b"\x05" + odd[3][9:])
     path = tmp_path / "odd.mcap"
     _protobuf_log(path, messages)
-    bulk = read_topics(path, "/foxglove")
+    fell_back = []
+    original = scan_protobuf.ProtobufTopic.fall_back
+
+    def recorded(topic):
+        fell_back.append(topic._class.DESCRIPTOR.full_name)
+        original(topic)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(scan_protobuf.ProtobufTopic, "fall_back", recorded)
+        bulk = read_topics(path, "/foxglove")
     assert bulk is not None
-    by_message = read_run_by_message(path).topics["/plant/state"]
-    for name in ("t", "X"):
-        np.testing.assert_array_equal(bulk[0]["/plant/state"][name], by_message[name])
+    assert fell_back == [schema.name]
+    by_message = read_run_by_message(path).topics
+    for topic, names in (("/plant/state", ("t", "X")), ("/controller/output", ("t", "tau"))):
+        for name in names:
+            np.testing.assert_array_equal(bulk[0][topic][name], by_message[topic][name])
     assert bulk[0]["/plant/state"]["t"][0] == 0.0  # the message whose t is not a double
     np.testing.assert_array_equal(bulk[0]["/plant/state"]["X"][0], [5, 5, -5])
-    # the compiled pass on its own refuses message 4 (22 bytes of record head before each)
-    records = [b"\0" * 22 + payload for _, _, _, payload in messages]
+    np.testing.assert_array_equal(bulk[0]["/controller/output"]["tau"][:, 1], 2 * np.arange(1, 10))
+
+
+def test_the_compiled_pass_decodes_each_topic_into_its_rows_and_stops_a_topic_at_its_odd_message():
+    """decode_messages on its own: two topics interleaved, and a third channel it skips; the
+    first topic's message 4 has a varint t, so that topic stops there and the others go on."""
+    from orchestrator.log.protobuf_schemas import field_tag, signal_schema
+    from orchestrator.log.scan_protobuf import decode_messages
+
+    state = signal_schema("/plant/state", {"X": 3})
+    output = signal_schema("/controller/output", {"tau": 2})
+    records, slots = [], []
+    for k in range(1, 10):
+        payload = state.encode(0.1 * k, {"X": [k, k, -k]})
+        if k == 5:
+            payload = field_tag(1, 0) + b"\x05" + payload[9:]
+        records += [payload, output.encode(0.2 * k, {"tau": [k, -k]}), b"\x0a\x00"]
+        slots += [0, 1, -1]
+    records = [b"\0" * 22 + r for r in records]  # 22 bytes of record head before each
     lengths = np.array([len(r) for r in records])
     starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
-    column_of, size_of = np.array([-1, 0, 1]), np.array([0, 1, 3])  # t, then X
-    out = np.zeros((len(messages), 4))
+    column_of = np.array([[-1, 0, 1], [-1, 0, 1]])  # t, then X or tau
+    size_of = np.array([[0, 1, 3], [0, 1, 2]])
+    widths, first = np.array([4, 3]), np.array([0, 9 * 4])
+    out, failed = np.zeros(9 * 4 + 9 * 3), np.full(2, -1)
     buf = np.frombuffer(b"".join(records), np.uint8)
-    assert decode_doubles(buf, starts, lengths, column_of, size_of, out.view(np.uint64)) == 4
-    np.testing.assert_array_equal(out[0], [0.1, 1, 1, -1])
+    decode_messages(
+        buf,
+        starts,
+        lengths,
+        np.array(slots),
+        column_of,
+        size_of,
+        first,
+        widths,
+        out.view(np.uint8),
+        failed,
+    )
+    assert failed.tolist() == [3 * 4, -1]  # message 12: k = 5's state
+    state_rows, output_rows = out[:36].reshape(9, 4), out[36:].reshape(9, 3)
+    np.testing.assert_array_equal(state_rows[0], [0.1, 1, 1, -1])
+    np.testing.assert_array_equal(state_rows[3], [0.4, 4, 4, -4])
+    k = np.arange(1, 10)
+    np.testing.assert_array_equal(output_rows, np.column_stack((0.2 * k, k, -k)))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import os
@@ -98,7 +99,8 @@ def test_mcap_log_round_trips_with_schemas_metadata_and_the_scenario_attached(pr
         assert topics["/plant/state"].message_encoding == "protobuf"
         state_class = message_class(state_schema.name, state_schema.data)
         assert [f.name for f in state_class.DESCRIPTOR.fields] == ["t", "X", "dX"]
-        assert summary.chunk_indexes and summary.chunk_indexes[0].compression == "zstd"
+        # protobuf's default (orchestrator.log.mcap_writer.DEFAULT_COMPRESSIONS)
+        assert summary.chunk_indexes and summary.chunk_indexes[0].compression == "lz4"
         steps = int(round(scenario.stop_time_s / scenario.step_s))
         counts = summary.statistics.channel_message_counts
         # the initial state, then one per step
@@ -117,13 +119,13 @@ def test_mcap_log_round_trips_with_schemas_metadata_and_the_scenario_attached(pr
     np.testing.assert_allclose(np.diff(t), scenario.step_s, atol=1e-12)
 
 
-def test_an_lz4_log_holds_the_messages_of_the_zstd_log(prototype_run, tmp_path):
+def test_a_zstd_log_holds_the_messages_of_the_default_lz4_log(prototype_run, tmp_path):
     scenario, result = prototype_run
     text = scenario.path.read_text().replace(
-        'algorithm = "gauss-seidel"', 'algorithm = "gauss-seidel"\nlog_compression = "lz4"'
+        'algorithm = "gauss-seidel"', 'algorithm = "gauss-seidel"\nlog_compression = "zstd"'
     )
-    (tmp_path / "lz4.toml").write_text(text)
-    lz4 = run_scenario(load_scenario(tmp_path / "lz4.toml"), tmp_path / "lz4.mcap")
+    (tmp_path / "zstd.toml").write_text(text)
+    zstd = run_scenario(load_scenario(tmp_path / "zstd.toml"), tmp_path / "zstd.mcap")
 
     def messages(path):
         with open(path, "rb") as f:
@@ -134,12 +136,29 @@ def test_an_lz4_log_holds_the_messages_of_the_zstd_log(prototype_run, tmp_path):
                 for _, c, m in reader.iter_messages(log_time_order=False)
             ]
 
-    (zstd_kind, zstd_messages), (lz4_kind, lz4_messages) = (
+    (lz4_kind, lz4_messages), (zstd_kind, zstd_messages) = (
         messages(result.mcap_path),
-        messages(lz4.mcap_path),
+        messages(zstd.mcap_path),
     )
-    assert zstd_kind == {"zstd"} and lz4_kind == {"lz4"}
-    assert lz4_messages == zstd_messages and len(lz4_messages) > 1000
+    assert lz4_kind == {"lz4"} and zstd_kind == {"zstd"}
+    assert zstd_messages == lz4_messages and len(zstd_messages) > 1000
+
+
+def test_a_json_log_takes_zstd_by_default_and_the_compression_it_is_given(tmp_path):
+    """The default compression follows the encoding (JSON's text: zstd), also for a scenario
+    whose encoding is replaced, and an explicit one wins."""
+    path = Path(__file__).parents[2] / "scenarios" / "prototype-1dof.toml"
+    base = path.read_text()
+    for extra, expected in (
+        ('log_encoding = "json"', "zstd"),
+        ('log_encoding = "json"\nlog_compression = "lz4"', "lz4"),
+        ("", "lz4"),
+    ):
+        text = base.replace('algorithm = "gauss-seidel"', f'algorithm = "gauss-seidel"\n{extra}')
+        (tmp_path / "s.toml").write_text(text)
+        assert load_scenario(tmp_path / "s.toml").chunk_compression == expected, extra
+    default = load_scenario(tmp_path / "s.toml")
+    assert dataclasses.replace(default, log_encoding="json").chunk_compression == "zstd"
 
 
 def test_report_and_csv_come_from_the_log_alone(prototype_run, tmp_path):
