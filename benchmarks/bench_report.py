@@ -8,6 +8,8 @@ and the log reader's bulk read-back.
 - "report, whole command": `wdpr-cosim report RUN.mcap` of that run's log in a fresh process;
 - "report in a warm process": `orchestrator.report.write.write_report` again in this process
   (what the run command spends on its report after the simulation);
+- "--no-figures": the same two commands with metrics.json and the summary only (no PNG, no
+  matplotlib): what the figures cost is the difference;
 - "bulk read": `orchestrator.log.reader.read_run` of the log in this process, messages of the
   signal topics a second, for the protobuf log and for the same run logged in JSON.
 Medians of the repeats (this shared 2-core machine varies by 30 % from hour to hour).
@@ -67,9 +69,19 @@ def main() -> None:
             _command("run", args.scenario, "--quiet", "--out", str(folder / f"r{i}"))
             for i in range(args.repeats)
         ]
+        bare_runs = [
+            _command(
+                "run", args.scenario, "--quiet", "--no-figures", "--out", str(folder / f"b{i}")
+            )
+            for i in range(args.repeats)
+        ]
         log = folder / "r0" / "run.mcap"
         reports = [
             _command("report", str(log), "--out", str(folder / f"report{i}"))
+            for i in range(args.repeats)
+        ]
+        bare_reports = [
+            _command("report", str(log), "--no-figures", "--out", str(folder / f"bare{i}"))
             for i in range(args.repeats)
         ]
         from orchestrator.report.write import write_report
@@ -95,6 +107,14 @@ def main() -> None:
             f"{log.stat().st_size / 1e6:.1f} MB)"
         )
         print(f"  report in a warm process  : {np.median(in_process):5.2f} s")
+        print(
+            f"  run, --no-figures         : {np.median(bare_runs):5.2f} s  "
+            f"({min(bare_runs):.2f} .. {max(bare_runs):.2f}; the figures take the rest)"
+        )
+        print(
+            f"  report, --no-figures      : {np.median(bare_reports):5.2f} s  "
+            f"({min(bare_reports):.2f} .. {max(bare_reports):.2f})"
+        )
         print(
             f"  bulk read, protobuf log   : {rate / 1e6:5.2f} million messages/s "
             f"({count} messages; target >= 2)"

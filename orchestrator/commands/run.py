@@ -29,6 +29,12 @@ MESSAGES_SHOWN = 3  # of each kind of FMU message (the same text but for its num
 _NUMBERS = re.compile(r"\[[^\]]*\]|[-+]?\d[\d.eE+-]*")  # lists and numbers
 
 
+NO_FIGURES_HELP = (
+    "metrics.json and the summary only: no PNG figures (most of a report's time; matplotlib "
+    "is then not loaded)"
+)
+
+
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run", help=f"run a scenario (default {DEFAULT_SCENARIO}), log it, report it"
@@ -44,6 +50,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--variant", help="run only this variant of a scenario that has variants")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no FMU messages")
+    p.add_argument("--no-figures", action="store_true", help=NO_FIGURES_HELP)
     p.add_argument(
         "--live", action="store_true", help="serve the run on a Foxglove WebSocket while it goes"
     )
@@ -62,6 +69,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     r = sub.add_parser("report", help="figures and metrics.json from a run log alone")
     r.add_argument("mcap", type=Path)
     r.add_argument("--out", type=Path, help="output folder (default: the log's folder)")
+    r.add_argument("--no-figures", action="store_true", help=NO_FIGURES_HELP)
     r.set_defaults(handler=report)
     x = sub.add_parser(
         "export-ssp", help="a scenario as an SSP 1.0 package: its FMUs, parameters, connections"
@@ -214,9 +222,10 @@ def _run_one(
     quiet: bool,
     live: tuple[str, int] | None = None,
     more: bool = False,
+    figures: bool = True,
 ) -> tuple[int, dict]:
-    """One run and its report; ``more``: another run follows, whose log writer starts while
-    this one's report is made."""
+    """One run and its report (``figures``: with its PNG figures); ``more``: another run
+    follows, whose log writer starts while this one's report is made."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -254,7 +263,7 @@ def _run_one(
             lambda url: _stdout_line(
                 f"  live view: {url} (Foxglove app: Open connection, Foxglove WebSocket)"
             ),
-            beside_compiled_loop=preload.start,
+            beside_compiled_loop=preload.start if figures else None,
         )
         print(
             f"  {result.steps} steps in {result.wall_s:.2f} s (start-up {result.startup_s:.2f} s), "
@@ -287,11 +296,15 @@ def _run_one(
 
     join_exited_writers()  # its thread gone, the report may fork its second figure process
 
-    metrics, figures = write_report(mcap_path, out)
+    metrics, written = write_report(mcap_path, out, figures=figures)
     for line in _summary(label, metrics):
         print(line)
-    print(f"  wrote {mcap_path}, {out / 'metrics.json'} and {len(figures)} figures")
+    print(f"  wrote {mcap_path}, {out / 'metrics.json'} and {_figures_note(written, figures)}")
     return code, metrics
+
+
+def _figures_note(written: list[Path], drawn: bool) -> str:
+    return f"{len(written)} figures" if drawn else "no figures (--no-figures)"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -328,6 +341,7 @@ def run(args: argparse.Namespace) -> int:
             args.quiet,
             (args.live_host, args.live_port) if args.live else None,
             more=i + 1 < len(variants),
+            figures=not args.no_figures,
         )
         results[variant or scenario.name] = metrics
         worst = max(worst, code)
@@ -370,17 +384,19 @@ def report(args: argparse.Namespace) -> int:
     check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent
     from orchestrator.report.figure_processes import FigureWorker
+    from orchestrator.report.write import write_report
 
-    # forked now: it loads matplotlib while this process reads the log
-    with FigureWorker() as worker:
-        from orchestrator.report.write import write_report
-
-        metrics, figures = write_report(args.mcap, out, worker)
+    if args.no_figures:
+        metrics, written = write_report(args.mcap, out, figures=False)
+    else:
+        # forked now: it loads matplotlib while this process reads the log
+        with FigureWorker() as worker:
+            metrics, written = write_report(args.mcap, out, worker)
     for line in _cut_short_note(
         args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")
     ) + _summary(args.mcap.name, metrics):
         print(line)
-    print(f"wrote {out / 'metrics.json'} and {len(figures)} figures")
+    print(f"wrote {out / 'metrics.json'} and {_figures_note(written, not args.no_figures)}")
     return 0
 
 

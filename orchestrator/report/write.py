@@ -17,14 +17,16 @@ if TYPE_CHECKING:
 
 
 def write_report(
-    mcap_path: Path, out_dir: Path, worker: FigureWorker | None = None
+    mcap_path: Path, out_dir: Path, worker: FigureWorker | None = None, figures: bool = True
 ) -> tuple[dict, list[Path]]:
-    """metrics.json and the figures; the figures by ``worker`` (forked before, see
+    """metrics.json and, if ``figures``, the figures: by ``worker`` (forked before, see
     orchestrator.report.figure_processes) or by this process and a child forked now."""
     run = read_run(Path(mcap_path))
     metrics = compute_metrics(run)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=True) + "\n")
+    if not figures:
+        return metrics, []
     if worker is not None:
         return metrics, worker.draw(run, out_dir)
     from orchestrator.report.figures import write_figures  # matplotlib

@@ -125,3 +125,38 @@ def test_the_report_command_draws_in_processes_that_never_load_numba(paper_log, 
     seen = sorted((tmp_path / "seen").read_text().split("\n")[:-1])
     # the early worker drew with write_figures, and its own child the second half
     assert seen == ["second_half False", "write_figures False"]
+
+
+def test_no_figures_writes_the_metrics_and_summary_without_loading_matplotlib(paper_log, tmp_path):
+    """`report --no-figures`: metrics.json equal to the full report's, the same summary, no PNG,
+    and neither matplotlib nor a figure process in it."""
+    probe = textwrap.dedent(
+        f"""
+        import os, sys
+        from orchestrator.commands.cli import main
+        code = main(["report", {str(paper_log)!r}, "--out", {str(tmp_path / "bare")!r}, "--no-figures"])
+        print("matplotlib loaded:", "matplotlib" in sys.modules)
+        sys.exit(code)
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "matplotlib loaded: False" in done.stdout
+    assert "and no figures (--no-figures)" in done.stdout
+    assert not list((tmp_path / "bare").glob("*.png"))
+    command = ["report", str(paper_log), "--out", str(tmp_path / "full")]
+    full = subprocess.run(
+        [sys.executable, "-m", "orchestrator.commands.cli", *command],
+        capture_output=True,
+        text=True,
+    )
+    assert full.returncode == 0, full.stderr
+    assert (tmp_path / "bare" / "metrics.json").read_bytes() == (
+        tmp_path / "full" / "metrics.json"
+    ).read_bytes()
+    summary = [
+        line for line in done.stdout.splitlines() if not line.startswith(("wrote", "matplotlib"))
+    ]
+    assert summary and summary == [
+        line for line in full.stdout.splitlines() if not line.startswith("wrote")
+    ]

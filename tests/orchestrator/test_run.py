@@ -569,3 +569,17 @@ def test_an_fmu_that_refuses_its_parameters_at_initialisation_names_them_and_the
     run = read_run(tmp_path / "out" / "run.mcap")
     assert run.complete and run.metadata["outcome"]["status"] == "failed"
     assert "has 7 wires" in run.metadata["outcome"]["detail"]
+
+
+def test_a_run_with_no_figures_writes_its_log_and_metrics_and_no_png(built_fmus, tmp_path):
+    from orchestrator.commands.cli import main
+    from tests.orchestrator.conftest import short_scenario
+
+    path = short_scenario(tmp_path, "paper-6dof", built_fmus, stop_time_s=0.05)
+    out = tmp_path / "out"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["run", str(path), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "run.mcap"]
+    assert json.loads((out / "metrics.json").read_text())["claims"]["verdicts"]
+    assert "metrics.json and no figures (--no-figures)" in printed.getvalue()
