@@ -296,9 +296,11 @@ def _run_one(
 
     join_exited_writers()  # its thread gone, the report may fork its second figure process
 
-    metrics, written = write_report(mcap_path, out, figures=figures)
-    for line in _summary(label, metrics):
-        print(line)
+    def summary(metrics: dict) -> None:
+        for line in _summary(label, metrics):
+            print(line, flush=True)
+
+    metrics, written = write_report(mcap_path, out, figures=figures, on_metrics=summary)
     print(f"  wrote {mcap_path}, {out / 'metrics.json'} and {_figures_note(written, figures)}")
     return code, metrics
 
@@ -386,16 +388,18 @@ def report(args: argparse.Namespace) -> int:
     from orchestrator.report.figure_processes import FigureWorker
     from orchestrator.report.write import write_report
 
+    def summary(metrics: dict) -> None:
+        for line in _cut_short_note(
+            args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")
+        ) + _summary(args.mcap.name, metrics):
+            print(line, flush=True)
+
     if args.no_figures:
-        metrics, written = write_report(args.mcap, out, figures=False)
+        _, written = write_report(args.mcap, out, figures=False, on_metrics=summary)
     else:
         # forked now: it loads matplotlib while this process reads the log
         with FigureWorker() as worker:
-            metrics, written = write_report(args.mcap, out, worker)
-    for line in _cut_short_note(
-        args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")
-    ) + _summary(args.mcap.name, metrics):
-        print(line)
+            _, written = write_report(args.mcap, out, worker, on_metrics=summary)
     print(f"wrote {out / 'metrics.json'} and {_figures_note(written, not args.no_figures)}")
     return 0
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -17,14 +18,22 @@ if TYPE_CHECKING:
 
 
 def write_report(
-    mcap_path: Path, out_dir: Path, worker: FigureWorker | None = None, figures: bool = True
+    mcap_path: Path,
+    out_dir: Path,
+    worker: FigureWorker | None = None,
+    figures: bool = True,
+    on_metrics: Callable[[dict], None] | None = None,
 ) -> tuple[dict, list[Path]]:
     """metrics.json and, if ``figures``, the figures: by ``worker`` (forked before, see
-    orchestrator.report.figure_processes) or by this process and a child forked now."""
+    orchestrator.report.figure_processes) or by this process and a child forked now.
+    ``on_metrics`` gets the metrics once metrics.json is written, before the figures are drawn
+    (a command prints its summary then: the figures take most of a report's time)."""
     run = read_run(Path(mcap_path))
     metrics = compute_metrics(run)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=True) + "\n")
+    if on_metrics is not None:
+        on_metrics(metrics)
     if not figures:
         return metrics, []
     if worker is not None:

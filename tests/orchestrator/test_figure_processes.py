@@ -160,3 +160,26 @@ def test_no_figures_writes_the_metrics_and_summary_without_loading_matplotlib(pa
     assert summary and summary == [
         line for line in full.stdout.splitlines() if not line.startswith("wrote")
     ]
+
+
+def test_the_report_prints_its_claims_before_it_draws_the_figures(
+    paper_log, tmp_path, monkeypatch, capsys
+):
+    """The summary comes as soon as the metrics are written: the figures, most of the report's
+    time, are drawn after it (here all in this process, to see what was printed by then)."""
+    from orchestrator.commands.cli import main
+    from orchestrator.report import figures
+
+    printed_by_then = []
+    original = figures.write_figures
+
+    def watched(run, folder):
+        printed_by_then.append(capsys.readouterr().out)
+        return original(run, folder)
+
+    monkeypatch.setattr(figure_processes, "can_fork", lambda: False)
+    monkeypatch.setattr(figures, "write_figures", watched)
+    assert main(["report", str(paper_log), "--out", str(tmp_path / "out")]) == 0
+    assert len(printed_by_then) == 1 and "claims:" in printed_by_then[0]
+    assert "wrote" not in printed_by_then[0]
+    assert "wrote" in capsys.readouterr().out
