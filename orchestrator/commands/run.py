@@ -112,19 +112,22 @@ def _progress(fraction: float) -> None:
 
 class ReportPreload:
     """The report's modules (matplotlib and the figures: 0.4 s, and up to 1.5 s on a slow hour)
-    imported in a thread while the master's compiled loop steps, which leaves the interpreter
+    and the log reader's compiled kernels (0.07-0.09 s) loaded in a thread while the master's
+    compiled loop steps, which leaves the interpreter
     free (it releases the GIL for each batch of steps), instead of before the run or after it,
     where the user waits for them. Not beside a loop in Python (a real-time PMAC run's): it
     would take the GIL from it. Joined before the report, so that the report's fork of its
     second figure process sees one thread."""
 
-    def __init__(self) -> None:
+    def __init__(self, figures: bool = True) -> None:
         self._thread: threading.Thread | None = None
+        self._figures = figures  # else the reader's kernels only
 
     def start(self) -> None:
-        if self._thread is None and "orchestrator.report.figures" not in sys.modules:
+        wanted = ["orchestrator.log.scan"] + ["orchestrator.report.figures"] * self._figures
+        if self._thread is None and any(name not in sys.modules for name in wanted):
             self._thread = threading.Thread(
-                target=_import_report, name="report import", daemon=True
+                target=_import_report, args=(self._figures,), name="report import", daemon=True
             )
             self._thread.start()
 
@@ -139,13 +142,17 @@ class ReportPreload:
 PRELOAD_SWITCH_INTERVAL_S = 2e-4
 
 
-def _import_report() -> None:
+def _import_report(figures: bool) -> None:
     interval = sys.getswitchinterval()
     sys.setswitchinterval(PRELOAD_SWITCH_INTERVAL_S)
     try:
-        # imported for their side effect: loaded once
-        import orchestrator.report.figures
-        import orchestrator.report.write  # noqa: F401
+        from orchestrator.log.scan import load_kernels
+
+        load_kernels()  # the log reader's, which the report's first read would load
+        if figures:
+            # imported for their side effect: loaded once
+            import orchestrator.report.figures
+            import orchestrator.report.write  # noqa: F401
     finally:
         sys.setswitchinterval(interval)
 
@@ -251,7 +258,7 @@ def _run_one(
 
     from orchestrator.cosim.run import run_scenario
 
-    preload = ReportPreload()
+    preload = ReportPreload(figures)
     try:
         result = run_scenario(
             scenario,
@@ -263,7 +270,7 @@ def _run_one(
             lambda url: _stdout_line(
                 f"  live view: {url} (Foxglove app: Open connection, Foxglove WebSocket)"
             ),
-            beside_compiled_loop=preload.start if figures else None,
+            beside_compiled_loop=preload.start,
         )
         print(
             f"  {result.steps} steps in {result.wall_s:.2f} s (start-up {result.startup_s:.2f} s), "

@@ -34,7 +34,12 @@ from mcap.data_stream import ReadDataStream
 from mcap.records import Attachment, Channel, Metadata, Schema
 
 from orchestrator.log.reader import MAGIC
-from orchestrator.log.scan_protobuf import ProtobufChunks, ProtobufTopic, in_time_order
+from orchestrator.log.scan_protobuf import (
+    ProtobufChunks,
+    ProtobufTopic,
+    decode_messages,
+    in_time_order,
+)
 from wdpr.jit import kernel
 
 FOOTER, SCHEMA, CHANNEL, MESSAGE = 0x02, 0x03, 0x04, 0x05
@@ -102,6 +107,16 @@ def strip_messages(
             k += 1
             i += 1
     return k
+
+
+def load_kernels() -> None:
+    """Load the compiled kernels a first bulk read of a protobuf log loads, with arguments of
+    the types it passes (read-only bytes, int64 spans): for a process that reads a log later
+    (the run command, while its compiled loop steps; 0.07-0.09 s of a first read)."""
+    none, table = np.zeros(0, np.int64), np.zeros((0, 0), np.int64)
+    empty = np.frombuffer(b"", dtype=np.uint8)
+    _records(empty)
+    decode_messages(empty, none, none, none, table, table, none, none, np.zeros(0, np.uint8), none)
 
 
 def _records(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
