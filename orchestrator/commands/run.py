@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import re
 import signal
 import sys
@@ -140,9 +142,23 @@ class ReportPreload:
 # until the import thread gives it up: after the switch interval, 5 ms by default, against about
 # 1.3 ms for a batch of 64 steps. A short interval for the import's time gives it back sooner.
 PRELOAD_SWITCH_INTERVAL_S = 2e-4
+# The import thread's nice above the master's (Linux's nice is a thread's): the loop, the import
+# and the log writer make three busy threads on two cores, and at equal priority the import took
+# the loop's core for part of its time. Measured (2026-12-23, the whole `wdpr-cosim run` in 27
+# alternating pairs): faster in 18 of them; in the last ten the medians were 2.85 against 2.87 s
+# and the slowest 3.20 against 4.00 s (it takes off the slow tail more than the median). Not
+# far below the writer's (10 too): a thread holding the GIL is not left waiting for a core.
+PRELOAD_NICE = 10
+
+
+def _lower_this_threads_priority(increment: int) -> None:
+    with contextlib.suppress(OSError):  # not Linux, or not allowed: as it is
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
 
 
 def _import_report(figures: bool) -> None:
+    _lower_this_threads_priority(PRELOAD_NICE)
     interval = sys.getswitchinterval()
     sys.setswitchinterval(PRELOAD_SWITCH_INTERVAL_S)
     try:

@@ -583,3 +583,25 @@ def test_a_run_with_no_figures_writes_its_log_and_metrics_and_no_png(built_fmus,
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "run.mcap"]
     assert json.loads((out / "metrics.json").read_text())["claims"]["verdicts"]
     assert "metrics.json and no figures (--no-figures)" in printed.getvalue()
+
+
+def test_the_report_preload_runs_below_the_masters_priority_and_leaves_the_master_as_it_was():
+    probe = (
+        "import os, threading\n"
+        "import orchestrator.log.scan as scan\n"
+        "seen = []\n"
+        "def nice():\n"
+        "    return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
+        "scan.load_kernels = lambda: seen.append(nice())\n"
+        "from orchestrator.commands.run import PRELOAD_NICE, ReportPreload\n"
+        "before = nice()\n"
+        "preload = ReportPreload(figures=True)\n"
+        "preload.start()\n"
+        "preload.join()\n"
+        "print(before, nice(), seen, PRELOAD_NICE)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    before, after, seen, increment = done.stdout.split(" ", 3)
+    assert int(before) == int(after)
+    assert seen.strip() == f"[{min(19, int(before) + int(increment))}]"
