@@ -11,13 +11,19 @@ exits 2 naming the thing, its value and what is allowed; an error of the machine
 full, a folder that cannot be written) exits 2 with the system's words; anything else is a bug,
 said as "internal error" with exit 70. ``--debug`` (before the subcommand) shows the traceback
 of the last two instead.
+
+The console script (:func:`entry`) ends a command whose outputs are all closed when it returns
+(QUICK_EXIT) without the interpreter's teardown; :func:`main` itself returns, for the tests.
 """
 
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
 import os
 import sys
+import threading
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,5 +113,29 @@ def _main(argv: list[str] | None) -> int:
         return 70
 
 
+# The commands that have closed every file, child process and thread of theirs when main
+# returns (the log writer and the figure processes are waited for), so nothing is left to
+# finish: their process ends without the interpreter's teardown, which unloads numba's LLVM,
+# the FMUs' libraries and matplotlib and frees a heap of a few hundred MB (measured 2026-12-23:
+# 0.37-0.54 s after a run, 0.16-0.19 s after a report, for nothing).
+QUICK_EXIT = frozenset({"run", "report", "export", "recover", "export-ssp"})
+
+
+def entry(argv: list[str] | None = None) -> None:
+    """The ``wdpr-cosim`` console script: :func:`main`, then the exit with its status; after a
+    QUICK_EXIT command with no other thread left, once the exit handlers have run and the
+    output is flushed, without the interpreter's teardown."""
+    code = main(argv)
+    words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and t.is_alive()]
+    if words[:1] and words[0] in QUICK_EXIT and not any(not t.daemon for t in others):
+        atexit._run_exitfuncs()  # logging's flush, weakref finalizers (temporary folders)
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError, ValueError):  # a reader gone (exit 141)
+                stream.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -605,3 +605,39 @@ def test_the_report_preload_runs_below_the_masters_priority_and_leaves_the_maste
     before, after, seen, increment = done.stdout.split(" ", 3)
     assert int(before) == int(after)
     assert seen.strip() == f"[{min(19, int(before) + int(increment))}]"
+
+
+def test_the_console_script_ends_a_run_without_teardown_and_with_everything_written(
+    built_fmus, tmp_path
+):
+    """`entry` (the console script) skips the interpreter's teardown after a run: the process
+    ends with main's status, its last line printed, metrics.json whole and the log complete;
+    an exit handler still runs, a destructor that only the teardown would call does not."""
+    from tests.orchestrator.conftest import short_scenario
+
+    path = short_scenario(tmp_path, "paper-6dof", built_fmus, stop_time_s=0.05)
+    out = tmp_path / "out"
+    probe = (
+        "import atexit, sys\n"
+        "class Teardown:\n"
+        "    def __del__(self):\n"
+        "        print('teardown ran', flush=True)\n"
+        "keep = Teardown()\n"
+        "atexit.register(lambda: print('exit handler ran', flush=True))\n"
+        "from orchestrator.commands.cli import entry\n"
+        f"entry(['run', {str(path)!r}, '--out', {str(out)!r}, '--quiet', '--no-figures'])\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert "no figures (--no-figures)" in lines[-2] and lines[-1] == "exit handler ran"
+    assert "teardown ran" not in done.stdout
+    assert json.loads((out / "metrics.json").read_text())["claims"]["verdicts"]
+    with open(out / "run.mcap", "rb") as f:
+        assert make_reader(f).get_summary().statistics.message_count > 100
+    bad = subprocess.run(
+        [sys.executable, "-c", probe.replace(str(path), str(tmp_path / "missing.toml"))],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2 and "missing.toml" in bad.stderr and "teardown ran" not in bad.stdout
