@@ -59,9 +59,14 @@ def _stop_listening_for_ctrl_c() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def main(argv: list[str] | None = None) -> int:
+def _command(argv: list[str] | None) -> str | None:
+    """The subcommand named in ``argv`` (sys.argv's if None): its first word that is no option."""
     words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
-    if words[:1] != ["run"]:
+    return words[0] if words else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    if _command(argv) != "run":
         return _main(argv)
     # its log writer starts now, beside this process's imports
     from orchestrator.log.writer_spawn import discard_spare, start_spare
@@ -126,9 +131,11 @@ def entry(argv: list[str] | None = None) -> None:
     QUICK_EXIT command with no other thread left, once the exit handlers have run and the
     output is flushed, without the interpreter's teardown."""
     code = main(argv)
-    words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
-    others = [t for t in threading.enumerate() if t is not threading.main_thread() and t.is_alive()]
-    if words[:1] and words[0] in QUICK_EXIT and not any(not t.daemon for t in others):
+    others_running = any(
+        t is not threading.main_thread() and t.is_alive() and not t.daemon
+        for t in threading.enumerate()
+    )
+    if _command(argv) in QUICK_EXIT and not others_running:
         atexit._run_exitfuncs()  # logging's flush, weakref finalizers (temporary folders)
         for stream in (sys.stdout, sys.stderr):
             with contextlib.suppress(OSError, ValueError):  # a reader gone (exit 141)

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import os
 import re
 import signal
 import sys
@@ -126,7 +124,9 @@ class ReportPreload:
         self._figures = figures  # else the reader's kernels only
 
     def start(self) -> None:
-        wanted = ["orchestrator.log.scan"] + ["orchestrator.report.figures"] * self._figures
+        wanted = ["orchestrator.log.scan"]
+        if self._figures:
+            wanted.append("orchestrator.report.figures")
         if self._thread is None and any(name not in sys.modules for name in wanted):
             self._thread = threading.Thread(
                 target=_import_report, args=(self._figures,), name="report import", daemon=True
@@ -151,14 +151,10 @@ PRELOAD_SWITCH_INTERVAL_S = 2e-4
 PRELOAD_NICE = 10
 
 
-def _lower_this_threads_priority(increment: int) -> None:
-    with contextlib.suppress(OSError):  # not Linux, or not allowed: as it is
-        tid = threading.get_native_id()
-        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
-
-
 def _import_report(figures: bool) -> None:
-    _lower_this_threads_priority(PRELOAD_NICE)
+    from orchestrator.log.writer_process import lower_thread_priority  # loaded by the run
+
+    lower_thread_priority(threading.get_native_id(), PRELOAD_NICE)
     interval = sys.getswitchinterval()
     sys.setswitchinterval(PRELOAD_SWITCH_INTERVAL_S)
     try:

@@ -211,15 +211,13 @@ class ProtobufTopic:
                 out[field] = rows[:, col] if size == 0 else rows[:, col : col + size]
                 col += max(size, 1)
         else:
-            messages = [
-                as_numbers(self._class.FromString(data[s + MESSAGE_HEAD : s + n]))
-                for data, starts, lengths, ids, channel_id in self._sources
-                for s, n in zip(
-                    starts[ids == channel_id].tolist(),
-                    lengths[ids == channel_id].tolist(),
-                    strict=True,
-                )
-            ]
+            messages = []
+            for data, starts, lengths, ids, channel_id in self._sources:
+                mine = ids == channel_id
+                messages += [
+                    as_numbers(self._class.FromString(data[s + MESSAGE_HEAD : s + n]))
+                    for s, n in zip(starts[mine].tolist(), lengths[mine].tolist(), strict=True)
+                ]
             out = {k: np.array([m[k] for m in messages], dtype=float) for k in messages[0]}
         return in_time_order(out)
 

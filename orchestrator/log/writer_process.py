@@ -274,8 +274,14 @@ def lower_priority(increment: int) -> None:
     except OSError:  # no /proc: this thread only
         threads = [0]
     for tid in threads:
-        with contextlib.suppress(OSError):
-            os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
+        lower_thread_priority(tid, increment)
+
+
+def lower_thread_priority(tid: int, increment: int) -> None:
+    """Raise one thread's nice value by ``increment`` (``tid`` 0: the calling thread); where the
+    system does not allow it, the thread stays as it is."""
+    with contextlib.suppress(OSError):
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
 
 
 class ByteStream(Protocol):

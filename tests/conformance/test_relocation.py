@@ -16,13 +16,16 @@ import pytest
 
 from tests.conformance.test_c_host import host_binary  # noqa: F401 (the fixture)
 
+# where a moved FMU's record of its building environment points: nothing
+GONE_SITE_DIR = "/gone/lib/python3.11/site-packages"
+
 
 def _moved(fmu: Path, tmp_path: Path) -> Path:
     """The FMU unpacked, its record of the building environment pointing at nothing."""
     folder = tmp_path / fmu.stem
     with zipfile.ZipFile(fmu) as archive:
         archive.extractall(folder)
-    (folder / "resources" / "python_paths.txt").write_text("/gone/lib/python3.11/site-packages\n")
+    (folder / "resources" / "python_paths.txt").write_text(GONE_SITE_DIR + "\n")
     return folder
 
 
@@ -63,7 +66,7 @@ def test_without_any_environment_instantiate_fails_naming_what_is_missing(
     assert result.returncode != 0 and "fmi2Instantiate returned NULL" in result.stderr
     message = next(line for line in result.stderr.splitlines() if "fmi2Instantiate:" in line)
     assert "no Python environment with numpy, scipy, numba for this FMU's CPython 3.11" in message
-    assert "the environment that built this FMU: /gone/lib/python3.11/site-packages" in message
+    assert f"the environment that built this FMU: {GONE_SITE_DIR}" in message
     assert "python3 on PATH: no interpreter there" in message
     assert "set WDPR_FMU_PYTHON to an interpreter or environment" in message
 
@@ -147,7 +150,7 @@ def _moved_fmu(fmu: Path, tmp_path: Path) -> Path:
         for item in source.infolist():
             data = source.read(item.filename)
             if item.filename == "resources/python_paths.txt":
-                data = b"/gone/lib/python3.11/site-packages\n"
+                data = (GONE_SITE_DIR + "\n").encode()
             out.writestr(item, data)
     return moved
 
