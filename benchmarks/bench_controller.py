@@ -19,7 +19,8 @@ import numpy as np
 from timing import open_initialized_fmu, repeat_medians_us, summary
 
 from fmu_runtime.build_all import build_all
-from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
+from wdpr.controller import control_step, make_gains
+from wdpr.controller_options import PAPER_KD, PAPER_KP
 from wdpr.geometry import load_geometry
 from wdpr.jit import specialized
 from wdpr.model import build_model

@@ -59,14 +59,16 @@ from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_f
 from orchestrator.ssp.export import export_ssp
 from orchestrator.ssp.load import load_ssp
 from wdpr.closed_loop import run_closed_loop
-from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
+from wdpr.controller import control_step, make_gains
+from wdpr.controller_options import PAPER_KD, PAPER_KP
 from wdpr.disturbance import PAPER_COEFFICIENTS, disturbance_into, paper_disturbance
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
 from wdpr.params import load_physical_params, with_overrides
 from wdpr.plant import Plant, step_with_outputs
-from wdpr.trajectories import paper_6dof, sine_into
+from wdpr.trajectories import paper_6dof
+from wdpr.trajectory_kernels import sine_into
 from wdpr.uncertainty import new_memory
 
 # The direct loops' copies of the shipped scenarios' controllers (their parameters, by hand: the

@@ -11,7 +11,8 @@ and the log reader's bulk read-back.
 - "--no-figures": the same two commands with metrics.json and the summary only (no PNG, no
   matplotlib): what the figures cost is the difference;
 - "bulk read": `orchestrator.log.reader.read_run` of the log in this process, messages of the
-  signal topics a second, for the protobuf log and for the same run logged in JSON.
+  signal topics a second: the protobuf log (read by its message indexes, in numpy), the same
+  log by the compiled reader alone, and the same run logged in JSON (the compiled reader).
 Medians of the repeats (this shared 2-core machine varies by 30 % from hour to hour).
 Targets (issue 20): run <= 3 s, report of a 10 s log <= 1 s, read-back >= 2 million messages/s.
 """
@@ -44,16 +45,21 @@ def _command(*args: str) -> float:
     return elapsed
 
 
-def _read_rate(path: Path, repeats: int) -> tuple[float, int]:
+def _read_rate(path: Path, repeats: int, compiled: bool = False) -> tuple[float, int]:
+    """Messages a second of read_run (compiled: of orchestrator.log.scan's reader alone)."""
     from orchestrator.log.reader import read_run
+    from orchestrator.log.scan import read_topics
 
-    read_run(path)  # kernels loaded
+    def read(p: Path) -> dict:
+        return read_topics(p, "/foxglove")[0] if compiled else read_run(p).topics  # type: ignore[index]
+
+    read(path)  # kernels loaded, caches warm
     times, count = [], 0
     for _ in range(repeats):
         start = time.perf_counter()
-        run = read_run(path)
+        topics = read(path)
         times.append(time.perf_counter() - start)
-        count = sum(len(fields["t"]) for fields in run.topics.values())
+        count = sum(len(fields["t"]) for fields in topics.values())
     return count / float(np.median(times)), count
 
 
@@ -93,6 +99,7 @@ def main() -> None:
             write_report(log, folder / f"in-process{i}")
             in_process.append(time.perf_counter() - start)
         rate, count = _read_rate(log, args.repeats)
+        compiled_rate, _ = _read_rate(log, args.repeats, compiled=True)
         json_log = folder / "json" / "run.mcap"
         _json_run(args.scenario, json_log)
         json_rate, _ = _read_rate(json_log, args.repeats)
@@ -118,6 +125,10 @@ def main() -> None:
         print(
             f"  bulk read, protobuf log   : {rate / 1e6:5.2f} million messages/s "
             f"({count} messages; target >= 2)"
+        )
+        print(
+            f"  bulk read, compiled reader: {compiled_rate / 1e6:5.2f} million messages/s "
+            "(the same log, orchestrator.log.scan: what JSON logs and logs cut short take)"
         )
         print(
             f"  bulk read, the same in JSON: {json_rate / 1e6:5.2f} million messages/s "

@@ -9,12 +9,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
-from controller_fmu.variables import N_WIRES, VARIABLES
+from controller_fmu.variables import N_WIRES, NOMINAL_PARAMETERS, VARIABLES
 from fmu_runtime.errors import FmiCallError
 from fmu_runtime.native import compiled_address, native_steps_enabled
 from fmu_runtime.slave_base import ArraySlave
 from fmu_runtime.variables import VarType
-from wdpr.controller import MODES, N_NODES, RBF_INPUTS, TENSION_HANDLING, control_step, make_gains
+from wdpr.controller import control_step, make_gains
+from wdpr.controller_options import MODES, N_NODES, RBF_INPUTS, TENSION_HANDLING
 from wdpr.jit import specialized
 from wdpr.model import build_model
 from wdpr.uncertainty import MEMORY_SIZE, new_memory
@@ -22,17 +23,6 @@ from wdpr.uncertainty import MEMORY_SIZE, new_memory
 if TYPE_CHECKING:
     from wdpr.controller import ControllerGains
     from wdpr.model import PlantModel
-
-NOMINAL_PARAMETERS = {  # FMU parameter -> parameter-file key of the controller's own model (also read by the report)
-    "nominal_mass_kg": "end_effector.mass_kg",
-    "nominal_inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
-    "nominal_inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2",
-    "nominal_inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
-    "nominal_motor_inertia_kg_m2": "drive.motor_inertia_kg_m2",
-    "nominal_motor_damping_N_m_s_per_rad": "drive.motor_damping_N_m_s_per_rad",
-    "nominal_screw_lead_m": "drive.screw_lead_m",
-    "nominal_gravity_m_per_s2": "environment.gravity_m_per_s2",
-}
 
 
 class RBFAdaptivePD(ArraySlave):

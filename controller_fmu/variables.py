@@ -12,12 +12,23 @@ from fmu_runtime.variables import (
     axes,
     vector,
 )
-from wdpr.controller import MODES, PAPER_KD, PAPER_KP, RBF_INPUTS, TENSION_HANDLING
+from wdpr.controller_options import MODES, PAPER_KD, PAPER_KP, RBF_INPUTS, TENSION_HANDLING
 from wdpr.params import load_physical_params
 
 # the causality letters of the table below
 P, I, O = Causality.parameter, Causality.input, Causality.output  # noqa: E741
 N_WIRES = 8
+NOMINAL_PARAMETERS = {  # FMU parameter -> parameter-file key of the
+    # controller's own model (also read by the report)
+    "nominal_mass_kg": "end_effector.mass_kg",
+    "nominal_inertia_xx_kg_m2": "end_effector.inertia_xx_kg_m2",
+    "nominal_inertia_yy_kg_m2": "end_effector.inertia_yy_kg_m2",
+    "nominal_inertia_zz_kg_m2": "end_effector.inertia_zz_kg_m2",
+    "nominal_motor_inertia_kg_m2": "drive.motor_inertia_kg_m2",
+    "nominal_motor_damping_N_m_s_per_rad": "drive.motor_damping_N_m_s_per_rad",
+    "nominal_screw_lead_m": "drive.screw_lead_m",
+    "nominal_gravity_m_per_s2": "environment.gravity_m_per_s2",
+}
 _params = load_physical_params()
 _ee, _drive, _wire = _params.end_effector, _params.drive, _params.wire
 ZETA_UNITS = ["N.m"] * 6  # eq. (4) is written in torque units: J^T tau + D

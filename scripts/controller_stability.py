@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from wdpr.closed_loop import run_closed_loop
-from wdpr.controller import PAPER_KD, PAPER_KP, make_gains, max_stable_step_s
+from wdpr.controller import make_gains, max_stable_step_s
+from wdpr.controller_options import PAPER_KD, PAPER_KP
 from wdpr.equilibrium import static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model

@@ -1,5 +1,5 @@
 """WDPRTrajectory's doStep compiled for the C layer (see fmu_runtime.native): the sample of a
-sine trajectory (``wdpr.trajectories.sine_into``) at the step's start. The master's own
+sine trajectory (``wdpr.trajectory_kernels.sine_into``) at the step's start. The master's own
 trajectory block (orchestrator.cosim.blocks) steps through the same function in its compiled
 loop."""
 
@@ -17,7 +17,8 @@ from fmu_runtime.native import (
     scalar_at,
     vector_at,
 )
-from wdpr.trajectories import SineTrajectory, sine_into
+from wdpr.trajectories import SineTrajectory
+from wdpr.trajectory_kernels import sine_into
 
 # the slots of the argument table, in the order sine_plan adds them
 CENTRE, AMPLITUDE, OMEGA, OUT = range(4)

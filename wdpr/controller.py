@@ -89,13 +89,7 @@ from wdpr.uncertainty import (
 if TYPE_CHECKING:
     from wdpr.model import PlantModel
 
-MODES = ("rbf_pd", "rbf_pd_composite", "pd", "computed_torque")
-RBF_INPUTS = ("raw", "normalised")
-TENSION_HANDLING = ("pseudo_inverse", "bounded")
-N_NODES = 5
 N_INPUTS = 12
-PAPER_KP = np.array([3000.0, 11000.0, 12000.0, 95.0, 80.0, 180.0])  # eq. (33)
-PAPER_KD = np.array([150.0, 1900.0, 2100.0, 25.0, 22.0, 40.0])  # eq. (33)
 NODE_GRID = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])  # centre of node j = grid_j * scale of each input
 
 

@@ -119,18 +119,6 @@ def pose_jacobian(B: np.ndarray, P: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 @kernel
-def wire_length_rates(
-    B: np.ndarray, P: np.ndarray, poses: np.ndarray, pose_rates: np.ndarray
-) -> np.ndarray:
-    """L' = J(X) X' at each of n samples (poses, pose_rates: (n, 6)), shape (n, m): the wire
-    speeds along a motion, in one call (a report's 20,000 samples in milliseconds)."""
-    out = np.empty((poses.shape[0], B.shape[0]))
-    for k in range(poses.shape[0]):
-        out[k] = pose_jacobian(B, P, poses[k]) @ pose_rates[k]
-    return out
-
-
-@kernel
 def pose_jacobian_dot(
     B: np.ndarray, P: np.ndarray, pose: np.ndarray, dpose: np.ndarray
 ) -> np.ndarray:

@@ -4,7 +4,9 @@
   Xd = [a sin t, a sin t, a sin t - 0.582, b sin t, b sin t, b sin t], a = 0.2 m, b = pi/6 rad.
 * ``prototype-1dof``, section 6: Xd = [a sin t, 0, -0.582, 0, 0, 0].
 
-The amplitudes are parameters so that a feasibility study can shrink them.
+The amplitudes are parameters so that a feasibility study can shrink them. The compiled
+kernels that evaluate them are in wdpr.trajectory_kernels, imported when a trajectory is
+evaluated: reading the catalogue (a report does) does not start numba.
 """
 
 from __future__ import annotations
@@ -15,8 +17,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
-
-from wdpr.jit import kernel, specialized
 
 NOMINAL_POSE = np.array([0.0, 0.0, -0.582, 0.0, 0.0, 0.0])  # paper, eq. (36) and section 6
 PAPER_TRANSLATION_AMPLITUDE_M = 0.2
@@ -40,6 +40,8 @@ class SineTrajectory:
     def evaluate(self, t_s: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(Xd, Xd', Xd''), each of shape (6,) for scalar t or (n, 6) for an array of n times
         (t.shape + (6,) in general); the same kernel as :meth:`sampler`."""
+        from wdpr.trajectory_kernels import sine_many
+
         t = np.asarray(t_s, dtype=np.float64)
         n = self.centre.shape[0]
         out = np.empty((t.size, 3 * n))
@@ -52,31 +54,12 @@ class SineTrajectory:
         """``f(t)`` writes [Xd, Xd', Xd''] at time t into this one ``out`` (contiguous float64,
         3 n): :meth:`evaluate` for a sampled loop, without its arrays, through the kernel's
         compiled entry point (0.3 us a sample)."""
+        from wdpr.jit import specialized
+        from wdpr.trajectory_kernels import sine_into
+
         centre, amplitude, omega = self.centre, self.amplitude, float(self.omega_rad_per_s)
         entry = specialized(sine_into, centre, amplitude, omega, 0.0, out)
         return lambda t_s: entry(centre, amplitude, omega, t_s, out)
-
-
-@kernel
-def sine_into(
-    centre: np.ndarray, amplitude: np.ndarray, omega: float, t: float, out: np.ndarray
-) -> None:
-    """out = [c + a sin(w t), a w cos(w t), -a w^2 sin(w t)] per axis, out of shape (3 n,)."""
-    n = centre.shape[0]
-    s, c = math.sin(omega * t), math.cos(omega * t)
-    for k in range(n):
-        out[k] = centre[k] + amplitude[k] * s
-        out[n + k] = amplitude[k] * omega * c
-        out[2 * n + k] = -amplitude[k] * omega * omega * s
-
-
-@kernel
-def sine_many(
-    centre: np.ndarray, amplitude: np.ndarray, omega: float, times: np.ndarray, out: np.ndarray
-) -> None:
-    """Row i of ``out`` (len(times), 3 n) = :func:`sine_into` at times[i]."""
-    for i in range(times.shape[0]):
-        sine_into(centre, amplitude, omega, times[i], out[i])
 
 
 def paper_6dof(

@@ -66,11 +66,15 @@ def _command(argv: list[str] | None) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    if _command(argv) != "run":
+    command = _command(argv)
+    if command == "run":
+        # its log writer starts now, beside this process's imports
+        from orchestrator.log.writer_spawn import discard_spare, start_spare
+    elif command == "report" and "--no-figures" not in (sys.argv[1:] if argv is None else argv):
+        # its figure worker starts now: it loads matplotlib beside this process's imports
+        from orchestrator.report.figure_processes import discard_spare, start_spare
+    else:
         return _main(argv)
-    # its log writer starts now, beside this process's imports
-    from orchestrator.log.writer_spawn import discard_spare, start_spare
-
     start_spare()
     try:
         return _main(argv)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import re
 import signal
@@ -112,24 +113,22 @@ def _progress(fraction: float) -> None:
 
 class ReportPreload:
     """The report's modules (matplotlib and the figures: 0.4 s, and up to 1.5 s on a slow hour)
-    and the log reader's compiled kernels (0.07-0.09 s) loaded in a thread while the master's
-    compiled loop steps, which leaves the interpreter
-    free (it releases the GIL for each batch of steps), instead of before the run or after it,
-    where the user waits for them. Not beside a loop in Python (a real-time PMAC run's): it
-    would take the GIL from it. Joined before the report, so that the report's fork of its
-    second figure process sees one thread."""
+    imported in a thread while the master's compiled loop steps, which leaves the interpreter
+    free (it releases the GIL for each batch of steps), instead of after the run, where the
+    user waits for them. Not beside a loop in Python (a real-time PMAC run's): it would take
+    the GIL from it. Joined before the report, so that the report's fork of its second figure
+    process sees one thread."""
 
     def __init__(self, figures: bool = True) -> None:
         self._thread: threading.Thread | None = None
-        self._figures = figures  # else the reader's kernels only
+        self.modules = ["orchestrator.log.indexed", "orchestrator.report.write"]
+        if figures:
+            self.modules.append("orchestrator.report.figures")
 
     def start(self) -> None:
-        wanted = ["orchestrator.log.scan"]
-        if self._figures:
-            wanted.append("orchestrator.report.figures")
-        if self._thread is None and any(name not in sys.modules for name in wanted):
+        if self._thread is None and any(name not in sys.modules for name in self.modules):
             self._thread = threading.Thread(
-                target=_import_report, args=(self._figures,), name="report import", daemon=True
+                target=_import_report, args=(self.modules,), name="report import", daemon=True
             )
             self._thread.start()
 
@@ -151,20 +150,15 @@ PRELOAD_SWITCH_INTERVAL_S = 2e-4
 PRELOAD_NICE = 10
 
 
-def _import_report(figures: bool) -> None:
+def _import_report(modules: list[str]) -> None:
     from orchestrator.log.writer_process import lower_thread_priority  # loaded by the run
 
     lower_thread_priority(threading.get_native_id(), PRELOAD_NICE)
     interval = sys.getswitchinterval()
     sys.setswitchinterval(PRELOAD_SWITCH_INTERVAL_S)
     try:
-        from orchestrator.log.scan import load_kernels
-
-        load_kernels()  # the log reader's, which the report's first read would load
-        if figures:
-            # imported for their side effect: loaded once
-            import orchestrator.report.figures
-            import orchestrator.report.write  # noqa: F401
+        for name in modules:
+            importlib.import_module(name)
     finally:
         sys.setswitchinterval(interval)
 
@@ -404,7 +398,7 @@ def _cut_short_note(path: Path, complete: bool, duration_s: float | None) -> lis
 def report(args: argparse.Namespace) -> int:
     check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent
-    from orchestrator.report.figure_processes import FigureWorker
+    from orchestrator.report.figure_processes import take_spare
     from orchestrator.report.write import write_report
 
     def summary(metrics: dict) -> None:
@@ -416,8 +410,9 @@ def report(args: argparse.Namespace) -> int:
     if args.no_figures:
         _, written = write_report(args.mcap, out, figures=False, on_metrics=summary)
     else:
-        # forked now: it loads matplotlib while this process reads the log
-        with FigureWorker() as worker:
+        # forked at the command's start (orchestrator.commands.cli): it loads matplotlib while
+        # this process reads the log
+        with take_spare() as worker:
             _, written = write_report(args.mcap, out, worker, on_metrics=summary)
     print(f"wrote {out / 'metrics.json'} and {_figures_note(written, not args.no_figures)}")
     return 0

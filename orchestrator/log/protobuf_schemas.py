@@ -135,3 +135,19 @@ def as_numbers(message: Any) -> dict[str, float | list[float]]:
         value = getattr(message, field.name)
         out[field.name] = list(value) if field.is_repeated else float(value)
     return out
+
+
+def double_fields(schema_name: str, schema_data: bytes) -> dict[str, int]:
+    """Field name -> number of a message's fields, if every one is a double (else empty)."""
+    double = descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE
+    package, _, name = schema_name.rpartition(".")
+    for file in descriptor_pb2.FileDescriptorSet.FromString(schema_data).file:
+        if file.package != package:
+            continue
+        for message in file.message_type:
+            if message.name == name:
+                fields: dict[str, int] = {f.name: f.number for f in message.field}
+                if all(f.type == double for f in message.field):
+                    return fields
+                return {}
+    return {}

@@ -1,9 +1,9 @@
 """Read a run's MCAP back into arrays: {topic: {"t": (n,), field: (n,) or (n, k)}}.
 
-Protobuf or JSON messages (docs/log-format.md). In bulk, chunk by chunk
-(orchestrator.log.scan), or, for a file that reader does not take, through the `mcap`
-package's stream reader, message by message (``read_run_by_message``; the
-two give the same arrays, tested). Either way a file cut short by a killed process still yields
+Protobuf or JSON messages (docs/log-format.md). In bulk, by the message indexes
+(orchestrator.log.indexed) or chunk by chunk (orchestrator.log.scan), or, for a file neither
+takes, through the `mcap` package's stream reader, message by message (``read_run_by_message``;
+the three give the same arrays, tested). Either way a file cut short by a killed process still yields
 every message of its completed chunks (``complete`` tells whether the file ended properly).
 """
 
@@ -21,7 +21,7 @@ from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 # an MCAP file's first bytes (here, not in orchestrator.log.scan: checking a file's start does
-# not load numba's kernels)
+# not start numba)
 MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -57,9 +57,16 @@ def check_mcap_file(path: Path) -> None:
 
 
 def read_run(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
-    from orchestrator.log.scan import read_topics
+    """The first of three readers that takes the file: by its message indexes in numpy
+    (orchestrator.log.indexed, a protobuf log as this project writes it), chunk by chunk in
+    compiled code (orchestrator.log.scan: JSON logs, logs cut short), message by message."""
+    from orchestrator.log.indexed import read_indexed
 
-    bulk = read_topics(path, skip_topics_prefix)
+    bulk = read_indexed(path, skip_topics_prefix)
+    if bulk is None:
+        from orchestrator.log.scan import read_topics
+
+        bulk = read_topics(path, skip_topics_prefix)
     if bulk is not None:
         return RunData(*bulk)
     return read_run_by_message(path, skip_topics_prefix)

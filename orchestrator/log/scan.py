@@ -1,4 +1,6 @@
-"""Read a run log's signal topics back in bulk: chunk by chunk, not message by message.
+"""Read a run log's signal topics back in bulk: chunk by chunk, not message by message. The
+second of read_run's readers: JSON logs, protobuf logs cut short inside their message indexes,
+and any file orchestrator.log.indexed does not take (that one starts no numba).
 
 The `mcap` package's readers parse every record in Python: a 10 s run logged at every 0.5 ms
 step is 140,000 messages and as many message-index entries, 6 of the 10 s that `wdpr-cosim
@@ -33,19 +35,23 @@ from google.protobuf.message import DecodeError
 from mcap.data_stream import ReadDataStream
 from mcap.records import Attachment, Channel, Metadata, Schema
 
-from orchestrator.log.reader import MAGIC
-from orchestrator.log.scan_protobuf import (
-    ProtobufChunks,
-    ProtobufTopic,
-    decode_messages,
+from orchestrator.log.chunks import (
+    ATTACHMENT,
+    CHANNEL,
+    CHUNK,
+    FOOTER,
+    MESSAGE,
+    MESSAGE_HEAD,
+    METADATA,
+    RECORD_HEAD,
+    SCHEMA,
+    decompress_chunk,
     in_time_order,
 )
+from orchestrator.log.reader import MAGIC
+from orchestrator.log.scan_protobuf import ProtobufChunks, ProtobufTopic
 from wdpr.jit import kernel
 
-FOOTER, SCHEMA, CHANNEL, MESSAGE = 0x02, 0x03, 0x04, 0x05
-CHUNK, ATTACHMENT, METADATA = 0x06, 0x09, 0x0C
-MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
-RECORD_HEAD = 9  # opcode, u64 length
 DECOMPRESSING_THREADS = 2
 
 
@@ -109,16 +115,6 @@ def strip_messages(
     return k
 
 
-def load_kernels() -> None:
-    """Load the compiled kernels a first bulk read of a protobuf log loads, with arguments of
-    the types it passes (read-only bytes, int64 spans): for a process that reads a log later
-    (the run command, while its compiled loop steps; 0.07-0.09 s of a first read)."""
-    none, table = np.zeros(0, np.int64), np.zeros((0, 0), np.int64)
-    empty = np.frombuffer(b"", dtype=np.uint8)
-    _records(empty)
-    decode_messages(empty, none, none, none, table, table, none, none, np.zeros(0, np.uint8), none)
-
-
 def _records(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     room = len(buf) // RECORD_HEAD + 1
     opcodes, starts, lengths = (
@@ -129,29 +125,6 @@ def _records(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]
     status = np.zeros(1, np.int64)
     n = scan_records(buf, opcodes, starts, lengths, status)
     return opcodes[:n], starts[:n], lengths[:n], bool(status[0])
-
-
-def _decompress_chunk(data: memoryview, start: int) -> bytes:
-    """The records of the Chunk record whose content starts at ``start``."""
-    _, _, size, _, name_length = struct.unpack_from("<QQQII", data, start)
-    compression = bytes(data[start + 32 : start + 32 + name_length]).decode()
-    (records_length,) = struct.unpack_from("<Q", data, start + 32 + name_length)
-    body = start + 40 + name_length
-    return _decompress(compression, data[body : body + records_length], size)
-
-
-def _decompress(compression: str, data: bytes | memoryview, size: int) -> bytes:
-    if compression == "":
-        return bytes(data)
-    if compression == "zstd":
-        import zstandard
-
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        import lz4.frame
-
-        return lz4.frame.decompress(data)
-    raise ValueError(f"chunk compression {compression!r}")
 
 
 def _read(cls: Any, data: bytes, start: int, length: int) -> Any:
@@ -243,7 +216,7 @@ def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, 
         with ThreadPoolExecutor(max_workers=DECOMPRESSING_THREADS) as pool:
             chunks = iter(
                 [
-                    pool.submit(_decompress_chunk, view, start)
+                    pool.submit(decompress_chunk, view, start)
                     for opcode, start in zip(opcodes.tolist(), starts.tolist(), strict=True)
                     if opcode == CHUNK
                 ]

@@ -15,19 +15,18 @@ messages a second into columns, and a loop over bytes runs fast only compiled.
 from __future__ import annotations
 
 import numpy as np
-from google.protobuf import descriptor_pb2
 
+from orchestrator.log.chunks import MESSAGE_HEAD, in_time_order
 from orchestrator.log.protobuf_schemas import (
     FIXED32,
     FIXED64,
     LENGTH_DELIMITED,
     VARINT,
     as_numbers,
+    double_fields,
     message_class,
 )
 from wdpr.jit import inline_kernel, kernel
-
-MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
 
 
 @kernel
@@ -155,7 +154,7 @@ class ProtobufTopic:
 
     def __init__(self, schema_name: str, schema_data: bytes) -> None:
         self._class = message_class(schema_name, schema_data)
-        self._doubles = _double_fields(schema_name, schema_data)
+        self._doubles = double_fields(schema_name, schema_data)
         self.count = 0
         self.blocks: list[np.ndarray] = []
         # each chunk's (records, message starts, lengths, channel ids), and this topic's id
@@ -285,29 +284,3 @@ class ProtobufChunks:
             elif counts[s]:
                 block = out[first[s] : first[s] + sizes[s]]
                 topic.blocks.append(block.reshape(int(counts[s]), int(self._widths[s])))
-
-
-def _double_fields(schema_name: str, schema_data: bytes) -> dict[str, int]:
-    """Field name -> number of a message's fields, if every one is a double (else empty)."""
-    double = descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE
-    package, _, name = schema_name.rpartition(".")
-    for file in descriptor_pb2.FileDescriptorSet.FromString(schema_data).file:
-        if file.package != package:
-            continue
-        for message in file.message_type:
-            if message.name == name:
-                fields: dict[str, int] = {f.name: f.number for f in message.field}
-                if all(f.type == double for f in message.field):
-                    return fields
-                return {}
-    return {}
-
-
-def in_time_order(fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """A topic's fields sorted by ``t`` (stable), each a contiguous array; a topic already in
-    time order, as a log's are, is not sorted."""
-    t = fields["t"]
-    if np.all(t[1:] >= t[:-1]):
-        return {k: np.ascontiguousarray(v) for k, v in fields.items()}
-    order = np.argsort(t, kind="stable")
-    return {k: np.ascontiguousarray(v[order]) for k, v in fields.items()}

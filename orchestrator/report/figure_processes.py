@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import os
 import pickle
+import signal
 import sys
 import tempfile
 import threading
@@ -182,3 +183,34 @@ class FigureWorker:
                     with contextlib.suppress(OSError):
                         os.unlink(name)
         return written if written is not None else _draw("write_figures", run, folder)
+
+
+# the report command's worker, forked before the command's own imports (see start_spare)
+_spare: list[FigureWorker] = []
+
+
+def start_spare() -> None:
+    """Fork a FigureWorker now, at the start of a `wdpr-cosim report` (before the command's
+    imports and argument parsing, 0.15-0.2 s of a report), for :func:`take_spare`;
+    :func:`discard_spare` ends it if no report took it."""
+    if can_fork() and not _spare:
+        _spare.append(FigureWorker())
+
+
+def take_spare() -> FigureWorker:
+    """The worker :func:`start_spare` forked, or one forked now."""
+    return _spare.pop() if _spare else FigureWorker()
+
+
+def discard_spare() -> None:
+    """End the spare worker if no report took it (bad arguments, --help): killed, as it has
+    written nothing (it writes only once it is given a run)."""
+    while _spare:
+        child = _spare.pop().child
+        if child is not None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child.pid, signal.SIGKILL)
+            if child.request_fd is not None:
+                os.close(child.request_fd)
+            os.close(child.result_fd)
+            os.waitpid(child.pid, 0)

@@ -110,13 +110,13 @@ def _tracking(
 
 
 def write_figures(run: RunData, folder: Path) -> list[Path]:
-    """Every figure of the run, on two processes where forking is safe: Figures 6-11 here, and
-    12-13 and the prototype figures 17-23 in a forked child at the same time
-    (orchestrator.report.figure_processes). (Timed one by one on 2026-12-21, Figures 6-13 took
-    4.2 s and 17-23 2.6 s; with 12-13 in the child, a 10 s run's figures took 2.24-2.29 s against
-    2.69-2.70 s in alternating runs. All in one process: 3.1-3.2 s against 1.9-2.1 on two,
-    2026-12-18.) All here where forking is not safe (other threads running, or no fork on this
-    system), and the child's half here if the child failed."""
+    """Every figure of the run, in paper order, on two processes where forking is safe: Figures
+    6-8, 10 and 11 here, and 9, 12-13 and the prototype figures 17-23 in a forked child at the
+    same time (orchestrator.report.figure_processes). (A 10 s run's halves took 0.85 and 0.93 s
+    in one warm process on 2026-12-23, against 1.02 and 0.80 s with Figure 9 in the first. All in
+    one process: 3.1-3.2 s against 1.9-2.1 on two, 2026-12-18.) All here where forking is not
+    safe (other threads running, or no fork on this system), and the child's half here if the
+    child failed."""
     from orchestrator.report.figure_processes import draw_in_child
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -125,16 +125,29 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
         written = first_half(run, folder)
     finally:  # the child is waited for, whatever happened here
         drawn = child.written() if child is not None else None
-    return written + sorted(drawn if drawn is not None else second_half(run, folder))
+    return sorted(written + (drawn if drawn is not None else second_half(run, folder)))
+
+
+# Titles at a fixed height (the height matplotlib puts them at when no tick label is above the
+# axes, as here): else it measures the axes' tick labels for each title, 6 % of the figures'
+# time (2026-12-23, the same pixels).
+def _titles_fixed() -> Any:
+    return matplotlib.rc_context({"axes.titley": 1.0})
 
 
 # the figures in two halves of about equal time, for two processes
 def first_half(run: RunData, folder: Path) -> list[Path]:
-    return simulation_figures(run, folder)
+    with _titles_fixed():
+        return simulation_figures(run, folder)
 
 
 def second_half(run: RunData, folder: Path) -> list[Path]:
-    return approximation_and_tension_figures(run, folder) + prototype_figures(run, folder)
+    with _titles_fixed():
+        return (
+            torque_figure(run, folder)
+            + approximation_and_tension_figures(run, folder)
+            + prototype_figures(run, folder)
+        )
 
 
 def warm_up() -> None:
@@ -148,8 +161,8 @@ def warm_up() -> None:
 
 
 def simulation_figures(run: RunData, folder: Path) -> list[Path]:
-    """Figures that correspond to the paper's simulation results, Figures 6-11 (12 and 13:
-    ``approximation_and_tension_figures``)."""
+    """Figures that correspond to the paper's simulation results: 6-8, 10 and 11 (9:
+    ``torque_figure``; 12 and 13: ``approximation_and_tension_figures``)."""
     written: list[Path] = []
     if "/reference" in run.topics and "/plant/state" in run.topics:
         _tracking(
@@ -183,19 +196,6 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
         )
         ax.legend(ncol=6, fontsize=8)
         _save(fig, folder, "fig08_relative_error_pose.png", written)
-    ctrl = run.topics.get("/controller/output")
-    if ctrl is not None:
-        fig, ax = plt.subplots(figsize=(8, 4))
-        _plot(ax, ctrl["t"], 1e3 * ctrl["tau"], lw=0.8)
-        limit = 1e3 * float(run.parameters("controller").get("torque_limit_N_m", 0.64))
-        if limit < 5e3:
-            ax.axhline(limit, color="r", ls="--", lw=1)
-            ax.axhline(-limit, color="r", ls="--", lw=1, label="torque limit")
-            ax.legend()
-        ax.set_ylabel("motor torque (N.mm)")
-        ax.set_xlabel("t (s)")
-        ax.set_title("Motor torques (cf. paper Fig. 9)")
-        _save(fig, folder, "fig09_motor_torques.png", written)
     comp = compensation_series(run)
     if comp is not None:
         t_c, z_hat, zeta, amplitude, _ = comp
@@ -228,6 +228,25 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
             "Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)"
         )
         _save(fig, folder, "fig11_compensation_relative_error.png", written)
+    return written
+
+
+def torque_figure(run: RunData, folder: Path) -> list[Path]:
+    """Figure 9 of the paper's simulation results: the motor torques."""
+    written: list[Path] = []
+    ctrl = run.topics.get("/controller/output")
+    if ctrl is not None:
+        fig, ax = plt.subplots(figsize=(8, 4))
+        _plot(ax, ctrl["t"], 1e3 * ctrl["tau"], lw=0.8)
+        limit = 1e3 * float(run.parameters("controller").get("torque_limit_N_m", 0.64))
+        if limit < 5e3:
+            ax.axhline(limit, color="r", ls="--", lw=1)
+            ax.axhline(-limit, color="r", ls="--", lw=1, label="torque limit")
+            ax.legend()
+        ax.set_ylabel("motor torque (N.mm)")
+        ax.set_xlabel("t (s)")
+        ax.set_title("Motor torques (cf. paper Fig. 9)")
+        _save(fig, folder, "fig09_motor_torques.png", written)
     return written
 
 

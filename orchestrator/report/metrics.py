@@ -66,8 +66,7 @@ def aligned(run: RunData, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.nd
 
 def controller_model(run: RunData) -> tuple[PlantModel, bool]:
     """The controller's nominal PlantModel and its compensate_gravity flag, from the logged parameters."""
-    from controller_fmu.slave import NOMINAL_PARAMETERS
-    from controller_fmu.variables import PARAMETERS
+    from controller_fmu.variables import NOMINAL_PARAMETERS, PARAMETERS
     from wdpr.geometry import load_geometry
     from wdpr.model import build_model
     from wdpr.params import with_overrides
@@ -201,7 +200,7 @@ def motor_speed_reference(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndar
     """(t, desired, measured) speeds of every motor: theta'_d = -J(Xd) Xd' / mu (rigid wires)."""
     if not {"/reference", "/plant/motors"} <= set(run.topics):
         return None
-    from wdpr.kinematics import wire_length_rates
+    from wdpr.kinematics_batch import wire_length_rates
 
     model, _ = controller_model(run)
     i_r, i_m, t = aligned(run, "/reference", "/plant/motors")

@@ -7,7 +7,8 @@ import pytest
 
 from tests.conformance.conftest import CASES
 from tests.conformance.harness import Loaded
-from wdpr.controller import PAPER_KD, PAPER_KP, control_step, make_gains
+from wdpr.controller import control_step, make_gains
+from wdpr.controller_options import PAPER_KD, PAPER_KP
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
 from wdpr.params import load_physical_params, with_overrides

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from wdpr.closed_loop import run_closed_loop
-from wdpr.controller import N_INPUTS, PAPER_KD, PAPER_KP, make_gains, rbf_activation, rbf_centres
+from wdpr.controller import N_INPUTS, make_gains, rbf_activation, rbf_centres
+from wdpr.controller_options import PAPER_KD, PAPER_KP
 from wdpr.disturbance import paper_disturbance
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.geometry import load_geometry

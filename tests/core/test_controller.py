@@ -5,8 +5,6 @@ from scipy.linalg import expm
 from wdpr.attitude import pose_rate_map
 from wdpr.closed_loop import run_closed_loop
 from wdpr.controller import (
-    PAPER_KD,
-    PAPER_KP,
     adapt_weights,
     control_step,
     error_dynamics,
@@ -16,6 +14,7 @@ from wdpr.controller import (
     max_stable_step_s,
     rbf_activation,
 )
+from wdpr.controller_options import PAPER_KD, PAPER_KP
 from wdpr.equilibrium import static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model

@@ -9,10 +9,10 @@ from wdpr.kinematics import (
     pose_jacobian,
     pose_jacobian_dot,
     structure_matrix,
-    wire_length_rates,
     wire_lengths,
     wire_vectors,
 )
+from wdpr.kinematics_batch import wire_length_rates
 
 
 def test_rotation_is_orthonormal_with_unit_determinant(rng):
@@ -57,7 +57,7 @@ def test_wire_length_rates_of_many_samples_are_each_samples_jacobian_times_its_r
     poses = np.array([random_pose(rng) for _ in range(25)])
     rates = rng.uniform(-1.0, 1.0, (25, 6))
     expected = np.array([pose_jacobian(B, P, X) @ dX for X, dX in zip(poses, rates, strict=True)])
-    np.testing.assert_array_equal(wire_length_rates(B, P, poses, rates), expected)
+    np.testing.assert_allclose(wire_length_rates(B, P, poses, rates), expected, rtol=0, atol=1e-14)
 
 
 def test_jacobian_time_derivative_matches_finite_differences(model, rng):

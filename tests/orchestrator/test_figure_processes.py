@@ -48,13 +48,34 @@ def test_the_early_worker_draws_byte_for_byte_what_one_process_draws(paper_log, 
         drawn = worker.draw(run, tmp_path / "worker")
     alone = read_run(paper_log)
     (tmp_path / "here").mkdir()
-    here = first_half(alone, tmp_path / "here") + sorted(second_half(alone, tmp_path / "here"))
+    here = sorted(first_half(alone, tmp_path / "here") + second_half(alone, tmp_path / "here"))
     assert [p.name for p in drawn] == [p.name for p in here]
     assert len(drawn) >= 12  # the simulation's and the prototype's figures
     assert _contents(drawn) == _contents(here)
     assert write_figures(alone, tmp_path / "two") and _contents(
         sorted((tmp_path / "two").glob("*.png"))
     ) == _contents(sorted(here))
+
+
+def test_a_spare_worker_that_no_report_takes_is_ended_and_reaped(tmp_path):
+    """The report command forks its worker before parsing its arguments; a report that stops
+    there (a missing log) ends it: exit 2, and the child neither left running nor a zombie."""
+    from orchestrator.commands.cli import main
+
+    _forking_allowed()
+    forked = []
+    start = figure_processes.start_spare
+
+    def recorded() -> None:
+        start()
+        forked.extend(w.child.pid for w in figure_processes._spare if w.child is not None)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(figure_processes, "start_spare", recorded)
+        assert main(["report", str(tmp_path / "missing.mcap")]) == 2
+    assert len(forked) == 1 and not figure_processes._spare
+    with pytest.raises(ChildProcessError):
+        os.waitpid(forked[0], os.WNOHANG)
 
 
 def test_a_worker_that_fails_leaves_the_figures_to_this_process(paper_log, tmp_path, monkeypatch):

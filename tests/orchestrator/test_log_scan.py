@@ -238,29 +238,3 @@ def test_the_compiled_pass_decodes_each_topic_into_its_rows_and_stops_a_topic_at
     np.testing.assert_array_equal(state_rows[3], [0.4, 4, 4, -4])
     k = np.arange(1, 10)
     np.testing.assert_array_equal(output_rows, np.column_stack((0.2 * k, k, -k)))
-
-
-def test_load_kernels_loads_the_signatures_a_read_of_a_protobuf_log_uses(logged):
-    """What the run command loads while its loop steps is what its report's read needs: in a
-    fresh process, load_kernels gives the reader's kernels a signature each, and a read then
-    adds none (no other load, no compile)."""
-    import subprocess
-    import sys
-
-    with open(logged, "rb") as f:
-        encodings = {c.message_encoding for c in make_reader(f).get_summary().channels.values()}
-    if encodings != {"protobuf"}:
-        pytest.skip("the JSON reader's kernel is not preloaded")
-    probe = (
-        "from pathlib import Path\n"
-        "from orchestrator.log import scan, scan_protobuf\n"
-        "from orchestrator.log.reader import read_run\n"
-        "kernels = (scan.scan_records, scan_protobuf.decode_messages)\n"
-        "scan.load_kernels()\n"
-        "before = [len(k.signatures) for k in kernels]\n"
-        f"read_run(Path({str(logged)!r}))\n"
-        "print(before, [len(k.signatures) for k in kernels])\n"
-    )
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split("\n")[0] == "[1, 1] [1, 1]"

@@ -25,7 +25,8 @@ from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_f
 from orchestrator.report.write import export_csv, write_report
 from tests.orchestrator.conftest import short_scenario
 from wdpr.closed_loop import run_closed_loop
-from wdpr.controller import PAPER_KD, PAPER_KP, make_gains
+from wdpr.controller import make_gains
+from wdpr.controller_options import PAPER_KD, PAPER_KP
 from wdpr.equilibrium import set_initial_rate, static_equilibrium
 from wdpr.geometry import load_geometry
 from wdpr.model import build_model
@@ -585,26 +586,31 @@ def test_a_run_with_no_figures_writes_its_log_and_metrics_and_no_png(built_fmus,
     assert "metrics.json and no figures (--no-figures)" in printed.getvalue()
 
 
-def test_the_report_preload_runs_below_the_masters_priority_and_leaves_the_master_as_it_was():
+def test_the_report_preload_runs_below_the_masters_priority_and_leaves_the_master_as_it_was(
+    tmp_path,
+):
+    (tmp_path / "nice_probe.py").write_text(
+        "import os, threading\nseen = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
+    )
     probe = (
-        "import os, threading\n"
-        "import orchestrator.log.scan as scan\n"
-        "seen = []\n"
+        "import os, sys, threading\n"
+        f"sys.path.insert(0, {str(tmp_path)!r})\n"
         "def nice():\n"
         "    return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
-        "scan.load_kernels = lambda: seen.append(nice())\n"
         "from orchestrator.commands.run import PRELOAD_NICE, ReportPreload\n"
         "before = nice()\n"
         "preload = ReportPreload(figures=True)\n"
+        "preload.modules = ['nice_probe']\n"
         "preload.start()\n"
         "preload.join()\n"
-        "print(before, nice(), seen, PRELOAD_NICE)\n"
+        "import nice_probe\n"
+        "print(before, nice(), nice_probe.seen, PRELOAD_NICE)\n"
     )
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     before, after, seen, increment = done.stdout.split(" ", 3)
     assert int(before) == int(after)
-    assert seen.strip() == f"[{min(19, int(before) + int(increment))}]"
+    assert int(seen) == min(19, int(before) + int(increment))
 
 
 def test_the_console_script_ends_a_run_without_teardown_and_with_everything_written(

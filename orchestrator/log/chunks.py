@@ -1,0 +1,55 @@
+"""What both bulk readers of a run log (orchestrator.log.indexed, orchestrator.log.scan) need
+of MCAP's records: the opcodes and head sizes, a Chunk record's records decompressed, and a
+topic's arrays in time order. No compiled code here: a module that imports this one does not
+start numba."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+FOOTER, SCHEMA, CHANNEL, MESSAGE = 0x02, 0x03, 0x04, 0x05
+CHUNK, MESSAGE_INDEX, ATTACHMENT, METADATA = 0x06, 0x07, 0x09, 0x0C
+MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
+RECORD_HEAD = 9  # opcode, u64 length
+
+
+def chunk_head(data: bytes | memoryview, start: int) -> tuple[int, str, int, int]:
+    """(records' uncompressed size, compression, where the records start, their stored length)
+    of the Chunk record whose content starts at ``start``."""
+    _, _, size, _, name_length = struct.unpack_from("<QQQII", data, start)
+    compression = bytes(data[start + 32 : start + 32 + name_length]).decode()
+    (records_length,) = struct.unpack_from("<Q", data, start + 32 + name_length)
+    return size, compression, start + 40 + name_length, records_length
+
+
+def decompress_chunk(data: memoryview, start: int) -> bytes:
+    """The records of the Chunk record whose content starts at ``start``."""
+    size, compression, body, records_length = chunk_head(data, start)
+    return decompress(compression, data[body : body + records_length], size)
+
+
+def decompress(compression: str, data: bytes | memoryview, size: int) -> bytes:
+    """A chunk's records: ``size`` bytes once decompressed (zstd and lz4 release the GIL)."""
+    if compression == "":
+        return bytes(data)
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    raise ValueError(f"chunk compression {compression!r}")
+
+
+def in_time_order(fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A topic's fields sorted by ``t`` (stable), each a contiguous array; a topic already in
+    time order, as a log's are, is not sorted."""
+    t = fields["t"]
+    if np.all(t[1:] >= t[:-1]):
+        return {k: np.ascontiguousarray(v) for k, v in fields.items()}
+    order = np.argsort(t, kind="stable")
+    return {k: np.ascontiguousarray(v[order]) for k, v in fields.items()}
