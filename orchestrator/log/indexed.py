@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from google.protobuf.descriptor import FieldDescriptor
 from mcap.data_stream import ReadDataStream
 from mcap.records import Attachment, Channel, Metadata, Schema
 
@@ -286,8 +287,9 @@ def _topic(records: np.ndarray, starts: np.ndarray, channel: Channel, found: _Fi
         raise NotIndexed(f"message encoding {channel.message_encoding!r}")
     schema = found.schemas[channel.schema_id]
     descriptor = message_class(schema.name, schema.data).DESCRIPTOR
-    double = descriptor.fields[0].TYPE_DOUBLE if descriptor.fields else None
-    if any(f.type != double for f in descriptor.fields):
+    if not descriptor.fields or any(
+        f.type != FieldDescriptor.TYPE_DOUBLE for f in descriptor.fields
+    ):
         raise NotIndexed(f"{channel.topic}: a field that is not a double")
     fields = {f.number: (f.name, f.is_repeated) for f in descriptor.fields}
     lengths = _u64_at(records)[starts + 1].astype(np.int64) - MESSAGE_HEAD
