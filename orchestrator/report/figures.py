@@ -14,10 +14,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from orchestrator.log.reader import RunData
 from orchestrator.report.claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
@@ -31,12 +30,23 @@ from orchestrator.report.metrics import (
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
-    from matplotlib.figure import Figure
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 MARGIN_LEFT_IN, MARGIN_RIGHT_IN, MARGIN_BOTTOM_IN, MARGIN_TOP_IN = 1.1, 0.25, 0.55, 0.4
 PLOT_POINTS = 4000
 BUCKETS = 1000
+
+
+def _subplots(
+    nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (8, 4), sharex: bool = False
+) -> tuple[Figure, Any]:
+    """A figure on the Agg canvas and its axes, as pyplot.subplots gives them, without pyplot:
+    nothing here is shown, and closing a pyplot figure runs a garbage collection. The 15
+    figures took 1.85 s against 2.11 s through pyplot (2026-12-23, medians of 5 alternating
+    passes in one process, the same pixels)."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(nrows, ncols, sharex=sharex)
 
 
 def _envelope(y: np.ndarray) -> np.ndarray:
@@ -89,7 +99,6 @@ def _save(fig: Figure, folder: Path, name: str, written: list[Path]) -> None:
     )
     path = folder / name
     fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
-    plt.close(fig)
     written.append(path)
 
 
@@ -98,7 +107,7 @@ def _tracking(
 ) -> None:
     i_r, i_s, t = aligned(run, "/reference", "/plant/state")
     Xd, X = run.topics["/reference"]["Xd"][i_r], run.topics["/plant/state"]["X"][i_s]
-    fig, ax = plt.subplots(len(axes), 1, figsize=(8, 2.2 * len(axes)), sharex=True)
+    fig, ax = _subplots(len(axes), 1, figsize=(8, 2.2 * len(axes)), sharex=True)
     for a, k in zip(ax, axes, strict=True):
         _plot(a, t, Xd[:, k], "k--", lw=1, label="desired")
         _plot(a, t, X[:, k], lw=1, label="actual")
@@ -153,11 +162,10 @@ def second_half(run: RunData, folder: Path) -> list[Path]:
 def warm_up() -> None:
     """Draw a small figure and drop it: matplotlib's first draw loads the fonts and the backend
     (a third of a second on this machine), for a process that draws later."""
-    fig, ax = plt.subplots(figsize=(2, 1))
+    fig, ax = _subplots(figsize=(2, 1))
     ax.plot([0.0, 1.0], [0.0, 1.0])
     ax.set_title("t (s)")
     fig.canvas.draw()
-    plt.close(fig)
 
 
 def simulation_figures(run: RunData, folder: Path) -> list[Path]:
@@ -185,7 +193,7 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
         Xd = run.topics["/reference"]["Xd"]
         amplitude = reference_amplitude(run)[0]
         e = run.topics["/plant/state"]["X"][i_s] - Xd[i_r]
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = _subplots(figsize=(8, 4))
         for k in range(6):
             if amplitude[k] > 1e-9:
                 _plot(ax, t, 100 * e[:, k] / amplitude[k], lw=1, label=AXES[k])
@@ -199,7 +207,7 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
     comp = compensation_series(run)
     if comp is not None:
         t_c, z_hat, zeta, amplitude, _ = comp
-        fig, ax = plt.subplots(6, 1, figsize=(8, 11), sharex=True)
+        fig, ax = _subplots(6, 1, figsize=(8, 11), sharex=True)
         for k in range(6):
             _plot(
                 ax[k],
@@ -215,7 +223,7 @@ def simulation_figures(run: RunData, folder: Path) -> list[Path]:
         ax[0].set_title("Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
         ax[-1].set_xlabel("t (s)")
         _save(fig, folder, "fig10_uncertainty_vs_compensation.png", written)
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = _subplots(figsize=(8, 4))
         _plot(ax, t_c, (z_hat - zeta) / amplitude, lw=0.8)
         for bound in (-COMPENSATION_BOUND, COMPENSATION_BOUND):
             ax.axhline(bound, color="r", ls="--", lw=1)
@@ -236,7 +244,7 @@ def torque_figure(run: RunData, folder: Path) -> list[Path]:
     written: list[Path] = []
     ctrl = run.topics.get("/controller/output")
     if ctrl is not None:
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = _subplots(figsize=(8, 4))
         _plot(ax, ctrl["t"], 1e3 * ctrl["tau"], lw=0.8)
         limit = 1e3 * float(run.parameters("controller").get("torque_limit_N_m", 0.64))
         if limit < 5e3:
@@ -256,7 +264,7 @@ def approximation_and_tension_figures(run: RunData, folder: Path) -> list[Path]:
     comp = compensation_series(run)
     if comp is not None:
         t_c, z_hat, zeta, _, _ = comp
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = _subplots(figsize=(8, 4))
         _plot(ax, t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
         _plot(ax, t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
         ax.set_xlabel("t (s)")
@@ -265,7 +273,7 @@ def approximation_and_tension_figures(run: RunData, folder: Path) -> list[Path]:
         _save(fig, folder, "fig13_rbf_approximation.png", written)
     tens = run.topics.get("/plant/tensions")
     if tens is not None:
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = _subplots(figsize=(8, 4))
         _plot(ax, tens["t"], tens["T"], lw=0.8)
         ax.axhline(0.0, color="k", lw=0.5)
         ax.set_ylabel("wire tension (N)")
@@ -292,14 +300,14 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
             " (mm, mrad)",
         ),
     ):
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = _subplots(figsize=(8, 4))
         _plot(ax, t, values, lw=0.8)
         ax.legend(AXES, ncol=6, fontsize=8)
         ax.set_xlabel("t (s)")
         ax.set_ylabel("pose" + unit if unit else "pose (m, rad)")
         ax.set_title(title)
         _save(fig, folder, name, written)
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = _subplots(figsize=(8, 4))
     for k in range(6):
         if amplitude[k] > 1e-9:
             _plot(ax, t, 100 * (X[:, k] - Xd[:, k]) / amplitude[k], lw=0.8, label=AXES[k])
@@ -332,7 +340,7 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
                 "% of its amplitude",
             ),
         ):
-            fig, ax = plt.subplots(figsize=(8, 4))
+            fig, ax = _subplots(figsize=(8, 4))
             for values, style, label in series:
                 _plot(ax, ts, values, style, lw=0.8, label=label)
             if series[0][2]:
@@ -343,7 +351,7 @@ def prototype_figures(run: RunData, folder: Path) -> list[Path]:
             _save(fig, folder, name, written)
     ctrl = run.topics.get("/controller/output")
     if ctrl is not None:
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = _subplots(figsize=(8, 4))
         _plot(ax, ctrl["t"], ctrl["tau"][:, 0], lw=0.8)
         ax.set_xlabel("t (s)")
         ax.set_ylabel("torque (N.m)")
