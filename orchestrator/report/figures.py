@@ -9,7 +9,9 @@ line at 0.5 ms).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+import gc
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -137,21 +139,32 @@ def write_figures(run: RunData, folder: Path) -> list[Path]:
     return sorted(written + (drawn if drawn is not None else second_half(run, folder)))
 
 
-# Titles at a fixed height (the height matplotlib puts them at when no tick label is above the
-# axes, as here): else it measures the axes' tick labels for each title, 6 % of the figures'
-# time (2026-12-23, the same pixels).
-def _titles_fixed() -> Any:
-    return matplotlib.rc_context({"axes.titley": 1.0})
+@contextlib.contextmanager
+def _drawing() -> Iterator[None]:
+    """What the figures are drawn in: titles at a fixed height (the height matplotlib puts them
+    at when no tick label is above the axes, as here; else it measures the axes' tick labels for
+    each title: 6 % of the figures' time, the same pixels), and no garbage collection (a figure
+    makes thousands of objects, and each collection of the oldest generation walks the whole
+    heap: 1.72 s against 1.92 s for the 15 figures, medians of 7 alternating passes, 2026-12-23;
+    their cycles, 35 MB at most for all 15, are collected once it ends)."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        with matplotlib.rc_context({"axes.titley": 1.0}):
+            yield
+    finally:
+        if was_enabled:
+            gc.enable()
 
 
 # the figures in two halves of about equal time, for two processes
 def first_half(run: RunData, folder: Path) -> list[Path]:
-    with _titles_fixed():
+    with _drawing():
         return simulation_figures(run, folder)
 
 
 def second_half(run: RunData, folder: Path) -> list[Path]:
-    with _titles_fixed():
+    with _drawing():
         return (
             torque_figure(run, folder)
             + approximation_and_tension_figures(run, folder)
