@@ -4,15 +4,15 @@ Two ways to start one:
 
 - :func:`draw_in_child` forks a child that draws a part of the figures of a run already read
   (orchestrator.report.figures.write_figures draws the other part meanwhile);
-- :class:`FigureWorker` forks a child *before* the log is read (the report command): it imports
-  matplotlib and draws a first figure (1-3 s on this machine) while this process imports numba,
-  reads the log and computes the metrics; then it takes the run, pickled once into a private
-  temporary file whose name goes down a pipe, and draws every figure with ``write_figures``
-  (itself on two processes). So this process never loads matplotlib, and the machine's work is
-  what it was: one import of each, the figures on two processes. (Two workers forked early, one
-  a half each, import matplotlib twice: on two cores that lost more than the overlap won.) The
-  metrics' series that the figures use travel with the run (``RunData.derived``), so the worker
-  draws without numba.
+- :class:`FigureWorker` forks a child *before* the log is read (the report command, at its very
+  start: :func:`start_spare`): it imports matplotlib and draws a first figure (0.5 s on this
+  machine, up to 3 s in a slow hour) while this process reads the log and computes the metrics;
+  then it takes the run, pickled once into a private temporary file whose name goes down a pipe,
+  and draws every figure with ``write_figures`` (itself on two processes). So this process never
+  loads matplotlib, and the machine's work is what it was: one import of each, the figures on
+  two processes. (Two workers forked early, one a half each, import matplotlib twice: on two
+  cores that lost more than the overlap won.) The metrics' series that the figures use travel
+  with the run (``RunData.derived``), so the worker does not compute them again.
 
 A child that fails exits non-zero, silently; the caller then draws its part itself, where an
 error is raised and reported as usual. A child never outlives the command's wait for it: a
@@ -22,7 +22,7 @@ threads (the run command's writer threads, a live view).
 
 Written here, not with multiprocessing or concurrent.futures: their pools start their workers
 through their own machinery (spawn, or fork when they choose), and this worker must be forked
-before numba and the log are loaded, and fall back to drawing here.
+before the log is loaded, and fall back to drawing here.
 """
 
 from __future__ import annotations
