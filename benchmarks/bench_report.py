@@ -8,6 +8,9 @@ and the log reader's bulk read-back.
 - "report, whole command": `wdpr-cosim report RUN.mcap` of that run's log in a fresh process;
 - "report in a warm process": `orchestrator.report.write.write_report` again in this process
   (what the run command spends on its report after the simulation);
+- "figures, one process": the two halves that the report's two figure processes draw
+  (`orchestrator.report.figures.first_half` and `second_half`), one after the other in this
+  process: the CPU the figures take, and how evenly it is split;
 - "--no-figures": the same two commands with metrics.json and the summary only (no PNG, no
   matplotlib): what the figures cost is the difference;
 - "bulk read": `orchestrator.log.reader.read_run` of the log in this process, messages of the
@@ -98,6 +101,7 @@ def main() -> None:
             start = time.perf_counter()
             write_report(log, folder / f"in-process{i}")
             in_process.append(time.perf_counter() - start)
+        halves = _figure_halves(log, folder / "halves", args.repeats)
         rate, count = _read_rate(log, args.repeats)
         compiled_rate, _ = _read_rate(log, args.repeats, compiled=True)
         json_log = folder / "json" / "run.mcap"
@@ -114,6 +118,10 @@ def main() -> None:
             f"{log.stat().st_size / 1e6:.1f} MB)"
         )
         print(f"  report in a warm process  : {np.median(in_process):5.2f} s")
+        print(
+            f"  figures, one process      : {halves[0] + halves[1]:5.2f} s  (the two figure "
+            f"processes' halves {halves[0]:.2f} and {halves[1]:.2f} s)"
+        )
         print(
             f"  run, --no-figures         : {np.median(bare_runs):5.2f} s  "
             f"({min(bare_runs):.2f} .. {max(bare_runs):.2f}; the figures take the rest)"
@@ -134,6 +142,27 @@ def main() -> None:
             f"  bulk read, the same in JSON: {json_rate / 1e6:5.2f} million messages/s "
             f'(log_encoding = "json", {json_log.stat().st_size / 1e6:.1f} MB)'
         )
+
+
+def _figure_halves(log: Path, folder: Path, repeats: int) -> tuple[float, float]:
+    """Medians of the time of each half of the figures, drawn in this process."""
+    from orchestrator.log.reader import read_run
+    from orchestrator.report import figures
+    from orchestrator.report.metrics import compute_metrics
+
+    run = read_run(log)
+    compute_metrics(run)  # the series the figures share
+    folder.mkdir()
+    figures.warm_up()
+    first, second = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        figures.first_half(run, folder)
+        middle = time.perf_counter()
+        figures.second_half(run, folder)
+        first.append(middle - start)
+        second.append(time.perf_counter() - middle)
+    return float(np.median(first)), float(np.median(second))
 
 
 def _json_run(scenario_name: str, path: Path) -> None:
