@@ -27,17 +27,14 @@ are those of google.protobuf message by message (tested).
 
 from __future__ import annotations
 
-import io
 import struct
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from google.protobuf.descriptor import FieldDescriptor
-from mcap.data_stream import ReadDataStream
-from mcap.records import Attachment, Channel, Metadata, Schema
+from mcap.records import Attachment, Channel, Metadata
 
 from orchestrator.log.chunks import (
     ATTACHMENT,
@@ -50,9 +47,12 @@ from orchestrator.log.chunks import (
     METADATA,
     RECORD_HEAD,
     SCHEMA,
+    SchemasAndChannels,
     chunk_head,
     decompress,
     in_time_order,
+    mcap_bytes,
+    read_record,
 )
 from orchestrator.log.protobuf_schemas import FIXED64, LENGTH_DELIMITED, message_class
 from orchestrator.log.reader import MAGIC
@@ -62,26 +62,15 @@ PAYLOAD_AT = RECORD_HEAD + MESSAGE_HEAD  # a message's data, from its record's o
 
 
 @dataclass
-class _File:
+class _File(SchemasAndChannels):
     """What the top-level walk found."""
 
-    schemas: dict[int, Schema] = field(default_factory=dict)
-    channels: dict[int, Channel] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     attachments: dict[str, bytes] = field(default_factory=dict)
     # each chunk's (content start, uncompressed size), and its (channel id, offsets) indexes
     chunks: list[tuple[int, int]] = field(default_factory=list)
     indexes: list[list[tuple[int, np.ndarray]]] = field(default_factory=list)
     complete: bool = False
-
-    def add(self, opcode: int, data: bytes | memoryview, start: int, length: int) -> None:
-        """A Schema or Channel record."""
-        if opcode == SCHEMA:
-            schema = _read(Schema, data, start, length)
-            self.schemas[schema.id] = schema
-        else:
-            channel = _read(Channel, data, start, length)
-            self.channels[channel.id] = channel
 
 
 class NotIndexed(ValueError):
@@ -91,9 +80,8 @@ class NotIndexed(ValueError):
 def read_indexed(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, dict, bool] | None:
     """(topics, metadata, attachments, complete) of a protobuf run log, or None if this reader
     does not take the file (see the module docstring)."""
-    with open(path, "rb") as f:
-        data = f.read()
-    if not data.startswith(MAGIC):
+    data = mcap_bytes(path)
+    if data is None:
         return None
     try:
         found = _walk(data)
@@ -111,10 +99,6 @@ def read_indexed(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict,
     except Exception:
         return None
     return topics, found.metadata, found.attachments, found.complete
-
-
-def _read(cls: Any, data: bytes | memoryview, start: int, length: int) -> Any:
-    return cls.read(ReadDataStream(io.BytesIO(bytes(data[start : start + length]))))
 
 
 def _walk(data: bytes) -> _File:
@@ -140,10 +124,10 @@ def _walk(data: bytes) -> _File:
         elif opcode in (SCHEMA, CHANNEL):
             found.add(opcode, data, start, length)
         elif opcode == METADATA:
-            record = _read(Metadata, data, start, length)
+            record = read_record(Metadata, data, start, length)
             found.metadata[record.name] = dict(record.metadata)
         elif opcode == ATTACHMENT:
-            record = _read(Attachment, data, start, length)
+            record = read_record(Attachment, data, start, length)
             found.attachments[record.name] = record.data
         elif opcode == FOOTER:
             found.complete = True

@@ -22,18 +22,15 @@ top-level record, as the stream reader does.
 
 from __future__ import annotations
 
-import io
 import struct
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import orjson
 from google.protobuf.message import DecodeError
-from mcap.data_stream import ReadDataStream
-from mcap.records import Attachment, Channel, Metadata, Schema
+from mcap.records import Attachment, Metadata
 
 from orchestrator.log.chunks import (
     ATTACHMENT,
@@ -45,8 +42,11 @@ from orchestrator.log.chunks import (
     METADATA,
     RECORD_HEAD,
     SCHEMA,
+    SchemasAndChannels,
     decompress_chunk,
     in_time_order,
+    mcap_bytes,
+    read_record,
 )
 from orchestrator.log.reader import MAGIC
 from orchestrator.log.scan_protobuf import ProtobufChunks, ProtobufTopic
@@ -127,10 +127,6 @@ def _records(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]
     return opcodes[:n], starts[:n], lengths[:n], bool(status[0])
 
 
-def _read(cls: Any, data: bytes, start: int, length: int) -> Any:
-    return cls.read(ReadDataStream(io.BytesIO(data[start : start + length])))
-
-
 def _layout(first: dict) -> list[tuple[str, int]] | None:
     """(field, size) of a message's numbers in order (size 0: a scalar), or None if not all numbers."""
 
@@ -200,9 +196,8 @@ class _JsonTopic:
 def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, dict, bool] | None:
     """(topics, metadata, attachments, complete) of an MCAP file, or None if it is not one this
     reader can read in bulk (see the module docstring)."""
-    with open(path, "rb") as f:
-        data = f.read()
-    if not data.startswith(MAGIC):
+    data = mcap_bytes(path)
+    if data is None:
         return None
     top = np.frombuffer(data, dtype=np.uint8)[len(MAGIC) :]
     opcodes, starts, lengths, cut = _records(top)
@@ -231,10 +226,10 @@ def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, 
             elif opcode == MESSAGE:
                 _add_records(data[start - RECORD_HEAD : start + length], known)
             elif opcode == METADATA:
-                record = _read(Metadata, data, start, length)
+                record = read_record(Metadata, data, start, length)
                 metadata[record.name] = dict(record.metadata)
             elif opcode == ATTACHMENT:
-                record = _read(Attachment, data, start, length)
+                record = read_record(Attachment, data, start, length)
                 attachments[record.name] = record.data
             elif opcode == FOOTER:
                 complete = not cut
@@ -256,25 +251,15 @@ def read_topics(path: str | Path, skip_topics_prefix: str) -> tuple[dict, dict, 
     return topics, metadata, attachments, complete
 
 
-class _Known:
+class _Known(SchemasAndChannels):
     """The schemas and channels read so far, and the messages of each channel whose topic does
     not start with ``skip_prefix``."""
 
     def __init__(self, skip_prefix: str) -> None:
-        self.schemas: dict[int, Schema] = {}
-        self.channels: dict[int, Channel] = {}
+        super().__init__()
         self.found: dict[int, _JsonTopic | ProtobufTopic] = {}
         self.protobuf = ProtobufChunks()
         self.skip_prefix = skip_prefix
-
-    def add(self, opcode: int, data: bytes, start: int, length: int) -> None:
-        """A Schema or Channel record."""
-        if opcode == SCHEMA:
-            schema = _read(Schema, data, start, length)
-            self.schemas[schema.id] = schema
-        else:
-            channel = _read(Channel, data, start, length)
-            self.channels[channel.id] = channel
 
     def topic(self, channel_id: int) -> _JsonTopic | ProtobufTopic | None:
         """Where a channel's messages go; None for a channel that is skipped."""

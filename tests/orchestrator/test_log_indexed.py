@@ -25,24 +25,23 @@ from tests.orchestrator.test_log_scan import _protobuf_log, assert_same
 MESSAGE_INDEX = 0x07
 
 
-@pytest.fixture(scope="module")
-def protobuf_log(built_fmus, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("indexed")
-    scenario = load_scenario(short_scenario(folder, "paper-6dof", built_fmus, stop_time_s=0.2))
+def _logged(built_fmus, folder, stop_time_s: float, encoding: str):
+    """The log of a short paper-6dof run in ``encoding``."""
+    scenario = load_scenario(short_scenario(folder, "paper-6dof", built_fmus, stop_time_s))
     path = folder / "run.mcap"
     with contextlib.suppress(Exception):
-        run_scenario(scenario, path)
+        run_scenario(dataclasses.replace(scenario, log_encoding=encoding), path)
     return path
+
+
+@pytest.fixture(scope="module")
+def protobuf_log(built_fmus, tmp_path_factory):
+    return _logged(built_fmus, tmp_path_factory.mktemp("indexed"), 0.2, "protobuf")
 
 
 @pytest.fixture(scope="module")
 def json_log(built_fmus, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("indexed-json")
-    scenario = load_scenario(short_scenario(folder, "paper-6dof", built_fmus, stop_time_s=0.05))
-    path = folder / "run.mcap"
-    with contextlib.suppress(Exception):
-        run_scenario(dataclasses.replace(scenario, log_encoding="json"), path)
-    return path
+    return _logged(built_fmus, tmp_path_factory.mktemp("indexed-json"), 0.05, "json")
 
 
 def test_a_runs_protobuf_log_reads_by_its_indexes_as_message_by_message(protobuf_log):
