@@ -33,9 +33,9 @@ from component_api.errors import ScenarioError
 from orchestrator.cosim.component_types import COMPONENT_TYPES, allowed_keys
 from orchestrator.log.mcap_writer import (
     COMPRESSIONS,
-    DEFAULT_COMPRESSIONS,
     DEFAULT_ENCODING,
     LOG_ENCODINGS,
+    chunk_compression,
 )
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
@@ -93,7 +93,7 @@ class Scenario:
     @property
     def chunk_compression(self) -> str:
         """The log's chunk compression: the scenario's, else its encoding's default."""
-        return self.log_compression or DEFAULT_COMPRESSIONS[self.log_encoding]
+        return chunk_compression(self.log_compression, self.log_encoding)
 
 
 def _suggest(word: str, options: Iterable[str]) -> str:

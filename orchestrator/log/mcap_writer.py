@@ -102,6 +102,13 @@ COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
 # either way (a 10 s run: 1.47x in lz4, 1.54x in zstd), and lz4 writes them faster and reads them
 # back several times faster; JSON's text compresses far better in zstd (3.2x against 1.8x)
 DEFAULT_COMPRESSIONS = {"protobuf": "lz4", "json": "zstd"}
+
+
+def chunk_compression(compression: str | None, encoding: str) -> str:
+    """The chunks' compression: ``compression``, or for None the ``encoding``'s default."""
+    return DEFAULT_COMPRESSIONS[encoding] if compression is None else compression
+
+
 # of the messages (orchestrator.log.recorder); see docs/log-format.md
 LOG_ENCODINGS = ("protobuf", "json")
 DEFAULT_ENCODING = "protobuf"  # faster both ways; JSON can be read by eye
@@ -119,8 +126,7 @@ class RunLogger:
     ) -> None:
         """compression: None for the ``encoding``'s default (DEFAULT_COMPRESSIONS); zstd_level:
         the Writer's plain levels, for comparisons; else our parameters for the encoding."""
-        if compression is None:
-            compression = DEFAULT_COMPRESSIONS[encoding]
+        compression = chunk_compression(compression, encoding)
         if compression not in COMPRESSIONS:
             raise ValueError(
                 f"log compression {compression!r} is not one of {sorted(COMPRESSIONS)}"
