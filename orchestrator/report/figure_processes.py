@@ -114,6 +114,16 @@ class FigureChild:
             os.close(self.request_fd)
             self.request_fd = None
 
+    def kill(self) -> None:
+        """End a child that was given no run (it has written nothing), and reap it."""
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGKILL)
+        if self.request_fd is not None:
+            os.close(self.request_fd)
+            self.request_fd = None
+        os.close(self.result_fd)
+        os.waitpid(self.pid, 0)
+
     def written(self) -> list[Path] | None:
         """The files the child wrote, in its order, or None if it failed."""
         self.send(None)  # a child still waiting for a run: none comes
@@ -208,9 +218,4 @@ def discard_spare() -> None:
     while _spare:
         child = _spare.pop().child
         if child is not None:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(child.pid, signal.SIGKILL)
-            if child.request_fd is not None:
-                os.close(child.request_fd)
-            os.close(child.result_fd)
-            os.waitpid(child.pid, 0)
+            child.kill()
