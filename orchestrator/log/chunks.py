@@ -21,6 +21,7 @@ FOOTER, SCHEMA, CHANNEL, MESSAGE = 0x02, 0x03, 0x04, 0x05
 CHUNK, MESSAGE_INDEX, ATTACHMENT, METADATA = 0x06, 0x07, 0x09, 0x0C
 MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
 RECORD_HEAD = 9  # opcode, u64 length
+DECOMPRESSING_THREADS = 2  # chunks decompressed at once (zstd and lz4 release the GIL)
 
 
 def mcap_bytes(path: str | Path) -> bytes | None:

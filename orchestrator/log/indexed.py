@@ -40,6 +40,7 @@ from orchestrator.log.chunks import (
     ATTACHMENT,
     CHANNEL,
     CHUNK,
+    DECOMPRESSING_THREADS,
     FOOTER,
     MESSAGE,
     MESSAGE_HEAD,
@@ -57,7 +58,6 @@ from orchestrator.log.chunks import (
 from orchestrator.log.protobuf_schemas import FIXED64, LENGTH_DELIMITED, message_class
 from orchestrator.log.reader import MAGIC
 
-DECOMPRESSING_THREADS = 2
 PAYLOAD_AT = RECORD_HEAD + MESSAGE_HEAD  # a message's data, from its record's opcode
 
 

@@ -36,6 +36,7 @@ from orchestrator.log.chunks import (
     ATTACHMENT,
     CHANNEL,
     CHUNK,
+    DECOMPRESSING_THREADS,
     FOOTER,
     MESSAGE,
     MESSAGE_HEAD,
@@ -51,8 +52,6 @@ from orchestrator.log.chunks import (
 from orchestrator.log.reader import MAGIC
 from orchestrator.log.scan_protobuf import ProtobufChunks, ProtobufTopic
 from wdpr.jit import kernel
-
-DECOMPRESSING_THREADS = 2
 
 
 @kernel
