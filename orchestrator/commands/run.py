@@ -50,7 +50,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "--out", type=Path, help="output folder (default results/<scenario>-<timestamp>/)"
     )
     p.add_argument("--variant", help="run only this variant of a scenario that has variants")
-    p.add_argument("--quiet", action="store_true", help="no progress bar and no FMU messages")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (drawn only on a terminal anyway) and no FMU messages",
+    )
     p.add_argument("--no-figures", action="store_true", help=NO_FIGURES_HELP)
     p.add_argument(
         "--live", action="store_true", help="serve the run on a Foxglove WebSocket while it goes"
@@ -100,6 +104,16 @@ def message_kind(component: str, status: int, text: str) -> str:
 
 
 _bar = {"open": False}  # whether the progress bar's line is unfinished on stderr
+
+
+def _on_terminal(stream: object) -> bool:
+    """Whether ``stream`` is a terminal: the progress bar redraws its line with carriage
+    returns, which a file or a CI log would keep as one line of every redraw."""
+    isatty = getattr(stream, "isatty", None)
+    try:
+        return bool(isatty()) if isatty is not None else False
+    except ValueError:  # a closed stream
+        return False
 
 
 def _progress(fraction: float) -> None:
@@ -271,7 +285,7 @@ def _run_one(
             mcap_path,
             variant,
             on_message,
-            None if quiet else _progress,
+            None if quiet or not _on_terminal(sys.stderr) else _progress,
             live,
             lambda url: _stdout_line(
                 f"  live view: {url} (Foxglove app: Open connection, Foxglove WebSocket)"

@@ -647,3 +647,37 @@ def test_the_console_script_ends_a_run_without_teardown_and_with_everything_writ
         text=True,
     )
     assert bad.returncode == 2 and "missing.toml" in bad.stderr and "teardown ran" not in bad.stdout
+
+
+def test_the_progress_bar_is_drawn_on_a_terminal_and_left_out_of_a_pipe(built_fmus, tmp_path):
+    """The bar redraws its line with carriage returns: on a terminal (a pseudo-terminal here)
+    it is drawn; into a pipe or a file (a CI log) it would be one line of every redraw, so
+    nothing of it is written."""
+    import pty
+
+    from tests.orchestrator.conftest import short_scenario
+
+    path = short_scenario(tmp_path, "paper-6dof", built_fmus, stop_time_s=0.05)
+    command = [sys.executable, "-m", "orchestrator.commands.cli", "run", str(path), "--no-figures"]
+    piped = subprocess.run(
+        [*command, "--out", str(tmp_path / "piped")], capture_output=True, text=True, cwd=REPO
+    )
+    assert piped.returncode == 0, piped.stderr
+    assert "\r" not in piped.stderr and "%" not in piped.stderr
+    terminal, child_side = pty.openpty()
+    drawn = bytearray()
+    try:
+        child = subprocess.Popen(
+            [*command, "--out", str(tmp_path / "terminal")],
+            stdout=subprocess.DEVNULL,
+            stderr=child_side,
+            cwd=REPO,
+        )
+        os.close(child_side)
+        with contextlib.suppress(OSError):  # EIO once the child, the terminal's writer, is gone
+            while chunk := os.read(terminal, 65536):  # read as it comes: a full terminal blocks
+                drawn += chunk
+        assert child.wait(timeout=60) == 0
+    finally:
+        os.close(terminal)
+    assert b"\r  [" in drawn and b"100.0 %" in drawn
