@@ -333,7 +333,9 @@ def _run_one(
 
 
 def _figures_note(written: list[Path], drawn: bool) -> str:
-    return f"{len(written)} figures" if drawn else "no figures (--no-figures)"
+    if not drawn:
+        return "no figures (--no-figures)"
+    return f"{len(written)} figures" if len(written) != 1 else "1 figure"
 
 
 def run(args: argparse.Namespace) -> int:

@@ -60,7 +60,8 @@ def _report(folder: Path, metric: str, swept: list[str]) -> list[str]:
     figures = write_sweep_figures(folder)
     return [
         *lines,
-        f"wrote {folder / 'results.parquet'}, {folder / 'summary.txt'} and {len(figures)} figures",
+        f"wrote {folder / 'results.parquet'}, {folder / 'summary.txt'} and "
+        + (f"{len(figures)} figures" if len(figures) != 1 else "1 figure"),
     ]
 
 

@@ -1,7 +1,8 @@
 """A sweep's figures from its folder alone (results.parquet and sweep.toml): for a 1-D grid the
 metric over the swept value, for a 2-D grid a heatmap, for samples a histogram of the metric and
 its scatter against each sampled parameter. The claim's bound is drawn where the metric is a
-claim's measured value; runs that did not complete are marked (red x)."""
+claim's measured value (in a heatmap, a cell above it is framed in red); runs that did not
+complete are marked (red x) and counted in the title."""
 
 from __future__ import annotations
 
@@ -43,6 +44,19 @@ def _bound(rows: list[dict], metric: str) -> float | None:
     return values[0] if values else None
 
 
+def _marked_at(y: np.ndarray, stopped: np.ndarray) -> np.ndarray:
+    """Where a run that did not complete is marked: at its metric if it has one, else at the
+    highest metric of the sweep."""
+    top = np.nanmax(y) if np.isfinite(y).any() else 0.0
+    return np.where(np.isfinite(y[stopped]), y[stopped], top)
+
+
+def _completed_title(spec: dict, stopped: np.ndarray) -> str:
+    """The sweep's name and how many of its runs completed (and the mark of those that did not)."""
+    title = f"sweep {spec.get('name', '')}: {(~stopped).sum()} of {len(stopped)} runs completed"
+    return title + ("; red x: did not complete" if stopped.any() else "")
+
+
 def _save(fig: Figure, path: Path, written: list[Path]) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -69,15 +83,8 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         pos = x if x is not None else np.arange(len(rows))
         order = np.argsort(pos)
         ax.plot(pos[order], y[order], "o-")
-        ax.plot(
-            pos[stopped],
-            np.where(
-                np.isfinite(y[stopped]), y[stopped], np.nanmax(y) if np.isfinite(y).any() else 0
-            ),
-            "rx",
-            ms=10,
-            label="did not complete",
-        )
+        if stopped.any():
+            ax.plot(pos[stopped], _marked_at(y, stopped), "rx", ms=10, label="did not complete")
         if x is None:
             ax.set_xticks(pos, labels, rotation=30)
         if bound is not None:
@@ -89,7 +96,9 @@ def write_sweep_figures(folder: Path) -> list[Path]:
             if np.nanmin(y) > 0 and np.nanmax(y) / max(np.nanmin(y), 1e-300) > 100
             else "linear"
         )
-        ax.legend()
+        if stopped.any() or bound is not None:
+            ax.legend()
+        ax.set_title(_completed_title(spec, stopped))
         _save(fig, folder / "sweep_metric.png", written)
     elif len(grid) == 2 and not sampled:
         a, b = grid
@@ -104,9 +113,28 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         # values over decades: a log scale shows them all
         norm = matplotlib.colors.LogNorm() if wide else None
         shown = ax.imshow(image, origin="lower", aspect="auto", cmap="viridis", norm=norm)
+        over = 0
         for (row, col), value in np.ndenumerate(image):
             if np.isfinite(value):
-                ax.text(col, row, f"{value:.3g}", ha="center", va="center", color="w", fontsize=8)
+                # dark text on the bright end of the colour map, white on the dark end
+                red, green, blue, _ = shown.cmap(shown.norm(value))
+                light = 0.299 * red + 0.587 * green + 0.114 * blue > 0.5
+                ax.text(
+                    col,
+                    row,
+                    f"{value:.3g}",
+                    ha="center",
+                    va="center",
+                    color="k" if light else "w",
+                    fontsize=8,
+                )
+                if bound is not None and value > bound:
+                    over += 1
+                    ax.add_patch(
+                        matplotlib.patches.Rectangle(
+                            (col - 0.5, row - 0.5), 1, 1, fill=False, ec="r", lw=2, clip_on=False
+                        )
+                    )
         fig.colorbar(
             shown, ax=ax, label=metric + (f" (bound {bound:g})" if bound is not None else "")
         )
@@ -117,7 +145,10 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v) for v in ys])
         ax.set_xlabel(a)
         ax.set_ylabel(b)
-        ax.set_title("red x: did not complete")
+        ax.set_title(
+            _completed_title(spec, stopped)
+            + (f"; red frame: above the bound ({over})" if over else "")
+        )
         _save(fig, folder / "sweep_heatmap.png", written)
     if sampled:
         measured = [
@@ -146,14 +177,9 @@ def write_sweep_figures(folder: Path) -> list[Path]:
         for ax, key in zip(axes[:, 0], sampled, strict=True):
             x = _column(rows, key)
             ax.plot(x[~stopped], y[~stopped], ".", ms=4)
-            ax.plot(
-                x[stopped],
-                np.where(
-                    np.isfinite(y[stopped]), y[stopped], np.nanmax(y) if np.isfinite(y).any() else 0
-                ),
-                "rx",
-                label="did not complete",
-            )
+            if stopped.any():
+                ax.plot(x[stopped], _marked_at(y, stopped), "rx", label="did not complete")
+                ax.legend(fontsize=8)
             if bound is not None:
                 ax.axhline(bound, color="r", ls="--", lw=1)
             ax.set_xlabel(key)
