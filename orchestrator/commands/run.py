@@ -206,7 +206,11 @@ def _summary(name: str, metrics: dict) -> list[str]:
     lines = [
         f"{name}: {outcome.get('status')} after {metrics.get('duration_s', 0):.4f} s"
         + (f" ({outcome['detail']})" if outcome.get("detail") else "")
-        + f"; settled at {metrics.get('settled_at_s')} s"
+        + (
+            f"; settled at {metrics['settled_at_s']} s"
+            if metrics.get("settled_at_s") is not None
+            else "; not settled"
+        )
     ]
     for axis, m in metrics.get("axes", {}).items():
         rel = m["relative_error_range"]

@@ -9,7 +9,8 @@ baselines completed, the share of axis k for mode m is
 
 1 (100 %): as good as the exact model; above 1: better (the exact model does not know the
 disturbance, the network learns it); below 0: worse than pd. Where a baseline stopped early the
-gap is not defined, and the table says so.
+gap is not defined, and the table says so. A group with none of these modes (variants that
+are not controller modes, as the PMAC scenario's run modes) has no share.
 """
 
 from __future__ import annotations
@@ -37,13 +38,16 @@ def _completed(metrics: dict) -> bool:
 
 
 def gap_shares(results: dict[str, dict]) -> dict[str, dict]:
-    """{group: {"defined": bool, "why": str, "shares": {mode: [share per axis]}}}."""
+    """{group: {"defined": bool, "why": str, "shares": {mode: [share per axis]}}}, for each group
+    that holds a baseline or a network mode."""
     groups: dict[str, dict[str, dict]] = {}
     for variant, metrics in results.items():
         mode, group = _split(variant)
         groups.setdefault(group, {})[mode] = metrics
     out = {}
     for group, modes in groups.items():
+        if not set(modes) & {*BASELINES, *NETWORK_MODES}:
+            continue  # variants that are not controller modes (a PMAC scenario's run modes)
         missing = [b for b in BASELINES if b not in modes]
         stopped = [b for b in BASELINES if b in modes and not _completed(modes[b])]
         if missing or stopped:
