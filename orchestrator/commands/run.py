@@ -360,7 +360,12 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.variant and args.variant not in scenario.variants:
         raise WdprError(
-            f"scenario {scenario.name} has no variant {args.variant!r}; variants: {sorted(scenario.variants)}"
+            f"scenario {scenario.name} has no variant {args.variant!r}; "
+            + (
+                f"variants: {sorted(scenario.variants)}"
+                if scenario.variants
+                else "it has no variants"
+            )
         )
     # every component built (not started) and wired: a bad parameter is exit 2, before
     for variant in variants:
@@ -458,7 +463,12 @@ def export_ssp_command(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.variant and args.variant not in scenario.variants:
         raise WdprError(
-            f"scenario {scenario.name} has no variant {args.variant!r}; variants: {sorted(scenario.variants)}"
+            f"scenario {scenario.name} has no variant {args.variant!r}; "
+            + (
+                f"variants: {sorted(scenario.variants)}"
+                if scenario.variants
+                else "it has no variants"
+            )
         )
     name = scenario.name + (f"-{args.variant}" if args.variant else "")
     out = export_ssp(scenario, args.variant, args.out or Path(f"{name}.ssp"))

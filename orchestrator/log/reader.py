@@ -49,6 +49,8 @@ def check_mcap_file(path: Path) -> None:
     """A WdprError naming ``path`` if it is missing or does not start as an MCAP file."""
     from wdpr.errors import WdprError
 
+    if Path(path).is_dir():
+        raise WdprError(f"{path}: a folder, not a log file (a run's log is <folder>/run.mcap)")
     if not Path(path).is_file():
         raise WdprError(f"{path}: no such file")
     with open(path, "rb") as f:

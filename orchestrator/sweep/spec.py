@@ -169,7 +169,12 @@ def load_sweep(path: str | Path) -> Sweep:
     for key in sorted(set(raw) - TOP_KEYS):
         problems.append(f"{where}: unknown key {key!r} (allowed: {sorted(TOP_KEYS)})")
     scenario = raw.get("scenario")
-    if not isinstance(scenario, str) or not scenario:
+    if scenario is None:
+        problems.append(
+            f"{where}: no scenario key: scenario = NAME (a packaged scenario) or FILE.toml"
+        )
+        scenario = ""
+    elif not isinstance(scenario, str) or not scenario:
         problems.append(
             f"{where}: scenario = {scenario!r} must name a packaged scenario or a .toml file"
         )

@@ -138,12 +138,18 @@ def _files(tmp_path: Path) -> dict[str, Path]:
 
 OTHER_CASES = [
     ("scenario unknown", ["run", "no-such-scenario"], "neither a file nor a packaged scenario"),
-    ("variant unknown", ["run", "paper-6dof", "--variant", "nope"], "has no variant 'nope'"),
+    ("variant unknown", ["run", "paper-6dof", "--variant", "nope"], "'nope'; it has no variants"),
+    (
+        "variant typo",
+        ["run", "ablation", "--variant", "rbf"],
+        "'rbf'; variants: ['computed_torque'",
+    ),
     ("scenario not utf-8", ["run", "{latin}"], "not UTF-8 text"),
     ("fmu name", ["run", "{typo}"], "(did you mean 'WDPRPlant'?)"),
     ("live port too high", ["run", "--live", "--live-port", "70000"], "'70000': a TCP port"),
     ("live port negative", ["run", "--live", "--live-port", "-1"], "'-1': a TCP port"),
     ("report missing", ["report", "{tmp}/missing.mcap"], "missing.mcap: no such file"),
+    ("report a folder", ["report", "{tmp}"], "a folder, not a log file"),
     ("report not mcap", ["report", "{text}"], "not an MCAP file"),
     ("report empty", ["report", "{empty}"], "empty.mcap"),
     ("export missing", ["export", "{tmp}/missing.mcap"], "no such file"),
@@ -152,6 +158,7 @@ OTHER_CASES = [
     ("recover not mcap", ["recover", "{text}"], "not an MCAP file"),
     ("sweep missing", ["sweep", "{tmp}/missing.toml"], "missing.toml"),
     ("sweep bad", ["sweep", "{sweep}", "--out", "{tmp}/out"], "grid"),
+    ("sweep no scenario", ["sweep", "{empty}"], "no scenario key"),
     ("sweep report missing", ["sweep-report", "{tmp}/no-sweep"], "no-sweep"),
     ("pmac port too high", ["pmac-sim", "--port", "70000"], "'70000': a TCP port"),
     ("pmac port not a number", ["pmac-sim", "--port", "abc"], "'abc': a TCP port"),
