@@ -27,6 +27,7 @@ public ``add_message`` and chunks the Writer's own compression.
 
 from __future__ import annotations
 
+import functools
 import json
 import struct
 import zlib
@@ -102,6 +103,14 @@ COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
 # either way (a 10 s run: 1.47x in lz4, 1.54x in zstd), and lz4 writes them faster and reads them
 # back several times faster; JSON's text compresses far better in zstd (3.2x against 1.8x)
 DEFAULT_COMPRESSIONS = {"protobuf": "lz4", "json": "zstd"}
+# lz4's level by message encoding: for protobuf, its "fast acceleration" 2 (python-lz4's level
+# -1) instead of its default 1 (level 0). On the 94 chunks of a 10 s run (24.5 MB of records,
+# paper-6dof and paper-6dof-honest, 2026-12-23, medians of 5 alternating passes): compressed in 43
+# and 41 ms instead of 60 and 57, decompressed in 16-18 ms instead of 20, and 1.50x instead of
+# 1.46x (protobuf's doubles and field keys; level -2 gave 1.40x). JSON's text (lz4 only if a
+# scenario asks) keeps the default: it loses ratio there. Either way lz4 frames, which every MCAP
+# reader decompresses as before.
+LZ4_LEVELS = {"protobuf": -1, "json": 0}
 
 
 def chunk_compression(compression: str | None, encoding: str) -> str:
@@ -121,11 +130,12 @@ class RunLogger:
         metadata: dict[str, dict[str, str]],
         attachments: dict[str, tuple[str, bytes]],
         compression: str | None = None,
-        zstd_level: int | None = None,
+        library_levels: bool = False,
         encoding: str = "protobuf",
     ) -> None:
-        """compression: None for the ``encoding``'s default (DEFAULT_COMPRESSIONS); zstd_level:
-        the Writer's plain levels, for comparisons; else our parameters for the encoding."""
+        """compression: None for the ``encoding``'s default (DEFAULT_COMPRESSIONS);
+        library_levels: the mcap Writer's own levels (zstd 3, lz4's default), for comparisons
+        with its plain path; else ours for the encoding (ZSTD_PARAMETERS, LZ4_LEVELS)."""
         compression = chunk_compression(compression, encoding)
         if compression not in COMPRESSIONS:
             raise ValueError(
@@ -138,14 +148,17 @@ class RunLogger:
             COMPRESSIONS[compression],
         )
         self._compression_name = compression
-        # what the Writer calls for a chunk, but zstd at our level
-        # a level: for comparisons with the Writer's 3
-        zstd = (
-            zstandard.ZstdCompressor(compression_params=ZSTD_PARAMETERS[encoding])
-            if zstd_level is None
-            else zstandard.ZstdCompressor(level=zstd_level)
-        )
-        self._compress = zstd.compress if compression == "zstd" else lz4.frame.compress
+        # what the Writer calls for a chunk, at our levels
+        if compression == "zstd":
+            self._compress = (
+                zstandard.ZstdCompressor(level=3)
+                if library_levels
+                else zstandard.ZstdCompressor(compression_params=ZSTD_PARAMETERS[encoding])
+            ).compress
+        else:
+            self._compress = functools.partial(
+                lz4.frame.compress, compression_level=0 if library_levels else LZ4_LEVELS[encoding]
+            )
 
     def __enter__(self) -> RunLogger:
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -18,13 +18,13 @@ from orchestrator.log.recorder import FOXGLOVE_PERIOD_S, GROUPS, Recorder
 from orchestrator.log.writer_process import LoggedComponent
 
 
-def _write(path, fast: bool, messages, batches, compression="zstd", zstd_level=3) -> bytes:
+def _write(path, fast: bool, messages, batches, compression="zstd", library_levels=True) -> bytes:
     with RunLogger(
         path,
         {"run": {"scenario": "x"}},
         {"x.toml": ("application/toml", b"a = 1")},
         compression,
-        zstd_level,
+        library_levels,
     ) as log:
         assert log.fast, (
             "the installed mcap Writer lacks what write_many needs: messages take add_message"
@@ -76,7 +76,7 @@ def test_write_many_and_close_chunk_write_the_bytes_of_the_mcap_writers_add_mess
     tmp_path, compression
 ):
     messages, batches = _messages()
-    # zstd at the Writer's own level, 3
+    # at the Writer's own levels (zstd 3, lz4's default)
     fast = _write(tmp_path / "fast.mcap", True, messages, batches, compression)
     assert fast == _write(tmp_path / "plain.mcap", False, messages, batches, compression)
     summary, read = _read_back(tmp_path / "fast.mcap")
@@ -92,10 +92,11 @@ def _message_indexes(path):
         ]
 
 
-def test_chunks_with_our_zstd_parameters_hold_the_same_messages_and_indexes(tmp_path):
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_chunks_at_our_compression_levels_hold_the_same_messages_and_indexes(tmp_path, compression):
     messages, batches = _messages()
-    ours = _write(tmp_path / "ours.mcap", True, messages, batches, zstd_level=None)
-    library = _write(tmp_path / "library.mcap", False, messages, batches)
+    ours = _write(tmp_path / "ours.mcap", True, messages, batches, compression, False)
+    library = _write(tmp_path / "library.mcap", False, messages, batches, compression)
     assert ours != library  # the level is applied
     summary, read = _read_back(tmp_path / "ours.mcap")
     assert read == [(t, t, d) for _, t, d in messages]
