@@ -342,6 +342,20 @@ def _figures_note(written: list[Path], drawn: bool) -> str:
     return f"{len(written)} figures" if len(written) != 1 else "1 figure"
 
 
+def _cold_kernel_cache() -> Path | None:
+    """The kernel cache's folder if it holds no compiled kernel yet: the first run after an
+    install, or after an edit of the kernels' sources (wdpr.jit names the folder by their
+    digest), compiles them all before its first step, half a minute or more. None otherwise, and
+    where nothing is compiled (NUMBA_DISABLE_JIT=1) or cached (no home folder)."""
+    import fmu_runtime.native  # noqa: F401  (the FMUs' steps key the cache on its source too)
+    from wdpr.jit import config, kernel_cache_dir
+
+    folder = kernel_cache_dir()
+    if folder is None or config.DISABLE_JIT or any(folder.glob("*/*.nbi")):
+        return None
+    return folder
+
+
 def run(args: argparse.Namespace) -> int:
     # (its log writer was started by orchestrator.commands.cli.main, before the imports)
     from orchestrator.cosim.run import make_components
@@ -367,10 +381,16 @@ def run(args: argparse.Namespace) -> int:
                 else "it has no variants"
             )
         )
+    cold = _cold_kernel_cache()  # asked before the components compile their first kernels
     # every component built (not started) and wired: a bad parameter is exit 2, before
     for variant in variants:
         components = make_components(scenario, variant, None)  # any output folder or "running" line
         check_wiring(scenario, {n: (c.inputs, c.outputs) for n, c in components.items()})
+    if cold is not None:
+        print(
+            "compiling the numba kernels before the first step: the first run after an install "
+            f"or an edit of their sources (half a minute or more); cached in {cold}"
+        )
     results: dict[str, dict] = {}  # variant name -> its metrics
     worst = 0
     for i, variant in enumerate(variants):

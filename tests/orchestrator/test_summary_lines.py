@@ -1,5 +1,6 @@
-"""What the run command prints after its runs: the summary line of a run, and the ablation table's
-share of the pd / computed_torque gap, from metrics alone."""
+"""What the run command prints around its runs: the note of a first run's compiling, the summary
+line of a run, and the ablation table's share of the pd / computed_torque gap (from metrics
+alone)."""
 
 from __future__ import annotations
 
@@ -57,3 +58,21 @@ def test_a_run_that_never_settled_says_so_in_its_summary_line():
     failed = {"outcome": {"status": "failed", "detail": "plant: refused"}, "duration_s": 0.0}
     assert _summary("s", {**failed, "settled_at_s": None})[0].endswith("; not settled")
     assert _summary("s", {**failed, "settled_at_s": 0.25})[0].endswith("; settled at 0.25 s")
+
+
+def test_a_kernel_cache_without_compiled_kernels_is_announced_as_a_first_run(tmp_path, monkeypatch):
+    """The run command says that it compiles (half a minute or more) when the cache folder of
+    the current kernel sources holds no kernel yet, and only then."""
+    import wdpr.jit
+    from orchestrator.commands.run import _cold_kernel_cache
+
+    monkeypatch.setattr(wdpr.jit, "_USER_CACHE_DIR", str(tmp_path))
+    folder = _cold_kernel_cache()
+    assert folder is not None and folder.parent == tmp_path
+    (folder / "kinematics_0123").mkdir(parents=True)
+    assert _cold_kernel_cache() == folder  # a folder without an index is still cold
+    (folder / "kinematics_0123" / "kinematics.wire_lengths-86.py311.nbi").write_bytes(b"")
+    assert _cold_kernel_cache() is None
+    monkeypatch.setattr(wdpr.jit.config, "DISABLE_JIT", 1)
+    (folder / "kinematics_0123" / "kinematics.wire_lengths-86.py311.nbi").unlink()
+    assert _cold_kernel_cache() is None  # nothing is compiled without the JIT
