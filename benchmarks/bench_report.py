@@ -5,12 +5,16 @@ and the log reader's bulk read-back.
 
 - "run, whole command": `wdpr-cosim run SCENARIO --quiet` in a fresh process, start to exit,
   warm (the FMUs built and their kernels cached by a first run, which is not counted);
-- "report, whole command": `wdpr-cosim report RUN.mcap` of that run's log in a fresh process;
+- "report, whole command": `wdpr-cosim report RUN.mcap` of that run's log in a fresh process
+  (the figures of the paper's section that judges the run: 6-13 for paper-6dof), and the same
+  with `--all-figures` (both sections', 15 for paper-6dof: what the report drew before
+  2026-12-23's evening);
 - "report in a warm process": `orchestrator.report.write.write_report` again in this process
   (what the run command spends on its report after the simulation);
 - "figures, one process": the two halves that the report's two figure processes draw
   (`orchestrator.report.figures.first_half` and `second_half`), one after the other in this
-  process: the CPU the figures take, and how evenly it is split;
+  process: the CPU the figures take, and how evenly it is split; for the section's figures and
+  for all;
 - "--no-figures": the same two commands with metrics.json and the summary only (no PNG, no
   matplotlib): what the figures cost is the difference;
 - "bulk read": `orchestrator.log.reader.read_run` of the log in this process, messages of the
@@ -89,6 +93,10 @@ def main() -> None:
             _command("report", str(log), "--out", str(folder / f"report{i}"))
             for i in range(args.repeats)
         ]
+        all_reports = [
+            _command("report", str(log), "--all-figures", "--out", str(folder / f"all{i}"))
+            for i in range(args.repeats)
+        ]
         bare_reports = [
             _command("report", str(log), "--no-figures", "--out", str(folder / f"bare{i}"))
             for i in range(args.repeats)
@@ -101,7 +109,8 @@ def main() -> None:
             start = time.perf_counter()
             write_report(log, folder / f"in-process{i}")
             in_process.append(time.perf_counter() - start)
-        halves = _figure_halves(log, folder / "halves", args.repeats)
+        halves = _figure_halves(log, folder / "halves", args.repeats, False)
+        all_halves = _figure_halves(log, folder / "all-halves", args.repeats, True)
         rate, count = _read_rate(log, args.repeats)
         compiled_rate, _ = _read_rate(log, args.repeats, compiled=True)
         json_log = folder / "json" / "run.mcap"
@@ -117,11 +126,18 @@ def main() -> None:
             f"({min(reports):.2f} .. {max(reports):.2f}; target <= 1 s; log of "
             f"{log.stat().st_size / 1e6:.1f} MB)"
         )
-        print(f"  report in a warm process  : {np.median(in_process):5.2f} s")
         print(
-            f"  figures, one process      : {halves[0] + halves[1]:5.2f} s  (the two figure "
-            f"processes' halves {halves[0]:.2f} and {halves[1]:.2f} s)"
+            f"  report, --all-figures     : {np.median(all_reports):5.2f} s  "
+            f"({min(all_reports):.2f} .. {max(all_reports):.2f}; "
+            f"{len(list((folder / 'all0').glob('*.png')))} figures against "
+            f"{len(list((folder / 'report0').glob('*.png')))})"
         )
+        print(f"  report in a warm process  : {np.median(in_process):5.2f} s")
+        for label, (first, second) in (("", halves), (", all", all_halves)):
+            print(
+                f"  figures, one process{label:<5}: {first + second:5.2f} s  (the two figure "
+                f"processes' halves {first:.2f} and {second:.2f} s)"
+            )
         print(
             f"  run, --no-figures         : {np.median(bare_runs):5.2f} s  "
             f"({min(bare_runs):.2f} .. {max(bare_runs):.2f}; the figures take the rest)"
@@ -144,22 +160,24 @@ def main() -> None:
         )
 
 
-def _figure_halves(log: Path, folder: Path, repeats: int) -> tuple[float, float]:
-    """Medians of the time of each half of the figures, drawn in this process."""
+def _figure_halves(log: Path, folder: Path, repeats: int, every: bool) -> tuple[float, float]:
+    """Medians of the time of each half of the figures (``every``: both sections'), drawn in
+    this process."""
     from orchestrator.log.reader import read_run
     from orchestrator.report import figures
+    from orchestrator.report.figure_drawing import warm_up
     from orchestrator.report.metrics import compute_metrics
 
     run = read_run(log)
     compute_metrics(run)  # the series the figures share
     folder.mkdir()
-    figures.warm_up()
+    warm_up()
     first, second = [], []
     for _ in range(repeats):
         start = time.perf_counter()
-        figures.first_half(run, folder)
+        figures.first_half(run, folder, every)
         middle = time.perf_counter()
-        figures.second_half(run, folder)
+        figures.second_half(run, folder, every)
         first.append(middle - start)
         second.append(time.perf_counter() - middle)
     return float(np.median(first)), float(np.median(second))

@@ -34,6 +34,16 @@ NO_FIGURES_HELP = (
     "metrics.json and the summary only: no PNG figures (most of a report's time; matplotlib "
     "is then not loaded)"
 )
+ALL_FIGURES_HELP = (
+    "the figures of both of the paper's sections (6-13 and 17-23), not only those of the "
+    "section whose claims judge the run"
+)
+
+
+def _figure_options(parser: argparse.ArgumentParser) -> None:
+    figures = parser.add_mutually_exclusive_group()
+    figures.add_argument("--no-figures", action="store_true", help=NO_FIGURES_HELP)
+    figures.add_argument("--all-figures", action="store_true", help=ALL_FIGURES_HELP)
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
@@ -55,7 +65,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="no progress bar (drawn only on a terminal anyway) and no FMU messages",
     )
-    p.add_argument("--no-figures", action="store_true", help=NO_FIGURES_HELP)
+    _figure_options(p)
     p.add_argument(
         "--live", action="store_true", help="serve the run on a Foxglove WebSocket while it goes"
     )
@@ -74,7 +84,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     r = sub.add_parser("report", help="figures and metrics.json from a run log alone")
     r.add_argument("mcap", type=Path)
     r.add_argument("--out", type=Path, help="output folder (default: the log's folder)")
-    r.add_argument("--no-figures", action="store_true", help=NO_FIGURES_HELP)
+    _figure_options(r)
     r.set_defaults(handler=report)
     x = sub.add_parser(
         "export-ssp", help="a scenario as an SSP 1.0 package: its FMUs, parameters, connections"
@@ -254,9 +264,11 @@ def _run_one(
     live: tuple[str, int] | None = None,
     more: bool = False,
     figures: bool = True,
+    every_figure: bool = False,
 ) -> tuple[int, dict]:
-    """One run and its report (``figures``: with its PNG figures); ``more``: another run
-    follows, whose log writer starts while this one's report is made."""
+    """One run and its report (``figures``: with its PNG figures, ``every_figure``: both of the
+    paper's sections'); ``more``: another run follows, whose log writer starts while this one's
+    report is made."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -331,7 +343,9 @@ def _run_one(
         for line in _summary(label, metrics):
             print(line, flush=True)
 
-    metrics, written = write_report(mcap_path, out, figures=figures, on_metrics=summary)
+    metrics, written = write_report(
+        mcap_path, out, figures=figures, on_metrics=summary, every_figure=every_figure
+    )
     print(f"  wrote {mcap_path}, {out / 'metrics.json'} and {_figures_note(written, figures)}")
     return code, metrics
 
@@ -402,6 +416,7 @@ def run(args: argparse.Namespace) -> int:
             (args.live_host, args.live_port) if args.live else None,
             more=i + 1 < len(variants),
             figures=not args.no_figures,
+            every_figure=args.all_figures,
         )
         results[variant or scenario.name] = metrics
         worst = max(worst, code)
@@ -458,7 +473,9 @@ def report(args: argparse.Namespace) -> int:
         # forked at the command's start (orchestrator.commands.cli): it loads matplotlib while
         # this process reads the log
         with take_spare() as worker:
-            _, written = write_report(args.mcap, out, worker, on_metrics=summary)
+            _, written = write_report(
+                args.mcap, out, worker, on_metrics=summary, every_figure=args.all_figures
+            )
     print(f"wrote {out / 'metrics.json'} and {_figures_note(written, not args.no_figures)}")
     return 0
 

@@ -8,7 +8,7 @@ Two ways to start one:
   start: :func:`start_spare`): it imports matplotlib and draws a first figure (0.5 s on this
   machine, up to 3 s in a slow hour) while this process reads the log and computes the metrics;
   then it takes the run, pickled once into a private temporary file whose name goes down a pipe,
-  and draws every figure with ``write_figures`` (itself on two processes). So this process never
+  and draws the report's figures with ``write_figures`` (itself on two processes). So this process never
   loads matplotlib, and the machine's work is what it was: one import of each, the figures on
   two processes. (Two workers forked early, one a half each, import matplotlib twice: on two
   cores that lost more than the overlap won.) The metrics' series that the figures use travel
@@ -42,6 +42,7 @@ if TYPE_CHECKING:
     from orchestrator.log.reader import RunData
 
 _NOTHING = b""  # the request of a parent that has no run to give: exit
+Request = tuple["RunData", Path, bool]  # a run, the folder of its figures, and whether all of them
 
 
 def can_fork() -> bool:
@@ -61,11 +62,11 @@ def _write_all(fd: int, data: bytes) -> None:
         view = view[os.write(fd, view) :]
 
 
-def _draw(part: str, run: RunData, folder: Path) -> list[Path]:
+def _draw(part: str, run: RunData, folder: Path, every: bool) -> list[Path]:
     from orchestrator.report import figures
 
-    draw: Callable[[RunData, Path], list[Path]] = getattr(figures, part)
-    return draw(run, folder)
+    draw: Callable[[RunData, Path, bool], list[Path]] = getattr(figures, part)
+    return draw(run, folder, every)
 
 
 class FigureChild:
@@ -76,9 +77,9 @@ class FigureChild:
         self.pid, self.request_fd, self.result_fd = pid, request_fd, result_fd
 
     @classmethod
-    def fork(cls, part: str, given: tuple[RunData, Path] | None) -> FigureChild:
-        """A child drawing ``part`` of ``given`` (run, folder), or, with None, of the run that
-        :meth:`send` names later (it loads matplotlib meanwhile)."""
+    def fork(cls, part: str, given: Request | None) -> FigureChild:
+        """A child drawing ``part`` of ``given`` (run, folder, every), or, with None, of the run
+        that :meth:`send` names later (it loads matplotlib meanwhile)."""
         request_r, request_w = os.pipe() if given is None else (-1, -1)
         result_r, result_w = os.pipe()
         sys.stdout.flush()
@@ -103,7 +104,7 @@ class FigureChild:
         return cls(pid, request_w if given is None else None, result_r)
 
     def send(self, path: Path | None) -> None:
-        """Name the pickled (run, folder) to draw, or None: nothing to draw, exit."""
+        """Name the pickled (run, folder, every) to draw, or None: nothing to draw, exit."""
         if self.request_fd is None:
             return
         try:
@@ -137,23 +138,24 @@ class FigureChild:
         return [Path(line) for line in result.decode().splitlines()]
 
 
-def _wait_for_run(request_fd: int) -> tuple[RunData, Path] | None:
+def _wait_for_run(request_fd: int) -> Request | None:
     """In a FigureWorker's child: load matplotlib, then wait for the run (None: nothing to do)."""
-    from orchestrator.report import figures
+    from orchestrator.report import figures  # noqa: F401  (the figures' modules, loaded now)
+    from orchestrator.report.figure_drawing import warm_up
 
-    figures.warm_up()
+    warm_up()
     request = _read_all(request_fd)
     os.close(request_fd)
     if request == _NOTHING:
         return None
     with open(request.decode(), "rb") as f:
-        run, folder = pickle.load(f)
-    return run, folder
+        run, folder, every = pickle.load(f)
+    return run, folder, every
 
 
-def draw_in_child(part: str, run: RunData, folder: Path) -> FigureChild | None:
+def draw_in_child(part: str, run: RunData, folder: Path, every: bool) -> FigureChild | None:
     """A child drawing ``part`` of this run now, or None where forking is not safe."""
-    return FigureChild.fork(part, (run, folder)) if can_fork() else None
+    return FigureChild.fork(part, (run, folder, every)) if can_fork() else None
 
 
 class FigureWorker:
@@ -171,10 +173,10 @@ class FigureWorker:
             self.child.written()
             self.child = None
 
-    def draw(self, run: RunData, folder: Path) -> list[Path]:
-        """Every figure of ``run`` in ``folder``, in write_figures' order: by the child, or here
-        if it failed, if the run found no room in the temporary folder, or if none could be
-        forked."""
+    def draw(self, run: RunData, folder: Path, every: bool = False) -> list[Path]:
+        """The report's figures of ``run`` in ``folder`` (``every``: both sections'), in
+        write_figures' order: by the child, or here if it failed, if the run found no room in
+        the temporary folder, or if none could be forked."""
         folder.mkdir(parents=True, exist_ok=True)
         written = None
         if self.child is not None:
@@ -183,7 +185,7 @@ class FigureWorker:
             try:
                 fd, name = tempfile.mkstemp(prefix="wdpr-figures-", suffix=".pickle")
                 with os.fdopen(fd, "wb") as f:
-                    pickle.dump((run, folder), f, protocol=pickle.HIGHEST_PROTOCOL)
+                    pickle.dump((run, folder, every), f, protocol=pickle.HIGHEST_PROTOCOL)
                 child.send(Path(name))
             except OSError:  # no room for the run (a full disk): the child gets none
                 pass
@@ -192,7 +194,7 @@ class FigureWorker:
                 if name is not None:
                     with contextlib.suppress(OSError):
                         os.unlink(name)
-        return written if written is not None else _draw("write_figures", run, folder)
+        return written if written is not None else _draw("write_figures", run, folder, every)
 
 
 # the report command's worker, forked before the command's own imports (see start_spare)

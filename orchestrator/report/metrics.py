@@ -180,6 +180,21 @@ def trajectory_spec(run: RunData) -> dict | None:
     return None
 
 
+# the paper's section whose claims (and figures) a run of each trajectory is judged by
+SECTIONS = {"paper-6dof": "simulation", "prototype-1dof": "prototype"}
+
+
+def trajectory_name(run: RunData) -> str | None:
+    spec = trajectory_spec(run)
+    return None if spec is None else str(spec.get("trajectory", "paper-6dof"))
+
+
+def paper_section(run: RunData) -> str | None:
+    """ "simulation" (section 5) for a run of eq. (36), "prototype" (section 6) for a run of the
+    prototype's trajectory, None for any other run."""
+    return SECTIONS.get(trajectory_name(run) or "")
+
+
 @derived_once
 def reference_amplitude(run: RunData) -> tuple[np.ndarray, np.ndarray]:
     """Per-axis amplitude of the desired pose and of its rate."""
@@ -325,9 +340,8 @@ def judge_claims(run: RunData, metrics: dict, comp: Any, tracking: Any, speeds: 
     compute_metrics has already computed: the compensation series, the tracking errors
     (t, e, e', amplitudes) and the motor speeds."""
     completed = metrics.get("outcome", {}).get("status") == "completed"
-    spec = trajectory_spec(run)
-    trajectory = None if spec is None else str(spec.get("trajectory", "paper-6dof"))
-    section = {"paper-6dof": "simulation", "prototype-1dof": "prototype"}.get(trajectory or "")
+    trajectory = trajectory_name(run)
+    section = paper_section(run)
     verdicts: list[cl.Verdict] = []
     ctrl = run.topics.get("/controller/output")
     if section is None or tracking is None:

@@ -23,9 +23,12 @@ def write_report(
     worker: FigureWorker | None = None,
     figures: bool = True,
     on_metrics: Callable[[dict], None] | None = None,
+    every_figure: bool = False,
 ) -> tuple[dict, list[Path]]:
-    """metrics.json and, if ``figures``, the figures: by ``worker`` (forked before, see
-    orchestrator.report.figure_processes) or by this process and a child forked now.
+    """metrics.json and, if ``figures``, the figures (those of the paper's section that judges
+    the run, or with ``every_figure`` both sections', orchestrator.report.figures): by
+    ``worker`` (forked before, see orchestrator.report.figure_processes) or by this process and
+    a child forked now.
     ``on_metrics`` gets the metrics once metrics.json is written, before the figures are drawn
     (a command prints its summary then: the figures take most of a report's time)."""
     run = read_run(Path(mcap_path))
@@ -37,10 +40,10 @@ def write_report(
     if not figures:
         return metrics, []
     if worker is not None:
-        return metrics, worker.draw(run, out_dir)
+        return metrics, worker.draw(run, out_dir, every_figure)
     from orchestrator.report.figures import write_figures  # matplotlib
 
-    return metrics, write_figures(run, out_dir)
+    return metrics, write_figures(run, out_dir, every_figure)
 
 
 def export_csv(mcap_path: Path, out_dir: Path) -> tuple[list[Path], bool, float | None]:

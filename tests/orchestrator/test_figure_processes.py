@@ -50,7 +50,7 @@ def test_the_early_worker_draws_byte_for_byte_what_one_process_draws(paper_log, 
     (tmp_path / "here").mkdir()
     here = sorted(first_half(alone, tmp_path / "here") + second_half(alone, tmp_path / "here"))
     assert [p.name for p in drawn] == [p.name for p in here]
-    assert len(drawn) >= 12  # the simulation's and the prototype's figures
+    assert [p.name[:5] for p in drawn] == [f"fig{n:02d}" for n in range(6, 14)]  # section 5's
     assert _contents(drawn) == _contents(here)
     assert write_figures(alone, tmp_path / "two") and _contents(
         sorted((tmp_path / "two").glob("*.png"))
@@ -95,7 +95,7 @@ def test_a_worker_that_fails_leaves_the_figures_to_this_process(paper_log, tmp_p
         written = worker.draw(run, tmp_path)
     assert drawn_here == ["write_figures"]
     assert {p.name for p in written} == {p.name for p in tmp_path.glob("*.png")}
-    assert len(written) >= 12
+    assert len(written) == 8
 
 
 def test_a_worker_given_no_run_exits_without_drawing_and_is_reaped(tmp_path):
@@ -129,8 +129,8 @@ def test_the_report_command_draws_in_processes_that_never_load_numba(paper_log, 
         from pathlib import Path
         import orchestrator.report.figure_processes as fp
         draw = fp._draw
-        def watched(part, run, folder):
-            written = draw(part, run, folder)
+        def watched(part, run, folder, every):
+            written = draw(part, run, folder, every)
             with open({str(tmp_path / "seen")!r}, "a") as f:
                 f.write(f"{{part}} {{'numba' in sys.modules}}\\n")
             return written
@@ -142,7 +142,7 @@ def test_the_report_command_draws_in_processes_that_never_load_numba(paper_log, 
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     drawn = len(list((tmp_path / "out").glob("*.png")))
-    assert drawn >= 12 and f"and {drawn} figures" in done.stdout
+    assert drawn == 8 and f"and {drawn} figures" in done.stdout
     seen = sorted((tmp_path / "seen").read_text().split("\n")[:-1])
     # the early worker drew with write_figures, and its own child the second half
     assert seen == ["second_half False", "write_figures False"]
@@ -194,9 +194,9 @@ def test_the_report_prints_its_claims_before_it_draws_the_figures(
     printed_by_then = []
     original = figures.write_figures
 
-    def watched(run, folder):
+    def watched(run, folder, every):
         printed_by_then.append(capsys.readouterr().out)
-        return original(run, folder)
+        return original(run, folder, every)
 
     monkeypatch.setattr(figure_processes, "can_fork", lambda: False)
     monkeypatch.setattr(figures, "write_figures", watched)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from orchestrator.report.figures import BUCKETS, _envelope
+from orchestrator.report.figure_drawing import BUCKETS, envelope
 
 
 def test_the_envelope_keeps_every_bucket_extreme_the_ends_and_non_finite_samples():
@@ -10,7 +10,7 @@ def test_the_envelope_keeps_every_bucket_extreme_the_ends_and_non_finite_samples
     y = rng.normal(size=20_003)
     y[[17, 12_345]] = [50.0, -60.0]  # spikes
     y[777] = np.nan
-    idx = _envelope(y)
+    idx = envelope(y)
     assert len(idx) <= 4 * BUCKETS + 4 and np.all(np.diff(idx) > 0)
     assert {0, len(y) - 1, 17, 12_345, 777} <= set(idx.tolist())
     size = len(y) // BUCKETS

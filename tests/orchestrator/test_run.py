@@ -169,10 +169,11 @@ def test_report_and_csv_come_from_the_log_alone(prototype_run, tmp_path):
     assert json.loads((tmp_path / "report" / "metrics.json").read_text())["axes"]["x"][
         "amplitude"
     ] == pytest.approx(0.2, abs=1e-3)
+    # a prototype run: the figures of the paper's section 6
     assert {
-        "fig06_position_tracking.png",
-        "fig09_motor_torques.png",
-        "fig12_wire_tensions.png",
+        "fig17_actual_pose.png",
+        "fig20_motor1_speed.png",
+        "fig23_motor1_torque.png",
     } <= {p.name for p in figures}
     assert all(p.stat().st_size > 5000 for p in figures)
     assert metrics["torque"]["peak_N_m"] <= metrics["torque"]["limit_N_m"] + 1e-12

@@ -1,0 +1,146 @@
+"""The figures of a run that correspond to the paper's simulation results (section 5):
+Figures 6-13, one function each, which draws its figure if the run logged what it needs and
+returns its file ([] otherwise)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.log.reader import RunData
+from orchestrator.report.claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
+from orchestrator.report.figure_drawing import UNITS, plot, save, subplots
+from orchestrator.report.metrics import AXES, aligned, compensation_series, reference_amplitude
+
+TRACKED = {"/reference", "/plant/state"}
+
+
+def _tracking(run: RunData, axes: Sequence[int], title: str, folder: Path, name: str) -> list[Path]:
+    if not set(run.topics) >= TRACKED:
+        return []
+    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    Xd, X = run.topics["/reference"]["Xd"][i_r], run.topics["/plant/state"]["X"][i_s]
+    fig, ax = subplots(len(axes), 1, figsize=(8, 2.2 * len(axes)), sharex=True)
+    for a, k in zip(ax, axes, strict=True):
+        plot(a, t, Xd[:, k], "k--", lw=1, label="desired")
+        plot(a, t, X[:, k], lw=1, label="actual")
+        a.set_ylabel(f"{AXES[k]} ({UNITS[k]})")
+    ax[0].legend(loc="upper right")
+    ax[0].set_title(title)
+    ax[-1].set_xlabel("t (s)")
+    return save(fig, folder, name)
+
+
+def fig06(run: RunData, folder: Path) -> list[Path]:
+    return _tracking(
+        run,
+        (0, 1, 2),
+        "Position tracking (cf. paper Fig. 6)",
+        folder,
+        "fig06_position_tracking.png",
+    )
+
+
+def fig07(run: RunData, folder: Path) -> list[Path]:
+    return _tracking(
+        run, (3, 4, 5), "Angle tracking (cf. paper Fig. 7)", folder, "fig07_angle_tracking.png"
+    )
+
+
+def fig08(run: RunData, folder: Path) -> list[Path]:
+    if not set(run.topics) >= TRACKED:
+        return []
+    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    amplitude = reference_amplitude(run)[0]
+    e = run.topics["/plant/state"]["X"][i_s] - run.topics["/reference"]["Xd"][i_r]
+    fig, ax = subplots(figsize=(8, 4))
+    for k in range(6):
+        if amplitude[k] > 1e-9:
+            plot(ax, t, 100 * e[:, k] / amplitude[k], lw=1, label=AXES[k])
+    ax.set_ylabel("relative error (% of the axis' amplitude)")
+    ax.set_xlabel("t (s)")
+    ax.set_title("Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion")
+    ax.legend(ncol=6, fontsize=8)
+    return save(fig, folder, "fig08_relative_error_pose.png")
+
+
+def fig09(run: RunData, folder: Path) -> list[Path]:
+    ctrl = run.topics.get("/controller/output")
+    if ctrl is None:
+        return []
+    fig, ax = subplots(figsize=(8, 4))
+    plot(ax, ctrl["t"], 1e3 * ctrl["tau"], lw=0.8)
+    limit = 1e3 * float(run.parameters("controller").get("torque_limit_N_m", 0.64))
+    if limit < 5e3:
+        ax.axhline(limit, color="r", ls="--", lw=1)
+        ax.axhline(-limit, color="r", ls="--", lw=1, label="torque limit")
+        ax.legend()
+    ax.set_ylabel("motor torque (N.mm)")
+    ax.set_xlabel("t (s)")
+    ax.set_title("Motor torques (cf. paper Fig. 9)")
+    return save(fig, folder, "fig09_motor_torques.png")
+
+
+def fig10(run: RunData, folder: Path) -> list[Path]:
+    comp = compensation_series(run)
+    if comp is None:
+        return []
+    t_c, z_hat, zeta, _, _ = comp
+    fig, ax = subplots(6, 1, figsize=(8, 11), sharex=True)
+    for k in range(6):
+        plot(
+            ax[k], t_c, zeta[:, k], "k--", lw=1, label="zeta (uncertainty, measured over each step)"
+        )
+        plot(ax[k], t_c, z_hat[:, k], lw=1, label="z_hat (compensation)")
+        ax[k].set_ylabel(AXES[k])
+    ax[0].legend(loc="upper right")
+    ax[0].set_title("Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
+    ax[-1].set_xlabel("t (s)")
+    return save(fig, folder, "fig10_uncertainty_vs_compensation.png")
+
+
+def fig11(run: RunData, folder: Path) -> list[Path]:
+    comp = compensation_series(run)
+    if comp is None:
+        return []
+    t_c, z_hat, zeta, amplitude, _ = comp
+    fig, ax = subplots(figsize=(8, 4))
+    plot(ax, t_c, (z_hat - zeta) / amplitude, lw=0.8)
+    for bound in (-COMPENSATION_BOUND, COMPENSATION_BOUND):
+        ax.axhline(bound, color="r", ls="--", lw=1)
+    ax.axvline(COMPENSATION_FROM_S, color="0.5", ls=":", lw=1)
+    ax.set_ylim(-0.2, 0.2)
+    ax.legend(AXES, ncol=6, fontsize=8)
+    ax.set_ylabel("(z_hat - zeta) / Z")
+    ax.set_xlabel("t (s)")
+    ax.set_title("Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)")
+    return save(fig, folder, "fig11_compensation_relative_error.png")
+
+
+def fig12(run: RunData, folder: Path) -> list[Path]:
+    tens = run.topics.get("/plant/tensions")
+    if tens is None:
+        return []
+    fig, ax = subplots(figsize=(8, 4))
+    plot(ax, tens["t"], tens["T"], lw=0.8)
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_ylabel("wire tension (N)")
+    ax.set_xlabel("t (s)")
+    ax.set_title("Wire tensions (cf. paper Fig. 12); below 0: a rigid wire pushes")
+    return save(fig, folder, "fig12_wire_tensions.png")
+
+
+def fig13(run: RunData, folder: Path) -> list[Path]:
+    comp = compensation_series(run)
+    if comp is None:
+        return []
+    t_c, z_hat, zeta, _, _ = comp
+    fig, ax = subplots(figsize=(8, 4))
+    plot(ax, t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
+    plot(ax, t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
+    ax.set_xlabel("t (s)")
+    ax.set_title("RBF approximation of |z| (cf. paper Fig. 13)")
+    ax.legend()
+    return save(fig, folder, "fig13_rbf_approximation.png")
