@@ -82,6 +82,14 @@ def plot(ax: Axes, t: np.ndarray, y: np.ndarray, *args: Any, **kwargs: Any) -> N
         )
 
 
+def over_time(ax: Axes, title: str, ylabel: str | None = None) -> None:
+    """The labels of axes drawn against time: t (s) below, ``ylabel`` beside, ``title`` above."""
+    ax.set_xlabel("t (s)")
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
+    ax.set_title(title)
+
+
 def save(fig: Figure, folder: Path, name: str) -> list[Path]:
     """The figure as PNG, with margins of fixed inches (room for the tick labels, the axis
     label and the title; ``tight_layout`` would measure every text first: a third of a figure's

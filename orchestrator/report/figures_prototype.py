@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from orchestrator.log.reader import RunData
-from orchestrator.report.figure_drawing import plot, save, subplots
+from orchestrator.report.figure_drawing import over_time, plot, save, subplots
 from orchestrator.report.metrics import AXES, aligned, motor_speed_reference, reference_amplitude
 
 TRACKED = {"/reference", "/plant/state"}
@@ -25,12 +25,10 @@ def _poses(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
 
 
 def _pose_figure(t: np.ndarray, values: np.ndarray, ylabel: str, title: str) -> Figure:
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     plot(ax, t, values, lw=0.8)
     ax.legend(AXES, ncol=6, fontsize=8)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    over_time(ax, title, ylabel)
     return fig
 
 
@@ -60,14 +58,12 @@ def fig19(run: RunData, folder: Path) -> list[Path]:
         return []
     t, X, Xd = poses
     amplitude = reference_amplitude(run)[0]
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     for k in range(6):
         if amplitude[k] > 1e-9:
             plot(ax, t, 100 * (X[:, k] - Xd[:, k]) / amplitude[k], lw=0.8, label=AXES[k])
     ax.legend(fontsize=8)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("relative error (% of amplitude)")
-    ax.set_title("Relative pose error (cf. paper Fig. 19)")
+    over_time(ax, "Relative pose error (cf. paper Fig. 19)", "relative error (% of amplitude)")
     return save(fig, folder, "fig19_relative_pose_error.png")
 
 
@@ -87,14 +83,12 @@ def _motor1_figure(
         series = [(desired[:, 0], "k--", "desired"), (measured[:, 0], "-", "actual")]
     else:
         series = [(error if kind == "error" else 100 * error / amp, "-", None)]
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     for values, style, label in series:
         plot(ax, ts, values, style, lw=0.8, label=label)
     if series[0][2]:
         ax.legend()
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    over_time(ax, title, ylabel)
     return save(fig, folder, name)
 
 
@@ -119,9 +113,7 @@ def fig23(run: RunData, folder: Path) -> list[Path]:
     ctrl = run.topics.get("/controller/output")
     if ctrl is None or not set(run.topics) >= TRACKED:
         return []
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     plot(ax, ctrl["t"], ctrl["tau"][:, 0], lw=0.8)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("torque (N.m)")
-    ax.set_title("Output torque of motor #1 (cf. paper Fig. 23)")
+    over_time(ax, "Output torque of motor #1 (cf. paper Fig. 23)", "torque (N.m)")
     return save(fig, folder, "fig23_motor1_torque.png")

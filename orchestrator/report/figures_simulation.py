@@ -4,17 +4,19 @@ returns its file ([] otherwise)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from orchestrator.log.reader import RunData
 from orchestrator.report.claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
-from orchestrator.report.figure_drawing import UNITS, plot, save, subplots
+from orchestrator.report.figure_drawing import UNITS, over_time, plot, save, subplots
 from orchestrator.report.metrics import AXES, aligned, compensation_series, reference_amplitude
 
 TRACKED = {"/reference", "/plant/state"}
+Draw = Callable[[RunData, Path], list[Path]]
 
 
 def _tracking(run: RunData, axes: Sequence[int], title: str, folder: Path, name: str) -> list[Path]:
@@ -31,6 +33,21 @@ def _tracking(run: RunData, axes: Sequence[int], title: str, folder: Path, name:
     ax[0].set_title(title)
     ax[-1].set_xlabel("t (s)")
     return save(fig, folder, name)
+
+
+Compensation = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str]
+
+
+def _of_compensation(draw: Callable[[Compensation, Path], list[Path]]) -> Draw:
+    """A figure of the run's compensation series (t, z_hat, zeta, Z, source; see
+    orchestrator.report.metrics.compensation_series), drawn if the run has them."""
+
+    @functools.wraps(draw)
+    def figure(run: RunData, folder: Path) -> list[Path]:
+        comp = compensation_series(run)
+        return [] if comp is None else draw(comp, folder)
+
+    return figure
 
 
 def fig06(run: RunData, folder: Path) -> list[Path]:
@@ -55,13 +72,15 @@ def fig08(run: RunData, folder: Path) -> list[Path]:
     i_r, i_s, t = aligned(run, "/reference", "/plant/state")
     amplitude = reference_amplitude(run)[0]
     e = run.topics["/plant/state"]["X"][i_s] - run.topics["/reference"]["Xd"][i_r]
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     for k in range(6):
         if amplitude[k] > 1e-9:
             plot(ax, t, 100 * e[:, k] / amplitude[k], lw=1, label=AXES[k])
-    ax.set_ylabel("relative error (% of the axis' amplitude)")
-    ax.set_xlabel("t (s)")
-    ax.set_title("Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion")
+    over_time(
+        ax,
+        "Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion",
+        "relative error (% of the axis' amplitude)",
+    )
     ax.legend(ncol=6, fontsize=8)
     return save(fig, folder, "fig08_relative_error_pose.png")
 
@@ -70,23 +89,19 @@ def fig09(run: RunData, folder: Path) -> list[Path]:
     ctrl = run.topics.get("/controller/output")
     if ctrl is None:
         return []
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     plot(ax, ctrl["t"], 1e3 * ctrl["tau"], lw=0.8)
     limit = 1e3 * float(run.parameters("controller").get("torque_limit_N_m", 0.64))
     if limit < 5e3:
         ax.axhline(limit, color="r", ls="--", lw=1)
         ax.axhline(-limit, color="r", ls="--", lw=1, label="torque limit")
         ax.legend()
-    ax.set_ylabel("motor torque (N.mm)")
-    ax.set_xlabel("t (s)")
-    ax.set_title("Motor torques (cf. paper Fig. 9)")
+    over_time(ax, "Motor torques (cf. paper Fig. 9)", "motor torque (N.mm)")
     return save(fig, folder, "fig09_motor_torques.png")
 
 
-def fig10(run: RunData, folder: Path) -> list[Path]:
-    comp = compensation_series(run)
-    if comp is None:
-        return []
+@_of_compensation
+def fig10(comp: Compensation, folder: Path) -> list[Path]:
     t_c, z_hat, zeta, _, _ = comp
     fig, ax = subplots(6, 1, figsize=(8, 11), sharex=True)
     for k in range(6):
@@ -101,21 +116,21 @@ def fig10(run: RunData, folder: Path) -> list[Path]:
     return save(fig, folder, "fig10_uncertainty_vs_compensation.png")
 
 
-def fig11(run: RunData, folder: Path) -> list[Path]:
-    comp = compensation_series(run)
-    if comp is None:
-        return []
+@_of_compensation
+def fig11(comp: Compensation, folder: Path) -> list[Path]:
     t_c, z_hat, zeta, amplitude, _ = comp
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     plot(ax, t_c, (z_hat - zeta) / amplitude, lw=0.8)
     for bound in (-COMPENSATION_BOUND, COMPENSATION_BOUND):
         ax.axhline(bound, color="r", ls="--", lw=1)
     ax.axvline(COMPENSATION_FROM_S, color="0.5", ls=":", lw=1)
     ax.set_ylim(-0.2, 0.2)
     ax.legend(AXES, ncol=6, fontsize=8)
-    ax.set_ylabel("(z_hat - zeta) / Z")
-    ax.set_xlabel("t (s)")
-    ax.set_title("Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)")
+    over_time(
+        ax,
+        "Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)",
+        "(z_hat - zeta) / Z",
+    )
     return save(fig, folder, "fig11_compensation_relative_error.png")
 
 
@@ -123,24 +138,21 @@ def fig12(run: RunData, folder: Path) -> list[Path]:
     tens = run.topics.get("/plant/tensions")
     if tens is None:
         return []
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     plot(ax, tens["t"], tens["T"], lw=0.8)
     ax.axhline(0.0, color="k", lw=0.5)
-    ax.set_ylabel("wire tension (N)")
-    ax.set_xlabel("t (s)")
-    ax.set_title("Wire tensions (cf. paper Fig. 12); below 0: a rigid wire pushes")
+    over_time(
+        ax, "Wire tensions (cf. paper Fig. 12); below 0: a rigid wire pushes", "wire tension (N)"
+    )
     return save(fig, folder, "fig12_wire_tensions.png")
 
 
-def fig13(run: RunData, folder: Path) -> list[Path]:
-    comp = compensation_series(run)
-    if comp is None:
-        return []
+@_of_compensation
+def fig13(comp: Compensation, folder: Path) -> list[Path]:
     t_c, z_hat, zeta, _, _ = comp
-    fig, ax = subplots(figsize=(8, 4))
+    fig, ax = subplots()
     plot(ax, t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
     plot(ax, t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
-    ax.set_xlabel("t (s)")
-    ax.set_title("RBF approximation of |z| (cf. paper Fig. 13)")
+    over_time(ax, "RBF approximation of |z| (cf. paper Fig. 13)")
     ax.legend()
     return save(fig, folder, "fig13_rbf_approximation.png")
