@@ -9,8 +9,8 @@ shows what Figures 6-7 show, 19 what 8 shows, 23 one line of 9, and 20-22 a sing
 eight. ``every`` (the commands' ``--all-figures``) draws both sections' figures, as a run of
 another trajectory gets anyway.
 
-Each set is drawn in two halves of about equal time (measured per figure, 2026-12-23), one
-here and one in a forked child (orchestrator.report.figure_processes).
+Each set is drawn in two halves of about equal time (HALVES), one here and one in a forked
+child (orchestrator.report.figure_processes).
 """
 
 from __future__ import annotations
@@ -26,8 +26,9 @@ from orchestrator.report.metrics import paper_section
 
 Draw = Callable[[RunData, Path], list[Path]]
 
-# each section's figures in two halves of about equal time: Figure 10 (six axes) is a third of
-# section 5's (a 10 s run, 2026-12-23: halves of 0.71 and 0.60 s with 11 and 13 the other way)
+# each section's figures in two halves of about equal time. Figure 10 (six axes) is a third of
+# section 5's. A 10 s run, 2026-12-23: 0.42 and 0.47 s (bench_report.py; 0.71 and 0.60 s in a
+# slower minute with 11 and 13 the other way); all 15, 0.67 and 0.72 s
 HALVES: dict[str, tuple[tuple[Draw, ...], tuple[Draw, ...]]] = {
     "simulation": (
         (sim.fig06, sim.fig07, sim.fig08, sim.fig13),
