@@ -111,6 +111,11 @@ DEFAULT_COMPRESSIONS = {"protobuf": "lz4", "json": "zstd"}
 # scenario asks) keeps the default: it loses ratio there. Either way lz4 frames, which every MCAP
 # reader decompresses as before.
 LZ4_LEVELS = {"protobuf": -1, "json": 0}
+# where a chunk's CRC is computed: on the chunk thread beside lz4, the writer's lighter half
+# since level -1 (the writer alone 3.76 / 3.80 us a row against 3.88 / 3.92 with it in the
+# writer's thread, paper-6dof / honest, medians of 8 alternating passes, 2026-12-23); in the
+# writer's thread beside zstd, whose compression makes the chunk thread the slower half
+CRC_ON_CHUNK_THREAD = {"zstd": False, "lz4": True}
 
 
 def chunk_compression(compression: str | None, encoding: str) -> str:
@@ -311,9 +316,11 @@ class RunLogger:
         if chunk.num_messages:
             self._stats.chunk_count += 1
             index = tuple(np.concatenate(a) for a in zip(*self._index, strict=True))
-            # its CRC here: the chunk thread, with zstd, is the writer's slower half
             data = chunk.end()
-            job = (data, zlib.crc32(data), chunk.message_start_time, chunk.message_end_time, index)
+            # its CRC on the writer's lighter half: here beside zstd, on the chunk thread beside
+            # lz4 (zlib.crc32 releases the GIL)
+            crc = None if CRC_ON_CHUNK_THREAD[self._compression_name] else zlib.crc32(data)
+            job = (data, crc, chunk.message_start_time, chunk.message_end_time, index)
             chunk.reset()
             self._index = []
             # the thread is behind: wait (and see its errors)
@@ -321,10 +328,15 @@ class RunLogger:
                 self._pending.popleft().result()
             self._pending.append(self._chunk_thread.submit(self._write_chunk, *job))
 
-    def _write_chunk(self, data: bytes, crc: int, start_ns: int, end_ns: int, index: tuple) -> None:
-        """On the chunk thread: the Chunk record, its MessageIndex records and its ChunkIndex, as
-        the Writer's own chunk finalisation writes them; then the file is flushed."""
+    def _write_chunk(
+        self, data: bytes, crc: int | None, start_ns: int, end_ns: int, index: tuple
+    ) -> None:
+        """On the chunk thread: the Chunk record (its CRC computed here if ``crc`` is None), its
+        MessageIndex records and its ChunkIndex, as the Writer's own chunk finalisation writes
+        them; then the file is flushed."""
         compressed = self._compress(data)
+        if crc is None:
+            crc = zlib.crc32(data)
         builder = RecordBuilder()
         Chunk(
             compression=self._compression_name,
