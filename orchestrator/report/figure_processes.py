@@ -8,9 +8,9 @@ Two ways to start one:
   start: :func:`start_spare`): it imports matplotlib and draws a first figure (0.5 s on this
   machine, up to 3 s in a slow hour) while this process reads the log and computes the metrics;
   then it takes the run, pickled once into a private temporary file whose name goes down a pipe,
-  and draws the report's figures with ``write_figures`` (itself on two processes). So this process never
-  loads matplotlib, and the machine's work is what it was: one import of each, the figures on
-  two processes. (Two workers forked early, one a half each, import matplotlib twice: on two
+  and draws the report's figures with ``write_figures`` (itself on two processes). So this
+  process never loads matplotlib, and the machine's work is what it was: one import of each, the
+  figures on two processes. (Two workers forked early, one a half each, import matplotlib twice: on two
   cores that lost more than the overlap won.) The metrics' series that the figures use travel
   with the run (``RunData.derived``), so the worker does not compute them again.
 

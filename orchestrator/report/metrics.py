@@ -190,8 +190,8 @@ def trajectory_name(run: RunData) -> str | None:
 
 
 def paper_section(run: RunData) -> str | None:
-    """ "simulation" (section 5) for a run of eq. (36), "prototype" (section 6) for a run of the
-    prototype's trajectory, None for any other run."""
+    """The paper's section that judges the run: "simulation" (section 5) for a run of eq. (36),
+    "prototype" (section 6) for a run of the prototype's trajectory, None for any other run."""
     return SECTIONS.get(trajectory_name(run) or "")
 
 
