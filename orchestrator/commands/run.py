@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING
 
 from component_api.errors import CosimError, one_line
 from orchestrator.commands.arguments import tcp_port
+from orchestrator.commands.run_summary import cut_short_note, figures_note, summary_lines
 from orchestrator.log.reader import check_mcap_file
 from orchestrator.report.ablation import ablation_lines, gap_shares
-from orchestrator.report.claims import format_table
 from wdpr.errors import WdprError
 
 if TYPE_CHECKING:
@@ -206,56 +206,6 @@ def _message_line(line: str) -> None:
     sys.stderr.write(line + "\n")
 
 
-def _newtons(value: float) -> str:
-    """A tension for the summary: 0.1 N resolution, or 4 digits when a diverged run made it huge."""
-    return f"{value:.1f}" if abs(value) < 1e6 else f"{value:.4g}"
-
-
-def _summary(name: str, metrics: dict) -> list[str]:
-    outcome = metrics.get("outcome", {})
-    lines = [
-        f"{name}: {outcome.get('status')} after {metrics.get('duration_s', 0):.4f} s"
-        + (f" ({outcome['detail']})" if outcome.get("detail") else "")
-        + (
-            f"; settled at {metrics['settled_at_s']} s"
-            if metrics.get("settled_at_s") is not None
-            else "; not settled"
-        )
-    ]
-    for axis, m in metrics.get("axes", {}).items():
-        rel = m["relative_error_range"]
-        rel_text = (
-            f"{100 * rel[0]:+7.2f} .. {100 * rel[1]:+7.2f} %" if rel else "        (static axis)"
-        )
-        lines.append(
-            f"  {axis:<6} RMS {m['rms_error']:.3e}  max {m['max_abs_error']:.3e}  relative {rel_text}"
-        )
-    if "torque" in metrics:
-        tq = metrics["torque"]
-        lines.append(
-            f"  torque peak {1e3 * tq['peak_N_m']:.1f} N.mm (limit {1e3 * tq['limit_N_m']:.0f}), "
-            f"saturated {100 * tq['saturated_share']:.1f} % of steps"
-        )
-    # the PMAC adapter: how it left the motors
-    for component, report in metrics.get("components", {}).items():
-        if "motors" in report:
-            lines.append(f"  {component}: motors {report['motors']}")
-    if "tension" in metrics:
-        tn = metrics["tension"]
-        lines.append(
-            f"  tensions {_newtons(tn['min_N'])} .. {_newtons(tn['max_N'])} N, "
-            f"{tn['meaning']} {100 * tn['share_of_time_slack_or_negative']:.1f} % of the time"
-        )
-    claims = metrics.get("claims", {})
-    if claims.get("verdicts"):
-        title = (
-            f"  the paper's {claims['section']} claims: {claims['met']} of {claims['of']} met"
-            + ("" if claims.get("completed") else " (the run did not complete: none can be met)")
-        )
-        lines += format_table(claims["verdicts"], title)
-    return lines
-
-
 def _run_one(
     scenario: Scenario,
     out: Path,
@@ -340,20 +290,14 @@ def _run_one(
     join_exited_writers()  # its thread gone, the report may fork its second figure process
 
     def summary(metrics: dict) -> None:
-        for line in _summary(label, metrics):
+        for line in summary_lines(label, metrics):
             print(line, flush=True)
 
     metrics, written = write_report(
         mcap_path, out, figures=figures, on_metrics=summary, every_figure=every_figure
     )
-    print(f"  wrote {mcap_path}, {out / 'metrics.json'} and {_figures_note(written, figures)}")
+    print(f"  wrote {mcap_path}, {out / 'metrics.json'} and {figures_note(written, figures)}")
     return code, metrics
-
-
-def _figures_note(written: list[Path], drawn: bool) -> str:
-    if not drawn:
-        return "no figures (--no-figures)"
-    return f"{len(written)} figures" if len(written) != 1 else "1 figure"
 
 
 def _cold_kernel_cache() -> Path | None:
@@ -368,6 +312,19 @@ def _cold_kernel_cache() -> Path | None:
     if folder is None or config.DISABLE_JIT or any(folder.glob("*/*.nbi")):
         return None
     return folder
+
+
+def check_variant(scenario: Scenario, variant: str | None) -> None:
+    """A WdprError naming the variant and the scenario's variants, if it has no such variant."""
+    if variant and variant not in scenario.variants:
+        raise WdprError(
+            f"scenario {scenario.name} has no variant {variant!r}; "
+            + (
+                f"variants: {sorted(scenario.variants)}"
+                if scenario.variants
+                else "it has no variants"
+            )
+        )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -386,15 +343,7 @@ def run(args: argparse.Namespace) -> int:
     variants: list[str | None] = (
         [args.variant] if args.variant else (list(scenario.variants) or [None])
     )
-    if args.variant and args.variant not in scenario.variants:
-        raise WdprError(
-            f"scenario {scenario.name} has no variant {args.variant!r}; "
-            + (
-                f"variants: {sorted(scenario.variants)}"
-                if scenario.variants
-                else "it has no variants"
-            )
-        )
+    check_variant(scenario, args.variant)
     cold = _cold_kernel_cache()  # asked before the components compile their first kernels
     # every component built (not started) and wired: a bad parameter is exit 2, before
     for variant in variants:
@@ -443,18 +392,6 @@ def run(args: argparse.Namespace) -> int:
     return worst
 
 
-def _cut_short_note(path: Path, complete: bool, duration_s: float | None) -> list[str]:
-    if complete:
-        return []
-    reach = f"t = 0 .. {duration_s:.4f} s" if duration_s is not None else "no step"
-    return [
-        (
-            f"note: {path} was cut short (not closed): read what its completed chunks hold ({reach}); "
-            f"`wdpr-cosim recover {path}` rewrites it as a complete log"
-        )
-    ]
-
-
 def report(args: argparse.Namespace) -> int:
     check_mcap_file(args.mcap)
     out = args.out or args.mcap.parent
@@ -462,9 +399,9 @@ def report(args: argparse.Namespace) -> int:
     from orchestrator.report.write import write_report
 
     def summary(metrics: dict) -> None:
-        for line in _cut_short_note(
+        for line in cut_short_note(
             args.mcap, metrics["log_complete"], metrics.get("log_reaches_s")
-        ) + _summary(args.mcap.name, metrics):
+        ) + summary_lines(args.mcap.name, metrics):
             print(line, flush=True)
 
     if args.no_figures:
@@ -476,7 +413,7 @@ def report(args: argparse.Namespace) -> int:
             _, written = write_report(
                 args.mcap, out, worker, on_metrics=summary, every_figure=args.all_figures
             )
-    print(f"wrote {out / 'metrics.json'} and {_figures_note(written, not args.no_figures)}")
+    print(f"wrote {out / 'metrics.json'} and {figures_note(written, not args.no_figures)}")
     return 0
 
 
@@ -486,7 +423,7 @@ def export(args: argparse.Namespace) -> int:
     from orchestrator.report.write import export_csv
 
     written, complete, duration = export_csv(args.mcap, out)
-    for line in _cut_short_note(args.mcap, complete, duration):
+    for line in cut_short_note(args.mcap, complete, duration):
         print(line)
     for path in written:
         print(f"wrote {path}")
@@ -498,15 +435,7 @@ def export_ssp_command(args: argparse.Namespace) -> int:
     from orchestrator.ssp.export import export_ssp
 
     scenario = load_scenario(args.scenario)
-    if args.variant and args.variant not in scenario.variants:
-        raise WdprError(
-            f"scenario {scenario.name} has no variant {args.variant!r}; "
-            + (
-                f"variants: {sorted(scenario.variants)}"
-                if scenario.variants
-                else "it has no variants"
-            )
-        )
+    check_variant(scenario, args.variant)
     name = scenario.name + (f"-{args.variant}" if args.variant else "")
     out = export_ssp(scenario, args.variant, args.out or Path(f"{name}.ssp"))
     print(f"wrote {out} ({len(scenario.components)} components)")

@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from orchestrator.commands.run_summary import counted
 from wdpr.errors import WdprError
 
 
@@ -61,7 +62,7 @@ def _report(folder: Path, metric: str, swept: list[str]) -> list[str]:
     return [
         *lines,
         f"wrote {folder / 'results.parquet'}, {folder / 'summary.txt'} and "
-        + (f"{len(figures)} figures" if len(figures) != 1 else "1 figure"),
+        + counted(len(figures), "figure"),
     ]
 
 

@@ -53,11 +53,11 @@ def test_variants_that_are_not_controller_modes_have_no_share_line():
 
 
 def test_a_run_that_never_settled_says_so_in_its_summary_line():
-    from orchestrator.commands.run import _summary
+    from orchestrator.commands.run_summary import summary_lines
 
     failed = {"outcome": {"status": "failed", "detail": "plant: refused"}, "duration_s": 0.0}
-    assert _summary("s", {**failed, "settled_at_s": None})[0].endswith("; not settled")
-    assert _summary("s", {**failed, "settled_at_s": 0.25})[0].endswith("; settled at 0.25 s")
+    assert summary_lines("s", {**failed, "settled_at_s": None})[0].endswith("; not settled")
+    assert summary_lines("s", {**failed, "settled_at_s": 0.25})[0].endswith("; settled at 0.25 s")
 
 
 def test_a_kernel_cache_without_compiled_kernels_is_announced_as_a_first_run(tmp_path, monkeypatch):
