@@ -11,17 +11,12 @@ from matplotlib.figure import Figure
 
 from orchestrator.log.reader import RunData
 from orchestrator.report.figure_drawing import over_time, plot, save, subplots
-from orchestrator.report.metrics import AXES, aligned, motor_speed_reference, reference_amplitude
-
-TRACKED = {"/reference", "/plant/state"}
-
-
-def _poses(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(t, X, Xd) at the times both topics have, or None."""
-    if not set(run.topics) >= TRACKED:
-        return None
-    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
-    return t, run.topics["/plant/state"]["X"][i_s], run.topics["/reference"]["Xd"][i_r]
+from orchestrator.report.metrics import (
+    AXES,
+    motor_speed_reference,
+    reference_amplitude,
+    tracked_poses,
+)
 
 
 def _pose_figure(t: np.ndarray, values: np.ndarray, ylabel: str, title: str) -> Figure:
@@ -33,7 +28,7 @@ def _pose_figure(t: np.ndarray, values: np.ndarray, ylabel: str, title: str) -> 
 
 
 def fig17(run: RunData, folder: Path) -> list[Path]:
-    poses = _poses(run)
+    poses = tracked_poses(run)
     if poses is None:
         return []
     t, X, _ = poses
@@ -42,7 +37,7 @@ def fig17(run: RunData, folder: Path) -> list[Path]:
 
 
 def fig18(run: RunData, folder: Path) -> list[Path]:
-    poses = _poses(run)
+    poses = tracked_poses(run)
     if poses is None:
         return []
     t, X, Xd = poses
@@ -53,7 +48,7 @@ def fig18(run: RunData, folder: Path) -> list[Path]:
 
 
 def fig19(run: RunData, folder: Path) -> list[Path]:
-    poses = _poses(run)
+    poses = tracked_poses(run)
     if poses is None:
         return []
     t, X, Xd = poses
@@ -73,7 +68,7 @@ def _motor1_figure(
     """Figures 20-22 from the run's motor speeds against theta'_d = -J(Xd) Xd' / mu: ``kind``
     "speed" (both), "error" (measured - desired) or "relative" (% of the desired's amplitude)."""
     speeds = motor_speed_reference(run)
-    if speeds is None or not set(run.topics) >= TRACKED:
+    if speeds is None or tracked_poses(run) is None:
         return []
     ts, desired, measured = speeds
     error = measured[:, 0] - desired[:, 0]
@@ -111,7 +106,7 @@ def fig22(run: RunData, folder: Path) -> list[Path]:
 
 def fig23(run: RunData, folder: Path) -> list[Path]:
     ctrl = run.topics.get("/controller/output")
-    if ctrl is None or not set(run.topics) >= TRACKED:
+    if ctrl is None or tracked_poses(run) is None:
         return []
     fig, ax = subplots()
     plot(ax, ctrl["t"], ctrl["tau"][:, 0], lw=0.8)

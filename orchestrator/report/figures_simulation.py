@@ -13,17 +13,21 @@ import numpy as np
 from orchestrator.log.reader import RunData
 from orchestrator.report.claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
 from orchestrator.report.figure_drawing import UNITS, over_time, plot, save, subplots
-from orchestrator.report.metrics import AXES, aligned, compensation_series, reference_amplitude
+from orchestrator.report.metrics import (
+    AXES,
+    compensation_series,
+    reference_amplitude,
+    tracked_poses,
+)
 
-TRACKED = {"/reference", "/plant/state"}
 Draw = Callable[[RunData, Path], list[Path]]
 
 
 def _tracking(run: RunData, axes: Sequence[int], title: str, folder: Path, name: str) -> list[Path]:
-    if not set(run.topics) >= TRACKED:
+    poses = tracked_poses(run)
+    if poses is None:
         return []
-    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
-    Xd, X = run.topics["/reference"]["Xd"][i_r], run.topics["/plant/state"]["X"][i_s]
+    t, X, Xd = poses
     fig, ax = subplots(len(axes), 1, figsize=(8, 2.2 * len(axes)), sharex=True)
     for a, k in zip(ax, axes, strict=True):
         plot(a, t, Xd[:, k], "k--", lw=1, label="desired")
@@ -67,11 +71,12 @@ def fig07(run: RunData, folder: Path) -> list[Path]:
 
 
 def fig08(run: RunData, folder: Path) -> list[Path]:
-    if not set(run.topics) >= TRACKED:
+    poses = tracked_poses(run)
+    if poses is None:
         return []
-    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    t, X, Xd = poses
     amplitude = reference_amplitude(run)[0]
-    e = run.topics["/plant/state"]["X"][i_s] - run.topics["/reference"]["Xd"][i_r]
+    e = X - Xd
     fig, ax = subplots()
     for k in range(6):
         if amplitude[k] > 1e-9:

@@ -64,6 +64,16 @@ def aligned(run: RunData, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.nd
     return ia, ib, common * 1e-9
 
 
+@derived_once
+def tracked_poses(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(t, X, Xd): the plant's pose and the desired one at the times both were logged, or None
+    if the run logged either not at all."""
+    if "/reference" not in run.topics or "/plant/state" not in run.topics:
+        return None
+    i_r, i_s, t = aligned(run, "/reference", "/plant/state")
+    return t, run.topics["/plant/state"]["X"][i_s], run.topics["/reference"]["Xd"][i_r]
+
+
 def controller_model(run: RunData) -> tuple[PlantModel, bool]:
     """The controller's nominal PlantModel and its compensate_gravity flag, from the logged parameters."""
     from controller_fmu.variables import NOMINAL_PARAMETERS, PARAMETERS
