@@ -2,6 +2,13 @@
 lines thinned to their envelope, margins of fixed inches, PNG written by
 orchestrator.report.png, and the garbage collector off meanwhile.
 
+Within :func:`drawing`, a figure of the same layout (rows, columns, size, shared x) as one drawn
+before is drawn on that one's canvas, blanked (:func:`subplots`): its axes and their ticks are
+made once. A new matplotlib axes costs more to make than to draw on (its ticks are made tick
+by tick, each of five artists); making them was a third of the figures' time. The pixels are
+those of a new figure (tests/orchestrator/test_figure_canvases.py draws each figure after every
+other of its layout and compares).
+
 Lines of more than PLOT_POINTS samples are drawn through :func:`plot`, which keeps each
 bucket's first, lowest, highest and last sample (in time order): the figure, 880 pixels wide,
 looks the same, peaks included, and a 10 s run's figures take less time (20,000 samples a
@@ -11,6 +18,7 @@ line at 0.5 ms).
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import gc
 from collections.abc import Iterator
 from pathlib import Path
@@ -34,16 +42,58 @@ SOFTWARE = f"wdpr-cosim (matplotlib {matplotlib.__version__})"
 BUCKETS = 1000
 
 
+Layout = tuple[int, int, tuple[float, float], bool]  # rows, columns, size (in), shared x
+
+# within drawing(): the canvas of each layout drawn so far, for the next figure of that layout
+_canvases: contextvars.ContextVar[dict[Layout, tuple[Figure, Any]] | None] = contextvars.ContextVar(
+    "canvases", default=None
+)
+
+
 def subplots(
     nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (8, 4), sharex: bool = False
 ) -> tuple[Figure, Any]:
     """A figure on the Agg canvas and its axes, as pyplot.subplots gives them, without pyplot:
     nothing here is shown, and closing a pyplot figure runs a garbage collection. The 15
     figures took 1.85 s against 2.11 s through pyplot (2026-12-23, medians of 5 alternating
-    passes in one process, the same pixels)."""
+    passes in one process, the same pixels). Within :func:`drawing`, the canvas of the last
+    figure of this layout, blanked, if it can be (see the module docstring)."""
+    canvases = _canvases.get()
+    layout: Layout = (nrows, ncols, (float(figsize[0]), float(figsize[1])), sharex)
+    if canvases is not None and layout in canvases:
+        fig, ax = canvases[layout]
+        if _blank(fig, nrows * ncols):
+            return fig, ax
     fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
-    return fig, fig.subplots(nrows, ncols, sharex=sharex)
+    made = fig, fig.subplots(nrows, ncols, sharex=sharex)
+    if canvases is not None:
+        canvases[layout] = made
+    return made
+
+
+def _blank(fig: Figure, n_axes: int) -> bool:
+    """Take from ``fig`` what a figure function adds (lines, collections, patches, texts,
+    images, legends, titles, axis labels, limits set, the colour cycle's place); False, leaving
+    it as it is, if it holds more than that changes back (axes added, a figure legend or text,
+    a scale other than linear): then a new figure is made."""
+    if len(fig.axes) != n_axes or fig.legends or fig.texts or fig.images:
+        return False
+    if any(ax.get_xscale() != "linear" or ax.get_yscale() != "linear" for ax in fig.axes):
+        return False
+    for ax in fig.axes:
+        for artist in (*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images):
+            artist.remove()
+        if ax.legend_ is not None:
+            ax.legend_.remove()
+        for loc in ("left", "center", "right"):
+            ax.set_title("", loc=loc)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+        ax.relim()
+        ax.set_autoscale_on(True)
+        ax.set_prop_cycle(None)
+    return True
 
 
 def envelope(y: np.ndarray) -> np.ndarray:
@@ -117,13 +167,16 @@ def drawing() -> Iterator[None]:
     each title: 6 % of the figures' time, the same pixels), and no garbage collection (a figure
     makes thousands of objects, and each collection of the oldest generation walks the whole
     heap: 1.72 s against 1.92 s for the 15 figures, medians of 7 alternating passes, 2026-12-23;
-    their cycles, 35 MB at most for all 15, are collected once it ends)."""
+    their cycles, 35 MB at most for all 15, are collected once it ends), and each layout's
+    canvas kept for the next figure of that layout (see the module docstring)."""
     was_enabled = gc.isenabled()
     gc.disable()
+    token = _canvases.set({})
     try:
         with matplotlib.rc_context({"axes.titley": 1.0}):
             yield
     finally:
+        _canvases.reset(token)
         if was_enabled:
             gc.enable()
 

@@ -28,6 +28,7 @@ before the log is loaded, and fall back to drawing here.
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import pickle
 import signal
@@ -87,6 +88,10 @@ class FigureChild:
         pid = os.fork()
         if pid == 0:  # the child: never returns, and exits 1 on any exception, saying nothing
             code = 1
+            # no garbage collection in a child that lives a second: matplotlib's import makes
+            # objects by the hundred thousand (0.47-0.51 s against 0.50-0.53 s for the import
+            # and warm-up, five alternating runs, 2026-12-24), and drawing keeps it off anyway
+            gc.disable()
             try:
                 os.close(result_r)
                 if given is None:

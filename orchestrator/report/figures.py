@@ -10,7 +10,8 @@ eight. ``every`` (the commands' ``--all-figures``) draws both sections' figures,
 another trajectory gets anyway.
 
 Each set is drawn in two halves of about equal time (HALVES), one here and one in a forked
-child (orchestrator.report.figure_processes).
+child (orchestrator.report.figure_processes). A half holds figures of the same layout where it
+can: a figure drawn on the canvas of one before it costs less (orchestrator.report.figure_drawing).
 """
 
 from __future__ import annotations
@@ -26,13 +27,14 @@ from orchestrator.report.metrics import paper_section
 
 Draw = Callable[[RunData, Path], list[Path]]
 
-# each section's figures in two halves of about equal time. Figure 10 (six axes) is a third of
-# section 5's. A 10 s run, 2026-12-23: 0.42 and 0.47 s (bench_report.py; 0.71 and 0.60 s in a
-# slower minute with 11 and 13 the other way); all 15, 0.67 and 0.72 s
+# each section's figures in two halves of about equal time, each with the figures of the same
+# layout together: Figures 6, 7 (three axes each) and 10 (six), against the section's five of
+# one axes (drawn on one canvas). A 10 s run, 2026-12-24: 0.42 and 0.38 s, against 0.42 and
+# 0.50 s for the halves before (6, 7, 8, 13 | 10, 9, 11, 12) with a new figure each
 HALVES: dict[str, tuple[tuple[Draw, ...], tuple[Draw, ...]]] = {
     "simulation": (
-        (sim.fig06, sim.fig07, sim.fig08, sim.fig13),
-        (sim.fig10, sim.fig09, sim.fig11, sim.fig12),
+        (sim.fig06, sim.fig07, sim.fig10),
+        (sim.fig08, sim.fig09, sim.fig11, sim.fig12, sim.fig13),
     ),
     "prototype": (
         (proto.fig17, proto.fig18, proto.fig19),
