@@ -50,10 +50,14 @@ def drawn_sections(run: RunData, every: bool = False) -> list[str]:
 
 
 def _half(run: RunData, folder: Path, every: bool, which: int) -> list[Path]:
+    """Half ``which`` of each section drawn, the halves taken the other way round in every
+    second section: with both sections, one process draws Figures 6, 7, 10 and 20-23, the
+    other the eleven of one axes (0.64 and 0.59 s, against 0.71 and 0.57 s for 6, 7, 10,
+    17-19 | 8, 9, 11-13, 20-23; 2026-12-24)."""
     written: list[Path] = []
     with drawing():
-        for section in drawn_sections(run, every):
-            for draw in HALVES[section][which]:
+        for i, section in enumerate(drawn_sections(run, every)):
+            for draw in HALVES[section][which ^ (i % 2)]:
                 written += draw(run, folder)
     return written
 

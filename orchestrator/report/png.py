@@ -30,9 +30,29 @@ def png_bytes(rgb: np.ndarray, dpi: float, software: str) -> bytes:
     """The PNG file of an (height, width, 3) array of uint8 colours."""
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         raise ValueError(f"png_bytes: an (h, w, 3) uint8 array, not {rgb.shape} {rgb.dtype}")
-    height, width, _ = rgb.shape
-    rows = np.zeros((height, 1 + 3 * width), dtype=np.uint8)  # each row: filter 0, then its pixels
-    rows[:, 1:] = rgb.reshape(height, 3 * width)
+    return _png(np.ascontiguousarray(rgb).view(_COLOUR)[..., 0], dpi, software)
+
+
+def write_png(path: Path, rgba: np.ndarray, dpi: float, software: str) -> None:
+    """An opaque (height, width, 4) RGBA image (a figure's canvas) as a PNG file. Its colours
+    are copied a pixel (three bytes) at a time, not a byte at a time as from rgba[..., :3]:
+    3.8 ms against 7.1 ms for 880 x 1210 pixels (2026-12-24)."""
+    if rgba.ndim != 3 or rgba.shape[2] != 4 or rgba.dtype != np.uint8 or rgba[..., 3].min() != 255:
+        raise ValueError(f"write_png: {path}: an opaque (h, w, 4) uint8 RGBA image only")
+    pixels = np.ascontiguousarray(rgba).view(_COLOUR_AND_ALPHA)[..., 0]["colour"]
+    Path(path).write_bytes(_png(pixels, dpi, software))
+
+
+_COLOUR = np.dtype("V3")  # a pixel's red, green and blue bytes, as one item
+_COLOUR_AND_ALPHA = np.dtype([("colour", _COLOUR), ("alpha", np.uint8)])
+
+
+def _png(pixels: np.ndarray, dpi: float, software: str) -> bytes:
+    """The PNG file of an (height, width) array of _COLOUR items (any strides)."""
+    height, width = pixels.shape
+    rows = np.empty((height, 1 + 3 * width), dtype=np.uint8)
+    rows[:, 0] = 0  # each row's filter: none
+    rows[:, 1:].view(_COLOUR)[...] = pixels
     per_metre = round(dpi / METRES_PER_INCH)
     return b"".join(
         [
@@ -44,10 +64,3 @@ def png_bytes(rgb: np.ndarray, dpi: float, software: str) -> bytes:
             _chunk(b"IEND", b""),
         ]
     )
-
-
-def write_png(path: Path, rgba: np.ndarray, dpi: float, software: str) -> None:
-    """An opaque (height, width, 4) RGBA image (a figure's canvas) as a PNG file."""
-    if rgba.ndim != 3 or rgba.shape[2] != 4 or rgba[..., 3].min() != 255:
-        raise ValueError(f"write_png: {path}: an opaque (h, w, 4) RGBA image only")
-    Path(path).write_bytes(png_bytes(np.ascontiguousarray(rgba[..., :3]), dpi, software))
