@@ -6,8 +6,8 @@ Within :func:`drawing`, a figure of the same layout (rows, columns, size, shared
 before is drawn on that one's canvas, blanked (:func:`subplots`): its axes and their ticks are
 made once. A new matplotlib axes costs more to make than to draw on (its ticks are made tick
 by tick, each of five artists); making them was a third of the figures' time. The pixels are
-those of a new figure (tests/orchestrator/test_figure_canvases.py draws each figure after every
-other of its layout and compares).
+those of a new figure (tests/orchestrator/test_figure_canvases.py draws all 15 in one order and
+in the other, each after another of its layout, and compares each with a new figure's).
 
 Lines of more than PLOT_POINTS samples are drawn through :func:`plot`, which keeps each
 bucket's first, lowest, highest and last sample (in time order): the figure, 880 pixels wide,

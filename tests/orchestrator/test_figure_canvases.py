@@ -1,5 +1,6 @@
 """A figure drawn on the canvas of one of its layout drawn before (within ``drawing()``) has the
-pixels of the same figure drawn on a new canvas, whichever figure came before it."""
+pixels of the same figure drawn on a new canvas, whether the figure before it was the one
+before it or the one after it in the report's order."""
 
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ def _pixels(paths) -> dict[str, np.ndarray]:
     return {p.name: np.asarray(Image.open(p)) for p in paths}
 
 
-def test_each_figure_after_any_other_of_its_layout_has_the_pixels_of_a_new_one(run, tmp_path):
+def test_each_figure_after_another_of_its_layout_has_the_pixels_of_a_new_one(run, tmp_path):
     for folder in ("new", "reused"):
         (tmp_path / folder).mkdir()
     new = {}
