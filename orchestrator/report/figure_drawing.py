@@ -36,6 +36,7 @@ if TYPE_CHECKING:
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 MARGIN_LEFT_IN, MARGIN_RIGHT_IN, MARGIN_BOTTOM_IN, MARGIN_TOP_IN = 1.1, 0.25, 0.55, 0.4
+LEGEND_ROW_IN = 0.35  # a legend's row between the title and the axes (legend_above)
 PLOT_POINTS = 4000
 DPI = 110
 SOFTWARE = f"wdpr-cosim (matplotlib {matplotlib.__version__})"
@@ -140,17 +141,37 @@ def over_time(ax: Axes, title: str, ylabel: str | None = None) -> None:
     ax.set_title(title)
 
 
-def save(fig: Figure, folder: Path, name: str) -> list[Path]:
+def legend_above(ax: Axes, title: str) -> None:
+    """The legend of ``ax`` in one row centred above it, and ``title`` above the legend (save
+    with ``legend_row=True`` leaves the room). For stacked axes (Figures 6, 7 and 10), whose
+    lines leave no corner empty: inside the top axes the legend covered lines wherever it went
+    (upper right: the peaks of Figure 6's x and Figure 10's x; matplotlib's 'best': Figure 10's
+    first second, where the network learns)."""
+    handles, labels = ax.get_legend_handles_labels()
+    ax.legend(
+        handles,
+        labels,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 1.0),
+        ncol=len(handles),
+        frameon=False,
+    )
+    ax.set_title(title, pad=LEGEND_ROW_IN * 72)
+
+
+def save(fig: Figure, folder: Path, name: str, legend_row: bool = False) -> list[Path]:
     """The figure as PNG, with margins of fixed inches (room for the tick labels, the axis
-    label and the title; ``tight_layout`` would measure every text first: a third of a figure's
-    time), written by orchestrator.report.png (rows unfiltered, zlib level 1: a figure's PNG in
-    3 ms instead of Pillow's 12, and smaller). Returns [the file]."""
+    label and the title, and with ``legend_row`` for a legend between the title and the axes:
+    :func:`legend_above`; ``tight_layout`` would measure every text first: a third of a
+    figure's time), written by orchestrator.report.png (rows unfiltered, zlib level 1: a
+    figure's PNG in 3 ms instead of Pillow's 12, and smaller). Returns [the file]."""
     width, height = fig.get_size_inches()
+    top_in = MARGIN_TOP_IN + (LEGEND_ROW_IN if legend_row else 0.0)
     fig.subplots_adjust(
         left=MARGIN_LEFT_IN / width,
         right=1 - MARGIN_RIGHT_IN / width,
         bottom=MARGIN_BOTTOM_IN / height,
-        top=1 - MARGIN_TOP_IN / height,
+        top=1 - top_in / height,
         hspace=0.3,
     )
     path = folder / name

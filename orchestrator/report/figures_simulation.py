@@ -12,7 +12,14 @@ import numpy as np
 
 from orchestrator.log.reader import RunData
 from orchestrator.report.claims import COMPENSATION_BOUND, COMPENSATION_FROM_S
-from orchestrator.report.figure_drawing import UNITS, over_time, plot, save, subplots
+from orchestrator.report.figure_drawing import (
+    UNITS,
+    legend_above,
+    over_time,
+    plot,
+    save,
+    subplots,
+)
 from orchestrator.report.metrics import (
     AXES,
     compensation_series,
@@ -33,10 +40,9 @@ def _tracking(run: RunData, axes: Sequence[int], title: str, folder: Path, name:
         plot(a, t, Xd[:, k], "k--", lw=1, label="desired")
         plot(a, t, X[:, k], lw=1, label="actual")
         a.set_ylabel(f"{AXES[k]} ({UNITS[k]})")
-    ax[0].legend(loc="upper right")
-    ax[0].set_title(title)
+    legend_above(ax[0], title)
     ax[-1].set_xlabel("t (s)")
-    return save(fig, folder, name)
+    return save(fig, folder, name, legend_row=True)
 
 
 Compensation = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str]
@@ -115,10 +121,9 @@ def fig10(comp: Compensation, folder: Path) -> list[Path]:
         )
         plot(ax[k], t_c, z_hat[:, k], lw=1, label="z_hat (compensation)")
         ax[k].set_ylabel(AXES[k])
-    ax[0].legend(loc="upper right")
-    ax[0].set_title("Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
+    legend_above(ax[0], "Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
     ax[-1].set_xlabel("t (s)")
-    return save(fig, folder, "fig10_uncertainty_vs_compensation.png")
+    return save(fig, folder, "fig10_uncertainty_vs_compensation.png", legend_row=True)
 
 
 @_of_compensation
@@ -158,6 +163,6 @@ def fig13(comp: Compensation, folder: Path) -> list[Path]:
     fig, ax = subplots()
     plot(ax, t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
     plot(ax, t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
-    over_time(ax, "RBF approximation of |z| (cf. paper Fig. 13)")
+    over_time(ax, "RBF approximation of |z| (cf. paper Fig. 13)", "|z| (units of eq. 4)")
     ax.legend()
     return save(fig, folder, "fig13_rbf_approximation.png")
