@@ -20,7 +20,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import gc
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 MARGIN_LEFT_IN, MARGIN_RIGHT_IN, MARGIN_BOTTOM_IN, MARGIN_TOP_IN = 1.1, 0.25, 0.55, 0.4
-LEGEND_ROW_IN = 0.35  # a legend's row between the title and the axes (legend_above)
+LEGEND_ROW_IN = 0.35  # the row of a legend, between the title and the axes (legend_above)
 PLOT_POINTS = 4000
 DPI = 110
 SOFTWARE = f"wdpr-cosim (matplotlib {matplotlib.__version__})"
@@ -141,31 +141,39 @@ def over_time(ax: Axes, title: str, ylabel: str | None = None) -> None:
     ax.set_title(title)
 
 
-def legend_above(ax: Axes, title: str) -> None:
-    """The legend of ``ax`` in one row centred above it, and ``title`` above the legend (save
-    with ``legend_row=True`` leaves the room). For stacked axes (Figures 6, 7 and 10), whose
-    lines leave no corner empty: inside the top axes the legend covered lines wherever it went
-    (upper right: the peaks of Figure 6's x and Figure 10's x; matplotlib's 'best': Figure 10's
-    first second, where the network learns)."""
-    handles, labels = ax.get_legend_handles_labels()
+def legend_above(
+    ax: Axes, labels: Sequence[str] | None = None, fontsize: float | None = None
+) -> None:
+    """The legend of ``ax`` (its labelled lines, or its first lines named by ``labels``) in one
+    row centred above it, between it and its title, which moves up (:func:`save` leaves the
+    room in a figure with a legend). Inside the axes a legend covered lines wherever it went:
+    at upper right the peaks of x in Figures 6, 10 and 17, and where matplotlib's 'best' put it,
+    Figure 10's first second, where the network learns (and 'best' costs a search of every
+    line's points, 10 ms a figure)."""
+    if labels is None:
+        handles, names = ax.get_legend_handles_labels()
+    else:
+        handles, names = list(ax.lines[: len(labels)]), list(labels)
     ax.legend(
         handles,
-        labels,
+        names,
         loc="lower center",
         bbox_to_anchor=(0.5, 1.0),
         ncol=len(handles),
         frameon=False,
+        fontsize=fontsize,
     )
-    ax.set_title(title, pad=LEGEND_ROW_IN * 72)
+    ax.set_title(ax.get_title(), pad=LEGEND_ROW_IN * 72)
 
 
-def save(fig: Figure, folder: Path, name: str, legend_row: bool = False) -> list[Path]:
+def save(fig: Figure, folder: Path, name: str) -> list[Path]:
     """The figure as PNG, with margins of fixed inches (room for the tick labels, the axis
-    label and the title, and with ``legend_row`` for a legend between the title and the axes:
-    :func:`legend_above`; ``tight_layout`` would measure every text first: a third of a
-    figure's time), written by orchestrator.report.png (rows unfiltered, zlib level 1: a
-    figure's PNG in 3 ms instead of Pillow's 12, and smaller). Returns [the file]."""
+    label and the title, and in a figure with a legend for its row: :func:`legend_above`;
+    ``tight_layout`` would measure every text first: a third of a figure's time), written by
+    orchestrator.report.png (rows unfiltered, zlib level 1: a figure's PNG in 3 ms instead of
+    Pillow's 12, and smaller). Returns [the file]."""
     width, height = fig.get_size_inches()
+    legend_row = any(ax.get_legend() is not None for ax in fig.axes)
     top_in = MARGIN_TOP_IN + (LEGEND_ROW_IN if legend_row else 0.0)
     fig.subplots_adjust(
         left=MARGIN_LEFT_IN / width,

@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from orchestrator.log.reader import RunData
-from orchestrator.report.figure_drawing import over_time, plot, save, subplots
+from orchestrator.report.figure_drawing import legend_above, over_time, plot, save, subplots
 from orchestrator.report.metrics import (
     AXES,
     motor_speed_reference,
@@ -22,8 +22,8 @@ from orchestrator.report.metrics import (
 def _pose_figure(t: np.ndarray, values: np.ndarray, ylabel: str, title: str) -> Figure:
     fig, ax = subplots()
     plot(ax, t, values, lw=0.8)
-    ax.legend(AXES, ncol=6, fontsize=8)
     over_time(ax, title, ylabel)
+    legend_above(ax, AXES, fontsize=8)
     return fig
 
 
@@ -57,8 +57,8 @@ def fig19(run: RunData, folder: Path) -> list[Path]:
     for k in range(6):
         if amplitude[k] > 1e-9:
             plot(ax, t, 100 * (X[:, k] - Xd[:, k]) / amplitude[k], lw=0.8, label=AXES[k])
-    ax.legend(fontsize=8)
     over_time(ax, "Relative pose error (cf. paper Fig. 19)", "relative error (% of amplitude)")
+    legend_above(ax, fontsize=8)
     return save(fig, folder, "fig19_relative_pose_error.png")
 
 
@@ -81,9 +81,9 @@ def _motor1_figure(
     fig, ax = subplots()
     for values, style, label in series:
         plot(ax, ts, values, style, lw=0.8, label=label)
-    if series[0][2]:
-        ax.legend()
     over_time(ax, title, ylabel)
+    if series[0][2]:
+        legend_above(ax)
     return save(fig, folder, name)
 
 

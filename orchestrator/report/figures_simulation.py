@@ -40,9 +40,10 @@ def _tracking(run: RunData, axes: Sequence[int], title: str, folder: Path, name:
         plot(a, t, Xd[:, k], "k--", lw=1, label="desired")
         plot(a, t, X[:, k], lw=1, label="actual")
         a.set_ylabel(f"{AXES[k]} ({UNITS[k]})")
-    legend_above(ax[0], title)
+    ax[0].set_title(title)
+    legend_above(ax[0])
     ax[-1].set_xlabel("t (s)")
-    return save(fig, folder, name, legend_row=True)
+    return save(fig, folder, name)
 
 
 Compensation = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str]
@@ -92,7 +93,7 @@ def fig08(run: RunData, folder: Path) -> list[Path]:
         "Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion",
         "relative error (% of the axis' amplitude)",
     )
-    ax.legend(ncol=6, fontsize=8)
+    legend_above(ax, fontsize=8)
     return save(fig, folder, "fig08_relative_error_pose.png")
 
 
@@ -106,8 +107,9 @@ def fig09(run: RunData, folder: Path) -> list[Path]:
     if limit < 5e3:
         ax.axhline(limit, color="r", ls="--", lw=1)
         ax.axhline(-limit, color="r", ls="--", lw=1, label="torque limit")
-        ax.legend()
     over_time(ax, "Motor torques (cf. paper Fig. 9)", "motor torque (N.mm)")
+    if limit < 5e3:
+        legend_above(ax)
     return save(fig, folder, "fig09_motor_torques.png")
 
 
@@ -121,9 +123,10 @@ def fig10(comp: Compensation, folder: Path) -> list[Path]:
         )
         plot(ax[k], t_c, z_hat[:, k], lw=1, label="z_hat (compensation)")
         ax[k].set_ylabel(AXES[k])
-    legend_above(ax[0], "Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
+    ax[0].set_title("Uncertainty and RBF compensation, eq. (4) units (cf. paper Fig. 10)")
+    legend_above(ax[0])
     ax[-1].set_xlabel("t (s)")
-    return save(fig, folder, "fig10_uncertainty_vs_compensation.png", legend_row=True)
+    return save(fig, folder, "fig10_uncertainty_vs_compensation.png")
 
 
 @_of_compensation
@@ -135,12 +138,12 @@ def fig11(comp: Compensation, folder: Path) -> list[Path]:
         ax.axhline(bound, color="r", ls="--", lw=1)
     ax.axvline(COMPENSATION_FROM_S, color="0.5", ls=":", lw=1)
     ax.set_ylim(-0.2, 0.2)
-    ax.legend(AXES, ncol=6, fontsize=8)
     over_time(
         ax,
         "Relative compensation error, Z = max |zeta| after the start (cf. paper Fig. 11)",
         "(z_hat - zeta) / Z",
     )
+    legend_above(ax, AXES, fontsize=8)
     return save(fig, folder, "fig11_compensation_relative_error.png")
 
 
@@ -164,5 +167,5 @@ def fig13(comp: Compensation, folder: Path) -> list[Path]:
     plot(ax, t_c, np.linalg.norm(zeta, axis=1), "k--", label="|zeta|")
     plot(ax, t_c, np.linalg.norm(z_hat, axis=1), label="|z_hat|")
     over_time(ax, "RBF approximation of |z| (cf. paper Fig. 13)", "|z| (units of eq. 4)")
-    ax.legend()
+    legend_above(ax)
     return save(fig, folder, "fig13_rbf_approximation.png")
