@@ -1,6 +1,6 @@
 """How every figure of a report is drawn: matplotlib figures on the Agg canvas (no pyplot), long
-lines thinned to their envelope, margins of fixed inches, PNG written by
-orchestrator.report.png, and the garbage collector off meanwhile.
+lines thinned to their envelope, margins of fixed inches, legends in a row above the axes, PNG
+written by orchestrator.report.png, and the garbage collector off meanwhile.
 
 Within :func:`drawing`, a figure of the same layout (rows, columns, size, shared x) as one drawn
 before is drawn on that one's canvas, blanked (:func:`subplots`): its axes and their ticks are
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 MARGIN_LEFT_IN, MARGIN_RIGHT_IN, MARGIN_BOTTOM_IN, MARGIN_TOP_IN = 1.1, 0.25, 0.55, 0.4
-LEGEND_ROW_IN = 0.35  # the row of a legend, between the title and the axes (legend_above)
+LEGEND_ROW_IN = 0.4  # the row of a legend, between the title and the axes (legend_above)
 PLOT_POINTS = 4000
 DPI = 110
 SOFTWARE = f"wdpr-cosim (matplotlib {matplotlib.__version__})"
@@ -149,11 +149,14 @@ def legend_above(
     room in a figure with a legend). Inside the axes a legend covered lines wherever it went:
     at upper right the peaks of x in Figures 6, 10 and 17, and where matplotlib's 'best' put it,
     Figure 10's first second, where the network learns (and 'best' costs a search of every
-    line's points, 10 ms a figure)."""
+    line's points, 10 ms a figure). No legend where no line has a label (Figure 8 of a run
+    that holds every axis still)."""
     if labels is None:
         handles, names = ax.get_legend_handles_labels()
     else:
-        handles, names = list(ax.lines[: len(labels)]), list(labels)
+        handles, names = list(ax.lines[: len(labels)]), list(labels)[: len(ax.lines)]
+    if not handles:
+        return
     ax.legend(
         handles,
         names,

@@ -13,7 +13,7 @@ from orchestrator.cosim.scenario import load_scenario
 from orchestrator.log.reader import read_run
 from orchestrator.log.writer_process import join_exited_writers
 from orchestrator.report import figure_drawing
-from orchestrator.report.figure_drawing import drawing, subplots
+from orchestrator.report.figure_drawing import drawing, legend_above, subplots
 from orchestrator.report.figures import HALVES
 from orchestrator.report.metrics import compute_metrics
 from tests.orchestrator.conftest import short_scenario
@@ -66,3 +66,22 @@ def test_within_drawing_a_layout_is_drawn_again_on_its_canvas_and_a_changed_one_
         assert subplots()[0] is not fig
     assert subplots()[0] is not subplots()[0]  # outside drawing(): always a new figure
     assert figure_drawing._canvases.get() is None
+
+
+def test_a_legend_goes_above_its_axes_and_none_is_made_without_labelled_lines():
+    fig, ax = subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="a")
+    ax.plot([0.0, 1.0], [1.0, 0.0], label="b")
+    ax.set_title("two lines")
+    legend_above(ax)
+    fig.canvas.draw()
+    legend = ax.get_legend().get_window_extent()
+    frame = ax.get_window_extent()
+    assert legend.y0 >= frame.y1  # above the axes, not on their lines
+    assert ax.title.get_window_extent().y0 >= legend.y1  # the title above the legend
+    bare, bare_ax = subplots()
+    bare_ax.plot([0.0, 1.0], [0.0, 1.0])  # no label
+    bare_ax.set_title("one line")
+    legend_above(bare_ax)
+    bare.canvas.draw()
+    assert bare_ax.get_legend() is None and bare_ax.get_title() == "one line"
