@@ -11,12 +11,8 @@ from matplotlib.figure import Figure
 
 from orchestrator.log.reader import RunData
 from orchestrator.report.figure_drawing import legend_above, over_time, plot, save, subplots
-from orchestrator.report.metrics import (
-    AXES,
-    motor_speed_reference,
-    reference_amplitude,
-    tracked_poses,
-)
+from orchestrator.report.figures_simulation import relative_pose_error
+from orchestrator.report.metrics import AXES, motor_speed_reference, tracked_poses
 
 
 def _pose_figure(t: np.ndarray, values: np.ndarray, ylabel: str, title: str) -> Figure:
@@ -48,18 +44,14 @@ def fig18(run: RunData, folder: Path) -> list[Path]:
 
 
 def fig19(run: RunData, folder: Path) -> list[Path]:
-    poses = tracked_poses(run)
-    if poses is None:
-        return []
-    t, X, Xd = poses
-    amplitude = reference_amplitude(run)[0]
-    fig, ax = subplots()
-    for k in range(6):
-        if amplitude[k] > 1e-9:
-            plot(ax, t, 100 * (X[:, k] - Xd[:, k]) / amplitude[k], lw=0.8, label=AXES[k])
-    over_time(ax, "Relative pose error (cf. paper Fig. 19)", "relative error (% of amplitude)")
-    legend_above(ax, fontsize=8)
-    return save(fig, folder, "fig19_relative_pose_error.png")
+    return relative_pose_error(
+        run,
+        folder,
+        "fig19_relative_pose_error.png",
+        "Relative pose error (cf. paper Fig. 19)",
+        "relative error (% of amplitude)",
+        lw=0.8,
+    )
 
 
 def _motor1_figure(
@@ -82,8 +74,7 @@ def _motor1_figure(
     for values, style, label in series:
         plot(ax, ts, values, style, lw=0.8, label=label)
     over_time(ax, title, ylabel)
-    if series[0][2]:
-        legend_above(ax)
+    legend_above(ax)  # none for an error alone
     return save(fig, folder, name)
 
 

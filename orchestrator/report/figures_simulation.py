@@ -77,7 +77,11 @@ def fig07(run: RunData, folder: Path) -> list[Path]:
     )
 
 
-def fig08(run: RunData, folder: Path) -> list[Path]:
+def relative_pose_error(
+    run: RunData, folder: Path, name: str, title: str, ylabel: str, lw: float
+) -> list[Path]:
+    """Each moving axis' pose error in % of the amplitude of its desired motion: Figure 8 here,
+    Figure 19 in orchestrator.report.figures_prototype."""
     poses = tracked_poses(run)
     if poses is None:
         return []
@@ -87,14 +91,21 @@ def fig08(run: RunData, folder: Path) -> list[Path]:
     fig, ax = subplots()
     for k in range(6):
         if amplitude[k] > 1e-9:
-            plot(ax, t, 100 * e[:, k] / amplitude[k], lw=1, label=AXES[k])
-    over_time(
-        ax,
+            plot(ax, t, 100 * e[:, k] / amplitude[k], lw=lw, label=AXES[k])
+    over_time(ax, title, ylabel)
+    legend_above(ax, fontsize=8)
+    return save(fig, folder, name)
+
+
+def fig08(run: RunData, folder: Path) -> list[Path]:
+    return relative_pose_error(
+        run,
+        folder,
+        "fig08_relative_error_pose.png",
         "Relative pose error (cf. paper Fig. 8): error / amplitude of the desired motion",
         "relative error (% of the axis' amplitude)",
+        lw=1,
     )
-    legend_above(ax, fontsize=8)
-    return save(fig, folder, "fig08_relative_error_pose.png")
 
 
 def fig09(run: RunData, folder: Path) -> list[Path]:
@@ -108,8 +119,7 @@ def fig09(run: RunData, folder: Path) -> list[Path]:
         ax.axhline(limit, color="r", ls="--", lw=1)
         ax.axhline(-limit, color="r", ls="--", lw=1, label="torque limit")
     over_time(ax, "Motor torques (cf. paper Fig. 9)", "motor torque (N.mm)")
-    if limit < 5e3:
-        legend_above(ax)
+    legend_above(ax)  # none without the limit's lines
     return save(fig, folder, "fig09_motor_torques.png")
 
 
