@@ -166,9 +166,12 @@ def compensation_series(
     return t, z_hat, zeta, amplitude, source
 
 
+@derived_once
 def trajectory_spec(run: RunData) -> dict | None:
     """The trajectory component's table of the scenario attached to the log, or the parameters
-    of a trajectory FMU named ``trajectory``; None if neither."""
+    of a trajectory FMU named ``trajectory``; None if neither. Once per run: the amplitudes, the
+    claims' section and each figure process's choice of figures all ask (each attachment
+    parsed as TOML)."""
     import tomllib
 
     for text in run.attachments.values():
