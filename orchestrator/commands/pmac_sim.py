@@ -1,13 +1,12 @@
-"""``wdpr-cosim pmac-sim``: the simulated Turbo PMAC on TCP (see hw_adapter/server.py)."""
+"""``wdpr-cosim pmac-sim``: the simulated Turbo PMAC on TCP (see hw_adapter/server.py).
+
+asyncio and logging are imported by the command when it runs, not with its arguments: every
+``wdpr-cosim`` command builds the whole parser, and asyncio's import (with ssl) is 30 ms of a
+report's start (2026-12-24)."""
 
 from __future__ import annotations
 
 import argparse
-import asyncio
-import contextlib
-import gc
-import logging
-import selectors
 import sys
 
 from orchestrator.commands.arguments import tcp_port
@@ -64,6 +63,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import asyncio
+    import contextlib
+    import gc
+    import logging
+    import selectors
+
     from hw_adapter import realtime_priority
     from hw_adapter.server import PmacServer
     from hw_adapter.servo import ServoCore

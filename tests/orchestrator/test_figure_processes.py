@@ -204,3 +204,37 @@ def test_the_report_prints_its_claims_before_it_draws_the_figures(
     assert len(printed_by_then) == 1 and "claims:" in printed_by_then[0]
     assert "wrote" not in printed_by_then[0]
     assert "wrote" in capsys.readouterr().out
+
+
+def test_the_worker_loads_matplotlib_without_set_docstrings_and_draws_the_same_bytes(
+    paper_log, tmp_path
+):
+    """The report command's worker skips the docstrings and signatures matplotlib writes for
+    each artist class's ``set`` (half its import): its figures are byte-identical to those this
+    process draws with matplotlib as it comes, and matplotlib here keeps its docstrings."""
+    from matplotlib.lines import Line2D
+
+    probe = textwrap.dedent(
+        f"""
+        import sys
+        import orchestrator.report.figure_processes as fp
+        draw = fp._draw
+        def watched(part, run, folder, every):
+            from matplotlib.lines import Line2D
+            with open({str(tmp_path / "seen")!r}, "a") as f:
+                f.write(f"{{part}} {{Line2D.set.__doc__ is None}}\\n")
+            return draw(part, run, folder, every)
+        fp._draw = watched
+        from orchestrator.commands.cli import main
+        sys.exit(main(["report", {str(paper_log)!r}, "--out", {str(tmp_path / "worker")!r}]))
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    seen = sorted((tmp_path / "seen").read_text().splitlines())
+    assert seen == ["second_half True", "write_figures True"]  # and the worker's own child
+    assert Line2D.set.__doc__ and "linewidth" in Line2D.set.__doc__
+    run = read_run(paper_log)
+    (tmp_path / "here").mkdir()
+    here = sorted(first_half(run, tmp_path / "here") + second_half(run, tmp_path / "here"))
+    assert _contents(sorted((tmp_path / "worker").glob("*.png"))) == _contents(here)
