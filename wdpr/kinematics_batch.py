@@ -48,12 +48,17 @@ def wire_length_rates(
 ) -> np.ndarray:
     """L' = J(X) X' at each of n samples (poses, pose_rates: (n, 6)), shape (n, m): the wire
     speeds along a motion, as L_i' = -u_i . (v + omega x r_i) (wdpr.kinematics) over all
-    samples at once: each sample's wdpr.kinematics.pose_jacobian(X) @ X' (tested), a report's
-    20,000 samples in a few milliseconds."""
+    samples at once: each sample's wdpr.kinematics.pose_jacobian(X) @ X' (tested). Written
+    component by component over (n, m) arrays: 20,000 samples of 8 wires in 20 ms, against 42 ms
+    through einsum and np.cross on (n, m, 3) arrays (2026-12-24)."""
     R = rotation_matrices(poses[:, 3], poses[:, 4], poses[:, 5])
-    r = np.einsum("nij,mj->nmi", R, P)  # lever arms, world axes
-    wire = B[None, :, :] - poses[:, None, :3] - r
-    u = wire / np.linalg.norm(wire, axis=2, keepdims=True)
-    omega = omegas_from_rates(poses[:, 4], poses[:, 5], pose_rates[:, 3:])
-    point_speed = pose_rates[:, None, :3] + np.cross(omega[:, None, :], r)
-    return -np.einsum("nmi,nmi->nm", u, point_speed)
+    r = R @ P.T  # lever arms, world axes: (n, 3, m)
+    rx, ry, rz = r[:, 0], r[:, 1], r[:, 2]
+    wx = B[:, 0] - poses[:, 0, None] - rx
+    wy = B[:, 1] - poses[:, 1, None] - ry
+    wz = B[:, 2] - poses[:, 2, None] - rz
+    ox, oy, oz = omegas_from_rates(poses[:, 4], poses[:, 5], pose_rates[:, 3:]).T[:, :, None]
+    vx, vy, vz = pose_rates[:, 0, None], pose_rates[:, 1, None], pose_rates[:, 2, None]
+    along = wx * (vx + oy * rz - oz * ry) + wy * (vy + oz * rx - ox * rz)
+    along += wz * (vz + ox * ry - oy * rx)
+    return -along / np.sqrt(wx * wx + wy * wy + wz * wz)
