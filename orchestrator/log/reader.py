@@ -13,12 +13,12 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import orjson
-from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+
+if TYPE_CHECKING:
+    from mcap.records import Channel, Schema
 
 # an MCAP file's first bytes (here, not in orchestrator.log.scan: checking a file's start does
 # not start numba)
@@ -77,6 +77,9 @@ def read_run(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
 def read_run_by_message(path: Path, skip_topics_prefix: str = "/foxglove") -> RunData:
     """Through the `mcap` package's stream reader, a message at a time: JSON by orjson, protobuf
     by mcap-protobuf-support's decoder (google.protobuf, the classes from the channel's schema)."""
+    import orjson
+    from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader
     from mcap_protobuf.decoder import DecoderFactory
 
     from orchestrator.log.protobuf_schemas import as_numbers

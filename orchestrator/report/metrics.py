@@ -30,7 +30,10 @@ import numpy as np
 
 from orchestrator.log.reader import RunData
 from orchestrator.report import claims as cl
-from wdpr.params import load_physical_params
+
+# wdpr's modules are imported where they are used: the figure processes import this module for
+# its series, which travel with the run, and so never load the physical parameters (wdpr.params
+# and its TOML parser: 15 ms of their start, before their first figure)
 
 if TYPE_CHECKING:
     from wdpr.model import PlantModel
@@ -79,7 +82,7 @@ def controller_model(run: RunData) -> tuple[PlantModel, bool]:
     from controller_fmu.variables import NOMINAL_PARAMETERS, PARAMETERS
     from wdpr.geometry import load_geometry
     from wdpr.model import build_model
-    from wdpr.params import with_overrides
+    from wdpr.params import load_physical_params, with_overrides
 
     logged = run.parameters("controller")
     starts = {v.name: v.start for v in PARAMETERS}
@@ -295,6 +298,8 @@ def compute_metrics(run: RunData) -> dict:
         out["stopped_early"] = outcome.get("status") != "completed"
     ctrl = run.topics.get("/controller/output")
     if ctrl is not None and len(ctrl["t"]):
+        from wdpr.params import load_physical_params
+
         limit = float(
             run.parameters("controller").get(
                 "torque_limit_N_m", load_physical_params().drive.torque_limit_N_m
