@@ -181,6 +181,10 @@ def _import_report(modules: list[str]) -> None:
     interval = sys.getswitchinterval()
     sys.setswitchinterval(PRELOAD_SWITCH_INTERVAL_S)
     try:
+        if "orchestrator.report.figures" in modules:  # this command's process draws them
+            from orchestrator.report.matplotlib_loading import load_matplotlib_without_set_docs
+
+            load_matplotlib_without_set_docs()
         for name in modules:
             importlib.import_module(name)
     finally:

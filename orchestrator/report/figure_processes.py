@@ -6,7 +6,7 @@ Two ways to start one:
   (orchestrator.report.figures.write_figures draws the other part meanwhile);
 - :class:`FigureWorker` forks a child *before* the log is read (the report command, at its very
   start: :func:`start_spare`): it imports matplotlib, without the docstrings matplotlib writes
-  for its artists (:func:`_load_matplotlib_without_set_docs`), and draws a first figure (0.3 s
+  for its artists (orchestrator.report.matplotlib_loading), and draws a first figure (0.3 s
   on this machine, 0.5 s with the docstrings) while this process reads the log and computes the
   metrics;
   then it takes the run, pickled once into a private temporary file whose name goes down a pipe,
@@ -40,6 +40,8 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from orchestrator.report.matplotlib_loading import load_matplotlib_without_set_docs
 
 if TYPE_CHECKING:
     from orchestrator.log.reader import RunData
@@ -145,40 +147,9 @@ class FigureChild:
         return [Path(line) for line in result.decode().splitlines()]
 
 
-def _no_kwdoc(artist: object) -> str:
-    return ""
-
-
-def _no_set_signature(cls: type) -> None:
-    return None
-
-
-def _load_matplotlib_without_set_docs() -> None:
-    """Load matplotlib's artist module with two of its functions replaced, in this child only,
-    before the rest of matplotlib is imported: ``kwdoc`` (the text of an artist class's
-    properties, for docstrings) and ``Artist._update_set_signature_and_docstring`` (the
-    signature and docstring of each artist class's ``set``, made at its definition by inspecting
-    every ``set_*`` method). They make half of matplotlib's import, 0.13-0.28 s of 0.39-0.53 s on
-    this machine (2026-12-24), and only ``help()`` and IDEs read what they make. What the figures
-    call is unchanged: ``set`` of every artist still calls ``Artist.set`` with the same keywords
-    (inherited where the class made none), and the PNGs are byte-identical
-    (tests/orchestrator/test_figure_processes.py). Nothing is replaced where matplotlib's
-    artists are already defined, nor where these names are not matplotlib's (another release):
-    there the import is just slower."""
-    if "matplotlib.figure" in sys.modules:  # its artists are defined: too late to save anything
-        return
-    import matplotlib.artist as artist
-
-    update = "_update_set_signature_and_docstring"
-    if not callable(getattr(artist, "kwdoc", None)) or not hasattr(artist.Artist, update):
-        return
-    artist.kwdoc = _no_kwdoc
-    setattr(artist.Artist, update, classmethod(_no_set_signature))
-
-
 def _wait_for_run(request_fd: int) -> Request | None:
     """In a FigureWorker's child: load matplotlib, then wait for the run (None: nothing to do)."""
-    _load_matplotlib_without_set_docs()
+    load_matplotlib_without_set_docs()
     from orchestrator.report import figures  # noqa: F401  (the figures' modules, loaded now)
     from orchestrator.report.figure_drawing import warm_up
 

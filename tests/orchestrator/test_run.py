@@ -614,6 +614,31 @@ def test_the_report_preload_runs_below_the_masters_priority_and_leaves_the_maste
     assert int(seen) == min(19, int(before) + int(increment))
 
 
+def test_the_report_preload_loads_matplotlib_without_set_docstrings_and_only_for_figures():
+    """The run command's preload imports the figures with matplotlib's generated ``set``
+    docstrings skipped (as the report's figure processes do, whose PNGs are tested
+    byte-identical); without figures it loads no matplotlib at all."""
+    probe = (
+        "import sys\n"
+        "from orchestrator.commands.run import ReportPreload\n"
+        "figures = sys.argv[1] == 'figures'\n"
+        "preload = ReportPreload(figures=figures)\n"
+        "preload.start()\n"
+        "preload.join()\n"
+        "if figures:\n"
+        "    from matplotlib.lines import Line2D\n"
+        "    print('set docstring', Line2D.set.__doc__)\n"
+        "print('matplotlib loaded', 'matplotlib' in sys.modules)\n"
+    )
+    for kind, expected in (
+        ("figures", ["set docstring None", "matplotlib loaded True"]),
+        ("none", ["matplotlib loaded False"]),
+    ):
+        done = subprocess.run([sys.executable, "-c", probe, kind], capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.splitlines() == expected
+
+
 def test_the_console_script_ends_a_run_without_teardown_and_with_everything_written(
     built_fmus, tmp_path
 ):
