@@ -210,8 +210,9 @@ def test_the_worker_loads_matplotlib_without_set_docstrings_and_draws_the_same_b
     paper_log, tmp_path
 ):
     """The report command's worker skips the docstrings and signatures matplotlib writes for
-    each artist class's ``set`` (half its import): its figures are byte-identical to those this
-    process draws with matplotlib as it comes, and matplotlib here keeps its docstrings."""
+    each artist class's ``set`` (half its import): its figures, all 15, are byte-identical to
+    those this process draws with matplotlib as it comes, and matplotlib here keeps its
+    docstrings."""
     from matplotlib.lines import Line2D
 
     probe = textwrap.dedent(
@@ -226,7 +227,8 @@ def test_the_worker_loads_matplotlib_without_set_docstrings_and_draws_the_same_b
             return draw(part, run, folder, every)
         fp._draw = watched
         from orchestrator.commands.cli import main
-        sys.exit(main(["report", {str(paper_log)!r}, "--out", {str(tmp_path / "worker")!r}]))
+        out = {str(tmp_path / "worker")!r}
+        sys.exit(main(["report", {str(paper_log)!r}, "--out", out, "--all-figures"]))
         """
     )
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
@@ -236,5 +238,7 @@ def test_the_worker_loads_matplotlib_without_set_docstrings_and_draws_the_same_b
     assert Line2D.set.__doc__ and "linewidth" in Line2D.set.__doc__
     run = read_run(paper_log)
     (tmp_path / "here").mkdir()
-    here = sorted(first_half(run, tmp_path / "here") + second_half(run, tmp_path / "here"))
+    halves = [half(run, tmp_path / "here", True) for half in (first_half, second_half)]
+    here = sorted(halves[0] + halves[1])
+    assert len(here) == 15  # both sections' figures
     assert _contents(sorted((tmp_path / "worker").glob("*.png"))) == _contents(here)
