@@ -22,7 +22,8 @@ For each scenario:
 - "compiled core loop" the same physics in one numba loop with no Python per step: the floor,
   which shows what the Python around the kernels costs;
 - "log writer alone" is the writer process's code fed a run's rows from memory (is the log or
-  the master the slower side?).
+  the master the slower side?), its kernels loaded first as a writer process loads them before
+  its run, the median of WRITER_PASSES passes.
 Start-up = instantiating and initialising the FMUs with their compiled kernels cached (warm),
 and with the log also the writer's start, which overlaps it. The first run in a process (as a
 `wdpr-cosim run` is) also loads the FMUs' code and kernels into it: its line is printed apart. Both scenarios run
@@ -55,6 +56,7 @@ from orchestrator.cosim.master_loop import DISABLE as MASTER_LOOP_ENV
 from orchestrator.cosim.run import make_components, run_scenario
 from orchestrator.cosim.scenario import check_wiring, load_scenario
 from orchestrator.log.mcap_writer import DEFAULT_COMPRESSIONS
+from orchestrator.log.recorder import load_kernels
 from orchestrator.log.writer_process import ROWS_PER_BLOCK, LogProcess, encode_frame, serve
 from orchestrator.ssp.export import export_ssp
 from orchestrator.ssp.load import load_ssp
@@ -333,8 +335,14 @@ def run_rows(scenario, steps: int) -> tuple[LogProcess, np.ndarray]:
     return log, rows
 
 
+WRITER_PASSES = 7  # passes of the writer alone (each 0.1-0.4 s)
+
+
 def writer_only(log: LogProcess, rows: np.ndarray) -> float:
-    """Seconds the log writer alone needs for these rows (fed from memory, no master)."""
+    """Seconds the log writer alone needs for these rows (fed from memory, no master), its
+    modules and kernels loaded first, as a writer process loads them before its run's first
+    frame (orchestrator.log.writer_process); without that, the first repeat timed their load."""
+    load_kernels()
     with tempfile.TemporaryDirectory() as tmp:
         opening = ("open", str(Path(tmp) / "w.mcap"), *log.opening[2:])
         frames = [opening] + [
@@ -385,12 +393,13 @@ def main() -> None:
         ratio_zstd = [t / c for t, c in zip(loop_zstd, core, strict=True)]
         ratio_bare = [b[1] / c for b, c in zip(bare, core, strict=True)]
         log, rows = run_rows(scenario, min(steps, 20000))
-        writer = np.median([writer_only(log, rows) for _ in range(args.repeats)]) / len(rows)
+        # a pass is 0.1 s: more of them than of the runs, for a median that one busy moment of
+        # this shared machine does not move
+        passes = max(args.repeats, WRITER_PASSES)
+        writer = np.median([writer_only(log, rows) for _ in range(passes)]) / len(rows)
         json_log = copy.copy(log)
         json_log.opening = (*log.opening[:-2], DEFAULT_COMPRESSIONS["json"], "json")
-        writer_json = np.median([writer_only(json_log, rows) for _ in range(args.repeats)]) / len(
-            rows
-        )
+        writer_json = np.median([writer_only(json_log, rows) for _ in range(passes)]) / len(rows)
         m_loop, m_bare, m_core = (
             np.median([row[0] for row in loop]),
             np.median([b[1] for b in bare]),
@@ -452,7 +461,7 @@ def main() -> None:
         )
         print(
             f"  log writer process alone    : {1e6 * writer:6.1f} us/row (7 messages a row, protobuf; "
-            f"a run's first {len(rows)} rows; target <= 5)"
+            f"a run's first {len(rows)} rows, median of {passes} passes; target <= 5)"
         )
         print(
             f"  the same, log in JSON       : {1e6 * writer_json:6.1f} us/row "
