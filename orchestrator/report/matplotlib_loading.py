@@ -21,16 +21,16 @@ def _no_set_signature(cls: type) -> None:
 
 def load_matplotlib_without_set_docs() -> None:
     """Load matplotlib's artist module with two of its functions replaced, before the rest of
-    matplotlib is imported: ``kwdoc`` (the text of an artist class's
-    properties, for docstrings) and ``Artist._update_set_signature_and_docstring`` (the
-    signature and docstring of each artist class's ``set``, made at its definition by inspecting
-    every ``set_*`` method). They make half of matplotlib's import, 0.13-0.28 s of 0.39-0.53 s on
-    this machine (2026-12-24), and only ``help()`` and IDEs read what they make. What the figures
-    call is unchanged: ``set`` of every artist still calls ``Artist.set`` with the same keywords
-    (inherited where the class made none), and the PNGs are byte-identical
-    (tests/orchestrator/test_figure_processes.py). Nothing is replaced where matplotlib's
-    artists are already defined, nor where these names are not matplotlib's (another release):
-    there the import is just slower."""
+    matplotlib is imported: ``kwdoc`` (the text of an artist class's properties, for
+    docstrings) and ``Artist._update_set_signature_and_docstring`` (the signature and docstring
+    of each artist class's ``set``, made at the class's definition by inspecting every
+    ``set_*`` method). They make half of matplotlib's import: 0.24-0.26 s without them against
+    0.39-0.53 s on this machine (2026-12-24), and only ``help()`` and IDEs read what they make.
+    What the figures call is unchanged: ``set`` of every artist still calls ``Artist.set`` with
+    the same keywords (inherited where the class made none), and the PNGs are byte-identical
+    (tests/orchestrator/test_figure_processes.py compares all 15). Nothing is replaced once
+    matplotlib's artists are defined, nor where these names are not matplotlib's (another
+    release): there the import is just slower."""
     if "matplotlib.figure" in sys.modules:  # its artists are defined: too late to save anything
         return
     import matplotlib.artist as artist
