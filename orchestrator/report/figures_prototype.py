@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from orchestrator.log.reader import RunData
 from orchestrator.report.figure_drawing import legend_above, over_time, plot, save, subplots
 from orchestrator.report.figures_simulation import relative_pose_error
-from orchestrator.report.metrics import AXES, motor_speed_reference, tracked_poses
+from orchestrator.report.metrics import AXES, logs_tracking, motor_speed_reference, tracked_poses
 
 
 def _pose_figure(t: np.ndarray, values: np.ndarray, ylabel: str, title: str) -> Figure:
@@ -60,7 +60,7 @@ def _motor1_figure(
     """Figures 20-22 from the run's motor speeds against theta'_d = -J(Xd) Xd' / mu: ``kind``
     "speed" (both), "error" (measured - desired) or "relative" (% of the desired's amplitude)."""
     speeds = motor_speed_reference(run)
-    if speeds is None or tracked_poses(run) is None:
+    if speeds is None or not logs_tracking(run):
         return []
     ts, desired, measured = speeds
     error = measured[:, 0] - desired[:, 0]
@@ -97,7 +97,7 @@ def fig22(run: RunData, folder: Path) -> list[Path]:
 
 def fig23(run: RunData, folder: Path) -> list[Path]:
     ctrl = run.topics.get("/controller/output")
-    if ctrl is None or tracked_poses(run) is None:
+    if ctrl is None or not logs_tracking(run):
         return []
     fig, ax = subplots()
     plot(ax, ctrl["t"], ctrl["tau"][:, 0], lw=0.8)

@@ -67,11 +67,17 @@ def aligned(run: RunData, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.nd
     return ia, ib, common * 1e-9
 
 
+def logs_tracking(run: RunData) -> bool:
+    """Whether the run logged both the desired pose and the plant's (what the tracking figures
+    and claims need)."""
+    return "/reference" in run.topics and "/plant/state" in run.topics
+
+
 @derived_once
 def tracked_poses(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """(t, X, Xd): the plant's pose and the desired one at the times both were logged, or None
     if the run logged either not at all."""
-    if "/reference" not in run.topics or "/plant/state" not in run.topics:
+    if not logs_tracking(run):
         return None
     i_r, i_s, t = aligned(run, "/reference", "/plant/state")
     return t, run.topics["/plant/state"]["X"][i_s], run.topics["/reference"]["Xd"][i_r]
