@@ -120,30 +120,37 @@ def test_the_metrics_series_travel_with_the_run_and_are_computed_once(paper_log)
     assert set(pickle.loads(pickle.dumps(run)).derived) == set(run.derived)
 
 
-def test_the_report_command_draws_in_processes_that_never_load_numba(paper_log, tmp_path):
-    """The point of the early worker: the figures are drawn where numba was never imported (it
-    is, meanwhile, in the process that reads the log)."""
+def _report_recording(tmp_path, log, out, fact: str, *options: str):
+    """`wdpr-cosim report` of ``log`` into ``out`` in a fresh process, each process that draws
+    (the early worker, its child) writing its part and ``fact`` (a Python expression) once it
+    has drawn: (the finished process, those lines sorted)."""
+    seen = tmp_path / "seen"
     probe = textwrap.dedent(
         f"""
         import sys
-        from pathlib import Path
         import orchestrator.report.figure_processes as fp
         draw = fp._draw
         def watched(part, run, folder, every):
             written = draw(part, run, folder, every)
-            with open({str(tmp_path / "seen")!r}, "a") as f:
-                f.write(f"{{part}} {{'numba' in sys.modules}}\\n")
+            with open({str(seen)!r}, "a") as f:
+                f.write(f"{{part}} {{{fact}}}\\n")
             return written
         fp._draw = watched
         from orchestrator.commands.cli import main
-        sys.exit(main(["report", {str(paper_log)!r}, "--out", {str(tmp_path / "out")!r}]))
+        sys.exit(main(["report", {str(log)!r}, "--out", {str(out)!r}, *{list(options)!r}]))
         """
     )
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+    return done, sorted(seen.read_text().splitlines())
+
+
+def test_the_report_command_draws_in_processes_that_never_load_numba(paper_log, tmp_path):
+    """The point of the early worker: the figures are drawn where numba was never imported (it
+    is, meanwhile, in the process that reads the log)."""
+    done, seen = _report_recording(tmp_path, paper_log, tmp_path / "out", "'numba' in sys.modules")
     drawn = len(list((tmp_path / "out").glob("*.png")))
     assert drawn == 8 and f"and {drawn} figures" in done.stdout
-    seen = sorted((tmp_path / "seen").read_text().split("\n")[:-1])
     # the early worker drew with write_figures, and its own child the second half
     assert seen == ["second_half False", "write_figures False"]
 
@@ -215,25 +222,13 @@ def test_the_worker_loads_matplotlib_without_set_docstrings_and_draws_the_same_b
     docstrings."""
     from matplotlib.lines import Line2D
 
-    probe = textwrap.dedent(
-        f"""
-        import sys
-        import orchestrator.report.figure_processes as fp
-        draw = fp._draw
-        def watched(part, run, folder, every):
-            from matplotlib.lines import Line2D
-            with open({str(tmp_path / "seen")!r}, "a") as f:
-                f.write(f"{{part}} {{Line2D.set.__doc__ is None}}\\n")
-            return draw(part, run, folder, every)
-        fp._draw = watched
-        from orchestrator.commands.cli import main
-        out = {str(tmp_path / "worker")!r}
-        sys.exit(main(["report", {str(paper_log)!r}, "--out", out, "--all-figures"]))
-        """
+    _, seen = _report_recording(
+        tmp_path,
+        paper_log,
+        tmp_path / "worker",
+        "sys.modules['matplotlib.lines'].Line2D.set.__doc__ is None",
+        "--all-figures",
     )
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    seen = sorted((tmp_path / "seen").read_text().splitlines())
     assert seen == ["second_half True", "write_figures True"]  # and the worker's own child
     assert Line2D.set.__doc__ and "linewidth" in Line2D.set.__doc__
     run = read_run(paper_log)
